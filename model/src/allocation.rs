@@ -1,0 +1,621 @@
+//! Allocation: the remaining-motor input vector for a commanded flight state
+//! and a fault set (Theorems 4, 5, 6; (4.42)–(4.50), Q of (5.1)–(5.2)).
+//!
+//! The square system `A u = b` stacks the physical rows — `Z(η) S_rot`
+//! (ψ̈, θ̈, φ̈) and `e3ᵀ B(x) S_tra / m` (vertical), `b = (ψ̈, θ̈, φ̈, c + g)` —
+//! and, where motors outnumber them, rows of Q with `b' = 0`.
+//! Type I (Theorem 5) keeps all four physical rows; type II (Theorem 6) drops
+//! the ψ̈ row and yaw follows from (4.40); when the remaining motors lie on one
+//! line through the centre (quad {1,3}, case (D)) the identically zero tilt row
+//! goes too. When the thesis's rule gives a singular system or an input outside
+//! `[u_min, u_max]`, but a realizable input exists in the null space of the
+//! physical rows, the one with the largest margin from both limits is returned
+//! and the result says so.
+
+use nalgebra::{DMatrix, SMatrix, Vector3};
+use serde::{Deserialize, Serialize};
+
+use crate::dynamics::{check_theta, z_matrix};
+use crate::error::{finite, ModelError};
+use crate::fault::FaultSet;
+use crate::frame::{Frame, FrameKind, Mat3x8, MotorVector, MAX_MOTORS};
+
+type Mat8 = SMatrix<f64, MAX_MOTORS, MAX_MOTORS>;
+
+/// The commanded flight state of Table 4.1.
+#[derive(Debug, Clone, Copy, PartialEq, Default, Serialize, Deserialize)]
+#[serde(default, deny_unknown_fields)]
+pub struct FlightState {
+    /// Pitch to hold (rad).
+    pub theta: f64,
+    /// Roll to hold (rad).
+    pub phi: f64,
+    /// Yaw acceleration (rad/s²); not controlled in type II.
+    pub psi_ddot: f64,
+    /// Pitch acceleration (rad/s²).
+    pub theta_ddot: f64,
+    /// Roll acceleration (rad/s²).
+    pub phi_ddot: f64,
+    /// Vertical acceleration (m/s²); 0 = constant altitude, (4.6).
+    pub c: f64,
+}
+
+impl FlightState {
+    /// Hover: level, no acceleration ((ii) of Table 4.1).
+    pub fn hover() -> Self {
+        Self::default()
+    }
+    /// Reject NaN/∞ and θ at ±π/2.
+    pub fn validate(&self) -> Result<(), ModelError> {
+        finite("theta", self.theta)?;
+        finite("phi", self.phi)?;
+        finite("psi_ddot", self.psi_ddot)?;
+        finite("theta_ddot", self.theta_ddot)?;
+        finite("phi_ddot", self.phi_ddot)?;
+        finite("c", self.c)?;
+        check_theta(self.theta)
+    }
+}
+
+/// Severity of a fault set (Table 4.2).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, Serialize, Deserialize)]
+pub enum FaultType {
+    /// (I) No problem: every flight state of Table 4.1 (Theorem 5).
+    TypeI,
+    /// (II) Admissible problem: yaw is not controlled (Theorem 6).
+    TypeII,
+    /// No realizable flight state.
+    Infeasible,
+}
+
+impl FaultType {
+    /// `"I"`, `"II"` or `"infeasible"` as on the command line.
+    pub fn label(self) -> &'static str {
+        match self {
+            FaultType::TypeI => "I",
+            FaultType::TypeII => "II",
+            FaultType::Infeasible => "infeasible",
+        }
+    }
+}
+
+/// Which physical rows the system keeps.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, Serialize, Deserialize)]
+pub enum RowSet {
+    /// ψ̈, θ̈, φ̈ and thrust: type I.
+    All,
+    /// θ̈, φ̈ and thrust: type II.
+    NoYaw,
+    /// One tilt row and thrust, the motors on one line (case (D)); the kept
+    /// tilt row is 1 (θ̈) or 2 (φ̈).
+    Line { tilt_row: usize },
+}
+
+impl RowSet {
+    /// Indices into (ψ̈, θ̈, φ̈, thrust).
+    pub fn rows(self) -> &'static [usize] {
+        match self {
+            RowSet::All => &[0, 1, 2, 3],
+            RowSet::NoYaw => &[1, 2, 3],
+            RowSet::Line { tilt_row: 1 } => &[1, 3],
+            RowSet::Line { .. } => &[2, 3],
+        }
+    }
+}
+
+/// How the input was obtained.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
+pub enum Method {
+    /// `A u = b` squared with Q and `b' = 0`, as the thesis does.
+    ThesisQ,
+    /// The realizable input with the largest margin from `u_min` and `u_max`
+    /// in the null space of the physical rows.
+    LargestMargin,
+}
+
+/// The result of an allocation.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Allocation {
+    pub frame: FrameKind,
+    pub fault_set: FaultSet,
+    pub flight_state: FlightState,
+    pub fault_type: FaultType,
+    /// The physical rows kept (None when infeasible before classification).
+    pub rows: Option<RowSet>,
+    /// Feed-forward inputs u (rpm²), failed motors 0; None when infeasible.
+    pub u: Option<MotorVector>,
+    /// Resulting yaw acceleration (rad/s²): the command in type I, (4.40) otherwise.
+    pub psi_ddot: f64,
+    pub method: Option<Method>,
+    /// Smallest distance of a remaining motor's input from `u_min` or `u_max` (rpm²).
+    pub margin: f64,
+    /// Why infeasible, or what was done instead of the thesis's rule.
+    pub message: String,
+    /// Row-equilibrated system that was solved (remaining motors only), for the condition number.
+    system: Option<DMatrix<f64>>,
+}
+
+impl Allocation {
+    /// Motor speeds ω = √u (rpm), failed 0. Inputs below zero (possible only
+    /// when `u_min < 0` disables the limit) are reported as −√|u|.
+    pub fn rpm(&self) -> Vec<f64> {
+        let n = self.frame.motors();
+        match &self.u {
+            Some(u) => (0..n).map(|j| signed_sqrt(u[j])).collect(),
+            None => vec![0.0; n],
+        }
+    }
+    /// The inputs as a plain vector of length 2p (zeros when infeasible).
+    pub fn u_vec(&self) -> Vec<f64> {
+        let n = self.frame.motors();
+        match &self.u {
+            Some(u) => (0..n).map(|j| u[j]).collect(),
+            None => vec![0.0; n],
+        }
+    }
+    pub fn is_feasible(&self) -> bool {
+        self.u.is_some()
+    }
+    /// The one-line degenerate case (D).
+    pub fn is_line_case(&self) -> bool {
+        matches!(self.rows, Some(RowSet::Line { .. }))
+    }
+    /// 2-norm condition number of the row-equilibrated system solved
+    /// (∞ when there is none).
+    pub fn condition_number(&self) -> f64 {
+        match &self.system {
+            Some(a) => {
+                let sv = a.clone().svd(false, false).singular_values;
+                let max = sv.max();
+                let min = sv.iter().cloned().fold(f64::INFINITY, f64::min);
+                if min > 0.0 {
+                    max / min
+                } else {
+                    f64::INFINITY
+                }
+            }
+            None => f64::INFINITY,
+        }
+    }
+}
+
+/// ω = √u keeping the sign of u, so a negative input never becomes NaN.
+pub fn signed_sqrt(u: f64) -> f64 {
+    if u >= 0.0 {
+        u.sqrt()
+    } else {
+        -(-u).sqrt()
+    }
+}
+
+/// The constant matrix Q of (5.1) (hexa) and (5.2) (octo); none for the quad.
+pub fn q_matrix(kind: FrameKind) -> &'static [[f64; MAX_MOTORS]] {
+    const HEXA: [[f64; MAX_MOTORS]; 2] = [
+        [0.0, 1.0, -1.0, 0.0, 0.0, 0.0, 0.0, 0.0],
+        [0.0, 0.0, 0.0, 1.0, -1.0, 0.0, 0.0, 0.0],
+    ];
+    const OCTO: [[f64; MAX_MOTORS]; 4] = [
+        [0.0, 1.0, -1.0, 0.0, 0.0, 0.0, 0.0, 0.0],
+        [0.0, 0.0, -1.0, 1.0, 0.0, 0.0, 0.0, 0.0],
+        [0.0, 0.0, 0.0, 0.0, 0.0, 1.0, -1.0, 0.0],
+        [0.0, 0.0, 0.0, 0.0, 0.0, 0.0, -1.0, 1.0],
+    ];
+    match kind {
+        FrameKind::Quad => &[],
+        FrameKind::Hexa => &HEXA,
+        FrameKind::Octo => &OCTO,
+    }
+}
+
+/// The Q rows that square the system (MODEL.md's rule): delete the failed
+/// columns, keep in index order the first rows whose non-zero entries avoid
+/// every failed motor, as many as needed; if too few are clean, append the
+/// others in index order with their failed entries deleted. None if Q has too few rows.
+pub fn q_rows(fault_set: &FaultSet, needed: usize) -> Option<Vec<[f64; MAX_MOTORS]>> {
+    let q = q_matrix(fault_set.kind());
+    if needed > q.len() {
+        return None;
+    }
+    let touches_failed =
+        |row: &[f64; MAX_MOTORS]| (0..MAX_MOTORS).any(|j| row[j] != 0.0 && fault_set.is_failed(j));
+    let delete = |row: &[f64; MAX_MOTORS]| {
+        let mut r = *row;
+        for (j, v) in r.iter_mut().enumerate() {
+            if fault_set.is_failed(j) {
+                *v = 0.0;
+            }
+        }
+        r
+    };
+    let clean = q.iter().filter(|r| !touches_failed(r));
+    let dirty = q.iter().filter(|r| touches_failed(r));
+    Some(clean.chain(dirty).take(needed).map(delete).collect())
+}
+
+/// Allocation for one frame and fault set. Cheap to build; [`Allocator::solve`]
+/// is the per-flight-state work.
+#[derive(Debug, Clone)]
+pub struct Allocator {
+    frame: Frame,
+    fault_set: FaultSet,
+    s_rot: Mat3x8,
+    remaining: Vec<usize>,
+    /// Body torque rows of the remaining motors that are identically zero.
+    zero_body_row: [bool; 2],
+}
+
+/// Relative tolerance of the rank tests.
+const RANK_TOL: f64 = 1e-8;
+
+impl Allocator {
+    pub fn new(frame: Frame, fault_set: FaultSet) -> Result<Self, ModelError> {
+        if fault_set.kind() != frame.kind() {
+            return Err(ModelError::InvalidParameter {
+                name: "fault_set".into(),
+                reason: format!("fault set is for a {}, the frame is a {}", fault_set.kind(), frame.kind()),
+            });
+        }
+        let s_rot = fault_set.delete_columns(frame.s_rot());
+        let scale = frame.params().arm * frame.params().k_f;
+        let zero_body_row = [
+            s_rot.row(0).amax() < 1e-12 * scale,
+            s_rot.row(1).amax() < 1e-12 * scale,
+        ];
+        Ok(Allocator {
+            remaining: fault_set.remaining_motors(),
+            frame,
+            fault_set,
+            s_rot,
+            zero_body_row,
+        })
+    }
+
+    pub fn frame(&self) -> &Frame {
+        &self.frame
+    }
+    pub fn fault_set(&self) -> &FaultSet {
+        &self.fault_set
+    }
+
+    /// The physical rows at attitude (θ, φ): `Z(η) S_rot` (ψ̈, θ̈, φ̈) and
+    /// `e3ᵀ B S_tra / m`, with the right-hand side `(ψ̈, θ̈, φ̈, c + g)`.
+    /// Failed columns are zero.
+    pub fn physical_rows(&self, fs: &FlightState) -> Result<(SMatrix<f64, 4, MAX_MOTORS>, [f64; 4]), ModelError> {
+        let p = self.frame.params();
+        let z = z_matrix(&self.frame.inertia(), fs.theta, fs.phi)
+            .ok_or(ModelError::SingularAttitude { theta: fs.theta })?;
+        let w = z * self.s_rot;
+        let vertical = fs.theta.cos() * fs.phi.cos() * p.k_f / p.mass;
+        let mut rows = SMatrix::<f64, 4, MAX_MOTORS>::zeros();
+        for j in 0..MAX_MOTORS {
+            rows[(0, j)] = w[(0, j)];
+            rows[(1, j)] = w[(1, j)];
+            rows[(2, j)] = w[(2, j)];
+            if j < self.frame.motors() && !self.fault_set.is_failed(j) {
+                rows[(3, j)] = vertical;
+            }
+        }
+        Ok((rows, [fs.psi_ddot, fs.theta_ddot, fs.phi_ddot, fs.c + p.g]))
+    }
+
+    /// Classify by rank (Table 4.2): four physical rows of rank 4 → type I;
+    /// else θ̈, φ̈, thrust of rank 3 → type II; remaining motors on one line
+    /// through the centre → one tilt row and thrust (case (D), yaw free);
+    /// else none.
+    pub fn classify(&self, rows: &SMatrix<f64, 4, MAX_MOTORS>) -> Option<RowSet> {
+        if rank_of_rows(rows, &[0, 1, 2, 3]) == 4 {
+            return Some(RowSet::All);
+        }
+        if rank_of_rows(rows, &[1, 2, 3]) == 3 {
+            return Some(RowSet::NoYaw);
+        }
+        if self.zero_body_row[0] != self.zero_body_row[1] {
+            // body E1 torque gone → roll lost; keep the pitch row, and vice versa
+            let tilt_row = if self.zero_body_row[0] { 1 } else { 2 };
+            if rank_of_rows(rows, &[tilt_row, 3]) == 2 {
+                return Some(RowSet::Line { tilt_row });
+            }
+        }
+        None
+    }
+
+    /// Solve for a flight state. Errors only for invalid input (NaN, θ at ±π/2);
+    /// an infeasible fault set is a result with `fault_type == Infeasible` and a reason.
+    pub fn solve(&self, fs: &FlightState) -> Result<Allocation, ModelError> {
+        fs.validate()?;
+        let p = self.frame.params();
+        let mut out = Allocation {
+            frame: self.frame.kind(),
+            fault_set: self.fault_set,
+            flight_state: *fs,
+            fault_type: FaultType::Infeasible,
+            rows: None,
+            u: None,
+            psi_ddot: 0.0,
+            method: None,
+            margin: 0.0,
+            message: String::new(),
+            system: None,
+        };
+        if fs.theta.cos() * fs.phi.cos() <= 1e-9 {
+            out.message = format!(
+                "attitude θ = {}, φ = {} points the thrust sideways or down: no vertical force can hold c = {}",
+                fs.theta, fs.phi, fs.c
+            );
+            return Ok(out);
+        }
+        let (phys, b) = self.physical_rows(fs)?;
+        let Some(rowset) = self.classify(&phys) else {
+            out.message = format!(
+                "remaining motors {} cannot hold roll and pitch with thrust: rank of the θ̈, φ̈, thrust rows < 3 and they are not on one line through the centre",
+                motor_list(&self.remaining)
+            );
+            return Ok(out);
+        };
+        out.rows = Some(rowset);
+        out.fault_type = match rowset {
+            RowSet::All => FaultType::TypeI,
+            _ => FaultType::TypeII,
+        };
+        let keep = rowset.rows();
+        let k = self.remaining.len();
+        let mut thesis_problem = String::new();
+        // --- the thesis's rule: square with Q, b' = 0
+        if let Some(q) = q_rows(&self.fault_set, k.saturating_sub(keep.len())) {
+            let mut a = Mat8::identity();
+            let mut rhs = MotorVector::zeros();
+            let mut r = 0;
+            for &i in keep {
+                a.row_mut(r).copy_from(&phys.row(i));
+                rhs[r] = b[i];
+                r += 1;
+            }
+            for qr in &q {
+                for (j, v) in qr.iter().enumerate() {
+                    a[(r, j)] = *v;
+                }
+                rhs[r] = 0.0;
+                r += 1;
+            }
+            // failed and absent motors: u_j = 0
+            for j in 0..MAX_MOTORS {
+                if j >= self.frame.motors() || self.fault_set.is_failed(j) {
+                    a.row_mut(r).fill(0.0);
+                    a[(r, j)] = 1.0;
+                    rhs[r] = 0.0;
+                    r += 1;
+                }
+            }
+            debug_assert_eq!(r, MAX_MOTORS);
+            equilibrate(&mut a, &mut rhs);
+            let lu = a.full_piv_lu();
+            let pivots_ok = {
+                let u = lu.u();
+                let d: Vec<f64> = (0..MAX_MOTORS).map(|i| u[(i, i)].abs()).collect();
+                let max = d.iter().cloned().fold(0.0, f64::max);
+                let min = d.iter().cloned().fold(f64::INFINITY, f64::min);
+                min > 1e-11 * max
+            };
+            match lu.solve(&rhs).filter(|_| pivots_ok) {
+                Some(mut u) => {
+                    out.system = Some(submatrix(&a, &self.remaining, keep.len() + q.len()));
+                    match self.within_limits(&mut u) {
+                        Ok(()) => {
+                            out.u = Some(u);
+                            out.method = Some(Method::ThesisQ);
+                        }
+                        Err(why) => thesis_problem = why,
+                    }
+                }
+                None => {
+                    thesis_problem = "the Q rule gives a singular system".into();
+                }
+            }
+        } else {
+            thesis_problem = format!(
+                "Q has too few rows to square {} motors against {} physical rows",
+                k,
+                keep.len()
+            );
+        }
+        // --- otherwise: the realizable input with the largest margin
+        if out.u.is_none() {
+            match largest_margin(&phys, &b, keep, &self.remaining, p.u_min, p.u_max) {
+                Ok(u) => {
+                    out.u = Some(u);
+                    out.method = Some(Method::LargestMargin);
+                    out.system = Some(rows_submatrix(&phys, keep, &self.remaining));
+                    out.message = format!(
+                        "{thesis_problem}; used the realizable input with the largest margin from u_min and u_max instead"
+                    );
+                }
+                Err(why) => {
+                    out.fault_type = FaultType::Infeasible;
+                    out.message = format!("{thesis_problem}; {why}");
+                    return Ok(out);
+                }
+            }
+        }
+        if let Some(u) = &out.u {
+            out.psi_ddot = phys.row(0).transpose().dot(u);
+            out.margin = self
+                .remaining
+                .iter()
+                .map(|&j| (u[j] - p.u_min).min(p.u_max - u[j]))
+                .fold(f64::INFINITY, f64::min);
+            if let RowSet::Line { tilt_row } = rowset {
+                let lost = if tilt_row == 1 { "roll" } else { "pitch" };
+                let m = format!(
+                    "case (D): remaining motors {} lie on one line through the centre; {lost} and yaw are not controlled",
+                    motor_list(&self.remaining)
+                );
+                out.message = if out.message.is_empty() { m } else { format!("{m}; {}", out.message) };
+            }
+        }
+        Ok(out)
+    }
+
+    /// Accept u if every remaining input is within the limits (tiny rounding
+    /// beyond a limit is snapped onto it); say which input is not otherwise.
+    fn within_limits(&self, u: &mut MotorVector) -> Result<(), String> {
+        let p = self.frame.params();
+        let scale = self.remaining.iter().map(|&j| u[j].abs()).fold(p.u_max.abs().min(1e9), f64::max);
+        let tol = 1e-10 * scale;
+        for &j in &self.remaining {
+            if !u[j].is_finite() {
+                return Err(format!("the Q rule gives a non-finite u_{}", j + 1));
+            }
+            if u[j] < p.u_min - tol {
+                return Err(format!(
+                    "the Q rule gives u_{} = {:.6e} rpm² < u_min = {:.6e}",
+                    j + 1,
+                    u[j],
+                    p.u_min
+                ));
+            }
+            if u[j] > p.u_max + tol {
+                return Err(format!(
+                    "the Q rule gives u_{} = {:.6e} rpm² > u_max = {:.6e}",
+                    j + 1,
+                    u[j],
+                    p.u_max
+                ));
+            }
+        }
+        for &j in &self.remaining {
+            u[j] = u[j].clamp(p.u_min, p.u_max);
+        }
+        Ok(())
+    }
+}
+
+/// Scale each row to unit ∞-norm (and its right-hand side with it).
+fn equilibrate(a: &mut Mat8, rhs: &mut MotorVector) {
+    for i in 0..MAX_MOTORS {
+        let m = a.row(i).amax();
+        if m > 0.0 {
+            let s = 1.0 / m;
+            a.row_mut(i).scale_mut(s);
+            rhs[i] *= s;
+        }
+    }
+}
+
+fn submatrix(a: &Mat8, cols: &[usize], rows: usize) -> DMatrix<f64> {
+    DMatrix::from_fn(rows, cols.len(), |i, j| a[(i, cols[j])])
+}
+
+fn rows_submatrix(phys: &SMatrix<f64, 4, MAX_MOTORS>, keep: &[usize], cols: &[usize]) -> DMatrix<f64> {
+    let mut m = DMatrix::from_fn(keep.len(), cols.len(), |i, j| phys[(keep[i], cols[j])]);
+    for mut row in m.row_iter_mut() {
+        let s = row.amax();
+        if s > 0.0 {
+            row /= s;
+        }
+    }
+    m
+}
+
+fn motor_list(zero_based: &[usize]) -> String {
+    let v: Vec<String> = zero_based.iter().map(|j| (j + 1).to_string()).collect();
+    format!("{{{}}}", v.join(","))
+}
+
+/// Rank of the chosen rows by Gram–Schmidt on the rows scaled to unit norm.
+pub fn rank_of_rows(rows: &SMatrix<f64, 4, MAX_MOTORS>, which: &[usize]) -> usize {
+    let mut basis: Vec<SMatrix<f64, 1, MAX_MOTORS>> = Vec::with_capacity(4);
+    for &i in which {
+        let n = rows.row(i).norm();
+        if n == 0.0 {
+            continue;
+        }
+        let mut v = rows.row(i) / n;
+        for _ in 0..2 {
+            for q in &basis {
+                let d = v.dot(q);
+                v -= q * d;
+            }
+        }
+        let r = v.norm();
+        if r > RANK_TOL {
+            basis.push(v / r);
+        }
+    }
+    basis.len()
+}
+
+/// The realizable input with the largest margin `t` from both limits:
+/// maximize t subject to the kept physical rows `P u = b` and
+/// `u_min + t ≤ u_j ≤ u_max − t` for every remaining motor (an LP in the null
+/// space of P). Errors say why none exists.
+fn largest_margin(
+    phys: &SMatrix<f64, 4, MAX_MOTORS>,
+    b: &[f64; 4],
+    keep: &[usize],
+    remaining: &[usize],
+    u_min: f64,
+    u_max: f64,
+) -> Result<MotorVector, String> {
+    use microlp::{ComparisonOp, OptimizationDirection, Problem};
+    // v_j = (u_j − u_min)/Δ ∈ [0, 1] when realizable; allow a wider box so the
+    // optimum measures how far from realizable a fault set is.
+    let delta = u_max - u_min;
+    let solve = || {
+        let mut lp = Problem::new(OptimizationDirection::Maximize);
+        let vars: Vec<_> = remaining.iter().map(|_| lp.add_var(0.0, (-10.0, 11.0))).collect();
+        let t = lp.add_var(1.0, (-10.0, 0.5));
+        for &i in keep {
+            let coeffs: Vec<f64> = remaining.iter().map(|&j| phys[(i, j)] * delta).collect();
+            let rhs = b[i] - u_min * remaining.iter().map(|&j| phys[(i, j)]).sum::<f64>();
+            let s = coeffs.iter().fold(0.0f64, |m, c| m.max(c.abs()));
+            if s == 0.0 {
+                continue;
+            }
+            let expr: Vec<_> = vars.iter().zip(&coeffs).map(|(&v, &c)| (v, c / s)).collect();
+            lp.add_constraint(expr.as_slice(), ComparisonOp::Eq, rhs / s);
+        }
+        for &v in &vars {
+            lp.add_constraint([(v, 1.0), (t, -1.0)], ComparisonOp::Ge, 0.0);
+            lp.add_constraint([(v, 1.0), (t, 1.0)], ComparisonOp::Le, 1.0);
+        }
+        lp.solve().map(|sol| {
+            let v: Vec<f64> = vars.iter().map(|&x| *sol.var_value(x)).collect();
+            (v, *sol.var_value(t))
+        })
+    };
+    let (v, t) = match std::panic::catch_unwind(std::panic::AssertUnwindSafe(solve)) {
+        Ok(Ok(x)) => x,
+        Ok(Err(e)) => return Err(format!("no input satisfies the physical rows ({e})")),
+        Err(_) => return Err("the margin LP failed numerically".into()),
+    };
+    if t < -1e-9 {
+        return Err(format!(
+            "no motor inputs within [u_min, u_max] = [{u_min:.4e}, {u_max:.4e}] rpm² realize the flight state: the best one exceeds a limit by {:.4e} rpm²",
+            -t * delta
+        ));
+    }
+    let mut u = MotorVector::zeros();
+    for (k, &j) in remaining.iter().enumerate() {
+        u[j] = u_min + v[k] * delta;
+    }
+    // polish onto P u = b exactly (least-norm correction in the remaining motors)
+    let pk = DMatrix::from_fn(keep.len(), remaining.len(), |i, j| phys[(keep[i], remaining[j])]);
+    let uk = nalgebra::DVector::from_iterator(remaining.len(), remaining.iter().map(|&j| u[j]));
+    let bk = nalgebra::DVector::from_iterator(keep.len(), keep.iter().map(|&i| b[i]));
+    let resid = &bk - &pk * &uk;
+    let gram = &pk * pk.transpose();
+    if let Some(corr) = gram.lu().solve(&resid) {
+        let du = pk.transpose() * corr;
+        for (k, &j) in remaining.iter().enumerate() {
+            u[j] = (u[j] + du[k]).clamp(u_min, u_max);
+        }
+    }
+    Ok(u)
+}
+
+/// Yaw acceleration (4.40) at an operating point (ẋ = 0) for inputs u: `ε1ᵀ Z(η) S_rot u`.
+pub fn resulting_psi_ddot(frame: &Frame, fault_set: &FaultSet, theta: f64, phi: f64, u: &MotorVector) -> Option<f64> {
+    let z = z_matrix(&frame.inertia(), theta, phi)?;
+    let tau: Vector3<f64> = fault_set.delete_columns(frame.s_rot()) * u;
+    Some((z * tau)[0])
+}

@@ -1,0 +1,422 @@
+//! The 12-state equations of motion: Theorem 1 (rotation, (3.20)–(3.22)) and
+//! Theorem 2 (translation, (3.27)–(3.29)), with failed motors removed
+//! ((4.31)–(4.32)) and motor inputs clamped to `[u_min, u_max]`.
+//!
+//! State order: `(ψ, θ, φ, ψ̇, θ̇, φ̇, r1, r2, r3, ṙ1, ṙ2, ṙ3)`.
+
+use nalgebra::{Matrix3, SVector, Vector3};
+use serde::{Deserialize, Serialize};
+
+use crate::error::ModelError;
+use crate::fault::FaultSet;
+use crate::frame::{Frame, Mat3x8, MotorVector, MAX_MOTORS};
+use crate::kinematics::{b_dot, b_matrix, body_rate_matrix, omega_xdot, omega_xdot_dot};
+
+/// The 12 states `(x, ẋ, r, ṙ)`.
+pub type StateVector = SVector<f64, 12>;
+
+/// Smallest |cos θ| accepted: below it det(B Î Bᵀ ω_ẋ) (3.25) is treated as zero.
+pub const MIN_COS_THETA: f64 = 1e-6;
+
+/// A readable view of the 12 states.
+#[derive(Debug, Clone, Copy, PartialEq, Default, Serialize, Deserialize)]
+pub struct State {
+    /// `x = (ψ, θ, φ)` (rad).
+    pub x: [f64; 3],
+    /// `ẋ` (rad/s).
+    pub xdot: [f64; 3],
+    /// `r` (m), inertial, e3 up.
+    pub r: [f64; 3],
+    /// `ṙ` (m/s).
+    pub rdot: [f64; 3],
+}
+
+impl State {
+    /// At rest at `r` with attitude `x`.
+    pub fn at_rest(x: [f64; 3], r: [f64; 3]) -> Self {
+        State {
+            x,
+            xdot: [0.0; 3],
+            r,
+            rdot: [0.0; 3],
+        }
+    }
+    pub fn to_vector(&self) -> StateVector {
+        let mut v = StateVector::zeros();
+        for i in 0..3 {
+            v[i] = self.x[i];
+            v[3 + i] = self.xdot[i];
+            v[6 + i] = self.r[i];
+            v[9 + i] = self.rdot[i];
+        }
+        v
+    }
+    pub fn from_vector(v: &StateVector) -> Self {
+        State {
+            x: [v[0], v[1], v[2]],
+            xdot: [v[3], v[4], v[5]],
+            r: [v[6], v[7], v[8]],
+            rdot: [v[9], v[10], v[11]],
+        }
+    }
+    /// Reject NaN/∞ and θ at ±π/2 (3.19).
+    pub fn validate(&self) -> Result<(), ModelError> {
+        for (i, v) in self.to_vector().iter().enumerate() {
+            crate::error::finite(STATE_NAMES[i], *v)?;
+        }
+        check_theta(self.x[1])
+    }
+}
+
+/// Names of the 12 states, for messages.
+pub const STATE_NAMES: [&str; 12] = [
+    "psi", "theta", "phi", "psi_dot", "theta_dot", "phi_dot", "r1", "r2", "r3", "r1_dot",
+    "r2_dot", "r3_dot",
+];
+
+/// θ = ±π/2 makes det(B Î Bᵀ ω_ẋ) = −I11 I22 I33 cos θ vanish (3.19): reject it.
+pub fn check_theta(theta: f64) -> Result<(), ModelError> {
+    if !theta.is_finite() {
+        return Err(ModelError::NotFinite {
+            what: "theta",
+            value: theta,
+        });
+    }
+    if theta.cos().abs() < MIN_COS_THETA {
+        return Err(ModelError::SingularAttitude { theta });
+    }
+    Ok(())
+}
+
+/// An external force and torque in the body frame (a gust), added to the model.
+#[derive(Debug, Clone, Copy, PartialEq, Default, Serialize, Deserialize)]
+pub struct Wrench {
+    /// Force (N), body frame.
+    pub force: [f64; 3],
+    /// Torque (Nm), body frame.
+    pub torque: [f64; 3],
+}
+
+/// `Z(η) = (B Î Bᵀ ω_ẋ)⁻¹ B`, (3.21), computed literally. Independent of ψ.
+pub fn z_matrix_thesis(inertia: &Vector3<f64>, x: &Vector3<f64>) -> Option<Matrix3<f64>> {
+    let b = b_matrix(x);
+    let i_hat = Matrix3::from_diagonal(inertia);
+    let m = b * i_hat * b.transpose() * omega_xdot(x[0], x[1]);
+    m.try_inverse().map(|inv| inv * b)
+}
+
+/// `Z(η)` in its reduced form `Z = E(η)⁻¹ Î⁻¹` with `E = Bᵀ ω_ẋ` (same value as (3.21)).
+pub fn z_matrix(inertia: &Vector3<f64>, theta: f64, phi: f64) -> Option<Matrix3<f64>> {
+    body_rate_matrix(theta, phi)
+        .try_inverse()
+        .map(|e_inv| e_inv * Matrix3::from_diagonal(&inertia.map(|i| 1.0 / i)))
+}
+
+/// `Y(η, ẋ) = −(B Î Bᵀ ω_ẋ)⁻¹ (Ḃ Î Bᵀ ω_ẋ + B Î Bᵀ ω̇_ẋ) ẋ`, (3.22), computed literally.
+pub fn y_vector_thesis(
+    inertia: &Vector3<f64>,
+    x: &Vector3<f64>,
+    xdot: &Vector3<f64>,
+) -> Option<Vector3<f64>> {
+    let b = b_matrix(x);
+    let bd = b_dot(x, xdot);
+    let i_hat = Matrix3::from_diagonal(inertia);
+    let w = omega_xdot(x[0], x[1]);
+    let wd = omega_xdot_dot(x[0], x[1], xdot[0], xdot[1]);
+    let m = b * i_hat * b.transpose() * w;
+    let inv = m.try_inverse()?;
+    Some(-inv * (bd * i_hat * b.transpose() * w + b * i_hat * b.transpose() * wd) * xdot)
+}
+
+/// The equivalent form of Y: with `Ω = Bᵀ ω_ẋ ẋ`,
+/// `Y = −ω_ẋ⁻¹ (B Î⁻¹ (Ω × ÎΩ) + ω̇_ẋ ẋ)` (Euler's equations in body axes).
+pub fn y_vector_euler(
+    inertia: &Vector3<f64>,
+    x: &Vector3<f64>,
+    xdot: &Vector3<f64>,
+) -> Option<Vector3<f64>> {
+    let b = b_matrix(x);
+    let w = omega_xdot(x[0], x[1]);
+    let wd = omega_xdot_dot(x[0], x[1], xdot[0], xdot[1]);
+    let omega = b.transpose() * w * xdot;
+    let i_omega = inertia.component_mul(&omega);
+    let gyro = omega.cross(&i_omega).component_div(inertia);
+    w.try_inverse().map(|wi| -wi * (b * gyro + wd * xdot))
+}
+
+/// The dynamics of one frame under one fault set, with everything the
+/// right-hand side needs precomputed.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Dynamics {
+    frame: Frame,
+    fault_set: FaultSet,
+    /// `S_rot^{i1…in}`: failed columns deleted (zeroed), (4.24).
+    s_rot: Mat3x8,
+    /// k_F per motor, zero for failed ones: the E3 row of `S_tra^{i1…in}`, (4.25).
+    thrust_row: MotorVector,
+    inertia: Vector3<f64>,
+    inv_inertia: Vector3<f64>,
+    inv_mass: f64,
+    g: f64,
+}
+
+impl Dynamics {
+    pub fn new(frame: Frame, fault_set: FaultSet) -> Result<Self, ModelError> {
+        if fault_set.kind() != frame.kind() {
+            return Err(ModelError::InvalidParameter {
+                name: "fault_set".into(),
+                reason: format!(
+                    "fault set is for a {}, the frame is a {}",
+                    fault_set.kind(),
+                    frame.kind()
+                ),
+            });
+        }
+        let s_rot = fault_set.delete_columns(frame.s_rot());
+        let thrust_row = fault_set
+            .delete_columns(frame.s_tra())
+            .row(2)
+            .transpose()
+            .into_owned();
+        let inertia = frame.inertia();
+        Ok(Dynamics {
+            inv_inertia: inertia.map(|i| 1.0 / i),
+            inertia,
+            inv_mass: 1.0 / frame.params().mass,
+            g: frame.params().g,
+            s_rot,
+            thrust_row,
+            fault_set,
+            frame,
+        })
+    }
+
+    pub fn frame(&self) -> &Frame {
+        &self.frame
+    }
+    pub fn fault_set(&self) -> &FaultSet {
+        &self.fault_set
+    }
+    /// `S_rot` with the failed columns deleted.
+    pub fn s_rot(&self) -> &Mat3x8 {
+        &self.s_rot
+    }
+    /// The E3 row of `S_tra` with the failed columns deleted.
+    pub fn thrust_row(&self) -> &MotorVector {
+        &self.thrust_row
+    }
+
+    /// What the motors produce for a command: clamped to `[u_min, u_max]`,
+    /// failed and absent motors zero.
+    pub fn motor_inputs(&self, u_cmd: &MotorVector) -> MotorVector {
+        let p = self.frame.params();
+        let mut u = MotorVector::zeros();
+        for j in 0..self.frame.motors() {
+            if !self.fault_set.is_failed(j) {
+                // NaN commands map to u_min rather than propagating
+                u[j] = u_cmd[j].max(p.u_min).min(p.u_max);
+            }
+        }
+        u
+    }
+
+    /// The right-hand side of (3.44)–(3.45) / (4.31)–(4.32) for motor inputs `u`
+    /// (already passed through [`Dynamics::motor_inputs`]) and a body-frame wrench:
+    /// `d/dt (x, ẋ) = (ẋ, Y(η, ẋ) + Z(η)(S_rot u + τ_d))`,
+    /// `d/dt (r, ṙ) = (ṙ, −g e3 + B(x)(S_tra u + f_d)/m)`.
+    ///
+    /// Evaluated in body axes (`Z = E⁻¹Î⁻¹`, Y by Euler's equations), which equals
+    /// the literal (3.21)–(3.22) to rounding (see the tests).
+    #[inline]
+    pub fn rhs(&self, s: &StateVector, u: &MotorVector, wrench: &Wrench) -> StateVector {
+        let (sp, cp) = s[0].sin_cos();
+        let (st, ct) = s[1].sin_cos();
+        let (sf, cf) = s[2].sin_cos();
+        let (pd, td, fd) = (s[3], s[4], s[5]);
+        // Ω = E(η) ẋ, (2.15), (3.9)
+        let p = -st * pd + fd;
+        let q = ct * sf * pd + cf * td;
+        let r = ct * cf * pd - sf * td;
+        // body torque S_rot u + τ_d
+        let tau = self.s_rot * u;
+        let tx = tau[0] + wrench.torque[0];
+        let ty = tau[1] + wrench.torque[1];
+        let tz = tau[2] + wrench.torque[2];
+        let (i1, i2, i3) = (self.inertia[0], self.inertia[1], self.inertia[2]);
+        // Euler: Î Ω̇ = τ − Ω × ÎΩ
+        let pdot = (tx - (q * i3 * r - r * i2 * q)) * self.inv_inertia[0];
+        let qdot = (ty - (r * i1 * p - p * i3 * r)) * self.inv_inertia[1];
+        let rdot = (tz - (p * i2 * q - q * i1 * p)) * self.inv_inertia[2];
+        // v = Ω̇ − Ė ẋ
+        let v1 = pdot + ct * td * pd;
+        let v2 = qdot - ((-st * sf * td + ct * cf * fd) * pd - sf * fd * td);
+        let v3 = rdot - ((-st * cf * td - ct * sf * fd) * pd - cf * fd * td);
+        // ẍ = E⁻¹ v
+        let psi_dd = (sf * v2 + cf * v3) / ct;
+        let theta_dd = cf * v2 - sf * v3;
+        let phi_dd = v1 + st * psi_dd;
+        // translation: r̈ = −g e3 + B (S_tra u + f_d) / m
+        let thrust = self.thrust_row.dot(u);
+        let (fx, fy, fz) = (
+            wrench.force[0],
+            wrench.force[1],
+            wrench.force[2] + thrust,
+        );
+        let b00 = cp * ct;
+        let b01 = cp * st * sf - sp * cf;
+        let b02 = cp * st * cf + sp * sf;
+        let b10 = sp * ct;
+        let b11 = sp * st * sf + cp * cf;
+        let b12 = sp * st * cf - cp * sf;
+        let b20 = -st;
+        let b21 = ct * sf;
+        let b22 = ct * cf;
+        let im = self.inv_mass;
+        StateVector::from([
+            pd,
+            td,
+            fd,
+            psi_dd,
+            theta_dd,
+            phi_dd,
+            s[9],
+            s[10],
+            s[11],
+            (b00 * fx + b01 * fy + b02 * fz) * im,
+            (b10 * fx + b11 * fy + b12 * fz) * im,
+            (b20 * fx + b21 * fy + b22 * fz) * im - self.g,
+        ])
+    }
+
+    /// The rotational right-hand side written literally with (3.21)–(3.22):
+    /// `ẍ = Y(η, ẋ) + Z(η) S_rot u`. Slower; used to check [`Dynamics::rhs`].
+    pub fn euler_accel_thesis(
+        &self,
+        x: &Vector3<f64>,
+        xdot: &Vector3<f64>,
+        u: &MotorVector,
+    ) -> Option<Vector3<f64>> {
+        let z = z_matrix_thesis(&self.inertia, x)?;
+        let y = y_vector_thesis(&self.inertia, x, xdot)?;
+        Some(y + z * (self.s_rot * u))
+    }
+
+    /// Kinetic energy of rotation `½ Ωᵀ Î Ω`.
+    pub fn rotational_energy(&self, s: &StateVector) -> f64 {
+        let omega = body_rate_matrix(s[1], s[2]) * Vector3::new(s[3], s[4], s[5]);
+        0.5 * omega.dot(&self.inertia.component_mul(&omega))
+    }
+
+    /// Inertial angular momentum `h = B Î Ω`, (2.19).
+    pub fn angular_momentum(&self, s: &StateVector) -> Vector3<f64> {
+        let x = Vector3::new(s[0], s[1], s[2]);
+        let omega = body_rate_matrix(s[1], s[2]) * Vector3::new(s[3], s[4], s[5]);
+        b_matrix(&x) * self.inertia.component_mul(&omega)
+    }
+
+    /// Number of motor slots used by the frame.
+    pub fn motors(&self) -> usize {
+        self.frame.motors().min(MAX_MOTORS)
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::frame::FrameKind;
+
+    fn hexa() -> Dynamics {
+        Dynamics::new(Frame::thesis(FrameKind::Hexa), FaultSet::none(FrameKind::Hexa)).unwrap()
+    }
+
+    #[test]
+    fn z_and_y_do_not_depend_on_psi() {
+        let i = Frame::thesis(FrameKind::Octo).inertia();
+        let xd = Vector3::new(0.4, -1.3, 0.8);
+        let z0 = z_matrix_thesis(&i, &Vector3::new(0.0, 0.3, -0.6)).unwrap();
+        let y0 = y_vector_thesis(&i, &Vector3::new(0.0, 0.3, -0.6), &xd).unwrap();
+        for psi in [0.5, -2.0, 3.1, 10.0] {
+            let x = Vector3::new(psi, 0.3, -0.6);
+            assert!((z_matrix_thesis(&i, &x).unwrap() - z0).norm() < 1e-10 * z0.norm());
+            assert!((y_vector_thesis(&i, &x, &xd).unwrap() - y0).norm() < 1e-12 * y0.norm());
+        }
+        // the reduced form equals the literal one
+        assert!((z_matrix(&i, 0.3, -0.6).unwrap() - z0).norm() < 1e-12 * z0.norm());
+    }
+
+    #[test]
+    fn the_two_forms_of_y_agree() {
+        let i = Frame::thesis(FrameKind::Quad).inertia();
+        for (x, xd) in [
+            (Vector3::new(0.2, 0.4, -0.3), Vector3::new(1.0, -2.0, 0.5)),
+            (Vector3::new(-1.0, -1.2, 2.0), Vector3::new(-3.0, 0.7, 4.0)),
+            (Vector3::new(0.0, 0.0, 0.0), Vector3::new(0.1, 0.2, 0.3)),
+        ] {
+            let a = y_vector_thesis(&i, &x, &xd).unwrap();
+            let b = y_vector_euler(&i, &x, &xd).unwrap();
+            assert!((a - b).norm() <= 1e-13 * a.norm().max(1.0), "{a} vs {b}");
+        }
+    }
+
+    #[test]
+    fn fast_rhs_equals_the_literal_theorem_1() {
+        let d = hexa();
+        let mut u = MotorVector::zeros();
+        for j in 0..6 {
+            u[j] = 2.0e7 + 1.0e6 * j as f64;
+        }
+        let s = State {
+            x: [0.7, -0.5, 0.9],
+            xdot: [1.5, -0.7, 2.2],
+            r: [0.0; 3],
+            rdot: [0.0; 3],
+        }
+        .to_vector();
+        let f = d.rhs(&s, &u, &Wrench::default());
+        let lit = d
+            .euler_accel_thesis(&Vector3::new(0.7, -0.5, 0.9), &Vector3::new(1.5, -0.7, 2.2), &u)
+            .unwrap();
+        for k in 0..3 {
+            assert!((f[3 + k] - lit[k]).abs() < 1e-11 * lit.norm(), "{k}: {} vs {}", f[3 + k], lit[k]);
+        }
+    }
+
+    #[test]
+    fn hover_is_an_equilibrium_and_failed_motors_produce_nothing() {
+        let d = hexa();
+        let u = MotorVector::from_fn(|j, _| if j < 6 { d.frame().hover_u() } else { 0.0 });
+        let s = State::at_rest([0.3, 0.0, 0.0], [0.0, 0.0, 3.0]).to_vector();
+        let f = d.rhs(&s, &d.motor_inputs(&u), &Wrench::default());
+        assert!(f.norm() < 1e-12, "{f}");
+        let failed =
+            Dynamics::new(Frame::thesis(FrameKind::Hexa), FaultSet::new(FrameKind::Hexa, &[1]).unwrap())
+                .unwrap();
+        let ui = failed.motor_inputs(&u);
+        assert_eq!(ui[0], 0.0);
+        let f = failed.rhs(&s, &ui, &Wrench::default());
+        assert!(f[11] < -1.0, "lost a sixth of the thrust: {}", f[11]);
+    }
+
+    #[test]
+    fn inputs_are_clamped_to_the_motor_limits() {
+        let d = hexa();
+        let mut u = MotorVector::zeros();
+        u[0] = -5.0;
+        u[1] = 2.0e8;
+        u[2] = f64::NAN;
+        let ui = d.motor_inputs(&u);
+        assert_eq!(ui[0], 0.0);
+        assert_eq!(ui[1], 1.0e8);
+        assert!(ui[2].is_finite());
+    }
+
+    #[test]
+    fn singular_pitch_rejected() {
+        assert!(matches!(
+            check_theta(std::f64::consts::FRAC_PI_2),
+            Err(ModelError::SingularAttitude { .. })
+        ));
+        assert!(check_theta(1.5).is_ok());
+        assert!(State::at_rest([0.0, f64::NAN, 0.0], [0.0; 3]).validate().is_err());
+    }
+}

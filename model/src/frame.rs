@@ -1,0 +1,419 @@
+//! Frames: quad, hexa, octo with the parameters of Tables 5.1–5.3 and the
+//! matrices `S_rot`, `S_tra` exactly as printed in (3.32)–(3.41).
+//!
+//! Matrices are stored with 8 columns (the octo's count); a frame with fewer
+//! motors leaves the trailing columns zero, so every hot-path product is the
+//! same fixed-size operation.
+
+use nalgebra::{SMatrix, SVector, Vector3};
+use serde::{Deserialize, Serialize};
+
+use crate::error::ModelError;
+
+/// The largest motor count a frame has (octo, p = 4).
+pub const MAX_MOTORS: usize = 8;
+
+/// A 3 × 8 matrix: `S_rot` or `S_tra` padded to eight columns.
+pub type Mat3x8 = SMatrix<f64, 3, MAX_MOTORS>;
+/// A vector of motor inputs `u = (ω1², …, ω2p²)` in rpm², padded to eight entries.
+pub type MotorVector = SVector<f64, MAX_MOTORS>;
+
+/// The standard symmetric frames of §3.2 (Figures 3.1–3.3).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, Serialize, Deserialize)]
+#[serde(rename_all = "lowercase")]
+pub enum FrameKind {
+    /// p = 2, four motors.
+    Quad,
+    /// p = 3, six motors.
+    Hexa,
+    /// p = 4, eight motors.
+    Octo,
+}
+
+impl FrameKind {
+    /// All frames, in thesis order.
+    pub const ALL: [FrameKind; 3] = [FrameKind::Quad, FrameKind::Hexa, FrameKind::Octo];
+
+    /// The number of motors 2p.
+    pub fn motors(self) -> usize {
+        match self {
+            FrameKind::Quad => 4,
+            FrameKind::Hexa => 6,
+            FrameKind::Octo => 8,
+        }
+    }
+
+    /// The name used on the command line and in messages.
+    pub fn name(self) -> &'static str {
+        match self {
+            FrameKind::Quad => "quad",
+            FrameKind::Hexa => "hexa",
+            FrameKind::Octo => "octo",
+        }
+    }
+
+    /// The largest number of failures the thesis admits (n ≤ 2p − 2; hexa n ≤ 3, §4.2 Note).
+    pub fn max_failures_in_thesis(self) -> usize {
+        match self {
+            FrameKind::Quad => 2,
+            FrameKind::Hexa => 3,
+            FrameKind::Octo => 6,
+        }
+    }
+}
+
+impl std::str::FromStr for FrameKind {
+    type Err = ModelError;
+    fn from_str(s: &str) -> Result<Self, Self::Err> {
+        match s.trim().to_ascii_lowercase().as_str() {
+            "quad" | "quadrotor" | "4" => Ok(FrameKind::Quad),
+            "hexa" | "hexarotor" | "6" => Ok(FrameKind::Hexa),
+            "octo" | "octorotor" | "8" => Ok(FrameKind::Octo),
+            other => Err(ModelError::InvalidParameter {
+                name: "frame".into(),
+                reason: format!("unknown frame '{other}' (expected quad, hexa or octo)"),
+            }),
+        }
+    }
+}
+
+impl std::fmt::Display for FrameKind {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.write_str(self.name())
+    }
+}
+
+/// Physical parameters (Tables 5.1–5.3) and motor limits.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct FrameParams {
+    /// Total mass m (kg).
+    pub mass: f64,
+    /// Principal moments of inertia I11, I22, I33 (kg m²).
+    pub inertia: [f64; 3],
+    /// Distance ℓ from the geometric centre to each motor (m).
+    pub arm: f64,
+    /// Thrust coefficient k_F (N/rpm²), (3.30).
+    pub k_f: f64,
+    /// Moment coefficient k_M (Nm/rpm²), (3.31).
+    pub k_m: f64,
+    /// Gravitational acceleration g (m/s²).
+    #[serde(default = "default_g")]
+    pub g: f64,
+    /// Smallest motor input u_min (rpm²); 0 = a motor cannot turn backwards.
+    #[serde(default)]
+    pub u_min: f64,
+    /// Largest motor input u_max (rpm²); default 10000² rpm².
+    #[serde(default = "default_u_max")]
+    pub u_max: f64,
+    /// First-order motor lag time constant (s); 0 = instantaneous, as in the thesis.
+    #[serde(default)]
+    pub motor_time_constant: f64,
+}
+
+fn default_g() -> f64 {
+    G
+}
+fn default_u_max() -> f64 {
+    DEFAULT_U_MAX
+}
+
+/// Gravitational acceleration used throughout the thesis (m/s²).
+pub const G: f64 = 9.80665;
+/// Default largest motor input: (10000 rpm)².
+pub const DEFAULT_U_MAX: f64 = 1.0e8;
+/// k_F of Tables 5.1–5.3 (N/rpm²).
+pub const K_F: f64 = 1.79e-7;
+/// k_M of Tables 5.1–5.3 (Nm/rpm²).
+pub const K_M: f64 = 4.38e-9;
+/// ℓ of Tables 5.1–5.3 (m).
+pub const ARM: f64 = 0.365;
+
+impl FrameParams {
+    /// The printed parameters of Table 5.1 (quad), 5.2 (hexa) or 5.3 (octo).
+    pub fn thesis(kind: FrameKind) -> Self {
+        let (mass, inertia) = match kind {
+            FrameKind::Quad => (1.656, [0.01982, 0.01954, 0.03221]),
+            FrameKind::Hexa => (2.0, [0.02973, 0.02931, 0.048315]),
+            FrameKind::Octo => (3.5, [0.03964, 0.03908, 0.06442]),
+        };
+        FrameParams {
+            mass,
+            inertia,
+            arm: ARM,
+            k_f: K_F,
+            k_m: K_M,
+            g: G,
+            u_min: 0.0,
+            u_max: DEFAULT_U_MAX,
+            motor_time_constant: 0.0,
+        }
+    }
+
+    /// Check every parameter up front, naming the one that is wrong.
+    pub fn validate(&self) -> Result<(), ModelError> {
+        let positive = |name: &str, v: f64| {
+            if v.is_finite() && v > 0.0 {
+                Ok(())
+            } else {
+                Err(ModelError::InvalidParameter {
+                    name: name.into(),
+                    reason: format!("must be a positive finite number, got {v}"),
+                })
+            }
+        };
+        positive("mass", self.mass)?;
+        positive("inertia[0] (I11)", self.inertia[0])?;
+        positive("inertia[1] (I22)", self.inertia[1])?;
+        positive("inertia[2] (I33)", self.inertia[2])?;
+        positive("arm", self.arm)?;
+        positive("k_f", self.k_f)?;
+        positive("k_m", self.k_m)?;
+        if !(self.g.is_finite() && self.g >= 0.0) {
+            return Err(ModelError::InvalidParameter {
+                name: "g".into(),
+                reason: format!("must be finite and ≥ 0, got {}", self.g),
+            });
+        }
+        if !(self.motor_time_constant.is_finite() && self.motor_time_constant >= 0.0) {
+            return Err(ModelError::InvalidParameter {
+                name: "motor_time_constant".into(),
+                reason: format!("must be finite and ≥ 0, got {}", self.motor_time_constant),
+            });
+        }
+        if self.u_min.is_nan() || self.u_max.is_nan() || self.u_min >= self.u_max {
+            return Err(ModelError::InvalidParameter {
+                name: "u_min/u_max".into(),
+                reason: format!(
+                    "need u_min < u_max, got u_min = {}, u_max = {}",
+                    self.u_min, self.u_max
+                ),
+            });
+        }
+        if self.u_max <= 0.0 {
+            return Err(ModelError::InvalidParameter {
+                name: "u_max".into(),
+                reason: format!("must be positive, got {}", self.u_max),
+            });
+        }
+        Ok(())
+    }
+}
+
+/// A multirotor frame: its kind, parameters and the matrices `S_rot`, `S_tra`.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Frame {
+    kind: FrameKind,
+    params: FrameParams,
+    s_rot: Mat3x8,
+    s_tra: Mat3x8,
+}
+
+impl Frame {
+    /// The frame with the thesis's parameters (Tables 5.1–5.3).
+    pub fn thesis(kind: FrameKind) -> Self {
+        Self::with_params(kind, FrameParams::thesis(kind)).expect("printed parameters are valid")
+    }
+
+    /// A standard frame with custom parameters, validated.
+    pub fn with_params(kind: FrameKind, params: FrameParams) -> Result<Self, ModelError> {
+        params.validate()?;
+        Ok(Frame {
+            kind,
+            params,
+            s_rot: s_rot(kind, params.arm, params.k_f, params.k_m),
+            s_tra: s_tra(kind, params.k_f),
+        })
+    }
+
+    /// A frame from a JSON file: `{"frame": "hexa", "mass": 2.0, "inertia": [..], "arm": .., "k_f": .., "k_m": .., "u_max": ..}`.
+    /// Missing `g`, `u_min`, `u_max`, `motor_time_constant` take their defaults.
+    pub fn from_json(text: &str) -> Result<Self, ModelError> {
+        #[derive(Deserialize)]
+        struct FrameFile {
+            frame: FrameKind,
+            #[serde(flatten)]
+            params: serde_json::Value,
+        }
+        let file: FrameFile =
+            serde_json::from_str(text).map_err(|e| ModelError::InvalidParameter {
+                name: "frame file".into(),
+                reason: e.to_string(),
+            })?;
+        let params: FrameParams =
+            serde_json::from_value(file.params).map_err(|e| ModelError::InvalidParameter {
+                name: "frame file".into(),
+                reason: e.to_string(),
+            })?;
+        Self::with_params(file.frame, params)
+    }
+
+    /// Replace the motor limits, validated.
+    pub fn with_limits(mut self, u_min: f64, u_max: f64) -> Result<Self, ModelError> {
+        self.params.u_min = u_min;
+        self.params.u_max = u_max;
+        self.params.validate()?;
+        Ok(self)
+    }
+
+    /// Replace the motor time constant (s), validated.
+    pub fn with_motor_time_constant(mut self, tau: f64) -> Result<Self, ModelError> {
+        self.params.motor_time_constant = tau;
+        self.params.validate()?;
+        Ok(self)
+    }
+
+    pub fn kind(&self) -> FrameKind {
+        self.kind
+    }
+    pub fn name(&self) -> &'static str {
+        self.kind.name()
+    }
+    /// Number of motors 2p.
+    pub fn motors(&self) -> usize {
+        self.kind.motors()
+    }
+    pub fn params(&self) -> &FrameParams {
+        &self.params
+    }
+    /// `S_rot2p`, (3.32), (3.35), (3.38), padded to 8 columns.
+    pub fn s_rot(&self) -> &Mat3x8 {
+        &self.s_rot
+    }
+    /// `S_tra2p`, (3.41), padded to 8 columns.
+    pub fn s_tra(&self) -> &Mat3x8 {
+        &self.s_tra
+    }
+    /// Diagonal of the inertia tensor Î.
+    pub fn inertia(&self) -> Vector3<f64> {
+        Vector3::from(self.params.inertia)
+    }
+
+    /// The input that hovers the intact frame: all motors equal, k_F Σu = m g.
+    pub fn hover_u(&self) -> f64 {
+        self.params.mass * self.params.g / (self.params.k_f * self.motors() as f64)
+    }
+
+    /// Motor geometry implied by the matrices, for drawing only (never used to
+    /// build them): motor i sits at angle 180° + (i−1)·360°/2p counter-clockwise
+    /// from E1, at distance ℓ; odd motors spin counter-clockwise.
+    pub fn motor_geometry(&self) -> Vec<MotorGeometry> {
+        let n = self.motors();
+        (0..n)
+            .map(|i| {
+                let angle = std::f64::consts::PI + i as f64 * 2.0 * std::f64::consts::PI / n as f64;
+                MotorGeometry {
+                    number: i + 1,
+                    angle,
+                    position: [self.params.arm * angle.cos(), self.params.arm * angle.sin(), 0.0],
+                    counter_clockwise: i % 2 == 0,
+                }
+            })
+            .collect()
+    }
+}
+
+/// Where a motor is and how it spins, in the body frame.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize)]
+pub struct MotorGeometry {
+    /// 1-based motor number.
+    pub number: usize,
+    /// Angle from E1, counter-clockwise seen from above (rad).
+    pub angle: f64,
+    /// Position in the body frame (m).
+    pub position: [f64; 3],
+    /// Odd motors (−k_M in `S_rot`) spin counter-clockwise.
+    pub counter_clockwise: bool,
+}
+
+/// `S_rot2p` exactly as printed: (3.32) quad, (3.35) hexa, (3.38) octo.
+fn s_rot(kind: FrameKind, l: f64, kf: f64, km: f64) -> Mat3x8 {
+    let mut s = Mat3x8::zeros();
+    let lk = l * kf;
+    let (row1, row2): (&[f64], &[f64]) = match kind {
+        // (3.32)
+        FrameKind::Quad => (&[0.0, -1.0, 0.0, 1.0], &[1.0, 0.0, -1.0, 0.0]),
+        // (3.35)
+        FrameKind::Hexa => {
+            const H: f64 = 0.866_025_403_784_438_6; // √3/2
+            (
+                &[0.0, -H, -H, 0.0, H, H],
+                &[1.0, 0.5, -0.5, -1.0, -0.5, 0.5],
+            )
+        }
+        // (3.38)
+        FrameKind::Octo => {
+            const R: f64 = std::f64::consts::FRAC_1_SQRT_2; // √2/2
+            (
+                &[0.0, -R, -1.0, -R, 0.0, R, 1.0, R],
+                &[1.0, R, 0.0, -R, -1.0, -R, 0.0, R],
+            )
+        }
+    };
+    for j in 0..kind.motors() {
+        s[(0, j)] = row1[j] * lk;
+        s[(1, j)] = row2[j] * lk;
+        // third row: −k_M for odd motors, +k_M for even ones
+        s[(2, j)] = if j % 2 == 0 { -km } else { km };
+    }
+    s
+}
+
+/// `S_tra2p`, (3.41): only the E3 row, k_F for every motor.
+fn s_tra(kind: FrameKind, kf: f64) -> Mat3x8 {
+    let mut s = Mat3x8::zeros();
+    for j in 0..kind.motors() {
+        s[(2, j)] = kf;
+    }
+    s
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn matrices_are_as_printed() {
+        let f = Frame::thesis(FrameKind::Hexa);
+        let lk = ARM * K_F;
+        assert_eq!(f.s_rot()[(0, 1)], -(3f64.sqrt() / 2.0) * lk);
+        assert!((f.s_rot()[(0, 1)] + (3f64.sqrt() / 2.0) * lk).abs() < 1e-24);
+        assert_eq!(f.s_rot()[(1, 3)], -lk);
+        assert_eq!(f.s_rot()[(2, 4)], -K_M);
+        assert_eq!(f.s_rot()[(2, 5)], K_M);
+        assert_eq!(f.s_rot().column(6).norm(), 0.0);
+        assert_eq!(f.s_tra().row(2).sum(), 6.0 * K_F);
+    }
+
+    #[test]
+    fn geometry_reproduces_the_matrices_as_r_cross_thrust() {
+        for kind in FrameKind::ALL {
+            let f = Frame::thesis(kind);
+            for m in f.motor_geometry() {
+                let j = m.number - 1;
+                let r = Vector3::from(m.position);
+                let torque = r.cross(&Vector3::new(0.0, 0.0, f.params().k_f));
+                assert!((torque.x - f.s_rot()[(0, j)]).abs() < 1e-20, "{kind} motor {}", m.number);
+                assert!((torque.y - f.s_rot()[(1, j)]).abs() < 1e-20, "{kind} motor {}", m.number);
+                assert_eq!(m.counter_clockwise, f.s_rot()[(2, j)] < 0.0);
+            }
+        }
+    }
+
+    #[test]
+    fn custom_frame_from_json_and_bad_values_rejected() {
+        let f = Frame::from_json(
+            r#"{"frame":"quad","mass":1.2,"inertia":[0.01,0.01,0.02],"arm":0.25,"k_f":2e-7,"k_m":5e-9,"u_max":9e7}"#,
+        )
+        .unwrap();
+        assert_eq!(f.params().mass, 1.2);
+        assert_eq!(f.params().u_max, 9e7);
+        assert_eq!(f.params().g, G);
+        let bad = Frame::from_json(
+            r#"{"frame":"quad","mass":-1,"inertia":[0.01,0.01,0.02],"arm":0.25,"k_f":2e-7,"k_m":5e-9}"#,
+        );
+        assert!(matches!(bad, Err(ModelError::InvalidParameter { ref name, .. }) if name == "mass"));
+        assert!(Frame::from_json(r#"{"frame":"tri"}"#).is_err());
+        assert!(Frame::thesis(FrameKind::Quad).with_limits(5.0, 1.0).is_err());
+    }
+}

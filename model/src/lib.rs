@@ -1,0 +1,26 @@
+//! The mathematics of a multirotor that loses motors in flight, after the
+//! doctoral thesis in `shared/seed` (chapters 2–6): Euler-angle state
+//! equations (Theorems 1, 2), feed-forward allocation for a flight state and a
+//! fault set (Theorems 4, 5, 6), the sensitivity of the attitude to the motor
+//! inputs (Theorem 3), and the linearization and state-feedback gain that
+//! stabilize an operating point (Theorems 7, 8).
+//!
+//! Knows nothing of ROS or DDS. One file per concept:
+//! [`frame`], [`kinematics`], [`dynamics`], [`fault`], [`allocation`],
+//! [`linearize`], [`gain`], [`feedback`], [`integrate`], [`sensitivity`], and
+//! [`scenario`], which wires them into one closed loop.
+
+pub mod allocation;
+pub mod dynamics;
+pub mod error;
+pub mod fault;
+pub mod frame;
+pub mod integrate;
+pub mod kinematics;
+
+pub use allocation::{Allocation, Allocator, FaultType, FlightState, Method, RowSet};
+pub use dynamics::{Dynamics, State, StateVector, Wrench};
+pub use error::ModelError;
+pub use fault::FaultSet;
+pub use frame::{Frame, FrameKind, FrameParams, MotorVector, MAX_MOTORS};
+pub use integrate::Plant;

@@ -1,0 +1,21 @@
+# The remaining-motor speed vector for a flight state and a fault set (Theorems 4, 5, 6).
+uint8 NONE=0
+uint8 TYPE_I=1
+uint8 TYPE_II=2
+uint8 INFEASIBLE=3
+
+std_msgs/Header header
+# quad, hexa or octo
+string frame
+uint8[] failed_motors
+uint8 fault_type
+# The flight state this allocation solves.
+FlightState flight_state
+# Feed-forward motor speeds (rpm) and their squares u (rpm^2), length 2p, failed = 0.
+float64[] rpm
+float64[] u
+# Resulting yaw acceleration (rad/s^2); equals the command in type I, follows from (4.40) in type II.
+float64 psi_ddot
+float64 condition_number
+# Why, when infeasible; how, when the realizable fallback was used.
+string message
