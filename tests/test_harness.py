@@ -1,0 +1,83 @@
+"""The harness itself: domain ids, rclpy loopback, launched processes."""
+
+import os
+import signal
+import sys
+
+import pytest
+
+import harness
+from harness import ROOT
+
+TOPIC_PUB = str(ROOT / "tests" / "topic_pub.py")
+
+
+def test_inside_private_network_namespace():
+    assert harness.network_namespace_problem() is None
+    assert os.environ["ROS_AUTOMATIC_DISCOVERY_RANGE"] == "LOCALHOST"
+
+
+def test_domain_ids_differ_for_100_tests(domain_id):
+    assert os.environ["ROS_DOMAIN_ID"] == str(domain_id)
+    ids = {harness.next_domain_id() for _ in range(100)}
+    assert len(ids) == 100 and min(ids) >= 1 and max(ids) <= 100
+
+
+def test_rclpy_loopback_fault_set(ros):
+    """FaultSet from one node to another within the test."""
+    from multirotor_msgs.msg import FaultSet
+
+    received = ros.subscribe(FaultSet, "fault_set")
+    talker = ros.create_node("talker")
+    pub = ros.publisher(FaultSet, "fault_set", node=talker)
+    ros.wait_for_match(pub)
+    assert ros.wait_for_subscribers("fault_set") >= 1
+    pub.publish(FaultSet(failed_motors=[1, 3]))
+    ros.wait_for(lambda: received, 5, what="a FaultSet")
+    assert list(received[0].failed_motors) == [1, 3]
+
+
+def test_launched_topic_pub_reaches_the_test(ros, launch, domain_id):
+    """Two processes: topic_pub.py publishes FaultSet and Wrench, the test receives."""
+    from geometry_msgs.msg import Wrench
+    from multirotor_msgs.msg import FaultSet
+
+    faults = ros.subscribe(FaultSet, "fault_set")
+    wrenches = ros.subscribe(Wrench, "disturbance")
+    p1 = launch([sys.executable, TOPIC_PUB, "--once", "fault_set",
+                 "multirotor_msgs/msg/FaultSet", "{failed_motors: [2, 5]}"], name="pub_fault")
+    p2 = launch([sys.executable, TOPIC_PUB, "--times", "3", "--rate", "20", "disturbance",
+                 "geometry_msgs/msg/Wrench", "{force: {x: 1.5}, torque: {z: -0.25}}"],
+                name="pub_wrench")
+    ros.wait_for(lambda: faults and len(wrenches) >= 3, 15, what="FaultSet and 3 Wrench")
+    assert list(faults[0].failed_motors) == [2, 5]
+    assert (wrenches[0].force.x, wrenches[0].torque.z) == (1.5, -0.25)
+    assert p1.wait(10) == 0 and p2.wait(10) == 0
+    assert ros.node.get_parameter("use_sim_time").value is False
+
+
+def test_launch_environment_logs_and_stop(launch, wait_for, domain_id):
+    p = launch([sys.executable, "-c",
+                "import os, signal, time\n"
+                "signal.signal(signal.SIGINT, signal.SIG_IGN)\n"
+                "print('domain', os.environ['ROS_DOMAIN_ID'], os.environ['EXTRA'], flush=True)\n"
+                "time.sleep(60)"], name="stubborn", env={"EXTRA": "yes"})
+    m = p.wait_for_output(r"domain (\d+) yes", timeout=10)
+    assert int(m.group(1)) == domain_id
+    assert p.stdout_path.exists() and p.alive()
+    # It ignores SIGINT, so stop() has to escalate to SIGTERM.
+    assert p.stop(sigint_timeout=0.5) == -signal.SIGTERM
+    assert wait_for(lambda: not p.alive(), 1)
+
+
+def test_wait_for_times_out_with_a_message():
+    with pytest.raises(harness.WaitTimeout, match="the impossible"):
+        harness.wait_for(lambda: False, 0.1, what="the impossible")
+    assert harness.wait_for(lambda: 0, 0.05, raise_on_timeout=False) == 0
+
+
+def test_topic_pub_cli_rejects_unknown_field(launch):
+    p = launch([sys.executable, TOPIC_PUB, "--once", "fault_set",
+                "multirotor_msgs/msg/FaultSet", "{motors: [1]}"])
+    assert p.wait(10) == 2
+    assert "no field 'motors'" in p.stderr()
