@@ -33,7 +33,10 @@ log() { echo "setup_python: $*" >&2; }
 hash_of() { cat "$@" | sha256sum | cut -d' ' -f1; }
 
 # --- 1. venv ------------------------------------------------------------------
-if ! "$VENV/bin/python" -c 'import sys; assert sys.version_info[:2] == (3, 11)' 2>/dev/null; then
+# (Recreated when broken, of another Python, or made at another path: a venv
+# cannot be moved.)
+if ! "$VENV/bin/python" -c 'import sys; assert sys.version_info[:2] == (3, 11)' 2>/dev/null \
+    || ! grep -qF "VIRTUAL_ENV=\"$VENV\"" "$VENV/bin/activate" 2>/dev/null; then
     log "creating $VENV with $PYTHON"
     rm -rf "$VENV"
     "$PYTHON" -m venv "$VENV"
