@@ -85,6 +85,9 @@ fn parses_every_vendored_and_own_file() {
     let mut dirs = vec![("multirotor_msgs".to_string(), root.join("msg"))];
     for e in std::fs::read_dir(root.join("deps")).unwrap() {
         let e = e.unwrap().path();
+        if !e.is_dir() {
+            continue;
+        }
         dirs.push((
             e.file_name().unwrap().to_str().unwrap().to_string(),
             e.join("msg"),
