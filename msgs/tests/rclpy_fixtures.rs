@@ -1,0 +1,180 @@
+//! The Rust encoding against rclpy's (Fast CDR), from bytes recorded by
+//! `fixtures/gen_rclpy_cdr.py`: each fixture decodes to the value the script
+//! built, and re-encodes to the same length and the same bytes, padding
+//! aside (Fast CDR leaves alignment padding uninitialized).
+
+use std::collections::HashMap;
+
+use multirotor_msgs::{
+    builtin_interfaces::Time,
+    from_cdr_bytes,
+    geometry_msgs::{Point, TransformStamped, Vector3, Wrench},
+    msg::{Allocation, FaultSet, FlightState, MotorSpeeds, MultirotorState, StabilizerStatus},
+    rosgraph_msgs::Clock,
+    std_msgs::Header,
+    tf2_msgs::TFMessage,
+    to_cdr_bytes,
+    visualization_msgs::Marker,
+    RosMessage,
+};
+
+fn fixtures() -> HashMap<String, Vec<u8>> {
+    include_str!("fixtures/rclpy_cdr.txt")
+        .lines()
+        .filter_map(|l| l.split_once(' '))
+        .map(|(t, hex)| {
+            let bytes = (0..hex.len())
+                .step_by(2)
+                .map(|i| u8::from_str_radix(&hex[i..i + 2], 16).unwrap())
+                .collect();
+            (t.to_string(), bytes)
+        })
+        .collect()
+}
+
+fn header() -> Header {
+    Header::new(
+        Time {
+            sec: 1_700_000_000,
+            nanosec: 123_456_789,
+        },
+        "base_link",
+    )
+}
+
+fn check<M: RosMessage>(f: &HashMap<String, Vec<u8>>, expected: M, padding_free: bool) {
+    let rclpy = &f[M::TYPE_NAME];
+    let decoded: M = from_cdr_bytes(rclpy).unwrap();
+    assert_eq!(decoded, expected, "{}", M::TYPE_NAME);
+    let ours = to_cdr_bytes(&expected).unwrap();
+    assert_eq!(ours.len(), rclpy.len(), "{}", M::TYPE_NAME);
+    if padding_free {
+        assert_eq!(&ours, rclpy, "{}", M::TYPE_NAME);
+    }
+}
+
+#[test]
+fn rust_and_rclpy_agree() {
+    let f = fixtures();
+    check(
+        &f,
+        FaultSet {
+            failed_motors: vec![1, 4],
+        },
+        true,
+    );
+    check(
+        &f,
+        FlightState {
+            theta: 0.0873,
+            phi: -0.05,
+            psi_ddot: 1.0,
+            theta_ddot: 2.0,
+            phi_ddot: 3.0,
+            c: -0.5,
+        },
+        true,
+    );
+    check(
+        &f,
+        MotorSpeeds {
+            header: header(),
+            rpm: vec![5000.0, 0.0, 5100.5],
+        },
+        false,
+    );
+    check(
+        &f,
+        MultirotorState {
+            header: header(),
+            psi: 0.1,
+            theta: 0.2,
+            phi: 0.3,
+            psi_dot: -1.0,
+            theta_dot: -2.0,
+            phi_dot: -3.0,
+            position: Point::new(0.0, 1.0, 3.0),
+            velocity: Vector3::new(0.5, -0.5, 0.0),
+            rpm: vec![1.0, 2.0],
+        },
+        false,
+    );
+    check(
+        &f,
+        Allocation {
+            header: header(),
+            frame: "hexa".into(),
+            failed_motors: vec![1],
+            fault_type: Allocation::TYPE_II,
+            flight_state: FlightState {
+                theta: 0.1,
+                ..Default::default()
+            },
+            rpm: vec![0.0, 1.0],
+            u: vec![0.0, 1.0],
+            psi_ddot: 12.5,
+            condition_number: 3.25,
+            message: "realizable fallback".into(),
+        },
+        false,
+    );
+    check(
+        &f,
+        StabilizerStatus {
+            header: header(),
+            active: true,
+            controllable: true,
+            controllability_rank: 6,
+            gain: vec![1.0, 2.0, 3.0],
+            gain_rows: 1,
+            gain_cols: 3,
+            closed_loop_poles_real: vec![-300.0],
+            closed_loop_poles_imag: vec![0.0],
+            saturated: false,
+            message: "ok".into(),
+        },
+        false,
+    );
+    check(
+        &f,
+        Wrench {
+            force: Vector3::new(1.0, 2.0, 3.0),
+            torque: Vector3::new(-1.0, -2.0, -3.0),
+        },
+        true,
+    );
+    check(
+        &f,
+        Clock {
+            clock: Time {
+                sec: 12,
+                nanosec: 500,
+            },
+        },
+        true,
+    );
+    check(
+        &f,
+        TFMessage {
+            transforms: vec![TransformStamped {
+                header: header(),
+                child_frame_id: "body".into(),
+                ..Default::default()
+            }],
+        },
+        false,
+    );
+    check(
+        &f,
+        Marker {
+            header: header(),
+            ns: "uav".into(),
+            id: 3,
+            type_: Marker::SPHERE,
+            action: Marker::ADD,
+            text: "hello".into(),
+            ..Default::default()
+        },
+        false,
+    );
+}
