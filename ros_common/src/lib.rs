@@ -1,1 +1,63 @@
+//! What every multirotor node does with ros2-client, in one place.
+//!
+//! - [`env`]: `ROS_DOMAIN_ID` and `ROS_AUTOMATIC_DISCOVERY_RANGE` → the DDS
+//!   participant (ros2-client's `Context::new()` always uses domain 0).
+//! - [`args`]: `--ros-args -p name:=value --params-file F -r __ns:=/ns
+//!   -r __node:=name -r from:=to --log-level L`.
+//! - [`params`]: typed parameter sets, served to `ros2 param` / rclpy, with
+//!   validation and change notification.
+//! - [`qos`], [`topics`]: the QoS profiles and the project's topics.
+//! - [`logging`]: `log::info!` & co. to stderr and `/rosout`.
+//! - [`shutdown`]: SIGINT / SIGTERM.
+//! - [`RosNode`]: the node, with publishers, subscriptions (async streams),
+//!   waiting for matches, and clean shutdown.
+//!
+//! ```no_run
+//! use multirotor_ros::{topics, NodeBuilder, RosArgs, RosError, Shutdown};
+//!
+//! # async fn run() -> Result<(), RosError> {
+//! let (_own_args, ros_args) = RosArgs::from_env()?;
+//! let mut shutdown = Shutdown::new()?;
+//! let (mut node, _params) = NodeBuilder::new("my_node").args(ros_args).build::<()>()?;
+//! let mut faults = node.subscribe(topics::FAULT_SET)?;
+//! let echo = node.advertise(topics::FAULT_SET.renamed("fault_set_echo"))?;
+//! loop {
+//!     tokio::select! {
+//!         _ = shutdown.recv() => break,
+//!         Some(f) = faults.recv() => echo.publish(f)?,
+//!     }
+//! }
+//! node.shutdown().await;
+//! # Ok(()) }
+//! ```
+//!
+//! Notes on ros2-client 0.12.1 that shaped this crate:
+//! - Its default subscription QoS is best-effort keep-last 1; [`qos`] has
+//!   rclpy's profiles instead.
+//! - Parameter descriptions cannot be published (`describe_parameters`
+//!   answers with a placeholder text); [`params::ParamSpec::description`]
+//!   is for our own listings and errors.
+//! - Its `use_sim_time` clock reads `/clock` as `builtin_interfaces/Time`;
+//!   the bytes equal `rosgraph_msgs/Clock`, and RustDDS matches by topic name
+//!   only, so a RustDDS `/clock` publisher drives it, but an rclpy one does
+//!   not (Fast DDS refuses the type-name mismatch).
 
+pub mod args;
+pub mod env;
+mod error;
+pub mod logging;
+mod node;
+pub mod params;
+pub mod qos;
+pub mod shutdown;
+pub mod topics;
+
+pub use args::RosArgs;
+pub use env::RosEnv;
+pub use error::{Result, RosError};
+pub use logging::StatusLog;
+pub use node::{NodeBuilder, Publisher, RosNode, Subscription};
+pub use params::{ParamError, ParamSpec, ParamValues, Parameters, Params};
+pub use ros2_client::{MessageInfo, ParameterValue, QosProfile};
+pub use shutdown::{Shutdown, Signal};
+pub use topics::TopicSpec;

@@ -1,0 +1,663 @@
+//! The node: creation from the environment and ROS arguments, publishers,
+//! subscriptions as async streams, matching, parameters, shutdown.
+
+use std::{
+    collections::HashMap,
+    pin::Pin,
+    sync::{Arc, Mutex},
+    task::{Context as TaskContext, Poll},
+    time::{Duration, Instant},
+};
+
+use futures::{Stream, StreamExt};
+use multirotor_msgs::{builtin_interfaces, RosMessage};
+use ros2_client::{
+    Context, Gid, MessageInfo, MessageTypeName, Name, Node, NodeName, NodeOptions, ParameterValue,
+    QosProfile,
+};
+use tokio::sync::{mpsc, watch};
+
+use crate::{
+    args::RosArgs,
+    env::RosEnv,
+    error::RosError,
+    logging::{self, LogConfig},
+    params::{self, ParamState, ParamValues, Parameters, Params},
+    qos,
+    topics::TopicSpec,
+};
+
+/// Creates a [`RosNode`]: name and namespace from `-r __node:=` /
+/// `-r __ns:=`, parameters from their defaults, `--params-file` and `-p`,
+/// DDS domain and interfaces from `ROS_DOMAIN_ID` and
+/// `ROS_AUTOMATIC_DISCOVERY_RANGE`.
+pub struct NodeBuilder {
+    default_name: String,
+    args: RosArgs,
+    env: Option<RosEnv>,
+    context: Option<Context>,
+    install_logger: bool,
+}
+
+impl NodeBuilder {
+    /// A builder for the node normally called `default_name` (e.g.
+    /// `plant_node`).
+    pub fn new(default_name: &str) -> NodeBuilder {
+        NodeBuilder {
+            default_name: default_name.to_string(),
+            args: RosArgs::default(),
+            env: None,
+            context: None,
+            install_logger: true,
+        }
+    }
+
+    /// The ROS arguments (from [`RosArgs::from_env`]).
+    pub fn args(mut self, args: RosArgs) -> NodeBuilder {
+        self.args = args;
+        self
+    }
+
+    /// Use this environment instead of reading the process's.
+    pub fn env(mut self, env: RosEnv) -> NodeBuilder {
+        self.env = Some(env);
+        self
+    }
+
+    /// Share an existing context (one DDS participant for several nodes).
+    pub fn context(mut self, context: Context) -> NodeBuilder {
+        self.context = Some(context);
+        self
+    }
+
+    /// Do not install the stderr + `/rosout` logger (it is installed by
+    /// default).
+    pub fn without_logger(mut self) -> NodeBuilder {
+        self.install_logger = false;
+        self
+    }
+
+    /// Create the node with the typed parameter set `P` (use `()` for none),
+    /// and start its background spinner (parameter services, discovery).
+    pub fn build<P: Parameters>(self) -> Result<(RosNode, Params<P>), RosError> {
+        let args = self.args;
+        let original = self.default_name;
+        let name = args.node_name(&original)?;
+        let namespace = args.namespace(&original)?;
+        let fqn = if namespace == "/" {
+            format!("/{name}")
+        } else {
+            format!("{namespace}/{name}")
+        };
+
+        if self.install_logger {
+            let level = args.log_level_for(&name).unwrap_or(log::LevelFilter::Info);
+            logging::init(&LogConfig {
+                node_name: name.clone(),
+                level,
+                external_level: if args.external_lib_logs {
+                    level
+                } else {
+                    log::LevelFilter::Off
+                },
+                stderr: args.stdout_logs,
+            });
+        }
+
+        // Parameters: defaults, then files in order, then -p in order.
+        let specs = P::declare();
+        let mut values = ParamValues::defaults::<P>();
+        let mut inputs = Vec::new();
+        for file in &args.params_files {
+            for (n, v) in params::load_params_file(file, &fqn)? {
+                inputs.push((n, v, format!("params file {}", file.display())));
+            }
+        }
+        for o in args
+            .params
+            .iter()
+            .filter(|o| o.node.as_deref().is_none_or(|n| n == name || n == original))
+        {
+            inputs.push((o.name.clone(), o.value.clone(), "-p".to_string()));
+        }
+        let mut use_sim_time = None;
+        for name in params::apply_inputs(&mut values, &inputs)? {
+            if name == "use_sim_time" {
+                let last = inputs.iter().rev().find(|(n, _, _)| *n == name);
+                match last.map(|(_, v, _)| v) {
+                    Some(params::ParamInput::Bool(b)) => use_sim_time = Some(*b),
+                    Some(v) => {
+                        return Err(params::ParamError::WrongType {
+                            name,
+                            expected: "bool",
+                            found: v.type_name(),
+                            origin: None,
+                        }
+                        .into())
+                    }
+                    None => {}
+                }
+            } else {
+                let known: Vec<&str> = specs.iter().map(|s| s.name.as_str()).collect();
+                log::warn!(
+                    "ignoring parameter `{name}`: {fqn} has no such parameter (it has: {})",
+                    if known.is_empty() {
+                        "none".to_string()
+                    } else {
+                        known.join(", ")
+                    }
+                );
+            }
+        }
+        let initial = P::from_values(&values)?;
+
+        let shared_values = Arc::new(Mutex::new(values.clone()));
+        let (tx, rx) = watch::channel(initial);
+        let state = Arc::new(ParamState::<P> {
+            specs: specs.clone(),
+            values: Arc::clone(&shared_values),
+            tx,
+        });
+        let mut options = NodeOptions::new().enable_rosout(args.rosout_logs);
+        for spec in &specs {
+            let v = values
+                .0
+                .get(&spec.name)
+                .cloned()
+                .unwrap_or_else(|| spec.default.clone());
+            options = options.declare_parameter(&spec.name, v);
+        }
+        if let Some(b) = use_sim_time {
+            options = options.declare_parameter("use_sim_time", ParameterValue::Boolean(b));
+        }
+        let (s1, s2) = (Arc::clone(&state), Arc::clone(&state));
+        options = options
+            .parameter_validator(Box::new(move |n, v| s1.validate(n, v)))
+            .parameter_set_action(Box::new(move |n, v| s2.apply(n, v)));
+
+        let context = match self.context {
+            Some(c) => c,
+            None => match self.env {
+                Some(env) => env.context()?,
+                None => RosEnv::from_env()?.context()?,
+            },
+        };
+        let node_name = NodeName::new(&namespace, &name).map_err(|e| RosError::Node {
+            name: fqn.clone(),
+            reason: e.to_string(),
+        })?;
+        let mut node = context
+            .new_node(node_name, options)
+            .map_err(|e| RosError::Node {
+                name: fqn.clone(),
+                reason: e.to_string(),
+            })?;
+        let spinner = node.spinner().map_err(|e| RosError::Node {
+            name: fqn.clone(),
+            reason: format!("cannot create spinner: {e}"),
+        })?;
+        // The spinner serves the parameter services and tracks discovery. It
+        // runs on a thread of its own so that it neither needs nor blocks the
+        // node's tokio runtime.
+        let spin_name = fqn.clone();
+        let spinner = std::thread::Builder::new()
+            .name(format!("spin {name}"))
+            .spawn(move || {
+                if let Err(e) = futures::executor::block_on(spinner.spin()) {
+                    log::error!("spinner of {spin_name} stopped: {e}");
+                }
+            })
+            .map_err(|e| RosError::Node {
+                name: fqn.clone(),
+                reason: format!("cannot start spinner thread: {e}"),
+            })?;
+        if self.install_logger && args.rosout_logs {
+            logging::attach_rosout(Some(node.logging_handle()));
+        }
+        let node = RosNode {
+            node,
+            context,
+            name,
+            namespace,
+            original_name: original,
+            args,
+            spinner: Some(spinner),
+        };
+        Ok((node, Params::new(rx, shared_values)))
+    }
+}
+
+/// A running ROS 2 node.
+///
+/// Create it with [`NodeBuilder`]; create publishers and subscriptions with
+/// [`RosNode::advertise`] / [`RosNode::subscribe`] (typed [`TopicSpec`]s
+/// from [`crate::topics`]) or [`RosNode::publisher`] /
+/// [`RosNode::subscription`] (any name and QoS); end it with
+/// [`RosNode::shutdown`].
+pub struct RosNode {
+    // Dropped in this order: the node before its context.
+    node: Node,
+    context: Context,
+    name: String,
+    namespace: String,
+    original_name: String,
+    args: RosArgs,
+    spinner: Option<std::thread::JoinHandle<()>>,
+}
+
+impl RosNode {
+    /// The node name (after `-r __node:=`).
+    pub fn name(&self) -> &str {
+        &self.name
+    }
+
+    /// The namespace (after `-r __ns:=`), `/` by default.
+    pub fn namespace(&self) -> &str {
+        &self.namespace
+    }
+
+    /// `/namespace/name`.
+    pub fn fully_qualified_name(&self) -> String {
+        self.node.fully_qualified_name()
+    }
+
+    /// The DDS domain id.
+    pub fn domain_id(&self) -> u16 {
+        self.context.domain_id()
+    }
+
+    /// The fully qualified name `topic` resolves to for this node
+    /// (namespace, `~`, and `-r from:=to` remaps applied).
+    pub fn resolve_topic(&self, topic: &str) -> Result<String, RosError> {
+        Ok(self
+            .args
+            .resolve_topic(topic, &self.namespace, &self.name, &self.original_name)?)
+    }
+
+    fn dds_topic<M: RosMessage>(
+        &mut self,
+        topic: &str,
+        qos: &QosProfile,
+        what: &'static str,
+    ) -> Result<(String, ros2_client::dds::rustdds::Topic), RosError> {
+        let full = self.resolve_topic(topic)?;
+        let name = Name::parse(&full).map_err(|e| RosError::TopicName {
+            name: full.clone(),
+            reason: e.to_string(),
+        })?;
+        let t = self
+            .node
+            .create_topic(&name, MessageTypeName::new(M::PACKAGE, M::NAME), qos)
+            .map_err(|e| RosError::Create {
+                what,
+                topic: full.clone(),
+                reason: e.to_string(),
+            })?;
+        Ok((full, t))
+    }
+
+    /// A publisher of `M` on `topic` (relative names go under the namespace)
+    /// with the given QoS (see [`crate::qos`]).
+    pub fn publisher<M: RosMessage>(
+        &mut self,
+        topic: &str,
+        qos: QosProfile,
+    ) -> Result<Publisher<M>, RosError> {
+        let (full, t) = self.dds_topic::<M>(topic, &qos, "publisher")?;
+        let inner = self
+            .node
+            .create_publisher::<M>(&t, Some(qos))
+            .map_err(|e| RosError::Create {
+                what: "publisher",
+                topic: full.clone(),
+                reason: e.to_string(),
+            })?;
+        Ok(Publisher { inner, topic: full })
+    }
+
+    /// A publisher for a project topic, with its QoS (latched topics are
+    /// published transient-local).
+    pub fn advertise<M: RosMessage>(
+        &mut self,
+        spec: TopicSpec<M>,
+    ) -> Result<Publisher<M>, RosError> {
+        self.publisher(spec.name, spec.publisher_qos())
+    }
+
+    fn reader<M: RosMessage>(
+        &mut self,
+        topic: &str,
+        qos: QosProfile,
+    ) -> Result<(String, ros2_client::Subscription<M>), RosError> {
+        let (full, t) = self.dds_topic::<M>(topic, &qos, "subscription")?;
+        let sub = self
+            .node
+            .create_subscription::<M>(&t, Some(qos))
+            .map_err(|e| RosError::Create {
+                what: "subscription",
+                topic: full.clone(),
+                reason: e.to_string(),
+            })?;
+        Ok((full, sub))
+    }
+
+    /// A subscription to `M` on `topic` with the given QoS, as an async
+    /// stream. Needs a tokio runtime.
+    pub fn subscription<M: RosMessage>(
+        &mut self,
+        topic: &str,
+        qos: QosProfile,
+    ) -> Result<Subscription<M>, RosError> {
+        let depth = qos::depth(&qos);
+        let (full, reader) = self.reader::<M>(topic, qos)?;
+        Ok(Subscription::start(full, vec![reader], depth, false))
+    }
+
+    /// A subscription to a project topic.
+    ///
+    /// A volatile topic gets one reliable, volatile reader. A latched topic
+    /// gets two readers merged into one stream: a volatile one, which
+    /// matches every publisher (rclpy's default ones included), and a
+    /// transient-local one, which also receives the last message a latched
+    /// publisher sent before we joined. A message that arrives through both
+    /// is delivered once, and an older message from a publisher is never
+    /// delivered after a newer one.
+    pub fn subscribe<M: RosMessage>(
+        &mut self,
+        spec: TopicSpec<M>,
+    ) -> Result<Subscription<M>, RosError> {
+        if !spec.latched {
+            return self.subscription(spec.name, qos::default());
+        }
+        let (full, volatile) = self.reader::<M>(spec.name, qos::default())?;
+        let (_, latched) = self.reader::<M>(spec.name, qos::latched())?;
+        Ok(Subscription::start(
+            full,
+            vec![volatile, latched],
+            2 * qos::DEFAULT_DEPTH,
+            true,
+        ))
+    }
+
+    /// How many subscriptions `publisher` is matched with now.
+    pub fn matched_subscriptions<M: RosMessage>(&self, publisher: &Publisher<M>) -> usize {
+        publisher.inner.get_subscription_count(&self.node)
+    }
+
+    /// How many publishers `subscription` is matched with now.
+    pub fn matched_publishers<M: RosMessage>(&self, subscription: &Subscription<M>) -> usize {
+        subscription
+            .readers
+            .iter()
+            .map(|r| r.get_publisher_count(&self.node))
+            .max()
+            .unwrap_or(0)
+    }
+
+    async fn wait_count(
+        &self,
+        what: String,
+        n: usize,
+        timeout: Duration,
+        count: impl Fn() -> usize,
+    ) -> Result<usize, RosError> {
+        let start = Instant::now();
+        loop {
+            let c = count();
+            if c >= n {
+                return Ok(c);
+            }
+            if start.elapsed() >= timeout {
+                return Err(RosError::Timeout {
+                    what: format!("{what} (have {c})"),
+                    waited: timeout,
+                });
+            }
+            tokio::time::sleep(Duration::from_millis(10)).await;
+        }
+    }
+
+    /// Wait until `publisher` is matched with at least `n` subscriptions
+    /// (a message published before a subscription matched does not reach it,
+    /// unless the topic is latched). Returns the count.
+    pub async fn wait_for_subscriptions<M: RosMessage>(
+        &self,
+        publisher: &Publisher<M>,
+        n: usize,
+        timeout: Duration,
+    ) -> Result<usize, RosError> {
+        self.wait_count(
+            format!("{n} subscription(s) on {}", publisher.topic),
+            n,
+            timeout,
+            || self.matched_subscriptions(publisher),
+        )
+        .await
+    }
+
+    /// Wait until `subscription` is matched with at least `n` publishers.
+    pub async fn wait_for_publishers<M: RosMessage>(
+        &self,
+        subscription: &Subscription<M>,
+        n: usize,
+        timeout: Duration,
+    ) -> Result<usize, RosError> {
+        self.wait_count(
+            format!("{n} publisher(s) on {}", subscription.topic),
+            n,
+            timeout,
+            || self.matched_publishers(subscription),
+        )
+        .await
+    }
+
+    /// Set one of the node's parameters locally (validated like a remote
+    /// `set_parameters`, and announced to [`Params::changed`]).
+    pub fn set_parameter(&self, name: &str, value: ParameterValue) -> Result<(), RosError> {
+        self.node
+            .set_parameter(name, value)
+            .map_err(|reason| RosError::SetParameter {
+                name: name.to_string(),
+                reason,
+            })
+    }
+
+    /// A parameter's current value.
+    pub fn get_parameter(&self, name: &str) -> Option<ParameterValue> {
+        self.node.get_parameter(name)
+    }
+
+    /// The node's clock (simulated when `use_sim_time` is true and `/clock`
+    /// is published by a RustDDS node, see the crate docs).
+    pub fn now(&self) -> builtin_interfaces::Time {
+        builtin_interfaces::Time::from_nanos(self.node.time_now().to_nanos())
+    }
+
+    /// The ros2-client node, for what this crate does not wrap.
+    pub fn ros2_node(&mut self) -> &mut Node {
+        &mut self.node
+    }
+
+    /// The ros2-client context (one DDS DomainParticipant).
+    pub fn context(&self) -> &Context {
+        &self.context
+    }
+
+    /// Stop the spinner, wait (up to 2 s) for it to finish, and drop the
+    /// node and its DDS participant so that peers see it leave.
+    pub async fn shutdown(mut self) {
+        log::info!("shutting down");
+        logging::attach_rosout(None);
+        self.node.stop_spinner();
+        if let Some(handle) = self.spinner.take() {
+            let joined = tokio::task::spawn_blocking(move || handle.join());
+            if tokio::time::timeout(Duration::from_secs(2), joined)
+                .await
+                .is_err()
+            {
+                log::warn!("the spinner did not stop within 2 s");
+            }
+        }
+    }
+}
+
+/// A typed publisher.
+pub struct Publisher<M: RosMessage> {
+    inner: ros2_client::Publisher<M>,
+    topic: String,
+}
+
+impl<M: RosMessage> Publisher<M> {
+    /// Publish `msg` (does not block beyond the reliable writer's short
+    /// wait when its history is full).
+    pub fn publish(&self, msg: M) -> Result<(), RosError> {
+        self.inner.publish(msg).map_err(|e| RosError::Publish {
+            topic: self.topic.clone(),
+            reason: e.to_string(),
+        })
+    }
+
+    /// Publish, waiting asynchronously instead of blocking when the writer's
+    /// history is full.
+    pub async fn publish_async(&self, msg: M) -> Result<(), RosError> {
+        self.inner
+            .async_publish(msg)
+            .await
+            .map_err(|e| RosError::Publish {
+                topic: self.topic.clone(),
+                reason: e.to_string(),
+            })
+    }
+
+    /// The resolved topic name.
+    pub fn topic(&self) -> &str {
+        &self.topic
+    }
+
+    /// The ros2-client publisher.
+    pub fn inner(&self) -> &ros2_client::Publisher<M> {
+        &self.inner
+    }
+}
+
+/// A typed subscription: an async [`Stream`] of messages (cancel-safe
+/// [`Subscription::recv`] for `tokio::select!`). Messages that fail to
+/// deserialize are logged and skipped.
+pub struct Subscription<M: RosMessage> {
+    rx: mpsc::Receiver<(M, MessageInfo)>,
+    readers: Vec<Arc<ros2_client::Subscription<M>>>,
+    tasks: Vec<tokio::task::JoinHandle<()>>,
+    /// Last sequence number seen per publisher, when deduplicating.
+    last_seq: Option<HashMap<Gid, i64>>,
+    topic: String,
+}
+
+impl<M: RosMessage> Subscription<M> {
+    fn start(
+        topic: String,
+        readers: Vec<ros2_client::Subscription<M>>,
+        depth: usize,
+        dedup: bool,
+    ) -> Self {
+        let (tx, rx) = mpsc::channel(depth.max(1));
+        let readers: Vec<_> = readers.into_iter().map(Arc::new).collect();
+        let tasks = readers
+            .iter()
+            .map(|r| {
+                let r = Arc::clone(r);
+                let tx = tx.clone();
+                let topic = topic.clone();
+                tokio::spawn(async move {
+                    let mut stream = std::pin::pin!(r.async_stream());
+                    while let Some(item) = stream.next().await {
+                        match item {
+                            Ok(m) => {
+                                if tx.send(m).await.is_err() {
+                                    break;
+                                }
+                            }
+                            Err(e) => log::warn!("dropping a bad message on {topic}: {e}"),
+                        }
+                    }
+                })
+            })
+            .collect();
+        Subscription {
+            rx,
+            readers,
+            tasks,
+            last_seq: dedup.then(HashMap::new),
+            topic,
+        }
+    }
+
+    fn accept(&mut self, info: &MessageInfo) -> bool {
+        let Some(seen) = self.last_seq.as_mut() else {
+            return true;
+        };
+        let seq = info.sequence_number();
+        match seen.get(&info.publisher_gid()) {
+            Some(&last) if seq <= last => false,
+            _ => {
+                seen.insert(info.publisher_gid(), seq);
+                true
+            }
+        }
+    }
+
+    fn poll_recv_with_info(&mut self, cx: &mut TaskContext<'_>) -> Poll<Option<(M, MessageInfo)>> {
+        loop {
+            match self.rx.poll_recv(cx) {
+                Poll::Ready(Some((m, info))) => {
+                    if self.accept(&info) {
+                        return Poll::Ready(Some((m, info)));
+                    }
+                }
+                other => return other,
+            }
+        }
+    }
+
+    /// The next message; `None` only if the subscription ended. Cancel-safe.
+    pub async fn recv(&mut self) -> Option<M> {
+        self.recv_with_info().await.map(|(m, _)| m)
+    }
+
+    /// The next message with its DDS metadata (publisher, sequence number,
+    /// source timestamp).
+    pub async fn recv_with_info(&mut self) -> Option<(M, MessageInfo)> {
+        futures::future::poll_fn(|cx| self.poll_recv_with_info(cx)).await
+    }
+
+    /// A message if one is waiting.
+    pub fn try_recv(&mut self) -> Option<M> {
+        while let Ok((m, info)) = self.rx.try_recv() {
+            if self.accept(&info) {
+                return Some(m);
+            }
+        }
+        None
+    }
+
+    /// The resolved topic name.
+    pub fn topic(&self) -> &str {
+        &self.topic
+    }
+}
+
+impl<M: RosMessage> Stream for Subscription<M> {
+    type Item = M;
+    fn poll_next(self: Pin<&mut Self>, cx: &mut TaskContext<'_>) -> Poll<Option<M>> {
+        self.get_mut()
+            .poll_recv_with_info(cx)
+            .map(|o| o.map(|(m, _)| m))
+    }
+}
+
+impl<M: RosMessage> Drop for Subscription<M> {
+    fn drop(&mut self) {
+        for t in &self.tasks {
+            t.abort();
+        }
+    }
+}

@@ -1,0 +1,108 @@
+//! The project's topics: name, message type and QoS, in one place.
+//!
+//! Names are relative, so a node namespace (`-r __ns:=/uav1`) moves them
+//! all; `-r fault_set:=/other` remaps one.
+
+use std::marker::PhantomData;
+
+use multirotor_msgs::{
+    geometry_msgs::{PoseStamped, Wrench},
+    msg::{Allocation, FaultSet, FlightState, MotorSpeeds, MultirotorState, StabilizerStatus},
+    rosgraph_msgs::Clock,
+    tf2_msgs::TFMessage,
+    visualization_msgs::MarkerArray,
+    RosMessage,
+};
+use ros2_client::QosProfile;
+
+use crate::qos;
+
+/// A topic: its default name, its message type `M`, and whether it is
+/// latched (the last message reaches late joiners).
+pub struct TopicSpec<M> {
+    /// The default (relative) name.
+    pub name: &'static str,
+    /// Latched: published transient-local, and read so that late joiners
+    /// still get the last message (see [`crate::RosNode::subscribe`]).
+    pub latched: bool,
+    _type: PhantomData<fn() -> M>,
+}
+
+// Manual impls: a derive would require `M: Clone`.
+impl<M> Clone for TopicSpec<M> {
+    fn clone(&self) -> Self {
+        *self
+    }
+}
+impl<M> Copy for TopicSpec<M> {}
+
+impl<M> std::fmt::Debug for TopicSpec<M> {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.debug_struct("TopicSpec")
+            .field("name", &self.name)
+            .field("latched", &self.latched)
+            .finish()
+    }
+}
+
+impl<M: RosMessage> TopicSpec<M> {
+    /// A volatile topic (QoS [`qos::default()`]).
+    pub const fn volatile(name: &'static str) -> Self {
+        TopicSpec {
+            name,
+            latched: false,
+            _type: PhantomData,
+        }
+    }
+
+    /// A latched topic (publishers use [`qos::latched()`]).
+    pub const fn latched(name: &'static str) -> Self {
+        TopicSpec {
+            name,
+            latched: true,
+            _type: PhantomData,
+        }
+    }
+
+    /// The same topic under another name.
+    pub const fn renamed(self, name: &'static str) -> Self {
+        TopicSpec { name, ..self }
+    }
+
+    /// The QoS a publisher of this topic uses.
+    pub fn publisher_qos(&self) -> QosProfile {
+        if self.latched {
+            qos::latched()
+        } else {
+            qos::default()
+        }
+    }
+
+    /// The ROS type name, e.g. `multirotor_msgs/msg/FaultSet`.
+    pub fn type_name(&self) -> &'static str {
+        M::TYPE_NAME
+    }
+}
+
+/// Motors that have failed (user → plant, allocator). Latched.
+pub const FAULT_SET: TopicSpec<FaultSet> = TopicSpec::latched("fault_set");
+/// The commanded flight state (user → allocator). Latched.
+pub const FLIGHT_STATE: TopicSpec<FlightState> = TopicSpec::latched("flight_state");
+/// The feed-forward allocation (allocator → stabilizer). Latched.
+pub const ALLOCATION: TopicSpec<Allocation> = TopicSpec::latched("allocation");
+/// Commanded motor speeds (stabilizer → plant).
+pub const MOTOR_COMMAND: TopicSpec<MotorSpeeds> = TopicSpec::volatile("motor_command");
+/// The plant's state (plant → stabilizer).
+pub const STATE: TopicSpec<MultirotorState> = TopicSpec::volatile("state");
+/// The stabilizer's status (stabilizer → anyone).
+pub const STABILIZER_STATUS: TopicSpec<StabilizerStatus> = TopicSpec::volatile("stabilizer/status");
+/// External force and torque in the body frame (user → plant).
+pub const DISTURBANCE: TopicSpec<Wrench> = TopicSpec::volatile("disturbance");
+/// Simulated time (plant → all).
+pub const CLOCK: TopicSpec<Clock> = TopicSpec::volatile("clock");
+/// Transforms for Foxglove (plant →).
+pub const TF: TopicSpec<TFMessage> = TopicSpec::volatile("tf");
+/// The vehicle pose (plant →).
+pub const POSE: TopicSpec<PoseStamped> = TopicSpec::volatile("pose");
+/// Visualization markers (plant →).
+pub const MARKERS: TopicSpec<MarkerArray> = TopicSpec::volatile("markers");

@@ -1,0 +1,218 @@
+//! Nodes talking over DDS within one process.
+//!
+//! These open DDS sockets, so they only run inside the loopback-only network
+//! namespace of `scripts/netns` (which sets `MULTIROTOR_NETNS=1`); elsewhere
+//! they pass without doing anything, saying so on stderr.
+
+use std::time::Duration;
+
+use multirotor_msgs::msg::{FaultSet, FlightState};
+use multirotor_ros::{
+    env::DiscoveryRange, qos, topics, NodeBuilder, ParamError, ParamSpec, ParamValues,
+    ParameterValue, Parameters, RosArgs, RosEnv,
+};
+
+const TIMEOUT: Duration = Duration::from_secs(10);
+
+/// Whether DDS may be opened here: inside scripts/netns, with loopback only.
+fn in_private_netns() -> bool {
+    let marked = std::env::var("MULTIROTOR_NETNS").is_ok_and(|v| v == "1");
+    // /proc/net/dev lists the interfaces of the reader's own namespace.
+    let only_lo = std::fs::read_to_string("/proc/net/dev")
+        .map(|t| {
+            t.lines()
+                .skip(2)
+                .filter_map(|l| l.split(':').next())
+                .all(|i| i.trim() == "lo")
+        })
+        .unwrap_or(false);
+    if !(marked && only_lo) {
+        eprintln!("skipped: DDS tests run only under scripts/netns");
+    }
+    marked && only_lo
+}
+
+fn env(domain_id: u16) -> RosEnv {
+    RosEnv {
+        domain_id,
+        discovery_range: DiscoveryRange::Localhost,
+    }
+}
+
+fn args(list: &[&str]) -> RosArgs {
+    let mut v = vec!["test".to_string(), "--ros-args".to_string()];
+    v.extend(list.iter().map(|s| s.to_string()));
+    RosArgs::split(v).unwrap().1
+}
+
+#[tokio::test(flavor = "multi_thread", worker_threads = 2)]
+async fn latched_topic_reaches_a_late_joiner_once() {
+    if !in_private_netns() {
+        return;
+    }
+    let (mut a, _) = NodeBuilder::new("talker")
+        .env(env(71))
+        .build::<()>()
+        .unwrap();
+    let faults = a.advertise(topics::FAULT_SET).unwrap();
+    faults
+        .publish(FaultSet {
+            failed_motors: vec![2],
+        })
+        .unwrap();
+
+    // Joins after the message was published.
+    let (mut b, _) = NodeBuilder::new("listener")
+        .env(env(71))
+        .build::<()>()
+        .unwrap();
+    let mut sub = b.subscribe(topics::FAULT_SET).unwrap();
+    let first = tokio::time::timeout(TIMEOUT, sub.recv()).await.unwrap();
+    assert_eq!(first.unwrap().failed_motors, vec![2]);
+
+    // Both of the subscription's readers match the latched writer; the next
+    // message still arrives once.
+    b.wait_for_publishers(&sub, 1, TIMEOUT).await.unwrap();
+    a.wait_for_subscriptions(&faults, 2, TIMEOUT).await.unwrap();
+    faults
+        .publish(FaultSet {
+            failed_motors: vec![1, 3],
+        })
+        .unwrap();
+    let second = tokio::time::timeout(TIMEOUT, sub.recv()).await.unwrap();
+    assert_eq!(second.unwrap().failed_motors, vec![1, 3]);
+    tokio::time::sleep(Duration::from_millis(500)).await;
+    assert_eq!(sub.try_recv(), None, "a duplicate was delivered");
+    b.shutdown().await;
+    a.shutdown().await;
+}
+
+#[tokio::test(flavor = "multi_thread", worker_threads = 2)]
+async fn volatile_topic_with_namespace_and_remap() {
+    if !in_private_netns() {
+        return;
+    }
+    let (mut a, _) = NodeBuilder::new("talker")
+        .env(env(72))
+        .args(args(&["-r", "__ns:=/uav1", "-r", "flight_state:=cmd"]))
+        .build::<()>()
+        .unwrap();
+    assert_eq!(a.fully_qualified_name(), "/uav1/talker");
+    let p = a
+        .publisher::<FlightState>("flight_state", qos::default())
+        .unwrap();
+    assert_eq!(p.topic(), "/uav1/cmd");
+
+    let (mut b, _) = NodeBuilder::new("listener")
+        .env(env(72))
+        .build::<()>()
+        .unwrap();
+    let mut s = b
+        .subscription::<FlightState>("/uav1/cmd", qos::default())
+        .unwrap();
+    a.wait_for_subscriptions(&p, 1, TIMEOUT).await.unwrap();
+    b.wait_for_publishers(&s, 1, TIMEOUT).await.unwrap();
+    // Let the remote side finish matching too.
+    tokio::time::sleep(Duration::from_millis(200)).await;
+    for i in 0..5 {
+        p.publish(FlightState {
+            theta: f64::from(i),
+            ..Default::default()
+        })
+        .unwrap();
+    }
+    for i in 0..5 {
+        let m = tokio::time::timeout(TIMEOUT, s.recv())
+            .await
+            .unwrap()
+            .unwrap();
+        assert_eq!(m.theta, f64::from(i));
+    }
+    a.shutdown().await;
+    b.shutdown().await;
+}
+
+#[derive(Clone, Debug, PartialEq)]
+struct Gains {
+    rate: f64,
+    poles: Vec<f64>,
+}
+
+impl Parameters for Gains {
+    fn declare() -> Vec<ParamSpec> {
+        vec![
+            ParamSpec::double("rate", 100.0),
+            ParamSpec::double_array("poles", vec![-300.0, -150.0]),
+        ]
+    }
+    fn from_values(v: &ParamValues) -> Result<Self, ParamError> {
+        let rate = v.f64("rate")?;
+        if rate <= 0.0 {
+            return Err(ParamError::invalid("rate", "must be positive"));
+        }
+        Ok(Gains {
+            rate,
+            poles: v.f64_array("poles")?,
+        })
+    }
+}
+
+#[tokio::test(flavor = "multi_thread", worker_threads = 2)]
+async fn parameters_from_args_and_changes() {
+    if !in_private_netns() {
+        return;
+    }
+    let dir = std::env::temp_dir().join(format!("multirotor_ros_test_{}", std::process::id()));
+    std::fs::create_dir_all(&dir).unwrap();
+    let file = dir.join("params.yaml");
+    std::fs::write(
+        &file,
+        "/**:\n  ros__parameters:\n    rate: 50\n    poles: [-1.0, -2.0]\n",
+    )
+    .unwrap();
+    let file_arg = file.to_str().unwrap().to_string();
+
+    let (node, mut params) = NodeBuilder::new("stab")
+        .env(env(73))
+        .args(args(&["--params-file", &file_arg, "-p", "rate:=250"]))
+        .build::<Gains>()
+        .unwrap();
+    // The file, then -p (an integer widened to the declared double).
+    assert_eq!(
+        params.get(),
+        Gains {
+            rate: 250.0,
+            poles: vec![-1.0, -2.0]
+        }
+    );
+    assert_eq!(
+        node.get_parameter("rate"),
+        Some(ParameterValue::Double(250.0))
+    );
+
+    let e = node
+        .set_parameter("rate", ParameterValue::Double(-1.0))
+        .unwrap_err();
+    assert!(e.to_string().contains("must be positive"), "{e}");
+    node.set_parameter("poles", ParameterValue::DoubleArray(vec![-5.0, -6.0]))
+        .unwrap();
+    let changed = tokio::time::timeout(TIMEOUT, params.changed())
+        .await
+        .unwrap()
+        .unwrap();
+    assert_eq!(changed.poles, vec![-5.0, -6.0]);
+    node.shutdown().await;
+
+    // A bad start-up value is refused with the parameter's name.
+    let e = NodeBuilder::new("stab")
+        .env(env(73))
+        .args(args(&["-p", "rate:=fast"]))
+        .build::<Gains>()
+        .err()
+        .unwrap();
+    assert_eq!(
+        e.to_string(),
+        "parameter `rate`: expected double, got string (from -p)"
+    );
+    let _ = std::fs::remove_dir_all(&dir);
+}
