@@ -1,6 +1,6 @@
 //! What every multirotor node does with ros2-client, in one place.
 //!
-//! - [`env`]: `ROS_DOMAIN_ID` and `ROS_AUTOMATIC_DISCOVERY_RANGE` → the DDS
+//! - [`env`](mod@env): `ROS_DOMAIN_ID` and `ROS_AUTOMATIC_DISCOVERY_RANGE` → the DDS
 //!   participant (ros2-client's `Context::new()` always uses domain 0).
 //! - [`args`]: `--ros-args -p name:=value --params-file F -r __ns:=/ns
 //!   -r __node:=name -r from:=to --log-level L`.

@@ -92,8 +92,10 @@ impl NodeBuilder {
 
         if self.install_logger {
             let level = args.log_level_for(&name).unwrap_or(log::LevelFilter::Info);
+            // The ROS logger name: namespace and name joined by dots.
+            let logger_name = fqn.trim_start_matches('/').replace('/', ".");
             logging::init(&LogConfig {
-                node_name: name.clone(),
+                node_name: logger_name,
                 level,
                 external_level: if args.external_lib_logs {
                     level
