@@ -352,7 +352,7 @@ impl RosNode {
     ) -> Result<Subscription<M>, RosError> {
         let depth = qos::depth(&qos);
         let (full, reader) = self.reader::<M>(topic, qos)?;
-        Ok(Subscription::start(full, vec![reader], depth, false))
+        Subscription::start(full, vec![reader], depth, false)
     }
 
     /// A subscription to a project topic.
@@ -373,12 +373,7 @@ impl RosNode {
         }
         let (full, volatile) = self.reader::<M>(spec.name, qos::default())?;
         let (_, latched) = self.reader::<M>(spec.name, qos::latched())?;
-        Ok(Subscription::start(
-            full,
-            vec![volatile, latched],
-            2 * qos::DEFAULT_DEPTH,
-            true,
-        ))
+        Subscription::start(full, vec![volatile, latched], 2 * qos::DEFAULT_DEPTH, true)
     }
 
     /// How many subscriptions `publisher` is matched with now.
@@ -560,7 +555,13 @@ impl<M: RosMessage> Subscription<M> {
         readers: Vec<ros2_client::Subscription<M>>,
         depth: usize,
         dedup: bool,
-    ) -> Self {
+    ) -> Result<Self, RosError> {
+        let runtime = tokio::runtime::Handle::try_current().map_err(|_| RosError::Create {
+            what: "subscription",
+            topic: topic.clone(),
+            reason: "needs a tokio runtime (create subscriptions inside the node's async main)"
+                .into(),
+        })?;
         let (tx, rx) = mpsc::channel(depth.max(1));
         let readers: Vec<_> = readers.into_iter().map(Arc::new).collect();
         let tasks = readers
@@ -569,7 +570,7 @@ impl<M: RosMessage> Subscription<M> {
                 let r = Arc::clone(r);
                 let tx = tx.clone();
                 let topic = topic.clone();
-                tokio::spawn(async move {
+                runtime.spawn(async move {
                     let mut stream = std::pin::pin!(r.async_stream());
                     while let Some(item) = stream.next().await {
                         match item {
@@ -584,13 +585,13 @@ impl<M: RosMessage> Subscription<M> {
                 })
             })
             .collect();
-        Subscription {
+        Ok(Subscription {
             rx,
             readers,
             tasks,
             last_seq: dedup.then(HashMap::new),
             topic,
-        }
+        })
     }
 
     fn accept(&mut self, info: &MessageInfo) -> bool {
