@@ -165,7 +165,10 @@ impl Allocation {
     pub fn condition_number(&self) -> f64 {
         match &self.system {
             Some(a) => {
-                let sv = a.clone().svd(false, false).singular_values;
+                let Some(svd) = nalgebra::linalg::SVD::try_new(a.clone(), false, false, 1e-15, 100_000) else {
+                    return f64::INFINITY;
+                };
+                let sv = svd.singular_values;
                 let max = sv.max();
                 let min = sv.iter().cloned().fold(f64::INFINITY, f64::min);
                 if min > 0.0 {

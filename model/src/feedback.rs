@@ -1,0 +1,267 @@
+//! Theorem 8 applied to the nonlinear plant: `u = u_op + δu`, `δu = −K δX`,
+//! and the version that respects `[u_min, u_max]`.
+//!
+//! The thesis's chapter 6 loop asks for inputs far below zero. Within the
+//! limits, when `u_op − K δX` leaves them, the command is redistributed: the
+//! thrust, pitch and roll accelerations that `δu` asked for are kept first and
+//! yaw is given up before them (as PX4's allocator does), by a small LP over
+//! the remaining motors; the result says it saturated.
+
+use nalgebra::SMatrix;
+use serde::{Deserialize, Serialize};
+
+use crate::dynamics::StateVector;
+use crate::frame::{MotorVector, MAX_MOTORS};
+use crate::gain::Gain;
+use crate::linearize::{Linearization, OperatingPoint, NX};
+
+/// What to do when `u_op − K δX` leaves `[u_min, u_max]`.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize, Default)]
+#[serde(rename_all = "snake_case")]
+pub enum Saturation {
+    /// Keep thrust, pitch and roll before yaw within the limits (default).
+    #[default]
+    Prioritized,
+    /// Clamp each motor to its limits independently.
+    Clamp,
+}
+
+/// A motor command and whether the limits shaped it.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Command {
+    pub u: MotorVector,
+    /// A motor limit shaped the command (`u_op − K δX` left `[u_min, u_max]`).
+    pub saturated: bool,
+    /// Even so, the thrust, pitch and roll accelerations asked for were not all
+    /// delivered (yaw alone may be given up without this).
+    pub degraded: bool,
+}
+
+/// The feedback law around one operating point.
+#[derive(Debug, Clone)]
+pub struct FeedbackLaw {
+    pub gain: Gain,
+    pub op: OperatingPoint,
+    /// Rows of G for ψ̈, θ̈, φ̈, r̈3 (4 × 8), the accelerations δu produces.
+    accel_rows: SMatrix<f64, 4, MAX_MOTORS>,
+    /// Which of those rows are kept before the others (thrust, pitch, roll) and which is given up (yaw).
+    yaw_controlled: bool,
+    u_min: f64,
+    u_max: f64,
+    pub saturation: Saturation,
+    yaw_authority: (f64, f64),
+}
+
+impl FeedbackLaw {
+    /// `hold_one_sided_yaw`: when yaw can be accelerated one way only, hold it
+    /// instead of feeding it back (the thesis's plain Theorem 8 does not).
+    pub fn new(
+        lin: &Linearization,
+        gain: Gain,
+        u_min: f64,
+        u_max: f64,
+        saturation: Saturation,
+        hold_one_sided_yaw: bool,
+    ) -> Self {
+        let mut accel_rows = SMatrix::<f64, 4, MAX_MOTORS>::zeros();
+        for (r, gi) in [3usize, 4, 5, 7].iter().enumerate() {
+            for j in 0..MAX_MOTORS {
+                accel_rows[(r, j)] = lin.g[(*gi, j)];
+            }
+        }
+        let mut law = FeedbackLaw {
+            yaw_controlled: gain.states.contains(&0),
+            gain,
+            op: lin.op,
+            accel_rows,
+            u_min,
+            u_max,
+            saturation,
+            yaw_authority: (0.0, 0.0),
+        };
+        law.yaw_authority = law.yaw_authority_range().unwrap_or((0.0, 0.0));
+        if hold_one_sided_yaw && law.yaw_controlled && law.yaw_is_one_sided() {
+            // Spending a one-sided yaw authority starts a yaw rate nothing can stop:
+            // hold yaw, do not correct it.
+            law.yaw_controlled = false;
+            for c in [0usize, 3] {
+                for j in 0..MAX_MOTORS {
+                    law.gain.k[(j, c)] = 0.0;
+                }
+            }
+        }
+        law
+    }
+
+    /// Smallest and largest yaw acceleration (rad/s²) the limits allow with
+    /// thrust, pitch and roll held at the operating point.
+    pub fn yaw_authority(&self) -> (f64, f64) {
+        self.yaw_authority
+    }
+
+    /// Can yaw be accelerated one way only (e.g. hexa with motor 1 failed,
+    /// where hover forces u4 = 0)? Then yaw is held, not fed back.
+    pub fn yaw_is_one_sided(&self) -> bool {
+        let (lo, hi) = self.yaw_authority;
+        let scale = hi.abs().max(lo.abs()).max(1e-12);
+        lo > -1e-6 * scale || hi < 1e-6 * scale
+    }
+
+    /// Does the law feed yaw back?
+    pub fn yaw_controlled(&self) -> bool {
+        self.yaw_controlled
+    }
+
+    fn yaw_authority_range(&self) -> Option<(f64, f64)> {
+        use microlp::{ComparisonOp, OptimizationDirection, Problem};
+        let rem = &self.gain.remaining;
+        let span = self.u_max - self.u_min;
+        if !(span.is_finite() && span > 0.0) || rem.is_empty() {
+            return None;
+        }
+        let extreme = |dir: OptimizationDirection| {
+            let mut lp = Problem::new(dir);
+            let d: Vec<_> = rem
+                .iter()
+                .map(|&j| {
+                    lp.add_var(
+                        self.accel_rows[(0, j)] * span,
+                        ((self.u_min - self.op.u[j]) / span, (self.u_max - self.op.u[j]) / span),
+                    )
+                })
+                .collect();
+            for r in 1..4 {
+                let row: Vec<f64> = rem.iter().map(|&j| self.accel_rows[(r, j)]).collect();
+                let s = row.iter().fold(0.0f64, |m, c| m.max(c.abs()));
+                if s > 0.0 {
+                    let expr: Vec<_> = d.iter().zip(&row).map(|(&v, &c)| (v, c / s)).collect();
+                    lp.add_constraint(expr.as_slice(), ComparisonOp::Eq, 0.0);
+                }
+            }
+            lp.solve().map(|sol| sol.objective())
+        };
+        let run = || -> Option<(f64, f64)> {
+            let lo = extreme(OptimizationDirection::Minimize).ok()?;
+            let hi = extreme(OptimizationDirection::Maximize).ok()?;
+            Some((lo, hi))
+        };
+        std::panic::catch_unwind(std::panic::AssertUnwindSafe(run)).ok().flatten()
+    }
+
+    /// `δu = −K δX` (Theorem 8) for a linearized state error.
+    pub fn delta_u(&self, dx: &SMatrix<f64, NX, 1>) -> MotorVector {
+        -(self.gain.k * dx)
+    }
+
+    /// The command for a plant state, with the altitude reference `r3_ref`, `ṙ3_ref`.
+    pub fn command(&self, s: &StateVector, r3_ref: f64, r3dot_ref: f64) -> Command {
+        let mut dx = self.op.delta(s, r3_ref, r3dot_ref);
+        if !self.gain.altitude_hold {
+            dx[6] = 0.0;
+            dx[7] = 0.0;
+        }
+        let du = self.delta_u(&dx);
+        let u = self.op.u + du;
+        let rem = &self.gain.remaining;
+        let eps = 1e-9 * self.u_max.abs().max(1.0);
+        let inside = rem.iter().all(|&j| u[j] >= self.u_min - eps && u[j] <= self.u_max + eps);
+        if inside {
+            let mut u = u;
+            for &j in rem {
+                u[j] = u[j].clamp(self.u_min, self.u_max);
+            }
+            return Command {
+                u: self.zero_failed(u),
+                saturated: false,
+                degraded: false,
+            };
+        }
+        let u = match self.saturation {
+            Saturation::Clamp => None,
+            Saturation::Prioritized => self.prioritized(&du),
+        }
+        .unwrap_or_else(|| {
+            let mut c = u;
+            for &j in rem {
+                c[j] = c[j].clamp(self.u_min, self.u_max);
+            }
+            c
+        });
+        let u = self.zero_failed(u);
+        Command {
+            degraded: !self.priority_rows_met(&(u - self.op.u), &du),
+            u,
+            saturated: true,
+        }
+    }
+
+    /// Do `got` and `wanted` input changes give the same thrust, pitch and roll
+    /// accelerations (to 0.1 % of what was asked, or 1e-6 of the row's scale)?
+    pub fn priority_rows_met(&self, got: &MotorVector, wanted: &MotorVector) -> bool {
+        (1..4).all(|r| {
+            let row = self.accel_rows.row(r);
+            let a = row.transpose().dot(got);
+            let b = row.transpose().dot(wanted);
+            let scale = row.amax() * self.u_max.abs().min(1e12);
+            (a - b).abs() <= 1e-3 * b.abs() + 1e-6 * scale
+        })
+    }
+
+    fn zero_failed(&self, mut u: MotorVector) -> MotorVector {
+        for j in 0..MAX_MOTORS {
+            if !self.gain.remaining.contains(&j) {
+                u[j] = 0.0;
+            }
+        }
+        u
+    }
+
+    /// Minimize the weighted L1 error of the accelerations δu asked for —
+    /// thrust, pitch, roll weighted 10⁴ over yaw — within the limits, with a
+    /// small pull towards δu itself so the choice is unique and smooth.
+    fn prioritized(&self, du: &MotorVector) -> Option<MotorVector> {
+        use microlp::{ComparisonOp, OptimizationDirection, Problem};
+        let rem = &self.gain.remaining;
+        let span = self.u_max - self.u_min;
+        if !(span.is_finite() && span > 0.0) {
+            return None;
+        }
+        let solve = || {
+            let mut lp = Problem::new(OptimizationDirection::Minimize);
+            // d_j = δu_j / span within the limits
+            let d: Vec<_> = rem
+                .iter()
+                .map(|&j| lp.add_var(0.0, ((self.u_min - self.op.u[j]) / span, (self.u_max - self.op.u[j]) / span)))
+                .collect();
+            for (r, weight) in [(0usize, 1.0), (1, 1e4), (2, 1e4), (3, 1e4)] {
+                if r == 0 && !self.yaw_controlled {
+                    continue;
+                }
+                let row: Vec<f64> = rem.iter().map(|&j| self.accel_rows[(r, j)] * span).collect();
+                let s = row.iter().fold(0.0f64, |m, c| m.max(c.abs()));
+                if s == 0.0 {
+                    continue;
+                }
+                let target: f64 = rem.iter().map(|&j| self.accel_rows[(r, j)] * du[j]).sum::<f64>() / s;
+                let ep = lp.add_var(weight, (0.0, f64::INFINITY));
+                let em = lp.add_var(weight, (0.0, f64::INFINITY));
+                let mut expr: Vec<_> = d.iter().zip(&row).map(|(&v, &c)| (v, c / s)).collect();
+                expr.push((ep, -1.0));
+                expr.push((em, 1.0));
+                lp.add_constraint(expr.as_slice(), ComparisonOp::Eq, target);
+            }
+            for (k, &j) in rem.iter().enumerate() {
+                let p = lp.add_var(1e-3, (0.0, f64::INFINITY));
+                let m = lp.add_var(1e-3, (0.0, f64::INFINITY));
+                lp.add_constraint([(d[k], 1.0), (p, -1.0), (m, 1.0)], ComparisonOp::Eq, du[j] / span);
+            }
+            lp.solve().map(|sol| d.iter().map(|&v| *sol.var_value(v)).collect::<Vec<f64>>())
+        };
+        let d = std::panic::catch_unwind(std::panic::AssertUnwindSafe(solve)).ok()?.ok()?;
+        let mut u = self.op.u;
+        for (k, &j) in rem.iter().enumerate() {
+            u[j] = (self.op.u[j] + d[k] * span).clamp(self.u_min, self.u_max);
+        }
+        Some(u)
+    }
+}

@@ -1,0 +1,248 @@
+//! One closed loop in one process: allocation (Theorems 4–6) → feedback
+//! (Theorems 7, 8) → plant (Theorems 1, 2), the same three library calls the
+//! DDS nodes make, so offline studies and the live system cannot drift apart.
+
+use serde::{Deserialize, Serialize};
+
+use crate::allocation::{Allocation, Allocator, FaultType, FlightState};
+use crate::dynamics::{Dynamics, State};
+use crate::error::ModelError;
+use crate::fault::FaultSet;
+use crate::feedback::{FeedbackLaw, Saturation};
+use crate::frame::{Frame, MotorVector};
+use crate::gain::{design, Gain, GainDesign, Poles};
+use crate::integrate::Plant;
+use crate::linearize::{linearize, OperatingPoint};
+
+/// How the stabilizer is set up.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+pub struct StabilizerConfig {
+    pub design: GainDesign,
+    /// Also hold altitude (the thrust row of (6.9)); off reproduces the thesis's 6-state loop.
+    pub altitude_hold: bool,
+    pub saturation: Saturation,
+    /// Hold yaw instead of feeding it back when its authority is one-sided
+    /// (e.g. hexa with motor 1 failed: hover forces u4 = 0).
+    pub hold_one_sided_yaw: bool,
+}
+
+impl Default for StabilizerConfig {
+    fn default() -> Self {
+        StabilizerConfig {
+            design: GainDesign::Poles(Poles::default_poles()),
+            altitude_hold: true,
+            saturation: Saturation::Prioritized,
+            hold_one_sided_yaw: true,
+        }
+    }
+}
+
+impl StabilizerConfig {
+    /// The thesis's chapter 6 loop: poles −300/−150, rotation only.
+    pub fn thesis() -> Self {
+        StabilizerConfig {
+            design: GainDesign::Poles(Poles::thesis()),
+            altitude_hold: false,
+            saturation: Saturation::Prioritized,
+            hold_one_sided_yaw: false,
+        }
+    }
+}
+
+/// A stabilizer for one allocation: linearize, check, design K.
+pub fn stabilizer_for(
+    dynamics: &Dynamics,
+    allocation: &Allocation,
+    cfg: &StabilizerConfig,
+) -> Result<FeedbackLaw, ModelError> {
+    let op = OperatingPoint::from_allocation(allocation)
+        .ok_or_else(|| ModelError::Infeasible(allocation.message.clone()))?;
+    let rows = allocation
+        .rows
+        .ok_or_else(|| ModelError::Infeasible(allocation.message.clone()))?;
+    let lin = linearize(dynamics, &op)?;
+    let gain: Gain = design(&lin, rows, &cfg.design, cfg.altitude_hold)?;
+    let p = dynamics.frame().params();
+    Ok(FeedbackLaw::new(&lin, gain, p.u_min, p.u_max, cfg.saturation, cfg.hold_one_sided_yaw))
+}
+
+/// A scenario: a frame, a fault set that strikes at `fail_at` (or from the start), a flight state.
+#[derive(Debug, Clone)]
+pub struct Scenario {
+    pub frame: Frame,
+    pub fault_set: FaultSet,
+    /// None: the motors are failed from t = 0, as in the thesis's runs.
+    pub fail_at: Option<f64>,
+    pub flight_state: FlightState,
+    pub duration: f64,
+    pub step: f64,
+    /// δψ0, δθ0, δφ0 added to the operating point's attitude at t = 0.
+    pub initial_offset: [f64; 3],
+    pub initial_position: [f64; 3],
+    /// None: feed-forward alone, as chapter 5.
+    pub stabilizer: Option<StabilizerConfig>,
+}
+
+impl Scenario {
+    /// Defaults of INTERFACES.md: at rest at r = (0, 0, 3) m, step 0.1 ms.
+    pub fn new(frame: Frame, fault_set: FaultSet) -> Self {
+        Scenario {
+            frame,
+            fault_set,
+            fail_at: None,
+            flight_state: FlightState::hover(),
+            duration: 1.0,
+            step: 1e-4,
+            initial_offset: [0.0; 3],
+            initial_position: [0.0, 0.0, 3.0],
+            stabilizer: None,
+        }
+    }
+}
+
+/// One sample of a run, for recording and plotting.
+#[derive(Debug, Clone, Copy)]
+pub struct Sample<'a> {
+    pub t: f64,
+    pub plant: &'a Plant,
+    /// The command sent for the step that follows.
+    pub command: &'a MotorVector,
+    pub saturated: bool,
+    pub fault_active: bool,
+    pub allocation: &'a Allocation,
+}
+
+/// What a run ends with.
+#[derive(Debug, Clone)]
+pub struct Report {
+    pub final_state: State,
+    pub t: f64,
+    pub rpm: Vec<f64>,
+    /// Largest |δθ|, |δφ| (and |δψ| when yaw is controlled) from the operating point (rad).
+    pub max_attitude_deviation: f64,
+    /// Largest |r3 − (r3(0) + ½ c t²)| (m).
+    pub max_altitude_deviation: f64,
+    pub steps: usize,
+    /// Steps where a motor limit shaped the command.
+    pub saturated_steps: usize,
+    /// Steps where, even redistributed, thrust, pitch or roll could not be delivered.
+    pub degraded_steps: usize,
+    pub allocation: Allocation,
+    pub gain: Option<Gain>,
+    /// Why the stabilizer could not be built for the current allocation, if so.
+    pub stabilizer_error: Option<String>,
+}
+
+struct Controller {
+    allocation: Allocation,
+    law: Option<FeedbackLaw>,
+    error: Option<String>,
+    u_ff: MotorVector,
+}
+
+fn controller(frame: &Frame, faults: FaultSet, sc: &Scenario, last_u: MotorVector) -> Result<Controller, ModelError> {
+    let allocation = Allocator::new(frame.clone(), faults)?.solve(&sc.flight_state)?;
+    // an infeasible allocation keeps the last good feed-forward
+    let u_ff = allocation.u.unwrap_or(last_u);
+    let (law, error) = match &sc.stabilizer {
+        Some(cfg) if allocation.is_feasible() => {
+            match stabilizer_for(&Dynamics::new(frame.clone(), faults)?, &allocation, cfg) {
+                Ok(l) => (Some(l), None),
+                Err(e) => (None, Some(e.to_string())),
+            }
+        }
+        Some(_) => (None, Some(format!("no stabilizer: {}", allocation.message))),
+        None => (None, None),
+    };
+    Ok(Controller { allocation, law, error, u_ff })
+}
+
+/// Run a scenario, calling `observe` before every step and after the last.
+pub fn run(sc: &Scenario, mut observe: impl FnMut(&Sample)) -> Result<Report, ModelError> {
+    if !(sc.duration.is_finite() && sc.duration >= 0.0) {
+        return Err(ModelError::InvalidParameter {
+            name: "duration".into(),
+            reason: format!("must be finite and ≥ 0, got {}", sc.duration),
+        });
+    }
+    if !(sc.step.is_finite() && sc.step > 0.0) {
+        return Err(ModelError::InvalidParameter {
+            name: "step".into(),
+            reason: format!("must be positive, got {}", sc.step),
+        });
+    }
+    let kind = sc.frame.kind();
+    let mut faults_active = sc.fail_at.is_none() || sc.fail_at.is_some_and(|t| t <= 0.0);
+    let initial_faults = if faults_active { sc.fault_set } else { FaultSet::none(kind) };
+    let mut ctl = controller(&sc.frame, initial_faults, sc, MotorVector::zeros())?;
+    let fs = sc.flight_state;
+    let x0 = [
+        sc.initial_offset[0],
+        fs.theta + sc.initial_offset[1],
+        fs.phi + sc.initial_offset[2],
+    ];
+    let state0 = State::at_rest(x0, sc.initial_position);
+    let mut plant = Plant::new(Dynamics::new(sc.frame.clone(), initial_faults)?, state0, ctl.u_ff)?;
+    let steps = (sc.duration / sc.step).round() as usize;
+    let r3_0 = sc.initial_position[2];
+    let mut max_att: f64 = 0.0;
+    let mut max_alt: f64 = 0.0;
+    let mut saturated_steps = 0;
+    let mut degraded_steps = 0;
+    let yaw_counts = |a: &Allocation| a.fault_type == FaultType::TypeI;
+    for n in 0..=steps {
+        let t = n as f64 * sc.step;
+        if !faults_active && sc.fail_at.is_some_and(|tf| t >= tf) {
+            faults_active = true;
+            plant.set_fault_set(sc.fault_set)?;
+            ctl = controller(&sc.frame, sc.fault_set, sc, ctl.u_ff)?;
+        }
+        let s = *plant.state_vector();
+        let r3_ref = r3_0 + 0.5 * fs.c * t * t;
+        let mut dev = (s[1] - fs.theta).abs().max((s[2] - fs.phi).abs());
+        if yaw_counts(&ctl.allocation) {
+            dev = dev.max(crate::linearize::wrap_angle(s[0]).abs());
+        }
+        max_att = max_att.max(dev);
+        max_alt = max_alt.max((s[8] - r3_ref).abs());
+        let cmd = match &ctl.law {
+            Some(law) => law.command(&s, r3_ref, fs.c * t),
+            None => crate::feedback::Command {
+                u: ctl.u_ff,
+                saturated: false,
+                degraded: false,
+            },
+        };
+        observe(&Sample {
+            t,
+            plant: &plant,
+            command: &cmd.u,
+            saturated: cmd.saturated,
+            fault_active: faults_active,
+            allocation: &ctl.allocation,
+        });
+        if n == steps {
+            break;
+        }
+        if cmd.saturated {
+            saturated_steps += 1;
+        }
+        if cmd.degraded {
+            degraded_steps += 1;
+        }
+        plant.step(sc.step, &cmd.u)?;
+    }
+    Ok(Report {
+        final_state: plant.state(),
+        t: plant.time(),
+        rpm: plant.motor_rpm(),
+        max_attitude_deviation: max_att,
+        max_altitude_deviation: max_alt,
+        steps,
+        saturated_steps,
+        degraded_steps,
+        gain: ctl.law.as_ref().map(|l| l.gain.clone()),
+        allocation: ctl.allocation,
+        stabilizer_error: ctl.error,
+    })
+}
