@@ -165,7 +165,9 @@ impl Allocation {
     pub fn condition_number(&self) -> f64 {
         match &self.system {
             Some(a) => {
-                let Some(svd) = nalgebra::linalg::SVD::try_new(a.clone(), false, false, 1e-15, 100_000) else {
+                let Some(svd) =
+                    nalgebra::linalg::SVD::try_new(a.clone(), false, false, 1e-15, 100_000)
+                else {
                     return f64::INFINITY;
                 };
                 let sv = svd.singular_values;
@@ -255,7 +257,11 @@ impl Allocator {
         if fault_set.kind() != frame.kind() {
             return Err(ModelError::InvalidParameter {
                 name: "fault_set".into(),
-                reason: format!("fault set is for a {}, the frame is a {}", fault_set.kind(), frame.kind()),
+                reason: format!(
+                    "fault set is for a {}, the frame is a {}",
+                    fault_set.kind(),
+                    frame.kind()
+                ),
             });
         }
         let s_rot = fault_set.delete_columns(frame.s_rot());
@@ -283,7 +289,10 @@ impl Allocator {
     /// The physical rows at attitude (θ, φ): `Z(η) S_rot` (ψ̈, θ̈, φ̈) and
     /// `e3ᵀ B S_tra / m`, with the right-hand side `(ψ̈, θ̈, φ̈, c + g)`.
     /// Failed columns are zero.
-    pub fn physical_rows(&self, fs: &FlightState) -> Result<(SMatrix<f64, 4, MAX_MOTORS>, [f64; 4]), ModelError> {
+    pub fn physical_rows(
+        &self,
+        fs: &FlightState,
+    ) -> Result<(SMatrix<f64, 4, MAX_MOTORS>, [f64; 4]), ModelError> {
         let p = self.frame.params();
         let z = z_matrix(&self.frame.inertia(), fs.theta, fs.phi)
             .ok_or(ModelError::SingularAttitude { theta: fs.theta })?;
@@ -452,7 +461,11 @@ impl Allocator {
                     "case (D): remaining motors {} lie on one line through the centre; {lost} and yaw are not controlled",
                     motor_list(&self.remaining)
                 );
-                out.message = if out.message.is_empty() { m } else { format!("{m}; {}", out.message) };
+                out.message = if out.message.is_empty() {
+                    m
+                } else {
+                    format!("{m}; {}", out.message)
+                };
             }
         }
         Ok(out)
@@ -462,7 +475,11 @@ impl Allocator {
     /// beyond a limit is snapped onto it); say which input is not otherwise.
     fn within_limits(&self, u: &mut MotorVector) -> Result<(), String> {
         let p = self.frame.params();
-        let scale = self.remaining.iter().map(|&j| u[j].abs()).fold(p.u_max.abs().min(1e9), f64::max);
+        let scale = self
+            .remaining
+            .iter()
+            .map(|&j| u[j].abs())
+            .fold(p.u_max.abs().min(1e9), f64::max);
         let tol = 1e-10 * scale;
         for &j in &self.remaining {
             if !u[j].is_finite() {
@@ -508,7 +525,11 @@ fn submatrix(a: &Mat8, cols: &[usize], rows: usize) -> DMatrix<f64> {
     DMatrix::from_fn(rows, cols.len(), |i, j| a[(i, cols[j])])
 }
 
-fn rows_submatrix(phys: &SMatrix<f64, 4, MAX_MOTORS>, keep: &[usize], cols: &[usize]) -> DMatrix<f64> {
+fn rows_submatrix(
+    phys: &SMatrix<f64, 4, MAX_MOTORS>,
+    keep: &[usize],
+    cols: &[usize],
+) -> DMatrix<f64> {
     let mut m = DMatrix::from_fn(keep.len(), cols.len(), |i, j| phys[(keep[i], cols[j])]);
     for mut row in m.row_iter_mut() {
         let s = row.amax();
@@ -565,7 +586,10 @@ fn largest_margin(
     let delta = u_max - u_min;
     let solve = || {
         let mut lp = Problem::new(OptimizationDirection::Maximize);
-        let vars: Vec<_> = remaining.iter().map(|_| lp.add_var(0.0, (-10.0, 11.0))).collect();
+        let vars: Vec<_> = remaining
+            .iter()
+            .map(|_| lp.add_var(0.0, (-10.0, 11.0)))
+            .collect();
         let t = lp.add_var(1.0, (-10.0, 0.5));
         for &i in keep {
             let coeffs: Vec<f64> = remaining.iter().map(|&j| phys[(i, j)] * delta).collect();
@@ -574,7 +598,11 @@ fn largest_margin(
             if s == 0.0 {
                 continue;
             }
-            let expr: Vec<_> = vars.iter().zip(&coeffs).map(|(&v, &c)| (v, c / s)).collect();
+            let expr: Vec<_> = vars
+                .iter()
+                .zip(&coeffs)
+                .map(|(&v, &c)| (v, c / s))
+                .collect();
             lp.add_constraint(expr.as_slice(), ComparisonOp::Eq, rhs / s);
         }
         for &v in &vars {
@@ -602,7 +630,9 @@ fn largest_margin(
         u[j] = u_min + v[k] * delta;
     }
     // polish onto P u = b exactly (least-norm correction in the remaining motors)
-    let pk = DMatrix::from_fn(keep.len(), remaining.len(), |i, j| phys[(keep[i], remaining[j])]);
+    let pk = DMatrix::from_fn(keep.len(), remaining.len(), |i, j| {
+        phys[(keep[i], remaining[j])]
+    });
     let uk = nalgebra::DVector::from_iterator(remaining.len(), remaining.iter().map(|&j| u[j]));
     let bk = nalgebra::DVector::from_iterator(keep.len(), keep.iter().map(|&i| b[i]));
     let resid = &bk - &pk * &uk;
@@ -617,7 +647,13 @@ fn largest_margin(
 }
 
 /// Yaw acceleration (4.40) at an operating point (ẋ = 0) for inputs u: `ε1ᵀ Z(η) S_rot u`.
-pub fn resulting_psi_ddot(frame: &Frame, fault_set: &FaultSet, theta: f64, phi: f64, u: &MotorVector) -> Option<f64> {
+pub fn resulting_psi_ddot(
+    frame: &Frame,
+    fault_set: &FaultSet,
+    theta: f64,
+    phi: f64,
+    u: &MotorVector,
+) -> Option<f64> {
     let z = z_matrix(&frame.inertia(), theta, phi)?;
     let tau: Vector3<f64> = fault_set.delete_columns(frame.s_rot()) * u;
     Some((z * tau)[0])

@@ -70,8 +70,18 @@ impl State {
 
 /// Names of the 12 states, for messages.
 pub const STATE_NAMES: [&str; 12] = [
-    "psi", "theta", "phi", "psi_dot", "theta_dot", "phi_dot", "r1", "r2", "r3", "r1_dot",
-    "r2_dot", "r3_dot",
+    "psi",
+    "theta",
+    "phi",
+    "psi_dot",
+    "theta_dot",
+    "phi_dot",
+    "r1",
+    "r2",
+    "r3",
+    "r1_dot",
+    "r2_dot",
+    "r3_dot",
 ];
 
 /// θ = ±π/2 makes det(B Î Bᵀ ω_ẋ) = −I11 I22 I33 cos θ vanish (3.19): reject it.
@@ -257,11 +267,7 @@ impl Dynamics {
         let phi_dd = v1 + st * psi_dd;
         // translation: r̈ = −g e3 + B (S_tra u + f_d) / m
         let thrust = self.thrust_row.dot(u);
-        let (fx, fy, fz) = (
-            wrench.force[0],
-            wrench.force[1],
-            wrench.force[2] + thrust,
-        );
+        let (fx, fy, fz) = (wrench.force[0], wrench.force[1], wrench.force[2] + thrust);
         let b00 = cp * ct;
         let b01 = cp * st * sf - sp * cf;
         let b02 = cp * st * cf + sp * sf;
@@ -326,7 +332,11 @@ mod tests {
     use crate::frame::FrameKind;
 
     fn hexa() -> Dynamics {
-        Dynamics::new(Frame::thesis(FrameKind::Hexa), FaultSet::none(FrameKind::Hexa)).unwrap()
+        Dynamics::new(
+            Frame::thesis(FrameKind::Hexa),
+            FaultSet::none(FrameKind::Hexa),
+        )
+        .unwrap()
     }
 
     #[test]
@@ -374,10 +384,19 @@ mod tests {
         .to_vector();
         let f = d.rhs(&s, &u, &Wrench::default());
         let lit = d
-            .euler_accel_thesis(&Vector3::new(0.7, -0.5, 0.9), &Vector3::new(1.5, -0.7, 2.2), &u)
+            .euler_accel_thesis(
+                &Vector3::new(0.7, -0.5, 0.9),
+                &Vector3::new(1.5, -0.7, 2.2),
+                &u,
+            )
             .unwrap();
         for k in 0..3 {
-            assert!((f[3 + k] - lit[k]).abs() < 1e-11 * lit.norm(), "{k}: {} vs {}", f[3 + k], lit[k]);
+            assert!(
+                (f[3 + k] - lit[k]).abs() < 1e-11 * lit.norm(),
+                "{k}: {} vs {}",
+                f[3 + k],
+                lit[k]
+            );
         }
     }
 
@@ -388,9 +407,11 @@ mod tests {
         let s = State::at_rest([0.3, 0.0, 0.0], [0.0, 0.0, 3.0]).to_vector();
         let f = d.rhs(&s, &d.motor_inputs(&u), &Wrench::default());
         assert!(f.norm() < 1e-12, "{f}");
-        let failed =
-            Dynamics::new(Frame::thesis(FrameKind::Hexa), FaultSet::new(FrameKind::Hexa, &[1]).unwrap())
-                .unwrap();
+        let failed = Dynamics::new(
+            Frame::thesis(FrameKind::Hexa),
+            FaultSet::new(FrameKind::Hexa, &[1]).unwrap(),
+        )
+        .unwrap();
         let ui = failed.motor_inputs(&u);
         assert_eq!(ui[0], 0.0);
         let f = failed.rhs(&s, &ui, &Wrench::default());
@@ -417,6 +438,8 @@ mod tests {
             Err(ModelError::SingularAttitude { .. })
         ));
         assert!(check_theta(1.5).is_ok());
-        assert!(State::at_rest([0.0, f64::NAN, 0.0], [0.0; 3]).validate().is_err());
+        assert!(State::at_rest([0.0, f64::NAN, 0.0], [0.0; 3])
+            .validate()
+            .is_err());
     }
 }

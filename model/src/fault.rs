@@ -85,7 +85,10 @@ impl FaultSet {
     pub fn all_in_thesis(kind: FrameKind) -> Vec<FaultSet> {
         let n = kind.motors();
         let mut sets: Vec<FaultSet> = (0..(1u16 << n))
-            .map(|m| FaultSet { kind, mask: m as u8 })
+            .map(|m| FaultSet {
+                kind,
+                mask: m as u8,
+            })
             .filter(|f| f.count() <= kind.max_failures_in_thesis())
             .collect();
         sets.sort_by_key(|f| (f.count(), f.failed_motors()));
@@ -118,7 +121,9 @@ impl FaultSet {
     }
     /// Remaining motors, 0-based, ascending: the entries of `u_{2p−n}^{i1…in}` (4.23).
     pub fn remaining_motors(&self) -> Vec<usize> {
-        (0..self.kind.motors()).filter(|&j| !self.is_failed(j)).collect()
+        (0..self.kind.motors())
+            .filter(|&j| !self.is_failed(j))
+            .collect()
     }
     /// Is this within what the thesis treats (n ≤ 2p − 2, hexa n ≤ 3)?
     pub fn within_thesis(&self) -> bool {
@@ -186,6 +191,8 @@ mod tests {
         let f = FaultSet::new(FrameKind::Octo, &[2, 5, 8]).unwrap();
         let s = serde_json::to_string(&f).unwrap();
         assert_eq!(serde_json::from_str::<FaultSet>(&s).unwrap(), f);
-        assert!(serde_json::from_str::<FaultSet>(r#"{"frame":"quad","failed_motors":[9]}"#).is_err());
+        assert!(
+            serde_json::from_str::<FaultSet>(r#"{"frame":"quad","failed_motors":[9]}"#).is_err()
+        );
     }
 }

@@ -126,7 +126,10 @@ impl FeedbackLaw {
                 .map(|&j| {
                     lp.add_var(
                         self.accel_rows[(0, j)] * span,
-                        ((self.u_min - self.op.u[j]) / span, (self.u_max - self.op.u[j]) / span),
+                        (
+                            (self.u_min - self.op.u[j]) / span,
+                            (self.u_max - self.op.u[j]) / span,
+                        ),
                     )
                 })
                 .collect();
@@ -145,7 +148,9 @@ impl FeedbackLaw {
             let hi = extreme(OptimizationDirection::Maximize).ok()?;
             Some((lo, hi))
         };
-        std::panic::catch_unwind(std::panic::AssertUnwindSafe(run)).ok().flatten()
+        std::panic::catch_unwind(std::panic::AssertUnwindSafe(run))
+            .ok()
+            .flatten()
     }
 
     /// `δu = −K δX` (Theorem 8) for a linearized state error.
@@ -164,7 +169,9 @@ impl FeedbackLaw {
         let u = self.op.u + du;
         let rem = &self.gain.remaining;
         let eps = 1e-9 * self.u_max.abs().max(1.0);
-        let inside = rem.iter().all(|&j| u[j] >= self.u_min - eps && u[j] <= self.u_max + eps);
+        let inside = rem
+            .iter()
+            .all(|&j| u[j] >= self.u_min - eps && u[j] <= self.u_max + eps);
         if inside {
             let mut u = u;
             for &j in rem {
@@ -231,18 +238,33 @@ impl FeedbackLaw {
             // d_j = δu_j / span within the limits
             let d: Vec<_> = rem
                 .iter()
-                .map(|&j| lp.add_var(0.0, ((self.u_min - self.op.u[j]) / span, (self.u_max - self.op.u[j]) / span)))
+                .map(|&j| {
+                    lp.add_var(
+                        0.0,
+                        (
+                            (self.u_min - self.op.u[j]) / span,
+                            (self.u_max - self.op.u[j]) / span,
+                        ),
+                    )
+                })
                 .collect();
             for (r, weight) in [(0usize, 1.0), (1, 1e4), (2, 1e4), (3, 1e4)] {
                 if r == 0 && !self.yaw_controlled {
                     continue;
                 }
-                let row: Vec<f64> = rem.iter().map(|&j| self.accel_rows[(r, j)] * span).collect();
+                let row: Vec<f64> = rem
+                    .iter()
+                    .map(|&j| self.accel_rows[(r, j)] * span)
+                    .collect();
                 let s = row.iter().fold(0.0f64, |m, c| m.max(c.abs()));
                 if s == 0.0 {
                     continue;
                 }
-                let target: f64 = rem.iter().map(|&j| self.accel_rows[(r, j)] * du[j]).sum::<f64>() / s;
+                let target: f64 = rem
+                    .iter()
+                    .map(|&j| self.accel_rows[(r, j)] * du[j])
+                    .sum::<f64>()
+                    / s;
                 let ep = lp.add_var(weight, (0.0, f64::INFINITY));
                 let em = lp.add_var(weight, (0.0, f64::INFINITY));
                 let mut expr: Vec<_> = d.iter().zip(&row).map(|(&v, &c)| (v, c / s)).collect();
@@ -253,11 +275,18 @@ impl FeedbackLaw {
             for (k, &j) in rem.iter().enumerate() {
                 let p = lp.add_var(1e-3, (0.0, f64::INFINITY));
                 let m = lp.add_var(1e-3, (0.0, f64::INFINITY));
-                lp.add_constraint([(d[k], 1.0), (p, -1.0), (m, 1.0)], ComparisonOp::Eq, du[j] / span);
+                lp.add_constraint(
+                    [(d[k], 1.0), (p, -1.0), (m, 1.0)],
+                    ComparisonOp::Eq,
+                    du[j] / span,
+                );
             }
-            lp.solve().map(|sol| d.iter().map(|&v| *sol.var_value(v)).collect::<Vec<f64>>())
+            lp.solve()
+                .map(|sol| d.iter().map(|&v| *sol.var_value(v)).collect::<Vec<f64>>())
         };
-        let d = std::panic::catch_unwind(std::panic::AssertUnwindSafe(solve)).ok()?.ok()?;
+        let d = std::panic::catch_unwind(std::panic::AssertUnwindSafe(solve))
+            .ok()?
+            .ok()?;
         let mut u = self.op.u;
         for (k, &j) in rem.iter().enumerate() {
             u[j] = (self.op.u[j] + d[k] * span).clamp(self.u_min, self.u_max);

@@ -305,7 +305,11 @@ impl Frame {
                 MotorGeometry {
                     number: i + 1,
                     angle,
-                    position: [self.params.arm * angle.cos(), self.params.arm * angle.sin(), 0.0],
+                    position: [
+                        self.params.arm * angle.cos(),
+                        self.params.arm * angle.sin(),
+                        0.0,
+                    ],
                     counter_clockwise: i % 2 == 0,
                 }
             })
@@ -393,8 +397,16 @@ mod tests {
                 let j = m.number - 1;
                 let r = Vector3::from(m.position);
                 let torque = r.cross(&Vector3::new(0.0, 0.0, f.params().k_f));
-                assert!((torque.x - f.s_rot()[(0, j)]).abs() < 1e-20, "{kind} motor {}", m.number);
-                assert!((torque.y - f.s_rot()[(1, j)]).abs() < 1e-20, "{kind} motor {}", m.number);
+                assert!(
+                    (torque.x - f.s_rot()[(0, j)]).abs() < 1e-20,
+                    "{kind} motor {}",
+                    m.number
+                );
+                assert!(
+                    (torque.y - f.s_rot()[(1, j)]).abs() < 1e-20,
+                    "{kind} motor {}",
+                    m.number
+                );
                 assert_eq!(m.counter_clockwise, f.s_rot()[(2, j)] < 0.0);
             }
         }
@@ -412,8 +424,12 @@ mod tests {
         let bad = Frame::from_json(
             r#"{"frame":"quad","mass":-1,"inertia":[0.01,0.01,0.02],"arm":0.25,"k_f":2e-7,"k_m":5e-9}"#,
         );
-        assert!(matches!(bad, Err(ModelError::InvalidParameter { ref name, .. }) if name == "mass"));
+        assert!(
+            matches!(bad, Err(ModelError::InvalidParameter { ref name, .. }) if name == "mass")
+        );
         assert!(Frame::from_json(r#"{"frame":"tri"}"#).is_err());
-        assert!(Frame::thesis(FrameKind::Quad).with_limits(5.0, 1.0).is_err());
+        assert!(Frame::thesis(FrameKind::Quad)
+            .with_limits(5.0, 1.0)
+            .is_err());
     }
 }

@@ -31,7 +31,10 @@ impl PolePair {
         if !(self.0.is_finite() && self.1.is_finite() && self.0 < 0.0 && self.1 < 0.0) {
             return Err(ModelError::InvalidParameter {
                 name: name.into(),
-                reason: format!("poles must be finite and negative, got {}, {}", self.0, self.1),
+                reason: format!(
+                    "poles must be finite and negative, got {}, {}",
+                    self.0, self.1
+                ),
             });
         }
         Ok(())
@@ -236,7 +239,11 @@ pub fn design(
 }
 
 /// `K = pinv(W) (J + T)` over the controlled channels.
-fn pole_placement(lin: &Linearization, states: &[usize], p: &Poles) -> Result<GainMatrix, ModelError> {
+fn pole_placement(
+    lin: &Linearization,
+    states: &[usize],
+    p: &Poles,
+) -> Result<GainMatrix, ModelError> {
     let mut chans: Vec<(usize, usize)> = states.iter().map(|&s| channel(s)).collect();
     chans.dedup();
     let m = lin.remaining.len();
@@ -281,7 +288,11 @@ fn pole_placement(lin: &Linearization, states: &[usize], p: &Poles) -> Result<Ga
 }
 
 /// Eigenvalues of `F − G K` over `states`.
-pub fn closed_loop_poles(lin: &Linearization, k: &GainMatrix, states: &[usize]) -> Vec<Complex<f64>> {
+pub fn closed_loop_poles(
+    lin: &Linearization,
+    k: &GainMatrix,
+    states: &[usize],
+) -> Vec<Complex<f64>> {
     let n = states.len();
     let acl = lin.f - lin.g * k;
     let a = DMatrix::from_fn(n, n, |i, j| acl[(states[i], states[j])]);
@@ -296,7 +307,11 @@ pub fn eigenvalues(a: DMatrix<f64>) -> Vec<Complex<f64>> {
     let scale = a.amax().max(1e-300);
     match nalgebra::linalg::Schur::try_new(a / scale, 1e-14, 100_000) {
         Some(schur) => {
-            let mut ev: Vec<Complex<f64>> = schur.complex_eigenvalues().iter().map(|z| z * scale).collect();
+            let mut ev: Vec<Complex<f64>> = schur
+                .complex_eigenvalues()
+                .iter()
+                .map(|z| z * scale)
+                .collect();
             ev.sort_by(|a, b| a.re.total_cmp(&b.re).then(a.im.total_cmp(&b.im)));
             ev
         }
@@ -306,7 +321,12 @@ pub fn eigenvalues(a: DMatrix<f64>) -> Vec<Complex<f64>> {
 
 /// Continuous LQR over the controlled states by Kleinman's iteration
 /// (Newton on the Riccati equation), started from a stabilizing pole-placement gain.
-fn lqr(lin: &Linearization, states: &[usize], w: &LqrWeights, k0: &GainMatrix) -> Result<GainMatrix, ModelError> {
+fn lqr(
+    lin: &Linearization,
+    states: &[usize],
+    w: &LqrWeights,
+    k0: &GainMatrix,
+) -> Result<GainMatrix, ModelError> {
     let n = states.len();
     let m = lin.remaining.len();
     let u_ref = lin.op.u.amax().max(1.0);

@@ -190,9 +190,16 @@ mod tests {
 
     #[test]
     fn free_fall_is_exact_and_motor_lag_follows_exponential() {
-        let frame = Frame::thesis(FrameKind::Quad).with_motor_time_constant(0.05).unwrap();
+        let frame = Frame::thesis(FrameKind::Quad)
+            .with_motor_time_constant(0.05)
+            .unwrap();
         let d = Dynamics::new(frame, FaultSet::none(FrameKind::Quad)).unwrap();
-        let mut p = Plant::new(d, State::at_rest([0.0; 3], [0.0, 0.0, 3.0]), MotorVector::zeros()).unwrap();
+        let mut p = Plant::new(
+            d,
+            State::at_rest([0.0; 3], [0.0, 0.0, 3.0]),
+            MotorVector::zeros(),
+        )
+        .unwrap();
         let cmd = MotorVector::from_fn(|j, _| if j < 4 { 1.0e7 } else { 0.0 });
         for _ in 0..50 {
             p.step(1e-3, &cmd).unwrap();
@@ -200,8 +207,17 @@ mod tests {
         let expected = 1.0e7 * (1.0 - (-1.0f64).exp());
         assert!((p.motor_u()[0] - expected).abs() < 1e-6 * expected);
 
-        let d = Dynamics::new(Frame::thesis(FrameKind::Quad), FaultSet::none(FrameKind::Quad)).unwrap();
-        let mut p = Plant::new(d, State::at_rest([0.0; 3], [0.0, 0.0, 3.0]), MotorVector::zeros()).unwrap();
+        let d = Dynamics::new(
+            Frame::thesis(FrameKind::Quad),
+            FaultSet::none(FrameKind::Quad),
+        )
+        .unwrap();
+        let mut p = Plant::new(
+            d,
+            State::at_rest([0.0; 3], [0.0, 0.0, 3.0]),
+            MotorVector::zeros(),
+        )
+        .unwrap();
         for _ in 0..1000 {
             p.step(1e-3, &MotorVector::zeros()).unwrap();
         }
@@ -211,8 +227,17 @@ mod tests {
 
     #[test]
     fn bad_steps_are_refused_without_losing_state() {
-        let d = Dynamics::new(Frame::thesis(FrameKind::Quad), FaultSet::none(FrameKind::Quad)).unwrap();
-        let mut p = Plant::new(d, State::at_rest([0.0; 3], [0.0, 0.0, 3.0]), MotorVector::zeros()).unwrap();
+        let d = Dynamics::new(
+            Frame::thesis(FrameKind::Quad),
+            FaultSet::none(FrameKind::Quad),
+        )
+        .unwrap();
+        let mut p = Plant::new(
+            d,
+            State::at_rest([0.0; 3], [0.0, 0.0, 3.0]),
+            MotorVector::zeros(),
+        )
+        .unwrap();
         let before = p.state();
         assert!(p.step(f64::NAN, &MotorVector::zeros()).is_err());
         assert!(p.step(-1.0, &MotorVector::zeros()).is_err());

@@ -145,7 +145,8 @@ mod tests {
     fn omega_xdot_dot_matches_finite_difference() {
         let (p, t, pd, td) = (0.4, -0.3, 1.3, -0.8);
         let h = 1e-6;
-        let fd = (omega_xdot(p + pd * h, t + td * h) - omega_xdot(p - pd * h, t - td * h)) / (2.0 * h);
+        let fd =
+            (omega_xdot(p + pd * h, t + td * h) - omega_xdot(p - pd * h, t - td * h)) / (2.0 * h);
         assert!((fd - omega_xdot_dot(p, t, pd, td)).norm() < 1e-8);
         // (3.10): ω = ω_ẋ ẋ written out
         let xd = Vector3::new(pd, td, 0.9);

@@ -11,6 +11,8 @@
 //! [`scenario`], which wires them into one closed loop.
 
 pub mod allocation;
+#[cfg(feature = "cli")]
+pub mod cli;
 pub mod dynamics;
 pub mod error;
 pub mod fault;
@@ -27,9 +29,9 @@ pub use allocation::{Allocation, Allocator, FaultType, FlightState, Method, RowS
 pub use dynamics::{Dynamics, State, StateVector, Wrench};
 pub use error::ModelError;
 pub use fault::FaultSet;
-pub use frame::{Frame, FrameKind, FrameParams, MotorVector, MAX_MOTORS};
-pub use integrate::Plant;
 pub use feedback::{FeedbackLaw, Saturation};
+pub use frame::{Frame, FrameKind, FrameParams, MotorVector, MAX_MOTORS};
 pub use gain::{Gain, GainDesign, LqrWeights, PolePair, Poles};
+pub use integrate::Plant;
 pub use linearize::{Linearization, OperatingPoint};
 pub use scenario::{Report, Scenario, StabilizerConfig};

@@ -91,7 +91,9 @@ impl Linearization {
     }
     /// The thesis's `G_rot` (6 × (2p − n)), remaining motors only.
     pub fn g_rot(&self) -> DMatrix<f64> {
-        DMatrix::from_fn(NX_ROT, self.remaining.len(), |i, j| self.g[(i, self.remaining[j])])
+        DMatrix::from_fn(NX_ROT, self.remaining.len(), |i, j| {
+            self.g[(i, self.remaining[j])]
+        })
     }
     /// `f_x` (3 × 3), (6.4).
     pub fn f_x(&self) -> SMatrix<f64, 3, 3> {

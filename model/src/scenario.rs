@@ -63,7 +63,14 @@ pub fn stabilizer_for(
     let lin = linearize(dynamics, &op)?;
     let gain: Gain = design(&lin, rows, &cfg.design, cfg.altitude_hold)?;
     let p = dynamics.frame().params();
-    Ok(FeedbackLaw::new(&lin, gain, p.u_min, p.u_max, cfg.saturation, cfg.hold_one_sided_yaw))
+    Ok(FeedbackLaw::new(
+        &lin,
+        gain,
+        p.u_min,
+        p.u_max,
+        cfg.saturation,
+        cfg.hold_one_sided_yaw,
+    ))
 }
 
 /// A scenario: a frame, a fault set that strikes at `fail_at` (or from the start), a flight state.
@@ -140,7 +147,12 @@ struct Controller {
     u_ff: MotorVector,
 }
 
-fn controller(frame: &Frame, faults: FaultSet, sc: &Scenario, last_u: MotorVector) -> Result<Controller, ModelError> {
+fn controller(
+    frame: &Frame,
+    faults: FaultSet,
+    sc: &Scenario,
+    last_u: MotorVector,
+) -> Result<Controller, ModelError> {
     let allocation = Allocator::new(frame.clone(), faults)?.solve(&sc.flight_state)?;
     // an infeasible allocation keeps the last good feed-forward
     let u_ff = allocation.u.unwrap_or(last_u);
@@ -154,7 +166,12 @@ fn controller(frame: &Frame, faults: FaultSet, sc: &Scenario, last_u: MotorVecto
         Some(_) => (None, Some(format!("no stabilizer: {}", allocation.message))),
         None => (None, None),
     };
-    Ok(Controller { allocation, law, error, u_ff })
+    Ok(Controller {
+        allocation,
+        law,
+        error,
+        u_ff,
+    })
 }
 
 /// Run a scenario, calling `observe` before every step and after the last.
@@ -173,7 +190,11 @@ pub fn run(sc: &Scenario, mut observe: impl FnMut(&Sample)) -> Result<Report, Mo
     }
     let kind = sc.frame.kind();
     let mut faults_active = sc.fail_at.is_none() || sc.fail_at.is_some_and(|t| t <= 0.0);
-    let initial_faults = if faults_active { sc.fault_set } else { FaultSet::none(kind) };
+    let initial_faults = if faults_active {
+        sc.fault_set
+    } else {
+        FaultSet::none(kind)
+    };
     let mut ctl = controller(&sc.frame, initial_faults, sc, MotorVector::zeros())?;
     let fs = sc.flight_state;
     let x0 = [
@@ -182,7 +203,11 @@ pub fn run(sc: &Scenario, mut observe: impl FnMut(&Sample)) -> Result<Report, Mo
         fs.phi + sc.initial_offset[2],
     ];
     let state0 = State::at_rest(x0, sc.initial_position);
-    let mut plant = Plant::new(Dynamics::new(sc.frame.clone(), initial_faults)?, state0, ctl.u_ff)?;
+    let mut plant = Plant::new(
+        Dynamics::new(sc.frame.clone(), initial_faults)?,
+        state0,
+        ctl.u_ff,
+    )?;
     let steps = (sc.duration / sc.step).round() as usize;
     let r3_0 = sc.initial_position[2];
     let mut max_att: f64 = 0.0;

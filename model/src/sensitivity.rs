@@ -11,7 +11,14 @@ use crate::frame::{Frame, MotorVector, MAX_MOTORS};
 use crate::kinematics::b_matrix;
 
 /// `H(u, x)` of (4.7) for the rows ε_i (0-based, 0..3) and e_j (0-based, 0..2).
-pub fn h_function(frame: &Frame, fault_set: &FaultSet, u: &MotorVector, x: &Vector3<f64>, i: usize, j: usize) -> Option<Vector3<f64>> {
+pub fn h_function(
+    frame: &Frame,
+    fault_set: &FaultSet,
+    u: &MotorVector,
+    x: &Vector3<f64>,
+    i: usize,
+    j: usize,
+) -> Option<Vector3<f64>> {
     let p = frame.params();
     let z = z_matrix(&frame.inertia(), x[1], x[2])?;
     let torque = fault_set.delete_columns(frame.s_rot()) * u;
@@ -34,7 +41,11 @@ pub fn attitude_sensitivity(
     if i > 2 || j > 1 {
         return Err(ModelError::InvalidParameter {
             name: "rows of H".into(),
-            reason: format!("need 1 ≤ i ≤ 3 and 1 ≤ j ≤ 2 (got i = {}, j = {})", i + 1, j + 1),
+            reason: format!(
+                "need 1 ≤ i ≤ 3 and 1 ≤ j ≤ 2 (got i = {}, j = {})",
+                i + 1,
+                j + 1
+            ),
         });
     }
     check_theta(x[1])?;

@@ -5,13 +5,17 @@ use multirotor_model::gain::{closed_loop_poles, design, GainMatrix};
 use multirotor_model::linearize::{linearize, OperatingPoint};
 use multirotor_model::scenario::{run, Scenario, StabilizerConfig};
 use multirotor_model::{
-    Allocator, Dynamics, FaultSet, FlightState, Frame, FrameKind, GainDesign, PolePair, Poles, RowSet,
+    Allocator, Dynamics, FaultSet, FlightState, Frame, FrameKind, GainDesign, PolePair, Poles,
+    RowSet,
 };
 
 fn hexa_motor1() -> (Dynamics, multirotor_model::Allocation) {
     let frame = Frame::thesis(FrameKind::Hexa);
     let faults = FaultSet::new(FrameKind::Hexa, &[1]).unwrap();
-    let a = Allocator::new(frame.clone(), faults).unwrap().solve(&FlightState::hover()).unwrap();
+    let a = Allocator::new(frame.clone(), faults)
+        .unwrap()
+        .solve(&FlightState::hover())
+        .unwrap();
     (Dynamics::new(frame, faults).unwrap(), a)
 }
 
@@ -28,7 +32,11 @@ fn printed_gain(negate_theta: bool) -> GainMatrix {
     let mut k = GainMatrix::zeros();
     for (r, row) in K_618.iter().enumerate() {
         for (c, v) in row.iter().enumerate() {
-            let s = if negate_theta && (c == 1 || c == 4) { -1.0 } else { 1.0 };
+            let s = if negate_theta && (c == 1 || c == 4) {
+                -1.0
+            } else {
+                1.0
+            };
             k[(r + 1, c)] = s * v * 1e11;
         }
     }
@@ -40,17 +48,34 @@ fn thesis_gain_618_is_unstable_and_ours_places_the_poles() {
     let (d, a) = hexa_motor1();
     let lin = linearize(&d, &OperatingPoint::from_allocation(&a).unwrap()).unwrap();
     // hover-like point: f_x and f_ẋ vanish
-    assert!(lin.f_x().norm() < 1e-6 && lin.f_xdot().norm() < 1e-6, "{} {}", lin.f_x(), lin.f_xdot());
+    assert!(
+        lin.f_x().norm() < 1e-6 && lin.f_xdot().norm() < 1e-6,
+        "{} {}",
+        lin.f_x(),
+        lin.f_xdot()
+    );
     let rot: Vec<usize> = (0..6).collect();
     let printed = closed_loop_poles(&lin, &printed_gain(false), &rot);
     let worst = printed.iter().map(|p| p.re).fold(f64::MIN, f64::max);
-    assert!((worst - 511.0).abs() < 5.0, "printed (6.18) should have an eigenvalue near +511, got {worst}");
+    assert!(
+        (worst - 511.0).abs() < 5.0,
+        "printed (6.18) should have an eigenvalue near +511, got {worst}"
+    );
 
-    let gain = design(&lin, RowSet::All, &GainDesign::Poles(Poles::thesis()), false).unwrap();
+    let gain = design(
+        &lin,
+        RowSet::All,
+        &GainDesign::Poles(Poles::thesis()),
+        false,
+    )
+    .unwrap();
     assert_eq!(gain.rank, 6);
     let mut re: Vec<f64> = gain.poles.iter().map(|p| p.re).collect();
     re.sort_by(f64::total_cmp);
-    for (got, want) in re.iter().zip([-300.0, -300.0, -300.0, -150.0, -150.0, -150.0]) {
+    for (got, want) in re
+        .iter()
+        .zip([-300.0, -300.0, -300.0, -150.0, -150.0, -150.0])
+    {
         assert!((got - want).abs() < 1e-6 * 300.0, "poles {re:?}");
     }
     assert!(gain.poles.iter().all(|p| p.im.abs() < 1e-6));
@@ -69,16 +94,24 @@ fn thesis_gain_618_is_unstable_and_ours_places_the_poles() {
     let (rows, cols, _) = gain.reduced();
     assert_eq!((rows, cols), (5, 6));
     let fixed_poles = closed_loop_poles(&lin, &fixed, &rot);
-    assert!(fixed_poles.iter().all(|p| p.re < 0.0), "corrected (6.18) stabilizes: {fixed_poles:?}");
+    assert!(
+        fixed_poles.iter().all(|p| p.re < 0.0),
+        "corrected (6.18) stabilizes: {fixed_poles:?}"
+    );
 }
 
 fn chapter6(u_min: f64, saturation: Saturation) -> multirotor_model::Report {
-    let frame = Frame::thesis(FrameKind::Hexa).with_limits(u_min, 1e12).unwrap();
+    let frame = Frame::thesis(FrameKind::Hexa)
+        .with_limits(u_min, 1e12)
+        .unwrap();
     let mut sc = Scenario::new(frame, FaultSet::new(FrameKind::Hexa, &[1]).unwrap());
     sc.duration = 0.1;
     sc.step = 1e-5;
     sc.initial_offset = [0.00174533, 0.0, 0.0];
-    sc.stabilizer = Some(StabilizerConfig { saturation, ..StabilizerConfig::thesis() });
+    sc.stabilizer = Some(StabilizerConfig {
+        saturation,
+        ..StabilizerConfig::thesis()
+    });
     run(&sc, |_| {}).unwrap()
 }
 
@@ -86,12 +119,18 @@ fn chapter6(u_min: f64, saturation: Saturation) -> multirotor_model::Report {
 fn chapter_6_run_converges_unclamped_but_not_with_u_nonnegative() {
     let free = chapter6(-1e12, Saturation::Clamp);
     let s = free.final_state;
-    assert!(s.x[0].abs() < 1e-6 && s.xdot[0].abs() < 1e-4, "converged in 0.1 s: {s:?}");
+    assert!(
+        s.x[0].abs() < 1e-6 && s.xdot[0].abs() < 1e-4,
+        "converged in 0.1 s: {s:?}"
+    );
     assert_eq!(free.saturated_steps, 0);
     let clamped = chapter6(0.0, Saturation::Clamp);
     let c = clamped.final_state;
     let err_clamped = c.x[0].abs() + c.x[1].abs() + c.x[2].abs();
-    assert!(err_clamped > 1e-3, "with u ≥ 0 enforced the thesis loop does not converge: {c:?}");
+    assert!(
+        err_clamped > 1e-3,
+        "with u ≥ 0 enforced the thesis loop does not converge: {c:?}"
+    );
     assert!(clamped.saturated_steps > 0);
 }
 
@@ -102,15 +141,26 @@ fn saturation_aware_feedback_beats_plain_clamping() {
     let tilt = |r: &multirotor_model::Report| r.final_state.x[1].abs() + r.final_state.x[2].abs();
     eprintln!(
         "clamp: final {:?} max dev {:.3e}; prioritized: final {:?} max dev {:.3e}",
-        clamp.final_state, clamp.max_attitude_deviation, prio.final_state, prio.max_attitude_deviation
+        clamp.final_state,
+        clamp.max_attitude_deviation,
+        prio.final_state,
+        prio.max_attitude_deviation
     );
-    assert!(tilt(&prio) < 0.1 * tilt(&clamp), "tilt after 0.1 s: prioritized {} vs clamp {}", tilt(&prio), tilt(&clamp));
+    assert!(
+        tilt(&prio) < 0.1 * tilt(&clamp),
+        "tilt after 0.1 s: prioritized {} vs clamp {}",
+        tilt(&prio),
+        tilt(&clamp)
+    );
 }
 
 #[test]
 fn default_poles_keep_one_degree_within_limits() {
     let one_degree = |axis: usize, sign: f64, cfg: StabilizerConfig| {
-        let mut sc = Scenario::new(Frame::thesis(FrameKind::Hexa), FaultSet::new(FrameKind::Hexa, &[1]).unwrap());
+        let mut sc = Scenario::new(
+            Frame::thesis(FrameKind::Hexa),
+            FaultSet::new(FrameKind::Hexa, &[1]).unwrap(),
+        );
         sc.duration = 5.0;
         sc.step = 2.5e-4;
         sc.initial_offset[axis] = sign * 1f64.to_radians();
@@ -120,8 +170,14 @@ fn default_poles_keep_one_degree_within_limits() {
     for axis in 0..3 {
         for sign in [1.0, -1.0] {
             let r = one_degree(axis, sign, StabilizerConfig::default());
-            eprintln!("axis {axis} sign {sign}: saturated {} degraded {} of {} steps", r.saturated_steps, r.degraded_steps, r.steps);
-            assert_eq!(r.degraded_steps, 0, "axis {axis} {sign}°: thrust/pitch/roll lost to the limits");
+            eprintln!(
+                "axis {axis} sign {sign}: saturated {} degraded {} of {} steps",
+                r.saturated_steps, r.degraded_steps, r.steps
+            );
+            assert_eq!(
+                r.degraded_steps, 0,
+                "axis {axis} {sign}°: thrust/pitch/roll lost to the limits"
+            );
             let s = r.final_state;
             if axis == 0 {
                 // One-sided yaw: with motor 1 failed, hover forces u4 = 0 and ψ̈ < 0 at
@@ -134,30 +190,60 @@ fn default_poles_keep_one_degree_within_limits() {
             } else {
                 // tilt comes back; the yaw that tilt corrections leak in can only grow
                 // (same one-sided authority) and stays a slow drift
-                assert!(s.x[1].abs() < 1e-3 && s.x[2].abs() < 1e-3, "axis {axis} not back: {s:?}");
-                assert!(s.xdot[0] >= -1e-9 && s.xdot[0] < 0.02, "yaw rate {}", s.xdot[0]);
+                assert!(
+                    s.x[1].abs() < 1e-3 && s.x[2].abs() < 1e-3,
+                    "axis {axis} not back: {s:?}"
+                );
+                assert!(
+                    s.xdot[0] >= -1e-9 && s.xdot[0] < 0.02,
+                    "yaw rate {}",
+                    s.xdot[0]
+                );
             }
-            assert!(r.max_altitude_deviation < 0.05, "axis {axis}: altitude {}", r.max_altitude_deviation);
+            assert!(
+                r.max_altitude_deviation < 0.05,
+                "axis {axis}: altitude {}",
+                r.max_altitude_deviation
+            );
         }
     }
     // the thesis's poles cannot: the same degree on pitch loses thrust/pitch/roll to the limits
-    let thesis = StabilizerConfig { altitude_hold: true, ..StabilizerConfig::thesis() };
+    let thesis = StabilizerConfig {
+        altitude_hold: true,
+        ..StabilizerConfig::thesis()
+    };
     let r = one_degree(1, 1.0, thesis);
-    assert!(r.degraded_steps > 0, "thesis poles at 1°: {} degraded", r.degraded_steps);
+    assert!(
+        r.degraded_steps > 0,
+        "thesis poles at 1°: {} degraded",
+        r.degraded_steps
+    );
 }
 
 #[test]
 fn one_sided_yaw_is_detected() {
     let (d, a) = hexa_motor1();
-    let law = multirotor_model::scenario::stabilizer_for(&d, &a, &StabilizerConfig::default()).unwrap();
+    let law =
+        multirotor_model::scenario::stabilizer_for(&d, &a, &StabilizerConfig::default()).unwrap();
     let (lo, hi) = law.yaw_authority();
     assert!(law.yaw_is_one_sided() && !law.yaw_controlled(), "{lo} {hi}");
-    assert!(lo.abs() < 1e-9 && hi > 0.1, "yaw authority ({lo}, {hi}) rad/s²");
+    assert!(
+        lo.abs() < 1e-9 && hi > 0.1,
+        "yaw authority ({lo}, {hi}) rad/s²"
+    );
     // the intact hexa has it both ways
     let frame = Frame::thesis(FrameKind::Hexa);
     let none = FaultSet::none(FrameKind::Hexa);
-    let a = Allocator::new(frame.clone(), none).unwrap().solve(&FlightState::hover()).unwrap();
-    let law = multirotor_model::scenario::stabilizer_for(&Dynamics::new(frame, none).unwrap(), &a, &StabilizerConfig::default()).unwrap();
+    let a = Allocator::new(frame.clone(), none)
+        .unwrap()
+        .solve(&FlightState::hover())
+        .unwrap();
+    let law = multirotor_model::scenario::stabilizer_for(
+        &Dynamics::new(frame, none).unwrap(),
+        &a,
+        &StabilizerConfig::default(),
+    )
+    .unwrap();
     assert!(!law.yaw_is_one_sided() && law.yaw_controlled());
 }
 
@@ -165,7 +251,10 @@ fn one_sided_yaw_is_detected() {
 fn lqr_gain_stabilizes_and_is_controllable() {
     let (d, a) = hexa_motor1();
     let lin = linearize(&d, &OperatingPoint::from_allocation(&a).unwrap()).unwrap();
-    let w = multirotor_model::LqrWeights { q: [1.0, 10.0, 10.0, 0.1, 0.1, 0.1, 1.0, 0.1], r: 100.0 };
+    let w = multirotor_model::LqrWeights {
+        q: [1.0, 10.0, 10.0, 0.1, 0.1, 0.1, 1.0, 0.1],
+        r: 100.0,
+    };
     let g = design(&lin, RowSet::All, &GainDesign::Lqr(w), true).unwrap();
     assert_eq!(g.rank, 8);
     assert!(g.is_stable(), "{:?}", g.poles);

@@ -9,13 +9,19 @@ fn solve(kind: FrameKind, failed: &[u32], fs: FlightState) -> multirotor_model::
 
 fn close(got: f64, want: f64) {
     let rel = (got - want).abs() / want.abs().max(1e-12);
-    assert!(rel < 1e-6, "got {got}, printed {want} (relative error {rel:e})");
+    assert!(
+        rel < 1e-6,
+        "got {got}, printed {want} (relative error {rel:e})"
+    );
 }
 
 /// A number printed with fewer digits than 1e-6 relative: agree to half a unit of its last digit.
 fn close_printed(got: f64, printed: f64, decimals: i32) {
     let half_ulp = 0.5 * 10f64.powi(-decimals);
-    assert!((got - printed).abs() <= half_ulp, "got {got}, printed {printed} ({decimals} decimals)");
+    assert!(
+        (got - printed).abs() <= half_ulp,
+        "got {got}, printed {printed} ({decimals} decimals)"
+    );
 }
 
 fn check_rpm(a: &multirotor_model::Allocation, want: &[f64]) {
@@ -43,44 +49,111 @@ fn a_quad_hover() {
 
 #[test]
 fn b_quad_yaw() {
-    let a = solve(FrameKind::Quad, &[], FlightState { psi_ddot: 2.0, ..Default::default() });
+    let a = solve(
+        FrameKind::Quad,
+        &[],
+        FlightState {
+            psi_ddot: 2.0,
+            ..Default::default()
+        },
+    );
     check_rpm(&a, &[4359.3992, 5134.0279, 4359.3992, 5134.0279]);
     close(a.psi_ddot, 2.0);
 }
 
 #[test]
 fn c_quad_pitch() {
-    let a = solve(FrameKind::Quad, &[], FlightState { theta: deg(30.0), ..Default::default() });
+    let a = solve(
+        FrameKind::Quad,
+        &[],
+        FlightState {
+            theta: deg(30.0),
+            ..Default::default()
+        },
+    );
     check_rpm(&a, &[5117.6279; 4]);
 }
 
 #[test]
 fn d_quad_roll() {
-    let a = solve(FrameKind::Quad, &[], FlightState { phi: deg(20.0), ..Default::default() });
+    let a = solve(
+        FrameKind::Quad,
+        &[],
+        FlightState {
+            phi: deg(20.0),
+            ..Default::default()
+        },
+    );
     check_rpm(&a, &[4912.9359; 4]);
 }
 
 #[test]
 fn e_f_quad_climb_descend() {
-    check_rpm(&solve(FrameKind::Quad, &[], FlightState { c: 3.0, ..Default::default() }), &[5442.4121; 4]);
-    check_rpm(&solve(FrameKind::Quad, &[], FlightState { c: -0.1, ..Default::default() }), &[4738.1449; 4]);
+    check_rpm(
+        &solve(
+            FrameKind::Quad,
+            &[],
+            FlightState {
+                c: 3.0,
+                ..Default::default()
+            },
+        ),
+        &[5442.4121; 4],
+    );
+    check_rpm(
+        &solve(
+            FrameKind::Quad,
+            &[],
+            FlightState {
+                c: -0.1,
+                ..Default::default()
+            },
+        ),
+        &[4738.1449; 4],
+    );
 }
 
 #[test]
 fn g_hexa_yaw() {
-    let a = solve(FrameKind::Hexa, &[], FlightState { psi_ddot: 1.0, ..Default::default() });
-    check_rpm(&a, &[3570.2251, 4483.3457, 4483.3457, 4052.5853, 4052.5853, 4876.2003]);
+    let a = solve(
+        FrameKind::Hexa,
+        &[],
+        FlightState {
+            psi_ddot: 1.0,
+            ..Default::default()
+        },
+    );
+    check_rpm(
+        &a,
+        &[
+            3570.2251, 4483.3457, 4483.3457, 4052.5853, 4052.5853, 4876.2003,
+        ],
+    );
 }
 
 #[test]
 fn h_hexa_pitch() {
-    let a = solve(FrameKind::Hexa, &[], FlightState { theta: deg(1.0), ..Default::default() });
+    let a = solve(
+        FrameKind::Hexa,
+        &[],
+        FlightState {
+            theta: deg(1.0),
+            ..Default::default()
+        },
+    );
     check_rpm(&a, &[4273.7220; 6]);
 }
 
 #[test]
 fn j_octo_pitch() {
-    let a = solve(FrameKind::Octo, &[], FlightState { theta: 0.01745, ..Default::default() });
+    let a = solve(
+        FrameKind::Octo,
+        &[],
+        FlightState {
+            theta: 0.01745,
+            ..Default::default()
+        },
+    );
     check_rpm(&a, &[4896.1635; 8]);
 }
 
@@ -88,7 +161,10 @@ fn j_octo_pitch() {
 fn capital_a_hexa_motor_3_failed() {
     let a = solve(FrameKind::Hexa, &[3], FlightState::hover());
     assert_eq!(a.fault_type, FaultType::TypeI);
-    check_rpm(&a, &[5233.820507, 5233.820507, 0.0, 5233.820507, 5233.820507, 0.0]);
+    check_rpm(
+        &a,
+        &[5233.820507, 5233.820507, 0.0, 5233.820507, 5233.820507, 0.0],
+    );
 }
 
 #[test]
@@ -101,7 +177,14 @@ fn capital_c_quad_motor_2_failed_type_ii() {
 
 #[test]
 fn capital_d_quad_motors_1_3_failed_line_case() {
-    let a = solve(FrameKind::Quad, &[1, 3], FlightState { phi_ddot: 17.4533, ..Default::default() });
+    let a = solve(
+        FrameKind::Quad,
+        &[1, 3],
+        FlightState {
+            phi_ddot: 17.4533,
+            ..Default::default()
+        },
+    );
     assert!(a.is_line_case());
     assert_eq!(a.fault_type, FaultType::TypeII);
     check_rpm(&a, &[0.0, 6535.6936, 0.0, 6928.9189]);

@@ -1,1 +1,73 @@
-fn main() {}
+//! `plant_node`: integrates the Euler-angle state equations (Theorems 1, 2)
+//! with failed motors producing nothing.
+//!
+//! With no subcommand it runs the ROS 2 node (see `node.rs`); `simulate` runs
+//! the whole loop (allocation, feedback, plant) in one process without DDS.
+
+mod node;
+
+use clap::{Parser, Subcommand};
+use multirotor_model::cli::{self, FlightArgs, FrameArgs, GainArgs, SimulateArgs};
+use std::process::ExitCode;
+
+#[derive(Parser)]
+#[command(
+    name = "plant_node",
+    version,
+    about = "Multirotor plant: Euler-angle state equations (Theorems 1, 2)"
+)]
+struct Cli {
+    #[command(subcommand)]
+    command: Option<Command>,
+}
+
+#[derive(Subcommand)]
+enum Command {
+    /// Integrate the whole loop in one process and print the final state (no DDS).
+    Simulate {
+        #[command(flatten)]
+        frame: FrameArgs,
+        #[command(flatten)]
+        flight: FlightArgs,
+        #[command(flatten)]
+        gain: GainArgs,
+        #[command(flatten)]
+        sim: SimulateArgs,
+        /// Print JSON on stdout.
+        #[arg(long)]
+        json: bool,
+    },
+}
+
+fn main() -> ExitCode {
+    let (own, ros) = match multirotor_ros::RosArgs::from_env() {
+        Ok(x) => x,
+        Err(e) => {
+            eprintln!("plant_node: {e}");
+            return ExitCode::from(2);
+        }
+    };
+    let cli = match Cli::try_parse_from(own) {
+        Ok(c) => c,
+        Err(e) => e.exit(),
+    };
+    match cli.command {
+        Some(Command::Simulate {
+            frame,
+            flight,
+            gain,
+            sim,
+            json,
+        }) => match cli::simulate(&frame, &flight, &gain, &sim) {
+            Ok(v) => {
+                cli::print(&v, json);
+                ExitCode::SUCCESS
+            }
+            Err(e) => {
+                eprintln!("plant_node simulate: {e}");
+                ExitCode::FAILURE
+            }
+        },
+        None => node::main(ros),
+    }
+}
