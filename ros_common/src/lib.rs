@@ -1,5 +1,7 @@
 //! What every multirotor node does with ros2-client, in one place.
 //!
+//! - [`convert`]: model ↔ message conversions (pure, no DDS; also used by
+//!   the bag tools).
 //! - [`env`](mod@env): `ROS_DOMAIN_ID` and `ROS_AUTOMATIC_DISCOVERY_RANGE` → the DDS
 //!   participant (ros2-client's `Context::new()` always uses domain 0).
 //! - [`args`]: `--ros-args -p name:=value --params-file F -r __ns:=/ns
@@ -43,6 +45,7 @@
 //!   not (Fast DDS refuses the type-name mismatch).
 
 pub mod args;
+pub mod convert;
 pub mod env;
 mod error;
 pub mod logging;

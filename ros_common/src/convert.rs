@@ -1,0 +1,667 @@
+//! Conversions between the model (`multirotor_model`) and the messages
+//! (`multirotor_msgs`), used by the three nodes and by the bag tools.
+//!
+//! Everything here is pure: no DDS, no clock, no I/O. Times are the
+//! *simulated* time in seconds (the plant's `t`, which starts at 0) and go
+//! into header stamps as `builtin_interfaces/Time` (so a bag written offline
+//! and one recorded live carry the same stamps).
+//!
+//! Direction conventions:
+//! - model → message never fails (`*_msg` / `to_*`);
+//! - message → model validates at the edge and returns a [`ModelError`] that
+//!   names what is wrong (unknown motor, wrong length, NaN, θ at ±π/2), so
+//!   that a node can log it and keep its last good value.
+//!
+//! Frames: the inertial frame is [`WORLD_FRAME`] (`world`, e3 up), the body
+//! frame [`BODY_FRAME`] (`base_link`). The attitude quaternion is the rotation
+//! `B = R_ψ R_θ R_φ` of (2.6) (body → world, Tait–Bryan yaw–pitch–roll), i.e.
+//! [`Quaternion::from_euler_zyx`]`(ψ, θ, φ)`.
+
+use multirotor_model::{
+    allocation::signed_sqrt, Allocation, FaultSet, FaultType, FlightState, Frame, FrameKind, Gain,
+    ModelError, MotorVector, Plant, State, StateVector, Wrench, MAX_MOTORS,
+};
+use multirotor_msgs::{
+    builtin_interfaces::{Duration, Time},
+    geometry_msgs::{
+        Point, Pose, PoseStamped, Quaternion, Transform, TransformStamped, Vector3,
+        Wrench as WrenchMsg,
+    },
+    msg,
+    rosgraph_msgs::Clock,
+    std_msgs::{ColorRGBA, Header},
+    tf2_msgs::TFMessage,
+    visualization_msgs::{Marker, MarkerArray},
+};
+
+/// The inertial frame id (e3 up).
+pub const WORLD_FRAME: &str = "world";
+/// The body frame id.
+pub const BODY_FRAME: &str = "base_link";
+
+/// The stamp of simulated time `t` (s).
+pub fn stamp(t: f64) -> Time {
+    if t.is_finite() {
+        Time::from_secs_f64(t)
+    } else {
+        Time::default()
+    }
+}
+
+/// A header at simulated time `t` in `frame_id`.
+pub fn header(t: f64, frame_id: &str) -> Header {
+    Header::new(stamp(t), frame_id)
+}
+
+/// `rosgraph_msgs/Clock` at simulated time `t`.
+pub fn clock_msg(t: f64) -> Clock {
+    Clock { clock: stamp(t) }
+}
+
+/// The attitude quaternion of `B = R_ψ R_θ R_φ` (2.6), body → world.
+pub fn attitude_quaternion(x: &[f64; 3]) -> Quaternion {
+    Quaternion::from_euler_zyx(x[0], x[1], x[2])
+}
+
+// ---------------------------------------------------------------- state
+
+/// `MultirotorState` from a model state at simulated time `t`, with the
+/// speeds the motors actually turn at (`rpm`, length 2p, failed = 0).
+/// Header: stamp `t`, frame `world`.
+pub fn state_msg(t: f64, state: &State, rpm: &[f64]) -> msg::MultirotorState {
+    msg::MultirotorState {
+        header: header(t, WORLD_FRAME),
+        psi: state.x[0],
+        theta: state.x[1],
+        phi: state.x[2],
+        psi_dot: state.xdot[0],
+        theta_dot: state.xdot[1],
+        phi_dot: state.xdot[2],
+        position: Point::new(state.r[0], state.r[1], state.r[2]),
+        velocity: Vector3::new(state.rdot[0], state.rdot[1], state.rdot[2]),
+        rpm: rpm.to_vec(),
+    }
+}
+
+/// [`state_msg`] of a plant at its own time.
+pub fn plant_state_msg(plant: &Plant) -> msg::MultirotorState {
+    state_msg(plant.time(), &plant.state(), &plant.motor_rpm())
+}
+
+/// The simulated time (s, from the header stamp) and the 12-state vector
+/// `(ψ, θ, φ, ψ̇, θ̇, φ̇, r1, r2, r3, ṙ1, ṙ2, ṙ3)` of a `MultirotorState`.
+/// Refuses NaN/∞ and θ at ±π/2 (3.19).
+pub fn state_from_msg(m: &msg::MultirotorState) -> Result<(f64, StateVector), ModelError> {
+    let state = State {
+        x: [m.psi, m.theta, m.phi],
+        xdot: [m.psi_dot, m.theta_dot, m.phi_dot],
+        r: [m.position.x, m.position.y, m.position.z],
+        rdot: [m.velocity.x, m.velocity.y, m.velocity.z],
+    };
+    state.validate()?;
+    Ok((m.header.stamp.as_secs_f64(), state.to_vector()))
+}
+
+/// `PoseStamped` of the body in `world` at simulated time `t`.
+pub fn pose_msg(t: f64, state: &State) -> PoseStamped {
+    PoseStamped {
+        header: header(t, WORLD_FRAME),
+        pose: Pose {
+            position: Point::new(state.r[0], state.r[1], state.r[2]),
+            orientation: attitude_quaternion(&state.x),
+        },
+    }
+}
+
+/// The transform `world → base_link` at simulated time `t`.
+pub fn tf_msg(t: f64, state: &State) -> TFMessage {
+    TFMessage {
+        transforms: vec![TransformStamped {
+            header: header(t, WORLD_FRAME),
+            child_frame_id: BODY_FRAME.to_string(),
+            transform: Transform {
+                translation: Vector3::new(state.r[0], state.r[1], state.r[2]),
+                rotation: attitude_quaternion(&state.x),
+            },
+        }],
+    }
+}
+
+/// Marker namespace of the arms.
+pub const MARKER_NS_ARMS: &str = "arms";
+/// Marker namespace of the rotors (id = motor number).
+pub const MARKER_NS_ROTORS: &str = "rotors";
+/// Rotor disc diameter drawn (m).
+const ROTOR_DIAMETER: f64 = 0.25;
+
+fn rgba(r: f32, g: f32, b: f32, a: f32) -> ColorRGBA {
+    ColorRGBA { r, g, b, a }
+}
+
+/// The colour of a rotor turning at `rpm` out of `rpm_max`: blue at rest,
+/// green at half speed, orange-red at the limit; pure red when failed.
+pub fn rotor_colour(rpm: f64, rpm_max: f64, failed: bool) -> ColorRGBA {
+    if failed {
+        return rgba(1.0, 0.0, 0.0, 1.0);
+    }
+    let f = if rpm_max > 0.0 && rpm.is_finite() {
+        (rpm.abs() / rpm_max).clamp(0.0, 1.0) as f32
+    } else {
+        0.0
+    };
+    if f < 0.5 {
+        let s = f * 2.0;
+        rgba(0.1, 0.3 + 0.6 * s, 1.0 - 0.8 * s, 0.9)
+    } else {
+        let s = (f - 0.5) * 2.0;
+        rgba(0.1 + 0.9 * s, 0.9 - 0.5 * s, 0.2 - 0.2 * s, 0.9)
+    }
+}
+
+/// Markers in `base_link` at simulated time `t`: one `LINE_LIST` of the arms
+/// (centre to each motor of [`Frame::motor_geometry`]) and one `CYLINDER`
+/// per rotor (id = motor number) coloured by its speed out of `√u_max`
+/// ([`rotor_colour`]), failed rotors red. `rpm` has one entry per motor
+/// (missing entries count as 0).
+pub fn markers_msg(t: f64, frame: &Frame, rpm: &[f64], faults: &FaultSet) -> MarkerArray {
+    let h = header(t, BODY_FRAME);
+    let geometry = frame.motor_geometry();
+    let rpm_max = frame.params().u_max.max(0.0).sqrt();
+    let mut markers = Vec::with_capacity(geometry.len() + 1);
+    let mut arms = Marker {
+        header: h.clone(),
+        ns: MARKER_NS_ARMS.into(),
+        id: 0,
+        type_: Marker::LINE_LIST,
+        action: Marker::ADD,
+        scale: Vector3::new(0.02, 0.0, 0.0),
+        color: rgba(0.6, 0.6, 0.6, 1.0),
+        frame_locked: true,
+        ..Marker::default()
+    };
+    for m in &geometry {
+        arms.points.push(Point::new(0.0, 0.0, 0.0));
+        arms.points
+            .push(Point::new(m.position[0], m.position[1], m.position[2]));
+    }
+    markers.push(arms);
+    for m in &geometry {
+        let j = m.number - 1;
+        let speed = rpm.get(j).copied().unwrap_or(0.0);
+        markers.push(Marker {
+            header: h.clone(),
+            ns: MARKER_NS_ROTORS.into(),
+            id: m.number as i32,
+            type_: Marker::CYLINDER,
+            action: Marker::ADD,
+            pose: Pose {
+                position: Point::new(m.position[0], m.position[1], m.position[2] + 0.02),
+                orientation: Quaternion::default(),
+            },
+            scale: Vector3::new(ROTOR_DIAMETER, ROTOR_DIAMETER, 0.01),
+            color: rotor_colour(speed, rpm_max, faults.is_failed(j)),
+            lifetime: Duration::default(),
+            frame_locked: true,
+            ..Marker::default()
+        });
+    }
+    MarkerArray { markers }
+}
+
+// ---------------------------------------------------------------- faults
+
+/// The message of a fault set (motors 1-based, ascending).
+pub fn fault_set_msg(f: &FaultSet) -> msg::FaultSet {
+    msg::FaultSet {
+        failed_motors: f.failed_motors(),
+    }
+}
+
+/// A validated fault set of a `kind` frame; a motor 0 or above 2p is
+/// [`ModelError::UnknownMotor`]. Duplicates count once; empty = no fault.
+pub fn fault_set_from_msg(kind: FrameKind, m: &msg::FaultSet) -> Result<FaultSet, ModelError> {
+    let motors: Vec<u32> = m.failed_motors.iter().map(|&x| u32::from(x)).collect();
+    FaultSet::new(kind, &motors)
+}
+
+// ---------------------------------------------------------------- flight state
+
+/// The message of a flight state (Table 4.1).
+pub fn flight_state_msg(fs: &FlightState) -> msg::FlightState {
+    msg::FlightState {
+        theta: fs.theta,
+        phi: fs.phi,
+        psi_ddot: fs.psi_ddot,
+        theta_ddot: fs.theta_ddot,
+        phi_ddot: fs.phi_ddot,
+        c: fs.c,
+    }
+}
+
+/// A validated flight state: NaN/∞ or θ at ±π/2 (3.19) are refused.
+pub fn flight_state_from_msg(m: &msg::FlightState) -> Result<FlightState, ModelError> {
+    let fs = FlightState {
+        theta: m.theta,
+        phi: m.phi,
+        psi_ddot: m.psi_ddot,
+        theta_ddot: m.theta_ddot,
+        phi_ddot: m.phi_ddot,
+        c: m.c,
+    };
+    fs.validate()?;
+    Ok(fs)
+}
+
+// ---------------------------------------------------------------- disturbance
+
+/// A body-frame wrench (N, Nm) from `geometry_msgs/Wrench`; NaN/∞ refused.
+pub fn wrench_from_msg(m: &WrenchMsg) -> Result<Wrench, ModelError> {
+    let v = [
+        ("disturbance force x", m.force.x),
+        ("disturbance force y", m.force.y),
+        ("disturbance force z", m.force.z),
+        ("disturbance torque x", m.torque.x),
+        ("disturbance torque y", m.torque.y),
+        ("disturbance torque z", m.torque.z),
+    ];
+    for (what, value) in v {
+        if !value.is_finite() {
+            return Err(ModelError::NotFinite { what, value });
+        }
+    }
+    Ok(Wrench {
+        force: [m.force.x, m.force.y, m.force.z],
+        torque: [m.torque.x, m.torque.y, m.torque.z],
+    })
+}
+
+/// The message of a body-frame wrench.
+pub fn wrench_msg(w: &Wrench) -> WrenchMsg {
+    WrenchMsg {
+        force: Vector3::new(w.force[0], w.force[1], w.force[2]),
+        torque: Vector3::new(w.torque[0], w.torque[1], w.torque[2]),
+    }
+}
+
+// ---------------------------------------------------------------- motor speeds
+
+/// Motor speeds ω = √u (rpm) of the first `kind.motors()` inputs; a negative
+/// input (only with `u_min < 0`) becomes −√|u|, as [`Allocation::rpm`] does.
+pub fn rpm_from_u(kind: FrameKind, u: &MotorVector) -> Vec<f64> {
+    (0..kind.motors()).map(|j| signed_sqrt(u[j])).collect()
+}
+
+/// `MotorSpeeds` at simulated time `t` for the inputs `u` (rpm²).
+pub fn motor_speeds_msg(t: f64, kind: FrameKind, u: &MotorVector) -> msg::MotorSpeeds {
+    msg::MotorSpeeds {
+        header: header(t, BODY_FRAME),
+        rpm: rpm_from_u(kind, u),
+    }
+}
+
+/// Inputs u = ω² (rpm²) from speeds ω (rpm), validated: the length must be
+/// 2p ([`ModelError::WrongLength`]), every entry finite, and negative speeds
+/// are refused unless `allow_negative` (then −ω means u = −ω², the convention
+/// of [`rpm_from_u`], for runs with `u_min < 0`).
+pub fn u_from_rpm(
+    kind: FrameKind,
+    rpm: &[f64],
+    allow_negative: bool,
+) -> Result<MotorVector, ModelError> {
+    if rpm.len() != kind.motors() {
+        return Err(ModelError::WrongLength {
+            what: "motor speeds (rpm)",
+            got: rpm.len(),
+            expected: kind.motors(),
+            frame: kind.name(),
+        });
+    }
+    let mut u = MotorVector::zeros();
+    for (j, &w) in rpm.iter().enumerate().take(MAX_MOTORS) {
+        if !w.is_finite() {
+            return Err(ModelError::NotFinite {
+                what: "motor speed (rpm)",
+                value: w,
+            });
+        }
+        if w < 0.0 && !allow_negative {
+            return Err(ModelError::InvalidParameter {
+                name: format!("rpm of motor {}", j + 1),
+                reason: format!("a motor speed cannot be negative, got {w}"),
+            });
+        }
+        u[j] = w * w.abs();
+    }
+    Ok(u)
+}
+
+/// [`u_from_rpm`] of a `MotorSpeeds` message.
+pub fn u_from_motor_speeds(
+    kind: FrameKind,
+    m: &msg::MotorSpeeds,
+    allow_negative: bool,
+) -> Result<MotorVector, ModelError> {
+    u_from_rpm(kind, &m.rpm, allow_negative)
+}
+
+// ---------------------------------------------------------------- allocation
+
+/// The `fault_type` constant of an allocation: `NONE` for type I with no
+/// failed motor, else `TYPE_I`, `TYPE_II` (Table 4.2) or `INFEASIBLE`.
+pub fn fault_type_code(a: &Allocation) -> u8 {
+    match a.fault_type {
+        FaultType::TypeI if a.fault_set.is_empty() => msg::Allocation::NONE,
+        FaultType::TypeI => msg::Allocation::TYPE_I,
+        FaultType::TypeII => msg::Allocation::TYPE_II,
+        FaultType::Infeasible => msg::Allocation::INFEASIBLE,
+    }
+}
+
+/// A readable name of a `fault_type` constant.
+pub fn fault_type_label(code: u8) -> &'static str {
+    match code {
+        msg::Allocation::NONE => "none",
+        msg::Allocation::TYPE_I => "I",
+        msg::Allocation::TYPE_II => "II",
+        msg::Allocation::INFEASIBLE => "infeasible",
+        _ => "unknown",
+    }
+}
+
+/// The message of an allocation (Theorems 4–6) at simulated time `t`: frame,
+/// failed motors, fault type, the flight state solved, feed-forward `rpm`
+/// and `u` (length 2p, failed 0, zeros when infeasible), resulting ψ̈,
+/// condition number (∞ when there is no system) and message.
+pub fn allocation_msg(t: f64, a: &Allocation) -> msg::Allocation {
+    msg::Allocation {
+        header: header(t, BODY_FRAME),
+        frame: a.frame.name().to_string(),
+        failed_motors: a.fault_set.failed_motors(),
+        fault_type: fault_type_code(a),
+        flight_state: flight_state_msg(&a.flight_state),
+        rpm: a.rpm(),
+        u: a.u_vec(),
+        psi_ddot: a.psi_ddot,
+        condition_number: a.condition_number(),
+        message: a.message.clone(),
+    }
+}
+
+/// What an `Allocation` message was solved from: frame, fault set and flight
+/// state, validated. The model's allocation is deterministic, so solving
+/// these again gives the allocation the message carries (this is how the
+/// stabilizer rebuilds it).
+pub fn allocation_inputs_from_msg(
+    m: &msg::Allocation,
+) -> Result<(FrameKind, FaultSet, FlightState), ModelError> {
+    let kind: FrameKind = m.frame.parse()?;
+    let faults = FaultSet::new(
+        kind,
+        &m.failed_motors
+            .iter()
+            .map(|&x| u32::from(x))
+            .collect::<Vec<_>>(),
+    )?;
+    let fs = flight_state_from_msg(&m.flight_state)?;
+    Ok((kind, faults, fs))
+}
+
+// ---------------------------------------------------------------- stabilizer
+
+/// `StabilizerStatus` of a designed gain (Theorem 7) at simulated time `t`:
+/// controllable, the rank, K restricted to the remaining motors and the
+/// loop's states ([`Gain::reduced`], row-major), the closed-loop poles of
+/// `F − G K`, whether the last command saturated, and a message.
+pub fn stabilizer_status_msg(
+    t: f64,
+    active: bool,
+    gain: &Gain,
+    saturated: bool,
+    message: &str,
+) -> msg::StabilizerStatus {
+    let (rows, cols, k) = gain.reduced();
+    msg::StabilizerStatus {
+        header: header(t, BODY_FRAME),
+        active,
+        controllable: true,
+        controllability_rank: u8::try_from(gain.rank).unwrap_or(u8::MAX),
+        gain: k,
+        gain_rows: rows as u32,
+        gain_cols: cols as u32,
+        closed_loop_poles_real: gain.poles.iter().map(|p| p.re).collect(),
+        closed_loop_poles_imag: gain.poles.iter().map(|p| p.im).collect(),
+        saturated,
+        message: message.to_string(),
+    }
+}
+
+/// `StabilizerStatus` when no gain could be designed (uncontrollable,
+/// infeasible allocation, bad parameters): `controllable` false, the rank if
+/// known, no gain, no poles, and why.
+pub fn stabilizer_failure_msg(
+    t: f64,
+    active: bool,
+    rank: Option<usize>,
+    message: &str,
+) -> msg::StabilizerStatus {
+    msg::StabilizerStatus {
+        header: header(t, BODY_FRAME),
+        active,
+        controllable: false,
+        controllability_rank: rank.map_or(0, |r| u8::try_from(r).unwrap_or(u8::MAX)),
+        message: message.to_string(),
+        ..msg::StabilizerStatus::default()
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use multirotor_model::{kinematics::b_matrix, scenario, Allocator, Dynamics, StabilizerConfig};
+
+    fn rotate(q: &Quaternion, v: [f64; 3]) -> [f64; 3] {
+        // v' = q v q*
+        let (w, x, y, z) = (q.w, q.x, q.y, q.z);
+        let r = [
+            [
+                1.0 - 2.0 * (y * y + z * z),
+                2.0 * (x * y - w * z),
+                2.0 * (x * z + w * y),
+            ],
+            [
+                2.0 * (x * y + w * z),
+                1.0 - 2.0 * (x * x + z * z),
+                2.0 * (y * z - w * x),
+            ],
+            [
+                2.0 * (x * z - w * y),
+                2.0 * (y * z + w * x),
+                1.0 - 2.0 * (x * x + y * y),
+            ],
+        ];
+        [0, 1, 2].map(|i| (0..3).map(|k| r[i][k] * v[k]).sum())
+    }
+
+    #[test]
+    fn quaternion_is_b_of_2_6() {
+        let x = [0.7, -0.3, 0.2];
+        let q = attitude_quaternion(&x);
+        let b = b_matrix(&nalgebra::Vector3::from(x));
+        for e in [[1.0, 0.0, 0.0], [0.0, 1.0, 0.0], [0.0, 0.0, 1.0]] {
+            let r = rotate(&q, e);
+            for i in 0..3 {
+                let bv: f64 = (0..3).map(|k| b[(i, k)] * e[k]).sum();
+                assert!((r[i] - bv).abs() < 1e-12, "{r:?} vs B e");
+            }
+        }
+    }
+
+    #[test]
+    fn state_round_trip_and_validation() {
+        let st = State {
+            x: [0.1, 0.2, -0.3],
+            xdot: [1.0, 2.0, 3.0],
+            r: [4.0, 5.0, 6.0],
+            rdot: [7.0, 8.0, 9.0],
+        };
+        let m = state_msg(1.25, &st, &[1.0, 2.0, 3.0, 4.0]);
+        assert_eq!(m.header.frame_id, "world");
+        assert_eq!(m.header.stamp.sec, 1);
+        assert_eq!(m.header.stamp.nanosec, 250_000_000);
+        let (t, v) = state_from_msg(&m).unwrap();
+        assert_eq!(t, 1.25);
+        assert_eq!(v, st.to_vector());
+        let mut bad = m.clone();
+        bad.theta = std::f64::consts::FRAC_PI_2;
+        assert!(matches!(
+            state_from_msg(&bad),
+            Err(ModelError::SingularAttitude { .. })
+        ));
+        bad.theta = f64::NAN;
+        assert!(state_from_msg(&bad).is_err());
+        let tf = tf_msg(1.25, &st);
+        assert_eq!(tf.transforms[0].child_frame_id, "base_link");
+        assert_eq!(tf.transforms[0].header.frame_id, "world");
+        assert_eq!(pose_msg(0.0, &st).pose.position.z, 6.0);
+        assert_eq!(clock_msg(2.5).clock.sec, 2);
+    }
+
+    #[test]
+    fn motor_speeds() {
+        let u = u_from_rpm(FrameKind::Quad, &[1.0, 2.0, 3.0, 4.0], false).unwrap();
+        assert_eq!(u[3], 16.0);
+        assert_eq!(u[4], 0.0);
+        assert!(matches!(
+            u_from_rpm(FrameKind::Hexa, &[1.0; 4], false),
+            Err(ModelError::WrongLength {
+                got: 4,
+                expected: 6,
+                ..
+            })
+        ));
+        assert!(u_from_rpm(FrameKind::Quad, &[1.0, f64::NAN, 1.0, 1.0], false).is_err());
+        assert!(u_from_rpm(FrameKind::Quad, &[1.0, -1.0, 1.0, 1.0], false).is_err());
+        let u = u_from_rpm(FrameKind::Quad, &[1.0, -2.0, 1.0, 1.0], true).unwrap();
+        assert_eq!(u[1], -4.0);
+        assert_eq!(rpm_from_u(FrameKind::Quad, &u), vec![1.0, -2.0, 1.0, 1.0]);
+        let m = motor_speeds_msg(0.5, FrameKind::Quad, &u);
+        assert_eq!(m.rpm.len(), 4);
+    }
+
+    #[test]
+    fn faults_and_flight_state() {
+        let f = fault_set_from_msg(
+            FrameKind::Hexa,
+            &msg::FaultSet {
+                failed_motors: vec![1, 1, 4],
+            },
+        )
+        .unwrap();
+        assert_eq!(fault_set_msg(&f).failed_motors, vec![1, 4]);
+        assert!(matches!(
+            fault_set_from_msg(
+                FrameKind::Quad,
+                &msg::FaultSet {
+                    failed_motors: vec![5]
+                }
+            ),
+            Err(ModelError::UnknownMotor { motor: 5, .. })
+        ));
+        let fs = FlightState {
+            theta: 0.0873,
+            ..FlightState::hover()
+        };
+        assert_eq!(flight_state_from_msg(&flight_state_msg(&fs)).unwrap(), fs);
+        let bad = msg::FlightState {
+            theta: std::f64::consts::FRAC_PI_2,
+            ..Default::default()
+        };
+        assert!(flight_state_from_msg(&bad).is_err());
+        let w = wrench_from_msg(&WrenchMsg {
+            torque: Vector3::new(0.1, 0.0, 0.0),
+            ..Default::default()
+        })
+        .unwrap();
+        assert_eq!(w.torque[0], 0.1);
+        assert_eq!(wrench_msg(&w).torque.x, 0.1);
+        assert!(wrench_from_msg(&WrenchMsg {
+            force: Vector3::new(f64::INFINITY, 0.0, 0.0),
+            ..Default::default()
+        })
+        .is_err());
+    }
+
+    #[test]
+    fn allocation_and_status() {
+        let frame = Frame::thesis(FrameKind::Hexa);
+        let none = Allocator::new(frame.clone(), FaultSet::none(FrameKind::Hexa))
+            .unwrap()
+            .solve(&FlightState::hover())
+            .unwrap();
+        assert_eq!(allocation_msg(0.0, &none).fault_type, msg::Allocation::NONE);
+        let faults = FaultSet::new(FrameKind::Hexa, &[1]).unwrap();
+        let a = Allocator::new(frame.clone(), faults)
+            .unwrap()
+            .solve(&FlightState::hover())
+            .unwrap();
+        let m = allocation_msg(0.5, &a);
+        assert_eq!(m.fault_type, msg::Allocation::TYPE_I);
+        assert_eq!(m.frame, "hexa");
+        assert_eq!(m.failed_motors, vec![1]);
+        assert_eq!(m.rpm.len(), 6);
+        assert_eq!(m.u.len(), 6);
+        assert_eq!(m.rpm[0], 0.0);
+        assert!((m.rpm[1] - 5233.8205).abs() < 1e-3, "{:?}", m.rpm);
+        assert!(m.condition_number.is_finite());
+        let (kind, f2, fs) = allocation_inputs_from_msg(&m).unwrap();
+        assert_eq!(
+            (kind, f2, fs),
+            (FrameKind::Hexa, faults, FlightState::hover())
+        );
+
+        let quad = Allocator::new(
+            Frame::thesis(FrameKind::Quad),
+            FaultSet::new(FrameKind::Quad, &[2]).unwrap(),
+        )
+        .unwrap()
+        .solve(&FlightState::hover())
+        .unwrap();
+        assert_eq!(
+            allocation_msg(0.0, &quad).fault_type,
+            msg::Allocation::TYPE_II
+        );
+
+        let d = Dynamics::new(frame, faults).unwrap();
+        let law = scenario::stabilizer_for(&d, &a, &StabilizerConfig::default()).unwrap();
+        let s = stabilizer_status_msg(0.5, true, &law.gain, false, "ok");
+        assert!(s.controllable);
+        assert_eq!(s.gain_rows, 5);
+        assert_eq!(s.gain.len() as u32, s.gain_rows * s.gain_cols);
+        assert_eq!(
+            s.closed_loop_poles_real.len(),
+            s.closed_loop_poles_imag.len()
+        );
+        let f = stabilizer_failure_msg(0.0, true, Some(4), "uncontrollable");
+        assert!(!f.controllable);
+        assert_eq!(f.controllability_rank, 4);
+    }
+
+    #[test]
+    fn markers() {
+        let frame = Frame::thesis(FrameKind::Hexa);
+        let faults = FaultSet::new(FrameKind::Hexa, &[1]).unwrap();
+        let m = markers_msg(
+            0.0,
+            &frame,
+            &[0.0, 5000.0, 5000.0, 0.0, 5000.0, 5000.0],
+            &faults,
+        );
+        assert_eq!(m.markers.len(), 7);
+        assert_eq!(m.markers[0].points.len(), 12);
+        assert_eq!(m.markers[1].id, 1);
+        assert_eq!(m.markers[1].color.r, 1.0);
+        assert_eq!(m.markers[1].color.g, 0.0);
+        assert_eq!(m.markers[1].header.frame_id, "base_link");
+        assert_ne!(m.markers[2].color.g, 0.0);
+    }
+}
