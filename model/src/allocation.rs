@@ -400,7 +400,7 @@ impl Allocator {
             }
             debug_assert_eq!(r, MAX_MOTORS);
             equilibrate(&mut a, &mut rhs);
-            let lu = a.full_piv_lu();
+            let lu = a.lu();
             let pivots_ok = {
                 let u = lu.u();
                 let d: Vec<f64> = (0..MAX_MOTORS).map(|i| u[(i, i)].abs()).collect();
