@@ -7,11 +7,16 @@ use multirotor_model::dynamics::{State, Wrench};
 use multirotor_model::gain::design;
 use multirotor_model::linearize::{linearize, OperatingPoint};
 use multirotor_model::scenario::{stabilizer_for, StabilizerConfig};
-use multirotor_model::{Allocator, Dynamics, FaultSet, FlightState, Frame, FrameKind, GainDesign, Plant, Poles};
+use multirotor_model::{
+    Allocator, Dynamics, FaultSet, FlightState, Frame, FrameKind, GainDesign, Plant, Poles,
+};
 use nalgebra::Vector3;
 
 fn hexa_motor1() -> (Frame, FaultSet) {
-    (Frame::thesis(FrameKind::Hexa), FaultSet::new(FrameKind::Hexa, &[1]).unwrap())
+    (
+        Frame::thesis(FrameKind::Hexa),
+        FaultSet::new(FrameKind::Hexa, &[1]).unwrap(),
+    )
 }
 
 fn benches(c: &mut Criterion) {
@@ -20,7 +25,13 @@ fn benches(c: &mut Criterion) {
     let allocator = Allocator::new(frame.clone(), faults).unwrap();
     let allocation = allocator.solve(&FlightState::hover()).unwrap();
     let u = allocation.u.unwrap();
-    let s = State { x: [0.01, 0.02, -0.01], xdot: [0.1, -0.2, 0.3], r: [0.0, 0.0, 3.0], rdot: [0.0; 3] }.to_vector();
+    let s = State {
+        x: [0.01, 0.02, -0.01],
+        xdot: [0.1, -0.2, 0.3],
+        r: [0.0, 0.0, 3.0],
+        rdot: [0.0; 3],
+    }
+    .to_vector();
 
     c.bench_function("rhs (body-axis form)", |b| {
         b.iter(|| dynamics.rhs(black_box(&s), black_box(&u), &Wrench::default()))
@@ -52,7 +63,11 @@ fn benches(c: &mut Criterion) {
             }
         })
     });
-    let saturating = State { x: [0.0, -0.3, 0.0], ..start }.to_vector();
+    let saturating = State {
+        x: [0.0, -0.3, 0.0],
+        ..start
+    }
+    .to_vector();
     c.bench_function("feedback command, saturated (LP redistribution)", |b| {
         b.iter(|| law.command(black_box(&saturating), 3.0, 0.0))
     });
@@ -60,9 +75,19 @@ fn benches(c: &mut Criterion) {
     c.bench_function("allocation solve, hexa motor 1 failed", |b| {
         b.iter(|| allocator.solve(black_box(&FlightState::hover())).unwrap())
     });
-    let quad = Allocator::new(Frame::thesis(FrameKind::Quad), FaultSet::none(FrameKind::Quad)).unwrap();
+    let quad = Allocator::new(
+        Frame::thesis(FrameKind::Quad),
+        FaultSet::none(FrameKind::Quad),
+    )
+    .unwrap();
     c.bench_function("allocation solve, quad pitch", |b| {
-        b.iter(|| quad.solve(black_box(&FlightState { theta: 0.5236, ..Default::default() })).unwrap())
+        b.iter(|| {
+            quad.solve(black_box(&FlightState {
+                theta: 0.5236,
+                ..Default::default()
+            }))
+            .unwrap()
+        })
     });
 
     let op = OperatingPoint::from_allocation(&allocation).unwrap();

@@ -131,8 +131,8 @@ pub struct Allocation {
     pub margin: f64,
     /// Why infeasible, or what was done instead of the thesis's rule.
     pub message: String,
-    /// Row-equilibrated system that was solved (remaining motors only), for the condition number.
-    system: Option<DMatrix<f64>>,
+    /// The system that was solved, kept for the condition number (computed on demand).
+    system: Option<SolvedSystem>,
 }
 
 impl Allocation {
@@ -163,7 +163,15 @@ impl Allocation {
     /// 2-norm condition number of the row-equilibrated system solved
     /// (∞ when there is none).
     pub fn condition_number(&self) -> f64 {
-        match &self.system {
+        let remaining = self.fault_set.remaining_motors();
+        let matrix = match &self.system {
+            Some(SolvedSystem::Square { a, rows }) => Some(submatrix(a, &remaining, *rows)),
+            Some(SolvedSystem::Physical { p, rows }) => {
+                Some(rows_submatrix(p, rows.rows(), &remaining))
+            }
+            None => None,
+        };
+        match &matrix {
             Some(a) => {
                 let Some(svd) =
                     nalgebra::linalg::SVD::try_new(a.clone(), false, false, 1e-15, 100_000)
@@ -182,6 +190,18 @@ impl Allocation {
             None => f64::INFINITY,
         }
     }
+}
+
+/// What was solved, without allocating on the hot path.
+#[derive(Debug, Clone, PartialEq)]
+enum SolvedSystem {
+    /// The row-equilibrated square system of the Q rule; its first `rows` rows act on the remaining motors.
+    Square { a: Mat8, rows: usize },
+    /// The kept physical rows (largest-margin solution).
+    Physical {
+        p: SMatrix<f64, 4, MAX_MOTORS>,
+        rows: RowSet,
+    },
 }
 
 /// ω = √u keeping the sign of u, so a negative input never becomes NaN.
@@ -216,7 +236,7 @@ pub fn q_matrix(kind: FrameKind) -> &'static [[f64; MAX_MOTORS]] {
 /// columns, keep in index order the first rows whose non-zero entries avoid
 /// every failed motor, as many as needed; if too few are clean, append the
 /// others in index order with their failed entries deleted. None if Q has too few rows.
-pub fn q_rows(fault_set: &FaultSet, needed: usize) -> Option<Vec<[f64; MAX_MOTORS]>> {
+pub fn q_rows(fault_set: &FaultSet, needed: usize) -> Option<QRows> {
     let q = q_matrix(fault_set.kind());
     if needed > q.len() {
         return None;
@@ -234,7 +254,34 @@ pub fn q_rows(fault_set: &FaultSet, needed: usize) -> Option<Vec<[f64; MAX_MOTOR
     };
     let clean = q.iter().filter(|r| !touches_failed(r));
     let dirty = q.iter().filter(|r| touches_failed(r));
-    Some(clean.chain(dirty).take(needed).map(delete).collect())
+    let mut out = QRows {
+        rows: [[0.0; MAX_MOTORS]; 4],
+        len: 0,
+    };
+    for r in clean.chain(dirty).take(needed) {
+        out.rows[out.len] = delete(r);
+        out.len += 1;
+    }
+    Some(out)
+}
+
+/// Up to four Q rows, in order, without allocating.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct QRows {
+    rows: [[f64; MAX_MOTORS]; 4],
+    len: usize,
+}
+
+impl QRows {
+    pub fn len(&self) -> usize {
+        self.len
+    }
+    pub fn is_empty(&self) -> bool {
+        self.len == 0
+    }
+    pub fn iter(&self) -> impl Iterator<Item = &[f64; MAX_MOTORS]> {
+        self.rows[..self.len].iter()
+    }
 }
 
 /// Allocation for one frame and fault set. Cheap to build; [`Allocator::solve`]
@@ -382,7 +429,7 @@ impl Allocator {
                 rhs[r] = b[i];
                 r += 1;
             }
-            for qr in &q {
+            for qr in q.iter() {
                 for (j, v) in qr.iter().enumerate() {
                     a[(r, j)] = *v;
                 }
@@ -410,7 +457,10 @@ impl Allocator {
             };
             match lu.solve(&rhs).filter(|_| pivots_ok) {
                 Some(mut u) => {
-                    out.system = Some(submatrix(&a, &self.remaining, keep.len() + q.len()));
+                    out.system = Some(SolvedSystem::Square {
+                        a,
+                        rows: keep.len() + q.len(),
+                    });
                     match self.within_limits(&mut u) {
                         Ok(()) => {
                             out.u = Some(u);
@@ -436,7 +486,10 @@ impl Allocator {
                 Ok(u) => {
                     out.u = Some(u);
                     out.method = Some(Method::LargestMargin);
-                    out.system = Some(rows_submatrix(&phys, keep, &self.remaining));
+                    out.system = Some(SolvedSystem::Physical {
+                        p: phys,
+                        rows: rowset,
+                    });
                     out.message = format!(
                         "{thesis_problem}; used the realizable input with the largest margin from u_min and u_max instead"
                     );

@@ -185,7 +185,10 @@ impl FeedbackLaw {
         }
         let u = match self.saturation {
             Saturation::Clamp => None,
-            Saturation::Prioritized => self.prioritized(&du),
+            Saturation::Prioritized => self
+                .active_set(&du, true)
+                .or_else(|| self.active_set(&du, false))
+                .or_else(|| self.prioritized(&du)),
         }
         .unwrap_or_else(|| {
             let mut c = u;
@@ -221,6 +224,95 @@ impl FeedbackLaw {
             }
         }
         u
+    }
+
+    /// Fast redistribution by an active set: keep the rows asked for (yaw too
+    /// when `with_yaw`) exactly, stay as close to δu as possible, and fix the
+    /// motor that leaves its limits the most at that limit until none does.
+    /// None if the rows cannot be met within the limits.
+    fn active_set(&self, du: &MotorVector, with_yaw: bool) -> Option<MotorVector> {
+        let rem = &self.gain.remaining;
+        let rows: &[usize] = if with_yaw && self.yaw_controlled {
+            &[0, 1, 2, 3]
+        } else {
+            &[1, 2, 3]
+        };
+        let nr = rows.len();
+        // row-normalized priority rows and their targets
+        let mut p = SMatrix::<f64, 4, MAX_MOTORS>::zeros();
+        let mut target = [0.0f64; 4];
+        for (r, &i) in rows.iter().enumerate() {
+            let s = self.accel_rows.row(i).amax();
+            if s == 0.0 {
+                return None;
+            }
+            for j in 0..MAX_MOTORS {
+                p[(r, j)] = self.accel_rows[(i, j)] / s;
+            }
+            target[r] = (0..MAX_MOTORS).map(|j| p[(r, j)] * du[j]).sum();
+        }
+        let mut fixed = [false; MAX_MOTORS];
+        let mut d = *du;
+        for _ in 0..=rem.len() {
+            // residual of the rows with the fixed motors at their bounds and the free at δu
+            let mut resid = [0.0f64; 4];
+            for r in 0..nr {
+                resid[r] = target[r]
+                    - (0..MAX_MOTORS)
+                        .filter(|&j| rem.contains(&j))
+                        .map(|j| p[(r, j)] * if fixed[j] { d[j] } else { du[j] })
+                        .sum::<f64>();
+            }
+            // min-norm correction over the free motors: δ = P_Fᵀ (P_F P_Fᵀ)⁻¹ resid
+            let mut gram = nalgebra::Matrix4::<f64>::identity();
+            for a in 0..nr {
+                for b in 0..nr {
+                    gram[(a, b)] = rem
+                        .iter()
+                        .filter(|&&j| !fixed[j])
+                        .map(|&j| p[(a, j)] * p[(b, j)])
+                        .sum();
+                }
+            }
+            let rhs = nalgebra::Vector4::new(resid[0], resid[1], resid[2], resid[3]);
+            let lambda = gram.cholesky()?.solve(&rhs);
+            let mut worst: Option<(usize, f64, f64)> = None;
+            for &j in rem {
+                if fixed[j] {
+                    continue;
+                }
+                let corr: f64 = (0..nr).map(|r| p[(r, j)] * lambda[r]).sum();
+                d[j] = du[j] + corr;
+                let (lo, hi) = (self.u_min - self.op.u[j], self.u_max - self.op.u[j]);
+                let (excess, bound) = if d[j] < lo {
+                    (lo - d[j], lo)
+                } else if d[j] > hi {
+                    (d[j] - hi, hi)
+                } else {
+                    (0.0, 0.0)
+                };
+                if excess > 1e-9 * self.u_max.abs().max(1.0) && worst.is_none_or(|w| excess > w.1) {
+                    worst = Some((j, excess, bound));
+                }
+            }
+            match worst {
+                None => {
+                    let mut u = self.op.u + d;
+                    for &j in rem {
+                        u[j] = u[j].clamp(self.u_min, self.u_max);
+                    }
+                    return Some(u);
+                }
+                Some((j, _, bound)) => {
+                    fixed[j] = true;
+                    d[j] = bound;
+                    if rem.iter().filter(|&&k| !fixed[k]).count() < nr {
+                        return None;
+                    }
+                }
+            }
+        }
+        None
     }
 
     /// Minimize the weighted L1 error of the accelerations δu asked for —

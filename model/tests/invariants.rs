@@ -2,7 +2,9 @@
 
 use multirotor_model::allocation::RowSet;
 use multirotor_model::scenario::{run, Scenario, StabilizerConfig};
-use multirotor_model::{Allocator, FaultSet, FaultType, FlightState, Frame, FrameKind, MotorVector};
+use multirotor_model::{
+    Allocator, FaultSet, FaultType, FlightState, Frame, FrameKind, MotorVector,
+};
 use proptest::prelude::*;
 
 /// Relative residual of each kept physical row: |P_i u − b_i| / (|P_i|·|u| + |b_i|).
@@ -20,7 +22,11 @@ fn worst_row_residual(alloc: &Allocator, fs: &FlightState, u: &MotorVector, rows
 }
 
 fn kind_strategy() -> impl Strategy<Value = FrameKind> {
-    prop_oneof![Just(FrameKind::Quad), Just(FrameKind::Hexa), Just(FrameKind::Octo)]
+    prop_oneof![
+        Just(FrameKind::Quad),
+        Just(FrameKind::Hexa),
+        Just(FrameKind::Octo)
+    ]
 }
 
 proptest! {
@@ -76,19 +82,37 @@ fn mirror(kind: FrameKind, u: &MotorVector) -> MotorVector {
 fn mirror_symmetric_commands_give_mirror_symmetric_speeds() {
     for kind in FrameKind::ALL {
         let alloc = Allocator::new(Frame::thesis(kind), FaultSet::none(kind)).unwrap();
-        let cmd = FlightState { phi_ddot: 3.0, theta_ddot: 1.0, psi_ddot: 0.5, c: 0.4, ..Default::default() };
-        let mirrored_cmd = FlightState { phi_ddot: -3.0, ..cmd };
+        let cmd = FlightState {
+            phi_ddot: 3.0,
+            theta_ddot: 1.0,
+            psi_ddot: 0.5,
+            c: 0.4,
+            ..Default::default()
+        };
+        let mirrored_cmd = FlightState {
+            phi_ddot: -3.0,
+            ..cmd
+        };
         let a = alloc.solve(&cmd).unwrap().u.unwrap();
         let b = alloc.solve(&mirrored_cmd).unwrap().u.unwrap();
         // the physics is mirror symmetric: the mirrored inputs realize the mirrored command
         let res = worst_row_residual(&alloc, &mirrored_cmd, &mirror(kind, &a), RowSet::All);
-        assert!(res < 1e-12, "{kind}: mirrored inputs miss the mirrored command by {res:e}");
+        assert!(
+            res < 1e-12,
+            "{kind}: mirrored inputs miss the mirrored command by {res:e}"
+        );
         // and where Q is mirror symmetric too (quad: no Q; octo (5.2)), so is the allocation;
         // the hexa's (5.1) is not (it ties motors 2=3 and 4=5, whose mirrors are 6=5 and 4=3)
         if kind != FrameKind::Hexa {
             let m = mirror(kind, &a);
             for k in 0..kind.motors() {
-                assert!((m[k] - b[k]).abs() < 1e-9 * a.amax(), "{kind} motor {}: {} vs {}", k + 1, m[k], b[k]);
+                assert!(
+                    (m[k] - b[k]).abs() < 1e-9 * a.amax(),
+                    "{kind} motor {}: {} vs {}",
+                    k + 1,
+                    m[k],
+                    b[k]
+                );
             }
         }
     }
@@ -98,15 +122,23 @@ fn mirror_symmetric_commands_give_mirror_symmetric_speeds() {
 fn every_thesis_fault_set_is_classified_and_simulated_for_one_second() {
     let mut table = String::from("| frame | n | I | I (largest margin) | II | II (largest margin) | II (line, case D) | infeasible |\n|---|---|---|---|---|---|---|---|\n");
     for kind in FrameKind::ALL {
-        let mut counts: std::collections::BTreeMap<(usize, &str), usize> = std::collections::BTreeMap::new();
+        let mut counts: std::collections::BTreeMap<(usize, &str), usize> =
+            std::collections::BTreeMap::new();
         for faults in FaultSet::all_in_thesis(kind) {
             let frame = Frame::thesis(kind);
-            let a = Allocator::new(frame.clone(), faults).unwrap().solve(&FlightState::hover()).unwrap();
+            let a = Allocator::new(frame.clone(), faults)
+                .unwrap()
+                .solve(&FlightState::hover())
+                .unwrap();
             let class = match (a.fault_type, a.is_line_case(), a.method) {
                 (FaultType::Infeasible, _, _) => "infeasible",
                 (FaultType::TypeII, true, _) => "II (line, case D)",
                 (t, _, Some(multirotor_model::Method::LargestMargin)) => {
-                    if t == FaultType::TypeI { "I (largest margin)" } else { "II (largest margin)" }
+                    if t == FaultType::TypeI {
+                        "I (largest margin)"
+                    } else {
+                        "II (largest margin)"
+                    }
                 }
                 (FaultType::TypeI, _, _) => "I",
                 (FaultType::TypeII, _, _) => "II",
@@ -119,14 +151,24 @@ fn every_thesis_fault_set_is_classified_and_simulated_for_one_second() {
             let r = run(&sc, |_| {}).unwrap_or_else(|e| panic!("{kind} {}: {e}", faults.label()));
             assert!(r.final_state.r.iter().all(|v| v.is_finite()));
             if a.fault_type == FaultType::TypeI {
-                assert!(r.max_altitude_deviation < 0.05, "{kind} {}: type I loses altitude {}", faults.label(), r.max_altitude_deviation);
+                assert!(
+                    r.max_altitude_deviation < 0.05,
+                    "{kind} {}: type I loses altitude {}",
+                    faults.label(),
+                    r.max_altitude_deviation
+                );
             }
         }
         for n in 0..=kind.max_failures_in_thesis() {
             let c = |k: &str| counts.get(&(n, k)).copied().unwrap_or(0);
             table.push_str(&format!(
                 "| {kind} | {n} | {} | {} | {} | {} | {} | {} |\n",
-                c("I"), c("I (largest margin)"), c("II"), c("II (largest margin)"), c("II (line, case D)"), c("infeasible")
+                c("I"),
+                c("I (largest margin)"),
+                c("II"),
+                c("II (largest margin)"),
+                c("II (line, case D)"),
+                c("infeasible")
             ));
         }
     }

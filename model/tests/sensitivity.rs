@@ -26,7 +26,10 @@ fn reproduces_4_12() {
             let want: f64 = printed[r][c];
             // four printed digits: within half a unit of the last one
             let half_unit = 0.5 * 10f64.powf(want.abs().log10().floor() - 3.0);
-            assert!((got - want).abs() <= half_unit, "[{r},{c}] {got:e} vs printed {want:e}");
+            assert!(
+                (got - want).abs() <= half_unit,
+                "[{r},{c}] {got:e} vs printed {want:e}"
+            );
         }
     }
 }
