@@ -165,7 +165,9 @@ impl Allocation {
     pub fn condition_number(&self) -> f64 {
         let remaining = self.fault_set.remaining_motors();
         let matrix = match &self.system {
-            Some(SolvedSystem::Square { a, rows }) => Some(submatrix(a, &remaining, *rows)),
+            Some(SolvedSystem::Square { a, rows }) => {
+                Some(DMatrix::from_fn(*rows, *rows, |i, j| a[(i, j)]))
+            }
             Some(SolvedSystem::Physical { p, rows }) => {
                 Some(rows_submatrix(p, rows.rows(), &remaining))
             }
@@ -421,46 +423,34 @@ impl Allocator {
         let mut thesis_problem = String::new();
         // --- the thesis's rule: square with Q, b' = 0
         if let Some(q) = q_rows(&self.fault_set, k.saturating_sub(keep.len())) {
-            let mut a = Mat8::identity();
+            // the square system over the remaining motors only (k × k)
+            let rem = &self.remaining;
+            let mut a = Mat8::zeros();
             let mut rhs = MotorVector::zeros();
             let mut r = 0;
             for &i in keep {
-                a.row_mut(r).copy_from(&phys.row(i));
+                for (c, &j) in rem.iter().enumerate() {
+                    a[(r, c)] = phys[(i, j)];
+                }
                 rhs[r] = b[i];
                 r += 1;
             }
             for qr in q.iter() {
-                for (j, v) in qr.iter().enumerate() {
-                    a[(r, j)] = *v;
+                for (c, &j) in rem.iter().enumerate() {
+                    a[(r, c)] = qr[j];
                 }
                 rhs[r] = 0.0;
                 r += 1;
             }
-            // failed and absent motors: u_j = 0
-            for j in 0..MAX_MOTORS {
-                if j >= self.frame.motors() || self.fault_set.is_failed(j) {
-                    a.row_mut(r).fill(0.0);
-                    a[(r, j)] = 1.0;
-                    rhs[r] = 0.0;
-                    r += 1;
-                }
-            }
-            debug_assert_eq!(r, MAX_MOTORS);
+            debug_assert_eq!(r, k);
             equilibrate(&mut a, &mut rhs);
-            let lu = a.lu();
-            let pivots_ok = {
-                let u = lu.u();
-                let d: Vec<f64> = (0..MAX_MOTORS).map(|i| u[(i, i)].abs()).collect();
-                let max = d.iter().cloned().fold(0.0, f64::max);
-                let min = d.iter().cloned().fold(f64::INFINITY, f64::min);
-                min > 1e-11 * max
-            };
-            match lu.solve(&rhs).filter(|_| pivots_ok) {
-                Some(mut u) => {
-                    out.system = Some(SolvedSystem::Square {
-                        a,
-                        rows: keep.len() + q.len(),
-                    });
+            match solve_square(&a, &rhs, k) {
+                Some(x) => {
+                    let mut u = MotorVector::zeros();
+                    for (c, &j) in rem.iter().enumerate() {
+                        u[j] = x[c];
+                    }
+                    out.system = Some(SolvedSystem::Square { a, rows: k });
                     match self.within_limits(&mut u) {
                         Ok(()) => {
                             out.u = Some(u);
@@ -562,6 +552,50 @@ impl Allocator {
     }
 }
 
+/// Gaussian elimination with partial pivoting on the leading k × k block;
+/// None when a pivot falls below 1e-11 of the largest (singular system).
+fn solve_square(a: &Mat8, b: &MotorVector, k: usize) -> Option<MotorVector> {
+    let mut m = *a;
+    let mut x = *b;
+    let mut max_pivot: f64 = 0.0;
+    for col in 0..k {
+        let (mut p, mut best) = (col, m[(col, col)].abs());
+        for r in col + 1..k {
+            let v = m[(r, col)].abs();
+            if v > best {
+                best = v;
+                p = r;
+            }
+        }
+        max_pivot = max_pivot.max(best);
+        if !(best > 1e-11 * max_pivot) || best == 0.0 {
+            return None;
+        }
+        if p != col {
+            m.swap_rows(p, col);
+            x.swap_rows(p, col);
+        }
+        let pivot = m[(col, col)];
+        for r in col + 1..k {
+            let f = m[(r, col)] / pivot;
+            if f != 0.0 {
+                for c in col..k {
+                    m[(r, c)] -= f * m[(col, c)];
+                }
+                x[r] -= f * x[col];
+            }
+        }
+    }
+    for col in (0..k).rev() {
+        let mut v = x[col];
+        for c in col + 1..k {
+            v -= m[(col, c)] * x[c];
+        }
+        x[col] = v / m[(col, col)];
+    }
+    Some(x)
+}
+
 /// Scale each row to unit ∞-norm (and its right-hand side with it).
 fn equilibrate(a: &mut Mat8, rhs: &mut MotorVector) {
     for i in 0..MAX_MOTORS {
@@ -572,10 +606,6 @@ fn equilibrate(a: &mut Mat8, rhs: &mut MotorVector) {
             rhs[i] *= s;
         }
     }
-}
-
-fn submatrix(a: &Mat8, cols: &[usize], rows: usize) -> DMatrix<f64> {
-    DMatrix::from_fn(rows, cols.len(), |i, j| a[(i, cols[j])])
 }
 
 fn rows_submatrix(
@@ -600,25 +630,35 @@ fn motor_list(zero_based: &[usize]) -> String {
 
 /// Rank of the chosen rows by Gram–Schmidt on the rows scaled to unit norm.
 pub fn rank_of_rows(rows: &SMatrix<f64, 4, MAX_MOTORS>, which: &[usize]) -> usize {
-    let mut basis: Vec<SMatrix<f64, 1, MAX_MOTORS>> = Vec::with_capacity(4);
+    let mut basis = [[0.0f64; MAX_MOTORS]; 4];
+    let mut rank = 0;
     for &i in which {
-        let n = rows.row(i).norm();
-        if n == 0.0 {
+        let mut v = [0.0f64; MAX_MOTORS];
+        let mut n2 = 0.0;
+        for (j, vj) in v.iter_mut().enumerate() {
+            *vj = rows[(i, j)];
+            n2 += *vj * *vj;
+        }
+        if n2 == 0.0 {
             continue;
         }
-        let mut v = rows.row(i) / n;
+        let inv = 1.0 / n2.sqrt();
+        v.iter_mut().for_each(|x| *x *= inv);
+        // Gram–Schmidt twice against the kept rows
         for _ in 0..2 {
-            for q in &basis {
-                let d = v.dot(q);
-                v -= q * d;
+            for q in &basis[..rank] {
+                let d: f64 = v.iter().zip(q).map(|(a, b)| a * b).sum();
+                v.iter_mut().zip(q).for_each(|(a, b)| *a -= d * b);
             }
         }
-        let r = v.norm();
+        let r = v.iter().map(|x| x * x).sum::<f64>().sqrt();
         if r > RANK_TOL {
-            basis.push(v / r);
+            v.iter_mut().for_each(|x| *x /= r);
+            basis[rank] = v;
+            rank += 1;
         }
     }
-    basis.len()
+    rank
 }
 
 /// The realizable input with the largest margin `t` from both limits:
