@@ -205,13 +205,29 @@ impl FeedbackLaw {
         }
     }
 
+    /// The acceleration changes the redistribution must deliver for a wanted δu:
+    /// `P δu`, except that without altitude hold the thrust change K happens to
+    /// ask for is no goal (the thesis's 6-state K moves thrust by tens of newtons):
+    /// the feed-forward thrust is kept instead.
+    fn targets(&self, wanted: &MotorVector) -> [f64; 4] {
+        let mut t = [0.0; 4];
+        for (r, v) in t.iter_mut().enumerate() {
+            *v = self.accel_rows.row(r).transpose().dot(wanted);
+        }
+        if !self.gain.altitude_hold {
+            t[3] = 0.0;
+        }
+        t
+    }
+
     /// Do `got` and `wanted` input changes give the same thrust, pitch and roll
     /// accelerations (to 0.1 % of what was asked, or 1e-6 of the row's scale)?
     pub fn priority_rows_met(&self, got: &MotorVector, wanted: &MotorVector) -> bool {
+        let targets = self.targets(wanted);
         (1..4).all(|r| {
             let row = self.accel_rows.row(r);
             let a = row.transpose().dot(got);
-            let b = row.transpose().dot(wanted);
+            let b = targets[r];
             let scale = row.amax() * self.u_max.abs().min(1e12);
             (a - b).abs() <= 1e-3 * b.abs() + 1e-6 * scale
         })
@@ -241,6 +257,7 @@ impl FeedbackLaw {
         // row-normalized priority rows and their targets
         let mut p = SMatrix::<f64, 4, MAX_MOTORS>::zeros();
         let mut target = [0.0f64; 4];
+        let wanted = self.targets(du);
         for (r, &i) in rows.iter().enumerate() {
             let s = self.accel_rows.row(i).amax();
             if s == 0.0 {
@@ -249,7 +266,7 @@ impl FeedbackLaw {
             for j in 0..MAX_MOTORS {
                 p[(r, j)] = self.accel_rows[(i, j)] / s;
             }
-            target[r] = (0..MAX_MOTORS).map(|j| p[(r, j)] * du[j]).sum();
+            target[r] = wanted[i] / s;
         }
         let mut fixed = [false; MAX_MOTORS];
         let mut d = *du;
