@@ -83,7 +83,7 @@ fn benches(c: &mut Criterion) {
     c.bench_function("allocation solve, quad pitch", |b| {
         b.iter(|| {
             quad.solve(black_box(&FlightState {
-                theta: 0.5236,
+                theta: std::f64::consts::FRAC_PI_6,
                 ..Default::default()
             }))
             .unwrap()

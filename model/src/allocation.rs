@@ -196,6 +196,7 @@ impl Allocation {
 
 /// What was solved, without allocating on the hot path.
 #[derive(Debug, Clone, PartialEq)]
+#[allow(clippy::large_enum_variant)] // kept inline: no heap allocation on the hot path
 enum SolvedSystem {
     /// The row-equilibrated square system of the Q rule; its first `rows` rows act on the remaining motors.
     Square { a: Mat8, rows: usize },
@@ -568,7 +569,7 @@ fn solve_square(a: &Mat8, b: &MotorVector, k: usize) -> Option<MotorVector> {
             }
         }
         max_pivot = max_pivot.max(best);
-        if !(best > 1e-11 * max_pivot) || best == 0.0 {
+        if best <= 1e-11 * max_pivot || best == 0.0 || best.is_nan() {
             return None;
         }
         if p != col {

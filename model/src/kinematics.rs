@@ -112,7 +112,7 @@ mod tests {
             Vector3::new(0.3, -0.4, 0.7),
             Vector3::new(-2.0, 1.2, -0.1),
             Vector3::new(0.0, 0.0, 0.0),
-            Vector3::new(3.0, 0.5236, 0.3491),
+            Vector3::new(3.0, 0.52, 0.35),
         ]
     }
 

@@ -2,6 +2,8 @@
 //! x̃ = (0, 0.5236, 0), ũ = (5118.6279, 5117.6279, 5117.6279, 5118.6279) rpm.
 //! The printed matrix is H_x⁻¹ H_u with the rows ε1 (yaw) and e2 of (4.7).
 
+#![allow(clippy::approx_constant)] // 0.5236 is the printed x̃ of (4.12), not π/6
+
 use multirotor_model::sensitivity::attitude_sensitivity;
 use multirotor_model::{FaultSet, Frame, FrameKind, ModelError, MotorVector};
 
