@@ -52,16 +52,7 @@ fn main() -> ExitCode {
             frame,
             flight,
             json,
-        }) => match cli::solve(&frame, &flight) {
-            Ok(v) => {
-                cli::print(&v, json);
-                ExitCode::SUCCESS
-            }
-            Err(e) => {
-                eprintln!("allocator_node solve: {e}");
-                ExitCode::FAILURE
-            }
-        },
+        }) => cli::report(cli::solve(&frame, &flight), json, "allocator_node solve"),
         None => node::main(ros),
     }
 }

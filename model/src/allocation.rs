@@ -304,16 +304,7 @@ const RANK_TOL: f64 = 1e-8;
 
 impl Allocator {
     pub fn new(frame: Frame, fault_set: FaultSet) -> Result<Self, ModelError> {
-        if fault_set.kind() != frame.kind() {
-            return Err(ModelError::InvalidParameter {
-                name: "fault_set".into(),
-                reason: format!(
-                    "fault set is for a {}, the frame is a {}",
-                    fault_set.kind(),
-                    frame.kind()
-                ),
-            });
-        }
+        fault_set.check_frame(frame.kind())?;
         let s_rot = fault_set.delete_columns(frame.s_rot());
         let scale = frame.params().arm * frame.params().k_f;
         let zero_body_row = [

@@ -172,16 +172,7 @@ pub struct Dynamics {
 
 impl Dynamics {
     pub fn new(frame: Frame, fault_set: FaultSet) -> Result<Self, ModelError> {
-        if fault_set.kind() != frame.kind() {
-            return Err(ModelError::InvalidParameter {
-                name: "fault_set".into(),
-                reason: format!(
-                    "fault set is for a {}, the frame is a {}",
-                    fault_set.kind(),
-                    frame.kind()
-                ),
-            });
-        }
+        fault_set.check_frame(frame.kind())?;
         let s_rot = fault_set.delete_columns(frame.s_rot());
         let thrust_row = fault_set
             .delete_columns(frame.s_tra())

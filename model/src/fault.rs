@@ -153,6 +153,17 @@ impl FaultSet {
         out
     }
 
+    /// Refuse a fault set meant for another frame.
+    pub fn check_frame(&self, kind: FrameKind) -> Result<(), ModelError> {
+        if self.kind != kind {
+            return Err(ModelError::InvalidParameter {
+                name: "fault_set".into(),
+                reason: format!("fault set is for a {}, the frame is a {}", self.kind, kind),
+            });
+        }
+        Ok(())
+    }
+
     /// Human-readable label such as `{1,3}` or `{}`.
     pub fn label(&self) -> String {
         let list: Vec<String> = self.failed_motors().iter().map(|m| m.to_string()).collect();

@@ -58,16 +58,11 @@ fn main() -> ExitCode {
             gain,
             sim,
             json,
-        }) => match cli::simulate(&frame, &flight, &gain, &sim) {
-            Ok(v) => {
-                cli::print(&v, json);
-                ExitCode::SUCCESS
-            }
-            Err(e) => {
-                eprintln!("plant_node simulate: {e}");
-                ExitCode::FAILURE
-            }
-        },
+        }) => cli::report(
+            cli::simulate(&frame, &flight, &gain, &sim),
+            json,
+            "plant_node simulate",
+        ),
         None => node::main(ros),
     }
 }

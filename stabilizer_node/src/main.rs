@@ -60,16 +60,11 @@ fn main() -> ExitCode {
             gain,
             altitude_hold,
             json,
-        }) => match cli::gain(&frame, &flight, &gain, altitude_hold) {
-            Ok(v) => {
-                cli::print(&v, json);
-                ExitCode::SUCCESS
-            }
-            Err(e) => {
-                eprintln!("stabilizer_node gain: {e}");
-                ExitCode::FAILURE
-            }
-        },
+        }) => cli::report(
+            cli::gain(&frame, &flight, &gain, altitude_hold),
+            json,
+            "stabilizer_node gain",
+        ),
         None => node::main(ros),
     }
 }
