@@ -342,14 +342,28 @@ pub fn simulate(
     }))
 }
 
-/// Print a result: JSON on stdout, or a short human summary.
-pub fn print(value: &Value, as_json: bool) {
-    if as_json {
-        println!("{value}");
-    } else {
-        println!(
-            "{}",
-            serde_json::to_string_pretty(value).unwrap_or_default()
-        );
+/// Print a calculator's result — JSON on stdout (pretty without `--json`) —
+/// or its error as one line on stderr, and give the exit code.
+pub fn report(
+    result: Result<Value, ModelError>,
+    as_json: bool,
+    what: &str,
+) -> std::process::ExitCode {
+    match result {
+        Ok(value) => {
+            if as_json {
+                println!("{value}");
+            } else {
+                println!(
+                    "{}",
+                    serde_json::to_string_pretty(&value).unwrap_or_default()
+                );
+            }
+            std::process::ExitCode::SUCCESS
+        }
+        Err(e) => {
+            eprintln!("{what}: {e}");
+            std::process::ExitCode::FAILURE
+        }
     }
 }
