@@ -68,7 +68,7 @@ fn benches(c: &mut Criterion) {
         ..start
     }
     .to_vector();
-    c.bench_function("feedback command, saturated (LP redistribution)", |b| {
+    c.bench_function("feedback command, saturated (redistribution)", |b| {
         b.iter(|| law.command(black_box(&saturating), 3.0, 0.0))
     });
 
