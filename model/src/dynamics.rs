@@ -230,9 +230,10 @@ impl Dynamics {
     /// the literal (3.21)–(3.22) to rounding (see the tests).
     #[inline]
     pub fn rhs(&self, s: &StateVector, u: &MotorVector, wrench: &Wrench) -> StateVector {
-        let (sp, cp) = s[0].sin_cos();
-        let (st, ct) = s[1].sin_cos();
-        let (sf, cf) = s[2].sin_cos();
+        // libm's sincos shares the argument reduction of sin and cos
+        let (sp, cp) = libm::sincos(s[0]);
+        let (st, ct) = libm::sincos(s[1]);
+        let (sf, cf) = libm::sincos(s[2]);
         let (pd, td, fd) = (s[3], s[4], s[5]);
         // Ω = E(η) ẋ, (2.15), (3.9)
         let p = -st * pd + fd;

@@ -50,6 +50,8 @@ pub struct FeedbackLaw {
     u_max: f64,
     pub saturation: Saturation,
     yaw_authority: (f64, f64),
+    /// 1 for the remaining motors, 0 for failed and absent ones.
+    remaining_mask: MotorVector,
 }
 
 impl FeedbackLaw {
@@ -69,6 +71,7 @@ impl FeedbackLaw {
                 accel_rows[(r, j)] = lin.g[(*gi, j)];
             }
         }
+        let gain_remaining = gain.remaining.clone();
         let mut law = FeedbackLaw {
             yaw_controlled: gain.states.contains(&0),
             gain,
@@ -78,6 +81,13 @@ impl FeedbackLaw {
             u_max,
             saturation,
             yaw_authority: (0.0, 0.0),
+            remaining_mask: MotorVector::from_fn(|j, _| {
+                if gain_remaining.contains(&j) {
+                    1.0
+                } else {
+                    0.0
+                }
+            }),
         };
         law.yaw_authority = law.yaw_authority_range().unwrap_or((0.0, 0.0));
         if hold_one_sided_yaw && law.yaw_controlled && law.yaw_is_one_sided() {
@@ -233,13 +243,8 @@ impl FeedbackLaw {
         })
     }
 
-    fn zero_failed(&self, mut u: MotorVector) -> MotorVector {
-        for j in 0..MAX_MOTORS {
-            if !self.gain.remaining.contains(&j) {
-                u[j] = 0.0;
-            }
-        }
-        u
+    fn zero_failed(&self, u: MotorVector) -> MotorVector {
+        u.component_mul(&self.remaining_mask)
     }
 
     /// Fast redistribution by an active set: keep the rows asked for (yaw too
