@@ -1,8 +1,650 @@
-//! The ROS 2 node. (To be written: see issue "The three nodes over DDS".)
+//! The ROS 2 node `stabilizer_node`: around the operating point of each new
+//! allocation it linearizes the plant ((6.1)–(6.7): F, G), checks
+//! controllability (Theorem 7), designs K (pole placement or LQR), and on
+//! every plant state commands `u = u_op + δu`, `δu = −K δX` kept within the
+//! motor limits (Theorem 8, [`multirotor_model::FeedbackLaw::command`]).
+//!
+//! | topic | type | |
+//! |---|---|---|
+//! | `allocation` | `multirotor_msgs/Allocation` | subscribed (latched): a new frame, fault set or flight state recomputes F, G, K |
+//! | `state` | `multirotor_msgs/MultirotorState` | subscribed: each one is answered by one `motor_command` with the same stamp |
+//! | `motor_command` | `multirotor_msgs/MotorSpeeds` | published: rpm, length 2p |
+//! | `stabilizer/status` | `multirotor_msgs/StabilizerStatus` | on every new allocation, parameter change and change of `saturated`, and every `status_period` s |
+//!
+//! The allocation is solved again here from the frame, fault set and
+//! flight state the message carries (the allocation is deterministic; the
+//! model's operating point needs the solved system), with this node's
+//! `u_min`/`u_max`; a mismatch with the message's `u` is logged.
+//!
+//! Altitude reference (with `altitude_hold`): the altitude r3(t0) of the
+//! first state after the current flight state took effect, then
+//! `r3_ref = r3(t0) + ½ c (t − t0)²`, `ṙ3_ref = c (t − t0)`. A new fault set
+//! with the same flight state keeps the reference (as `plant_node simulate`).
+//!
+//! Without a law (`active` false: the feed-forward alone, as chapter 5; an
+//! infeasible allocation; an uncontrollable operating point; bad gain
+//! parameters) the command is the allocation's feed-forward, or the last
+//! good one when the allocation has none, and the status says why.
+//! Before the first allocation no command is sent.
 
-use std::process::ExitCode;
+use std::{process::ExitCode, time::Duration};
 
-pub fn main(_ros: multirotor_ros::RosArgs) -> ExitCode {
-    eprintln!("the node itself is not written yet; the one-shot subcommands work (see --help)");
-    ExitCode::FAILURE
+use log::Level;
+use multirotor_model::{
+    scenario::stabilizer_for, Allocation, Allocator, Dynamics, FaultSet, FeedbackLaw, FlightState,
+    Frame, FrameKind, GainDesign, LqrWeights, ModelError, MotorVector, PolePair, Poles, Saturation,
+    StabilizerConfig,
+};
+use multirotor_msgs::msg;
+use multirotor_ros::{
+    convert, topics, NodeBuilder, ParamError, ParamSpec, ParamValues, Parameters, RosArgs,
+    Shutdown, StatusLog,
+};
+
+type BoxError = Box<dyn std::error::Error + Send + Sync>;
+
+/// The stabilizer's parameters.
+#[derive(Debug, Clone, PartialEq)]
+pub struct StabilizerParams {
+    /// Design, altitude hold, saturation handling, one-sided yaw.
+    pub config: StabilizerConfig,
+    /// false: feed-forward only (chapter 5).
+    pub active: bool,
+    pub u_min: f64,
+    pub u_max: f64,
+    /// Wall seconds between periodic status messages.
+    pub status_period: f64,
+}
+
+/// The default `poles`: yaw −4, −2; pitch −20, −10; roll −20, −10
+/// ([`Poles::default_poles`]).
+pub fn default_poles() -> Vec<f64> {
+    let p = Poles::default_poles();
+    vec![p.yaw.0, p.yaw.1, p.pitch.0, p.pitch.1, p.roll.0, p.roll.1]
+}
+
+fn invalid(name: &str, e: impl std::fmt::Display) -> ParamError {
+    ParamError::invalid(name, e.to_string())
+}
+
+impl Parameters for StabilizerParams {
+    fn declare() -> Vec<ParamSpec> {
+        let alt = multirotor_model::gain::DEFAULT_ALTITUDE_POLES;
+        vec![
+            ParamSpec::bool("active", true)
+                .description("false: command the feed-forward alone (chapter 5)"),
+            ParamSpec::string("design", "poles").description("poles (pole placement) or lqr"),
+            ParamSpec::double_array("poles", default_poles()).description(
+                "closed-loop poles: 2 values (every attitude axis) or 6 (yaw, pitch, roll pairs)",
+            ),
+            ParamSpec::double_array("altitude_poles", vec![alt.0, alt.1])
+                .description("closed-loop poles of the altitude channel (2 values)"),
+            ParamSpec::double_array("lqr_q", vec![10.0, 100.0, 100.0, 1.0, 1.0, 1.0, 10.0, 1.0])
+                .description(
+                    "LQR state weights (psi theta phi psi_dot theta_dot phi_dot r3 r3_dot)",
+                ),
+            ParamSpec::double("lqr_r", 100.0).description("LQR input weight on du/u_max"),
+            ParamSpec::bool("altitude_hold", true)
+                .description("also feed back altitude and vertical speed"),
+            ParamSpec::string("saturation", "prioritized")
+                .description("prioritized (thrust, pitch, roll before yaw) or clamp"),
+            ParamSpec::bool("hold_one_sided_yaw", true).description(
+                "hold yaw instead of feeding it back when it can be accelerated one way only",
+            ),
+            ParamSpec::double("u_min", 0.0)
+                .description("smallest motor input (rpm^2), as the plant's"),
+            ParamSpec::double("u_max", multirotor_model::frame::DEFAULT_U_MAX)
+                .description("largest motor input (rpm^2), as the plant's"),
+            ParamSpec::double("status_period", 1.0)
+                .description("wall seconds between periodic stabilizer/status messages"),
+        ]
+    }
+
+    fn from_values(v: &ParamValues) -> Result<Self, ParamError> {
+        let alt = v.f64_array("altitude_poles")?;
+        let altitude = match alt.as_slice() {
+            [a, b] => PolePair(*a, *b),
+            _ => {
+                return Err(ParamError::invalid(
+                    "altitude_poles",
+                    format!("needs 2 values, got {}", alt.len()),
+                ))
+            }
+        };
+        let poles =
+            Poles::parse(&v.f64_array("poles")?, altitude).map_err(|e| invalid("poles", e))?;
+        let design = match v.str("design")? {
+            "poles" => GainDesign::Poles(poles),
+            "lqr" => {
+                let q = v.f64_array("lqr_q")?;
+                let q: [f64; 8] = q.as_slice().try_into().map_err(|_| {
+                    ParamError::invalid("lqr_q", format!("needs 8 values, got {}", q.len()))
+                })?;
+                let w = LqrWeights {
+                    q,
+                    r: v.f64("lqr_r")?,
+                };
+                w.validate().map_err(|e| invalid("lqr_q/lqr_r", e))?;
+                GainDesign::Lqr(w)
+            }
+            other => {
+                return Err(ParamError::invalid(
+                    "design",
+                    format!("unknown design `{other}` (expected poles or lqr)"),
+                ))
+            }
+        };
+        let saturation = match v.str("saturation")? {
+            "prioritized" => Saturation::Prioritized,
+            "clamp" => Saturation::Clamp,
+            other => {
+                return Err(ParamError::invalid(
+                    "saturation",
+                    format!("unknown `{other}` (expected prioritized or clamp)"),
+                ))
+            }
+        };
+        let (u_min, u_max) = (v.f64("u_min")?, v.f64("u_max")?);
+        Frame::thesis(FrameKind::Quad)
+            .with_limits(u_min, u_max)
+            .map_err(|e| invalid("u_min/u_max", e))?;
+        let status_period = v.f64("status_period")?;
+        if !(status_period.is_finite() && status_period > 0.0) {
+            return Err(ParamError::invalid(
+                "status_period",
+                format!("must be positive, got {status_period}"),
+            ));
+        }
+        Ok(StabilizerParams {
+            config: StabilizerConfig {
+                design,
+                altitude_hold: v.bool("altitude_hold")?,
+                saturation,
+                hold_one_sided_yaw: v.bool("hold_one_sided_yaw")?,
+            },
+            active: v.bool("active")?,
+            u_min,
+            u_max,
+            status_period,
+        })
+    }
+}
+
+/// Why there is no law: the rank when known, and the reason.
+#[derive(Debug, Clone)]
+struct NoLaw {
+    rank: Option<usize>,
+    reason: String,
+}
+
+struct Current {
+    kind: FrameKind,
+    faults: FaultSet,
+    flight_state: FlightState,
+    allocation: Allocation,
+    law: Result<FeedbackLaw, NoLaw>,
+}
+
+/// The altitude reference of the current flight state.
+#[derive(Debug, Clone, Copy)]
+struct Reference {
+    r3_0: f64,
+    t0: f64,
+    c: f64,
+}
+
+/// The stabilizer without DDS: allocation in, status and commands out.
+pub struct Stabilizer {
+    params: StabilizerParams,
+    current: Option<Current>,
+    /// The last good feed-forward and its frame.
+    u_ff: Option<(FrameKind, MotorVector)>,
+    reference: Option<Reference>,
+    reference_pending: bool,
+    saturated: bool,
+    /// Simulated time of the last state (s).
+    time: f64,
+    log: StatusLog,
+}
+
+impl Stabilizer {
+    pub fn new(params: StabilizerParams) -> Self {
+        Stabilizer {
+            params,
+            current: None,
+            u_ff: None,
+            reference: None,
+            reference_pending: false,
+            saturated: false,
+            time: 0.0,
+            log: StatusLog::new(),
+        }
+    }
+
+    fn frame(&self, kind: FrameKind) -> Result<Frame, ModelError> {
+        Frame::thesis(kind).with_limits(self.params.u_min, self.params.u_max)
+    }
+
+    fn design(
+        &self,
+        kind: FrameKind,
+        faults: FaultSet,
+        a: &Allocation,
+    ) -> Result<FeedbackLaw, NoLaw> {
+        if !a.is_feasible() {
+            return Err(NoLaw {
+                rank: None,
+                reason: format!(
+                    "no operating point: the allocation is infeasible ({})",
+                    a.message
+                ),
+            });
+        }
+        let frame = self.frame(kind).map_err(|e| NoLaw {
+            rank: None,
+            reason: e.to_string(),
+        })?;
+        let d = Dynamics::new(frame, faults).map_err(|e| NoLaw {
+            rank: None,
+            reason: e.to_string(),
+        })?;
+        stabilizer_for(&d, a, &self.params.config).map_err(|e| NoLaw {
+            rank: match &e {
+                ModelError::Uncontrollable { rank, .. } => Some(*rank),
+                _ => None,
+            },
+            reason: e.to_string(),
+        })
+    }
+
+    /// A new allocation message. `Ok(true)`: it changed the operating point
+    /// and the law was designed again (publish the status); `Ok(false)`:
+    /// the same as the current one (the allocator republishes).
+    pub fn on_allocation(&mut self, m: &msg::Allocation) -> Result<bool, String> {
+        let (kind, faults, fs) =
+            convert::allocation_inputs_from_msg(m).map_err(|e| format!("bad allocation: {e}"))?;
+        if let Some(c) = &self.current {
+            if c.kind == kind && c.faults == faults && c.flight_state == fs {
+                return Ok(false);
+            }
+        }
+        let frame = self.frame(kind).map_err(|e| e.to_string())?;
+        let a = Allocator::new(frame, faults)
+            .and_then(|al| al.solve(&fs))
+            .map_err(|e| format!("cannot solve the allocation again: {e}"))?;
+        if a.is_feasible() && m.u.len() == kind.motors() {
+            let ours = a.u_vec();
+            let scale = ours.iter().fold(1.0f64, |s, u| s.max(u.abs()));
+            if ours
+                .iter()
+                .zip(&m.u)
+                .any(|(x, y)| (x - y).abs() > 1e-6 * scale)
+            {
+                log::warn!(
+                    "the allocation solved here {ours:?} differs from the allocator's {:?}: \
+                     are u_min/u_max the same on both nodes?",
+                    m.u
+                );
+            }
+        }
+        let flight_changed = self
+            .current
+            .as_ref()
+            .is_none_or(|c| c.flight_state != fs || c.kind != kind);
+        if flight_changed {
+            self.reference_pending = true;
+        }
+        if let Some(u) = a.u {
+            self.u_ff = Some((kind, u));
+        } else if self.u_ff.is_some_and(|(k, _)| k != kind) {
+            self.u_ff = None;
+        }
+        let law = self.design(kind, faults, &a);
+        match &law {
+            Ok(_) => log::info!(
+                "new operating point ({} {}, type {}): {}",
+                kind,
+                faults.label(),
+                a.fault_type.label(),
+                self.summary_of(&law)
+            ),
+            Err(e) => log::warn!(
+                "new operating point ({} {}, type {}): no stabilizer: {}; commanding the feed-forward",
+                kind,
+                faults.label(),
+                a.fault_type.label(),
+                e.reason
+            ),
+        }
+        self.current = Some(Current {
+            kind,
+            faults,
+            flight_state: fs,
+            allocation: a,
+            law,
+        });
+        Ok(true)
+    }
+
+    /// New parameters: design K again.
+    pub fn on_params(&mut self, p: StabilizerParams) {
+        self.params = p;
+        if let Some(c) = &self.current {
+            let law = self.design(c.kind, c.faults, &c.allocation);
+            log::info!("parameters changed: {}", self.summary_of(&law));
+            if let Some(c) = self.current.as_mut() {
+                c.law = law;
+            }
+        }
+    }
+
+    fn summary_of(&self, law: &Result<FeedbackLaw, NoLaw>) -> String {
+        match law {
+            Ok(l) => {
+                let (rows, cols, _) = l.gain.reduced();
+                let design = match self.params.config.design {
+                    GainDesign::Poles(_) => "pole placement",
+                    GainDesign::Lqr(_) => "LQR",
+                };
+                let poles: Vec<String> = l
+                    .gain
+                    .poles
+                    .iter()
+                    .map(|p| {
+                        if p.im.abs() < 1e-9 {
+                            format!("{:.3}", p.re)
+                        } else {
+                            format!("{:.3}{:+.3}i", p.re, p.im)
+                        }
+                    })
+                    .collect();
+                format!(
+                    "controllable (rank {}), K {rows}×{cols} by {design}, closed-loop poles [{}]{}{}",
+                    l.gain.rank,
+                    poles.join(", "),
+                    if l.yaw_controlled() { "" } else { ", yaw not fed back" },
+                    if self.params.active {
+                        ""
+                    } else {
+                        "; inactive: commanding the feed-forward alone"
+                    }
+                )
+            }
+            Err(e) => format!("not stabilized: {}", e.reason),
+        }
+    }
+
+    /// The status now.
+    pub fn status(&self) -> msg::StabilizerStatus {
+        let active = self.params.active;
+        let Some(c) = &self.current else {
+            return convert::stabilizer_failure_msg(
+                self.time,
+                active,
+                None,
+                "waiting for an allocation",
+            );
+        };
+        let text = format!(
+            "{} failed {} (type {}): {}",
+            c.kind,
+            c.faults.label(),
+            c.allocation.fault_type.label(),
+            self.summary_of(&c.law)
+        );
+        match &c.law {
+            Ok(l) => {
+                convert::stabilizer_status_msg(self.time, active, &l.gain, self.saturated, &text)
+            }
+            Err(e) => convert::stabilizer_failure_msg(self.time, active, e.rank, &text),
+        }
+    }
+
+    /// The command answering a state (same stamp), and whether `saturated`
+    /// changed; None when there is nothing to command yet or the state is bad.
+    pub fn on_state(&mut self, m: &msg::MultirotorState) -> Option<(msg::MotorSpeeds, bool)> {
+        let (t, s) = match convert::state_from_msg(m) {
+            Ok(x) => x,
+            Err(e) => {
+                self.log
+                    .report(Level::Warn, format!("ignoring a bad state: {e}"));
+                return None;
+            }
+        };
+        self.time = t;
+        let Some(c) = &self.current else {
+            self.log
+                .report(Level::Info, "waiting for an allocation before commanding");
+            return None;
+        };
+        if self.reference_pending || self.reference.is_none() {
+            self.reference = Some(Reference {
+                r3_0: s[8],
+                t0: t,
+                c: c.flight_state.c,
+            });
+            self.reference_pending = false;
+        }
+        let r = self.reference.unwrap_or(Reference {
+            r3_0: s[8],
+            t0: t,
+            c: 0.0,
+        });
+        let tau = t - r.t0;
+        let r3_ref = r.r3_0 + 0.5 * r.c * tau * tau;
+        let r3dot_ref = r.c * tau;
+        let (u, saturated) = match (&c.law, self.params.active) {
+            (Ok(law), true) => {
+                let cmd = law.command(&s, r3_ref, r3dot_ref);
+                (cmd.u, cmd.saturated)
+            }
+            _ => match self.u_ff {
+                Some((k, u)) if k == c.kind => (u, false),
+                _ => {
+                    self.log.report(
+                        Level::Warn,
+                        "no feed-forward to command yet (infeasible allocation)",
+                    );
+                    return None;
+                }
+            },
+        };
+        self.log.report(Level::Debug, "commanding");
+        let changed = saturated != self.saturated;
+        self.saturated = saturated;
+        let mut cmd = convert::motor_speeds_msg(t, c.kind, &u);
+        cmd.header.stamp = m.header.stamp.clone();
+        Some((cmd, changed))
+    }
+}
+
+async fn run(ros: RosArgs) -> Result<(), BoxError> {
+    let mut shutdown = Shutdown::new()?;
+    let (mut node, mut params) = NodeBuilder::new("stabilizer_node")
+        .args(ros)
+        .build::<StabilizerParams>()?;
+    let p = params.get();
+    let mut stab = Stabilizer::new(p.clone());
+    let command = node.advertise(topics::MOTOR_COMMAND)?;
+    let status = node.advertise(topics::STABILIZER_STATUS)?;
+    let mut allocations = node.subscribe(topics::ALLOCATION)?;
+    let mut states = node.subscribe(topics::STATE)?;
+    let mut errors = StatusLog::new();
+    let mut tick = tokio::time::interval(Duration::from_secs_f64(p.status_period));
+    tick.set_missed_tick_behavior(tokio::time::MissedTickBehavior::Delay);
+    log::info!(
+        "stabilizer {}: waiting for an allocation on {} and states on {}",
+        if p.active {
+            "active"
+        } else {
+            "inactive (feed-forward only)"
+        },
+        allocations.topic(),
+        states.topic()
+    );
+    loop {
+        tokio::select! {
+            signal = shutdown.recv() => {
+                log::info!("{signal:?}: stopping");
+                break;
+            }
+            Some(m) = states.recv() => {
+                if let Some((cmd, saturation_changed)) = stab.on_state(&m) {
+                    if let Err(e) = command.publish(cmd) {
+                        errors.report(Level::Warn, e.to_string());
+                    }
+                    if saturation_changed {
+                        if let Err(e) = status.publish(stab.status()) {
+                            errors.report(Level::Warn, e.to_string());
+                        }
+                    }
+                }
+            }
+            Some(m) = allocations.recv() => {
+                match stab.on_allocation(&m) {
+                    Ok(true) => {
+                        if let Err(e) = status.publish(stab.status()) {
+                            errors.report(Level::Warn, e.to_string());
+                        }
+                    }
+                    Ok(false) => {}
+                    Err(e) => log::warn!("ignoring an allocation: {e}; keeping the last good one"),
+                }
+            }
+            Some(np) = params.changed() => {
+                if np.status_period != stab.params.status_period {
+                    tick = tokio::time::interval(Duration::from_secs_f64(np.status_period));
+                }
+                stab.on_params(np);
+                if let Err(e) = status.publish(stab.status()) {
+                    errors.report(Level::Warn, e.to_string());
+                }
+            }
+            _ = tick.tick() => {
+                if let Err(e) = status.publish(stab.status()) {
+                    errors.report(Level::Warn, e.to_string());
+                }
+            }
+        }
+    }
+    node.shutdown().await;
+    Ok(())
+}
+
+/// Run the node until SIGINT/SIGTERM.
+pub fn main(ros: RosArgs) -> ExitCode {
+    let rt = match tokio::runtime::Builder::new_multi_thread()
+        .worker_threads(2)
+        .enable_all()
+        .build()
+    {
+        Ok(rt) => rt,
+        Err(e) => {
+            eprintln!("stabilizer_node: cannot start the async runtime: {e}");
+            return ExitCode::FAILURE;
+        }
+    };
+    match rt.block_on(run(ros)) {
+        Ok(()) => ExitCode::SUCCESS,
+        Err(e) => {
+            eprintln!("stabilizer_node: {e}");
+            ExitCode::FAILURE
+        }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use multirotor_model::State;
+
+    fn defaults() -> StabilizerParams {
+        StabilizerParams::from_values(&ParamValues::defaults::<StabilizerParams>()).unwrap()
+    }
+
+    fn allocation(kind: FrameKind, failed: &[u32]) -> msg::Allocation {
+        let a = Allocator::new(Frame::thesis(kind), FaultSet::new(kind, failed).unwrap())
+            .unwrap()
+            .solve(&FlightState::hover())
+            .unwrap();
+        convert::allocation_msg(0.0, &a)
+    }
+
+    #[test]
+    fn designs_on_new_allocations_and_answers_states() {
+        let mut s = Stabilizer::new(defaults());
+        let st = convert::state_msg(0.0, &State::at_rest([0.0; 3], [0.0, 0.0, 3.0]), &[]);
+        assert!(s.on_state(&st).is_none(), "no allocation yet");
+        assert!(!s.status().controllable);
+        assert_eq!(s.on_allocation(&allocation(FrameKind::Hexa, &[])), Ok(true));
+        assert_eq!(
+            s.on_allocation(&allocation(FrameKind::Hexa, &[])),
+            Ok(false)
+        );
+        let status = s.status();
+        assert!(status.controllable, "{}", status.message);
+        assert_eq!(status.gain_rows, 6);
+        let (cmd, _) = s.on_state(&st).unwrap();
+        assert_eq!(cmd.rpm.len(), 6);
+        assert_eq!(cmd.header.stamp, st.header.stamp);
+        assert_eq!(
+            s.on_allocation(&allocation(FrameKind::Hexa, &[1])),
+            Ok(true)
+        );
+        let status = s.status();
+        assert_eq!(status.gain_rows, 5);
+        let (cmd, _) = s.on_state(&st).unwrap();
+        assert_eq!(cmd.rpm[0], 0.0);
+        assert!(s
+            .on_allocation(&msg::Allocation {
+                frame: "tri".into(),
+                ..Default::default()
+            })
+            .is_err());
+        let mut bad = st.clone();
+        bad.theta = f64::NAN;
+        assert!(s.on_state(&bad).is_none());
+    }
+
+    #[test]
+    fn new_poles_show_in_the_status() {
+        let mut s = Stabilizer::new(defaults());
+        s.on_allocation(&allocation(FrameKind::Hexa, &[])).unwrap();
+        let mut v = ParamValues::defaults::<StabilizerParams>();
+        v.0.insert(
+            "poles".into(),
+            multirotor_ros::ParameterValue::DoubleArray(vec![-30.0, -15.0]),
+        );
+        s.on_params(StabilizerParams::from_values(&v).unwrap());
+        let st = s.status();
+        assert!(
+            st.closed_loop_poles_real
+                .iter()
+                .any(|p| (p + 30.0).abs() < 1e-6),
+            "{st:?}"
+        );
+        assert!(st
+            .closed_loop_poles_real
+            .iter()
+            .any(|p| (p + 15.0).abs() < 1e-6));
+        v.0.insert(
+            "poles".into(),
+            multirotor_ros::ParameterValue::DoubleArray(vec![1.0, -15.0]),
+        );
+        assert!(StabilizerParams::from_values(&v).is_err());
+    }
+
+    #[test]
+    fn inactive_commands_the_feed_forward() {
+        let mut p = defaults();
+        p.active = false;
+        let mut s = Stabilizer::new(p);
+        let m = allocation(FrameKind::Quad, &[2]);
+        s.on_allocation(&m).unwrap();
+        let st = convert::state_msg(0.0, &State::at_rest([0.0, 0.1, 0.0], [0.0, 0.0, 3.0]), &[]);
+        let (cmd, _) = s.on_state(&st).unwrap();
+        for (a, b) in cmd.rpm.iter().zip(&m.rpm) {
+            assert!((a - b).abs() < 1e-9);
+        }
+    }
 }
