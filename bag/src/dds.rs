@@ -1,0 +1,1 @@
+//! Raw (already serialized) DDS readers and writers.
