@@ -1,11 +1,470 @@
-//! record (in progress)
-use crate::BagError;
+//! `bag record`: subscribe over DDS and write a bag, like
+//! `ros2 bag record -s mcap`.
+//!
+//! Every topic gets a reliable reader with a deep history (so a 1 kHz
+//! stream is not thinned out while the writer compresses); latched project
+//! topics get a second, transient-local reader so that the last message sent
+//! before we joined is recorded too (duplicates are dropped by writer and
+//! sequence number). Receiving and writing run on different threads: the
+//! DDS tasks never wait for the disk. The writer finishes a chunk at least
+//! every `--flush-interval`, so a recorder killed with SIGKILL leaves a file
+//! whose completed chunks stay readable (`bag recover` makes it whole).
 
-/// Arguments.
-#[derive(clap::Args, Debug)]
-pub struct RecordArgs {}
+use std::{
+    collections::{HashMap, HashSet},
+    io::IsTerminal,
+    path::PathBuf,
+    sync::{
+        atomic::{AtomicU64, Ordering},
+        mpsc, Arc,
+    },
+    time::{Duration, Instant, SystemTime, UNIX_EPOCH},
+};
 
-/// Run.
-pub fn run(_a: RecordArgs) -> Result<(), BagError> {
-    Err(BagError::Usage("not yet".into()))
+use futures::StreamExt;
+use multirotor_msgs::RosMessage;
+use multirotor_ros::{qos, topics, QosProfile, RosEnv, Shutdown, TopicSpec};
+use ros2_client::qos::History;
+
+use crate::{
+    dds::{self, RawReader},
+    reader::absolute,
+    writer::WriterOptions,
+    BagError, BagWriter,
+};
+
+/// `bag record` arguments.
+#[derive(clap::Args, Debug, Clone)]
+pub struct RecordArgs {
+    /// Output file (default bags/rosbag2_<time>.mcap).
+    #[arg(short, long)]
+    pub output: Option<PathBuf>,
+    /// Topics to record (default: every topic of the multirotor system).
+    #[arg(long, num_args = 1.., conflicts_with = "all")]
+    pub topics: Vec<String>,
+    /// Record every topic discovered whose type is known.
+    #[arg(short, long)]
+    pub all: bool,
+    /// Stop after this many seconds (default: until SIGINT/SIGTERM).
+    #[arg(long)]
+    pub duration: Option<f64>,
+    /// Finish a chunk at least this often (s), bounding what a SIGKILL loses.
+    #[arg(long, default_value_t = 1.0)]
+    pub flush_interval: f64,
+    /// Uncompressed chunks instead of zstd.
+    #[arg(long)]
+    pub no_compression: bool,
+    /// Reader history depth per topic.
+    #[arg(long, default_value_t = 1000)]
+    pub depth: usize,
+}
+
+/// A topic of the live system: name, type and what its publishers offer.
+#[derive(Debug, Clone)]
+pub struct KnownTopic {
+    pub name: String,
+    pub type_name: &'static str,
+    pub latched: bool,
+    pub offered: QosProfile,
+}
+
+fn known<M: RosMessage>(spec: TopicSpec<M>) -> KnownTopic {
+    KnownTopic {
+        name: absolute(spec.name),
+        type_name: M::TYPE_NAME,
+        latched: spec.latched,
+        offered: spec.publisher_qos(),
+    }
+}
+
+/// Every topic of the multirotor system (INTERFACES.md).
+pub fn system_topics() -> Vec<KnownTopic> {
+    vec![
+        known(topics::STATE),
+        known(topics::ALLOCATION),
+        known(topics::MOTOR_COMMAND),
+        known(topics::FAULT_SET),
+        known(topics::FLIGHT_STATE),
+        known(topics::STABILIZER_STATUS),
+        known(topics::CLOCK),
+        known(topics::TF),
+        known(topics::POSE),
+        known(topics::MARKERS),
+        known(topics::DISTURBANCE),
+    ]
+}
+
+enum Event {
+    Topic {
+        index: usize,
+        name: String,
+        type_name: String,
+        offered: QosProfile,
+    },
+    Message {
+        index: usize,
+        log_time: u64,
+        publish_time: u64,
+        bytes: Vec<u8>,
+    },
+    Stop,
+}
+
+#[derive(Default)]
+struct Counters {
+    received: AtomicU64,
+    duplicates: AtomicU64,
+    lost: AtomicU64,
+    written: AtomicU64,
+}
+
+fn now_ns() -> u64 {
+    SystemTime::now()
+        .duration_since(UNIX_EPOCH)
+        .map(|d| d.as_nanos() as u64)
+        .unwrap_or(0)
+}
+
+fn reader_qos(latched: bool, depth: usize) -> QosProfile {
+    let base = if latched {
+        qos::latched()
+    } else {
+        qos::default()
+    };
+    base.history(History::KeepLast { depth })
+}
+
+/// Per-topic dedup and loss detection over its readers.
+#[derive(Default)]
+struct SeqTrack {
+    last: HashMap<rustdds::GUID, i64>,
+}
+
+impl SeqTrack {
+    /// Returns (deliver, lost before this one).
+    fn accept(&mut self, writer: rustdds::GUID, seq: i64) -> (bool, u64) {
+        match self.last.get(&writer) {
+            Some(&last) if seq <= last => (false, 0),
+            Some(&last) => {
+                self.last.insert(writer, seq);
+                (true, (seq - last - 1) as u64)
+            }
+            None => {
+                self.last.insert(writer, seq);
+                (true, 0)
+            }
+        }
+    }
+}
+
+fn spawn_readers(
+    rt: &tokio::runtime::Handle,
+    readers: Vec<RawReader>,
+    index: usize,
+    type_name: String,
+    tx: mpsc::Sender<Event>,
+    counters: Arc<Counters>,
+) {
+    let track = Arc::new(std::sync::Mutex::new(SeqTrack::default()));
+    for r in readers {
+        let tx = tx.clone();
+        let counters = Arc::clone(&counters);
+        let track = Arc::clone(&track);
+        let type_name = type_name.clone();
+        rt.spawn(async move {
+            let mut stream = std::pin::pin!(r.as_async_stream());
+            while let Some(item) = stream.next().await {
+                let dcc = match item {
+                    Ok(d) => d,
+                    Err(e) => {
+                        log::warn!("read error on {type_name}: {e}");
+                        continue;
+                    }
+                };
+                let log_time = now_ns();
+                let (deliver, lost) = match track.lock() {
+                    Ok(mut t) => t.accept(dcc.writer_guid, i64::from(dcc.sequence_number)),
+                    Err(_) => (true, 0),
+                };
+                if !deliver {
+                    counters.duplicates.fetch_add(1, Ordering::Relaxed);
+                    continue;
+                }
+                counters.lost.fetch_add(lost, Ordering::Relaxed);
+                counters.received.fetch_add(1, Ordering::Relaxed);
+                let bytes = dcc.sample.bytes;
+                let publish_time = dds::stamp_ns(&type_name, &bytes).unwrap_or(log_time);
+                if tx
+                    .send(Event::Message {
+                        index,
+                        log_time,
+                        publish_time,
+                        bytes,
+                    })
+                    .is_err()
+                {
+                    break;
+                }
+            }
+        });
+    }
+}
+
+fn writer_thread(
+    mut w: BagWriter<std::io::BufWriter<std::fs::File>>,
+    rx: mpsc::Receiver<Event>,
+    flush_interval: Duration,
+    counters: Arc<Counters>,
+) -> Result<crate::writer::WriteSummary, BagError> {
+    let mut channels: HashMap<usize, crate::ChannelId> = HashMap::new();
+    let mut last_flush = Instant::now();
+    let mut dirty = false;
+    loop {
+        let ev = match rx.recv_timeout(flush_interval) {
+            Ok(ev) => Some(ev),
+            Err(mpsc::RecvTimeoutError::Timeout) => None,
+            Err(mpsc::RecvTimeoutError::Disconnected) => break,
+        };
+        match ev {
+            Some(Event::Topic {
+                index,
+                name,
+                type_name,
+                offered,
+            }) => {
+                let c = w.add_topic(&name, &type_name, &[offered])?;
+                channels.insert(index, c);
+            }
+            Some(Event::Message {
+                index,
+                log_time,
+                publish_time,
+                bytes,
+            }) => {
+                if let Some(&c) = channels.get(&index) {
+                    w.write_raw(c, log_time, publish_time, &bytes)?;
+                    counters.written.fetch_add(1, Ordering::Relaxed);
+                    dirty = true;
+                }
+            }
+            Some(Event::Stop) => break,
+            None => {}
+        }
+        if dirty && last_flush.elapsed() >= flush_interval {
+            w.flush()?;
+            dirty = false;
+            last_flush = Instant::now();
+        }
+    }
+    // drain what is still queued
+    while let Ok(ev) = rx.try_recv() {
+        if let Event::Message {
+            index,
+            log_time,
+            publish_time,
+            bytes,
+        } = ev
+        {
+            if let Some(&c) = channels.get(&index) {
+                w.write_raw(c, log_time, publish_time, &bytes)?;
+                counters.written.fetch_add(1, Ordering::Relaxed);
+            }
+        }
+    }
+    w.finish()
+}
+
+fn default_output() -> PathBuf {
+    let secs = now_ns() / 1_000_000_000;
+    PathBuf::from(format!("bags/rosbag2_{secs}.mcap"))
+}
+
+/// Run `bag record`.
+pub fn run(a: RecordArgs) -> Result<(), BagError> {
+    if !(a.flush_interval.is_finite() && a.flush_interval > 0.0) {
+        return Err(BagError::Usage("--flush-interval must be positive".into()));
+    }
+    if a.depth == 0 {
+        return Err(BagError::Usage("--depth must be at least 1".into()));
+    }
+    let rt = tokio::runtime::Builder::new_multi_thread()
+        .worker_threads(2)
+        .enable_all()
+        .build()
+        .map_err(|e| BagError::Dds(format!("cannot start the runtime: {e}")))?;
+    rt.block_on(record(a))
+}
+
+async fn record(a: RecordArgs) -> Result<(), BagError> {
+    let mut shutdown = Shutdown::new()?;
+    let output = a.output.clone().unwrap_or_else(default_output);
+    let options = WriterOptions {
+        compression: if a.no_compression {
+            None
+        } else {
+            Some(mcap::Compression::Zstd)
+        },
+        ..WriterOptions::default()
+    };
+    let w = BagWriter::create(&output, &options)?;
+    let context = RosEnv::from_env()
+        .map_err(multirotor_ros::RosError::from)?
+        .context()?;
+    let dp = context.domain_participant();
+    let sub = dp
+        .create_subscriber(&rustdds::QosPolicyBuilder::new().build())
+        .map_err(|e| BagError::Dds(format!("subscriber: {e}")))?;
+
+    let counters = Arc::new(Counters::default());
+    let (tx, rx) = mpsc::channel::<Event>();
+    let flush = Duration::from_secs_f64(a.flush_interval);
+    let wc = Arc::clone(&counters);
+    let writer = std::thread::Builder::new()
+        .name("bag writer".into())
+        .spawn(move || writer_thread(w, rx, flush, wc))
+        .map_err(|e| BagError::Dds(format!("cannot start the writer thread: {e}")))?;
+
+    let system = system_topics();
+    let wanted: Option<HashSet<String>> = if a.all {
+        None
+    } else if a.topics.is_empty() {
+        Some(system.iter().map(|t| t.name.clone()).collect())
+    } else {
+        Some(a.topics.iter().map(|t| absolute(t)).collect())
+    };
+    let rt = tokio::runtime::Handle::current();
+    let mut subscribed: HashSet<String> = HashSet::new();
+    let mut next_index = 0usize;
+    let mut subscribe = |name: &str,
+                         type_name: &str,
+                         latched: bool,
+                         offered: QosProfile,
+                         subscribed: &mut HashSet<String>|
+     -> Result<(), BagError> {
+        let mut readers = vec![dds::reader(
+            &dp,
+            &sub,
+            name,
+            type_name,
+            &reader_qos(false, a.depth),
+        )?];
+        if latched {
+            readers.push(dds::reader(
+                &dp,
+                &sub,
+                name,
+                type_name,
+                &reader_qos(true, a.depth),
+            )?);
+        }
+        let index = next_index;
+        next_index += 1;
+        tx.send(Event::Topic {
+            index,
+            name: name.to_string(),
+            type_name: type_name.to_string(),
+            offered,
+        })
+        .map_err(|_| BagError::Dds("the writer thread stopped".into()))?;
+        spawn_readers(
+            &rt,
+            readers,
+            index,
+            type_name.to_string(),
+            tx.clone(),
+            Arc::clone(&counters),
+        );
+        subscribed.insert(name.to_string());
+        eprintln!("bag record: subscribed to {name} [{type_name}]");
+        Ok(())
+    };
+    // The system's topics are known up front: subscribe at once, so that
+    // nothing published right after start-up is missed.
+    for t in &system {
+        if wanted.as_ref().is_none_or(|w| w.contains(&t.name)) {
+            subscribe(
+                &t.name,
+                t.type_name,
+                t.latched,
+                t.offered.clone(),
+                &mut subscribed,
+            )?;
+        }
+    }
+    eprintln!("bag record: writing {}", output.display());
+
+    let progress = std::io::stderr().is_terminal().then(|| {
+        let p = indicatif::ProgressBar::new_spinner();
+        p.set_style(
+            indicatif::ProgressStyle::with_template("{spinner} {elapsed} {msg}")
+                .unwrap_or_else(|_| indicatif::ProgressStyle::default_spinner()),
+        );
+        p
+    });
+    let start = Instant::now();
+    let deadline = a
+        .duration
+        .map(|d| start + Duration::from_secs_f64(d.max(0.0)));
+    let mut tick = tokio::time::interval(Duration::from_millis(100));
+    let reason = loop {
+        tokio::select! {
+            s = shutdown.recv() => break format!("{s:?}"),
+            _ = tick.tick() => {
+                if deadline.is_some_and(|d| Instant::now() >= d) {
+                    break "duration reached".to_string();
+                }
+                // discovery: topics not known up front
+                let needs_discovery = wanted.as_ref().is_none_or(|w| w.iter().any(|t| !subscribed.contains(t)));
+                if needs_discovery {
+                    for d in context.discovered_topics() {
+                        let (Some(name), Some(ty)) = (dds::ros_topic_name(&d.name), dds::ros_type_name(&d.type_name)) else { continue };
+                        if subscribed.contains(&name) || !wanted.as_ref().is_none_or(|w| w.contains(&name)) {
+                            continue;
+                        }
+                        if multirotor_msgs::type_info(&ty).is_none() {
+                            eprintln!("bag record: skipping {name}: type {ty} is not known to the bag tools");
+                            subscribed.insert(name);
+                            continue;
+                        }
+                        subscribe(&name, &ty, false, qos::default(), &mut subscribed)?;
+                    }
+                }
+                if let Some(p) = &progress {
+                    p.set_message(format!(
+                        "{} received, {} written",
+                        counters.received.load(Ordering::Relaxed),
+                        counters.written.load(Ordering::Relaxed)
+                    ));
+                    p.tick();
+                }
+            }
+        }
+    };
+    if let Some(p) = progress {
+        p.finish_and_clear();
+    }
+    // let in-flight samples reach the queue, then stop the writer
+    tokio::time::sleep(Duration::from_millis(50)).await;
+    let _ = tx.send(Event::Stop);
+    drop(tx);
+    let summary = tokio::task::spawn_blocking(move || writer.join())
+        .await
+        .map_err(|e| BagError::Dds(format!("writer thread: {e}")))?
+        .map_err(|_| BagError::Dds("the writer thread panicked".into()))??;
+    let received = counters.received.load(Ordering::Relaxed);
+    let written = counters.written.load(Ordering::Relaxed);
+    let lost = counters.lost.load(Ordering::Relaxed);
+    eprintln!(
+        "bag record: stopped ({reason}); received {received}, written {written}, dropped {}, sequence gaps {lost}, duplicates ignored {}; {} topics in {}",
+        received.saturating_sub(written),
+        counters.duplicates.load(Ordering::Relaxed),
+        summary.topics.len(),
+        output.display()
+    );
+    for t in &summary.topics {
+        eprintln!("  {:24} {:>8} [{}]", t.name, t.message_count, t.type_name);
+    }
+    drop(sub);
+    drop(context);
+    Ok(())
 }
