@@ -10,12 +10,21 @@ fn solve(args: &[&str]) -> Value {
         .arg("--json")
         .output()
         .expect("run allocator_node");
-    assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
     serde_json::from_slice(&out.stdout).expect("JSON on stdout")
 }
 
 fn rpm(v: &Value) -> Vec<f64> {
-    v["rpm"].as_array().unwrap().iter().map(|x| x.as_f64().unwrap()).collect()
+    v["rpm"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .map(|x| x.as_f64().unwrap())
+        .collect()
 }
 
 fn check(v: &Value, want: &[f64]) {
@@ -34,30 +43,66 @@ fn check(v: &Value, want: &[f64]) {
 fn printed_cases() {
     let d = |x: f64| x.to_radians().to_string();
     check(&solve(&["--frame", "quad"]), &[4762.4891; 4]);
-    check(&solve(&["--frame", "quad", "--psi-ddot", "2"]), &[4359.3992, 5134.0279, 4359.3992, 5134.0279]);
-    check(&solve(&["--frame", "quad", "--theta", &d(30.0)]), &[5117.6279; 4]);
-    check(&solve(&["--frame", "quad", "--phi", &d(20.0)]), &[4912.9359; 4]);
+    check(
+        &solve(&["--frame", "quad", "--psi-ddot", "2"]),
+        &[4359.3992, 5134.0279, 4359.3992, 5134.0279],
+    );
+    check(
+        &solve(&["--frame", "quad", "--theta", &d(30.0)]),
+        &[5117.6279; 4],
+    );
+    check(
+        &solve(&["--frame", "quad", "--phi", &d(20.0)]),
+        &[4912.9359; 4],
+    );
     check(&solve(&["--frame", "quad", "--c", "3"]), &[5442.4121; 4]);
     check(&solve(&["--frame", "quad", "--c=-0.1"]), &[4738.1449; 4]);
     check(&solve(&["--frame", "quad", "--c", "-0.1"]), &[4738.1449; 4]);
     check(
         &solve(&["--frame", "hexa", "--psi-ddot", "1"]),
-        &[3570.2251, 4483.3457, 4483.3457, 4052.5853, 4052.5853, 4876.2003],
+        &[
+            3570.2251, 4483.3457, 4483.3457, 4052.5853, 4052.5853, 4876.2003,
+        ],
     );
-    check(&solve(&["--frame", "hexa", "--theta", &d(1.0)]), &[4273.7220; 6]);
-    check(&solve(&["--frame", "octo", "--theta", "0.01745"]), &[4896.1635; 8]);
+    check(
+        &solve(&["--frame", "hexa", "--theta", &d(1.0)]),
+        &[4273.7220; 6],
+    );
+    check(
+        &solve(&["--frame", "octo", "--theta", "0.01745"]),
+        &[4896.1635; 8],
+    );
     let a = solve(&["--frame", "hexa", "--failed", "3"]);
     assert_eq!(a["fault_type"], "I");
-    check(&a, &[5233.820507, 5233.820507, 0.0, 5233.820507, 5233.820507, 0.0]);
+    check(
+        &a,
+        &[5233.820507, 5233.820507, 0.0, 5233.820507, 5233.820507, 0.0],
+    );
     let c = solve(&["--frame", "quad", "--failed", "2"]);
     assert_eq!(c["fault_type"], "II");
     check(&c, &[6735.1766, 0.0, 6735.1766, 0.0]);
-    assert!((c["psi_ddot"].as_f64().unwrap() + 12.3371).abs() <= 0.5e-4, "{c}");
-    let dd = solve(&["--frame", "quad", "--failed", "1,3", "--phi-ddot", "17.4533"]);
+    assert!(
+        (c["psi_ddot"].as_f64().unwrap() + 12.3371).abs() <= 0.5e-4,
+        "{c}"
+    );
+    let dd = solve(&[
+        "--frame",
+        "quad",
+        "--failed",
+        "1,3",
+        "--phi-ddot",
+        "17.4533",
+    ]);
     assert_eq!(dd["case"], "D");
     check(&dd, &[0.0, 6535.6936, 0.0, 6928.9189]);
-    assert!((dd["psi_ddot"].as_f64().unwrap() - 12.3371).abs() <= 0.5e-4, "{dd}");
-    check(&solve(&["--frame", "hexa", "--failed", "1"]), &[0.0, 5233.8205, 5233.8205, 0.0, 5233.8205, 5233.8205]);
+    assert!(
+        (dd["psi_ddot"].as_f64().unwrap() - 12.3371).abs() <= 0.5e-4,
+        "{dd}"
+    );
+    check(
+        &solve(&["--frame", "hexa", "--failed", "1"]),
+        &[0.0, 5233.8205, 5233.8205, 0.0, 5233.8205, 5233.8205],
+    );
 }
 
 #[test]

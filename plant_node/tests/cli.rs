@@ -10,15 +10,32 @@ fn simulate(args: &[&str]) -> Value {
         .arg("--json")
         .output()
         .expect("run plant_node");
-    assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
     serde_json::from_slice(&out.stdout).expect("JSON")
 }
 
 #[test]
 fn chapter_6_unconstrained_converges_in_a_tenth_of_a_second() {
     let v = simulate(&[
-        "--frame", "hexa", "--failed", "1", "--dpsi0", "0.00174533", "--stabilize", "--poles=-300,-150",
-        "--no-altitude-hold", "--u-min=-1e12", "--u-max=1e12", "--duration", "0.1", "--step", "1e-5",
+        "--frame",
+        "hexa",
+        "--failed",
+        "1",
+        "--dpsi0",
+        "0.00174533",
+        "--stabilize",
+        "--poles=-300,-150",
+        "--no-altitude-hold",
+        "--u-min=-1e12",
+        "--u-max=1e12",
+        "--duration",
+        "0.1",
+        "--step",
+        "1e-5",
     ]);
     let f = &v["final"];
     assert!(f["psi"].as_f64().unwrap().abs() < 1e-6, "{v}");
@@ -29,7 +46,17 @@ fn chapter_6_unconstrained_converges_in_a_tenth_of_a_second() {
 
 #[test]
 fn default_scenario_holds_hover_after_motor_1_fails() {
-    let v = simulate(&["--frame", "hexa", "--failed", "1", "--fail-at", "0.5", "--duration", "3", "--stabilize"]);
+    let v = simulate(&[
+        "--frame",
+        "hexa",
+        "--failed",
+        "1",
+        "--fail-at",
+        "0.5",
+        "--duration",
+        "3",
+        "--stabilize",
+    ]);
     assert_eq!(v["fault_type"], "I");
     assert!(v["max_attitude_deviation"].as_f64().unwrap() < 0.05, "{v}");
     assert!(v["max_altitude_deviation"].as_f64().unwrap() < 0.2, "{v}");
