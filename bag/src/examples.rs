@@ -89,12 +89,14 @@ pub fn all() -> Result<Vec<Example>, BagError> {
         },
     ];
     let mut hexa1 = Scenario::new(hexa.clone(), faults(FrameKind::Hexa, &[1])?);
-    hexa1.fail_at = Some(1.0);
-    hexa1.duration = 5.0;
+    // The thesis's chapter 6 start (δψ0 = 0.1°), plus δθ0 = 1°, δφ0 = −1°
+    // so that the feedback has something to do.
+    hexa1.initial_offset = [0.1f64.to_radians(), 1f64.to_radians(), -1f64.to_radians()];
+    hexa1.duration = 3.0;
     hexa1.stabilizer = Some(StabilizerConfig::default());
     out.push(Example {
         file: "ch6_hexa_motor1_stabilized.mcap",
-        shows: "§6: hexa hovering, motor 1 fails at t = 1 s; new allocation (ω2,3,5,6 = 5233.8205, ω4 = 0 rpm) plus state feedback within 0 ≤ u ≤ u_max (default StabilizerConfig) holds attitude and altitude",
+        shows: "§6: hexa, motor 1 failed, hover allocation ω2,3,5,6 = 5233.8205, ω4 = 0 rpm; started off the operating point (δψ0 = 0.1°, δθ0 = 1°, δφ0 = −1°), state feedback within 0 ≤ u ≤ u_max (default StabilizerConfig) brings θ, φ back and holds altitude",
         scenario: hexa1,
     });
     let mut fall = Scenario::new(quad.clone(), faults(FrameKind::Quad, &[1, 2])?);
