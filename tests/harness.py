@@ -356,3 +356,29 @@ class Ros:
                 pass
         self.executor.shutdown(timeout_sec=1.0)
         self.context.try_shutdown()
+
+
+# --- the project's binaries ----------------------------------------------------------
+
+NODE_BINARIES = ("plant_node", "allocator_node", "stabilizer_node", "multirotor_launch")
+
+
+def find_binaries(names: Sequence[str] = NODE_BINARIES) -> tuple[Path | None, str]:
+    """The cargo output folder (release or debug) holding every one of
+    `names`, the most recently built if both do; `MULTIROTOR_BIN_DIR`
+    overrides, `CARGO_TARGET_DIR` moves target/. Returns (folder or None,
+    what was looked at)."""
+    if os.environ.get("MULTIROTOR_BIN_DIR"):
+        candidates = [Path(os.environ["MULTIROTOR_BIN_DIR"])]
+    else:
+        target = Path(os.environ.get("CARGO_TARGET_DIR", ROOT / "target"))
+        candidates = [target / "release", target / "debug"]
+    found = []
+    for d in candidates:
+        paths = [d / n for n in names]
+        if all(p.is_file() and os.access(p, os.X_OK) for p in paths):
+            found.append((min(p.stat().st_mtime for p in paths), d))
+    looked = ", ".join(str(d) for d in candidates)
+    if not found:
+        return None, looked
+    return max(found)[1], looked
