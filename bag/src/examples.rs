@@ -263,7 +263,7 @@ fn observe<W: std::io::Write + std::io::Seek>(
         }
     }
     if let Some(l) = law.as_ref() {
-        if changed || n % n_status == 0 {
+        if changed || n.is_multiple_of(n_status) {
             let m = match l {
                 Ok(l) => {
                     convert::stabilizer_status_msg(t, true, &l.gain, s.saturated, "stabilizing")
@@ -273,7 +273,7 @@ fn observe<W: std::io::Write + std::io::Seek>(
             w.write(ch.status, ns, ns, &m)?;
         }
     }
-    if n % n_state == 0 {
+    if n.is_multiple_of(n_state) {
         let state = s.plant.state();
         let rpm = s.plant.motor_rpm();
         w.write(ch.clock, ns, ns, &convert::clock_msg(t))?;
@@ -286,7 +286,7 @@ fn observe<W: std::io::Write + std::io::Seek>(
         )?;
         w.write(ch.tf, ns, ns, &convert::tf_msg(t, &state))?;
         w.write(ch.pose, ns, ns, &convert::pose_msg(t, &state))?;
-        if n % n_markers == 0 {
+        if n.is_multiple_of(n_markers) {
             w.write(
                 ch.markers,
                 ns,

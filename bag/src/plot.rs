@@ -229,6 +229,14 @@ pub fn figure(
     Ok(())
 }
 
+/// File, title, unit, labelled lines.
+type Figure<'a> = (
+    &'static str,
+    &'static str,
+    &'static str,
+    Vec<(String, &'a [f64])>,
+);
+
 /// Write the figures of `bag` into `dir`; returns the files written.
 pub fn plot_bag(bag: &BagContents, dir: &Path, size: (u32, u32)) -> Result<Vec<PathBuf>, BagError> {
     let s = series(bag)?;
@@ -247,7 +255,7 @@ pub fn plot_bag(bag: &BagContents, dir: &Path, size: (u32, u32)) -> Result<Vec<P
         )
     };
     let names3 = |a: [&str; 3]| a.map(String::from);
-    let figs: Vec<(&str, &str, &str, Vec<(String, &[f64])>)> = vec![
+    let figs: Vec<Figure> = vec![
         (
             "angles.png",
             "Tait–Bryan angles",

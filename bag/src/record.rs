@@ -115,6 +115,7 @@ struct Counters {
     received: AtomicU64,
     duplicates: AtomicU64,
     lost: AtomicU64,
+    before_match: AtomicU64,
     written: AtomicU64,
 }
 
@@ -141,17 +142,18 @@ struct SeqTrack {
 }
 
 impl SeqTrack {
-    /// Returns (deliver, lost before this one).
-    fn accept(&mut self, writer: rustdds::GUID, seq: i64) -> (bool, u64) {
+    /// Returns (deliver, lost between the last one and this one, sent
+    /// before the first one received from this writer).
+    fn accept(&mut self, writer: rustdds::GUID, seq: i64) -> (bool, u64, u64) {
         match self.last.get(&writer) {
-            Some(&last) if seq <= last => (false, 0),
+            Some(&last) if seq <= last => (false, 0, 0),
             Some(&last) => {
                 self.last.insert(writer, seq);
-                (true, (seq - last - 1) as u64)
+                (true, (seq - last - 1) as u64, 0)
             }
             None => {
                 self.last.insert(writer, seq);
-                (true, 0)
+                (true, 0, (seq - 1).max(0) as u64)
             }
         }
     }
@@ -182,10 +184,11 @@ fn spawn_readers(
                     }
                 };
                 let log_time = now_ns();
-                let (deliver, lost) = match track.lock() {
+                let (deliver, lost, before) = match track.lock() {
                     Ok(mut t) => t.accept(dcc.writer_guid, i64::from(dcc.sequence_number)),
-                    Err(_) => (true, 0),
+                    Err(_) => (true, 0, 0),
                 };
+                counters.before_match.fetch_add(before, Ordering::Relaxed);
                 if !deliver {
                     counters.duplicates.fetch_add(1, Ordering::Relaxed);
                     continue;
@@ -455,8 +458,9 @@ async fn record(a: RecordArgs) -> Result<(), BagError> {
     let written = counters.written.load(Ordering::Relaxed);
     let lost = counters.lost.load(Ordering::Relaxed);
     eprintln!(
-        "bag record: stopped ({reason}); received {received}, written {written}, dropped {}, sequence gaps {lost}, duplicates ignored {}; {} topics in {}",
+        "bag record: stopped ({reason}); received {received}, written {written}, dropped {}, sequence gaps {lost}, sent before we matched {}, duplicates ignored {}; {} topics in {}",
         received.saturating_sub(written),
+        counters.before_match.load(Ordering::Relaxed),
         counters.duplicates.load(Ordering::Relaxed),
         summary.topics.len(),
         output.display()
