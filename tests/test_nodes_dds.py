@@ -6,9 +6,12 @@ Build the binaries first (the tests fail clearly if they are missing):
     scripts/run_pytests.sh tests/test_nodes_dds.py tests/test_nodes_launch.py
 
 Every test starts its own plant_node, allocator_node and stabilizer_node on
-its own ROS_DOMAIN_ID. The plant runs in lockstep (one control period per
-motor_command), which is faster than the wall clock here, so simulated
-time is read from the message stamps, never from the wall clock. Trajectories
+its own ROS_DOMAIN_ID. Simulated time is always read from the message
+stamps, never from the wall clock. The plant runs in lockstep (one control
+period per motor_command, much faster than the wall clock in release
+builds) where only the end result matters, and in realtime where the test
+reads a trajectory: in lockstep Python cannot keep up with the poses and
+the reliable keep-last writer drops some. Trajectories
 are read from `pose` (published every `viz_period` = 5 ms of simulated time)
 rather than from `state` (every 1 ms), to keep Python's share of the two cores
 small.
@@ -20,15 +23,18 @@ waits for nobody but the stabilizer, would fly many simulated milliseconds
 on the old law in that time (the quad does not survive 0.1 s of it). The
 launcher's lockstep relay (test_nodes_launch.py) is the reproducible way.
 
-`topic_pub.py --once` stays 3 s after publishing (`--keep-alive 3`): the
+`topic_pub.py --once` stays 4 s after publishing (`--keep-alive 4`): the
 RustDDS reader may learn of a newly started rclpy writer later than the
 writer learns of it, and a volatile sample sent before is lost when the
-writer process is gone by then.
+writer process is gone before its next heartbeat (3 s with Fast DDS)
+repairs it. For the same reason the fault tests first make sure both
+readers have matched (prime_fault_set).
 """
 
 from __future__ import annotations
 
 import math
+import re
 import sys
 
 import pytest
@@ -117,6 +123,23 @@ def ready(ros, track, allocations, faults_pub=None, flight_pub=None):
         ros.wait_for_match(flight_pub, 1, 30)  # allocator
 
 
+def prime_fault_set(ros, pub, procs):
+    """Publish the empty fault set (a no-op at start) until the plant and the
+    allocator both log it: then both RustDDS readers have matched this
+    writer. (A sample sent when the writer has matched a reader but the
+    reader not yet the writer is dropped and repaired only at the writer's
+    next heartbeat, 3 s later with Fast DDS: the fault would come late.)"""
+    from multirotor_msgs.msg import FaultSet
+
+    def both_heard():
+        pub.publish(FaultSet(failed_motors=[]))
+        return (re.search(r"fault set \{\}", procs[0].stderr())
+                and re.search(r"failed motors \{\}: type", procs[1].stderr()))
+
+    ros.wait_for(both_heard, 30, what="plant and allocator to hear the fault_set writer",
+                 interval=0.2)
+
+
 def test_nodes_appear_with_their_topics(ros, launch, bins):
     start_nodes(launch, bins)
     for name in ("plant_node", "allocator_node", "stabilizer_node"):
@@ -160,9 +183,10 @@ def test_hexa_motor_1_fails_type_i_and_keeps_hover(ros, launch, bins):
     allocations = ros.subscribe(
         Allocation, "allocation", QoSProfile(depth=10, durability=DurabilityPolicy.TRANSIENT_LOCAL))
     track = Track(ros)
-    start_nodes(launch, bins, mode="realtime")
+    procs = start_nodes(launch, bins, mode="realtime")
     pub = ros.publisher(FaultSet, "fault_set")
     ready(ros, track, allocations, faults_pub=pub)
+    prime_fault_set(ros, pub, procs)
     assert allocations[-1].fault_type == Allocation.NONE
     t_fault = track.t()
     pub.publish(make_message("multirotor_msgs/msg/FaultSet", "{failed_motors: [1]}"))
@@ -188,9 +212,10 @@ def test_quad_motor_2_fails_type_ii_yaw_spins_attitude_held(ros, launch, bins):
 
     allocations = ros.subscribe(Allocation, "allocation")
     track = Track(ros)
-    start_nodes(launch, bins, frame="quad", mode="realtime")
+    procs = start_nodes(launch, bins, frame="quad", mode="realtime")
     pub = ros.publisher(FaultSet, "fault_set")
     ready(ros, track, allocations, faults_pub=pub)
+    prime_fault_set(ros, pub, procs)
     t_fault = track.t()
     pub.publish(FaultSet(failed_motors=[2]))
     a = ros.wait_for(lambda: latest(allocations, lambda m: list(m.failed_motors) == [2]), 15,
@@ -235,19 +260,20 @@ def test_flight_state_pitch_accelerates_along_r1(ros, launch, bins):
 
     allocations = ros.subscribe(Allocation, "allocation")
     track = Track(ros)
-    start_nodes(launch, bins)
+    start_nodes(launch, bins, mode="realtime")
     ready(ros, track, allocations)
     t_cmd = track.t()
-    p = launch([sys.executable, TOPIC_PUB, "--once", "-w", "1", "--keep-alive", "3", "flight_state",
+    p = launch([sys.executable, TOPIC_PUB, "--once", "-w", "1", "--keep-alive", "4", "flight_state",
                 "multirotor_msgs/msg/FlightState", "{theta: 0.0873}"], name="topic_pub")
     a = ros.wait_for(lambda: latest(allocations, lambda m: m.flight_state.theta == 0.0873), 30,
                      what="an allocation for theta = 0.0873")
     assert a.fault_type == Allocation.NONE
     assert p.wait(30) == 0
-    t0 = max(t_cmd, a.header.stamp.sec + a.header.stamp.nanosec * 1e-9)
-    wait_sim(ros, track, t0 + 2.5)
     # the command took effect somewhere after t_cmd: find when θ first moved
+    ros.wait_for(lambda: any(s[5] > 0.01 for s in track.since(t_cmd)), 30,
+                 what="the pitch to move")
     start = next(s[0] for s in track.since(t_cmd) if s[5] > 0.01)
+    wait_sim(ros, track, start + 2.05)
     window = track.since(start + 1.0, start + 2.0)
     assert len(window) > 50
     assert all(abs(s[5] - 0.0873) < 2e-3 for s in window), "pitch not held"
@@ -291,7 +317,7 @@ def test_torque_impulse_is_rejected_within_the_pole_time(ros, launch, bins):
 
     allocations = ros.subscribe(Allocation, "allocation")
     track = Track(ros)
-    start_nodes(launch, bins, plant=["-p", "disturbance_duration:=0.02"])
+    start_nodes(launch, bins, mode="realtime", plant=["-p", "disturbance_duration:=0.02"])
     pub = ros.publisher(Wrench, "disturbance")
     ready(ros, track, allocations)
     ros.wait_for_match(pub, 1, 30)
