@@ -301,6 +301,12 @@ pub fn run(a: RecordArgs) -> Result<(), BagError> {
 async fn record(a: RecordArgs) -> Result<(), BagError> {
     let mut shutdown = Shutdown::new()?;
     let output = a.output.clone().unwrap_or_else(default_output);
+    if output.exists() {
+        return Err(BagError::Usage(format!(
+            "{} exists; choose another -o (a recording never overwrites one)",
+            output.display()
+        )));
+    }
     let options = WriterOptions {
         compression: if a.no_compression {
             None
