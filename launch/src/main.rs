@@ -308,6 +308,7 @@ async fn run(args: Args) -> Result<bool, BoxError> {
     let mut outcome: Result<(), String> = Ok(());
     let mut check = tokio::time::interval(Duration::from_millis(100));
     let mut last_state_at = Instant::now();
+    let mut recorder_gone = false;
     let requested = faults.failed_motors();
     let remaining = faults.remaining_motors().len() as u32;
 
@@ -335,6 +336,13 @@ async fn run(args: Args) -> Result<bool, BoxError> {
             _ = check.tick() => {
                 for n in nodes.iter_mut() {
                     if let Ok(Some(status)) = n.child.try_wait() {
+                        if n.name == "bag" {
+                            if !recorder_gone {
+                                recorder_gone = true;
+                                log::warn!("bag record exited ({status}); flying on without recording:\n{}", tail(&n.log, 10));
+                            }
+                            continue;
+                        }
                         outcome = Err(format!("{} exited early ({status}); its log:\n{}", n.name, tail(&n.log, 20)));
                         break 'run;
                     }
@@ -484,13 +492,13 @@ async fn run(args: Args) -> Result<bool, BoxError> {
                 .unwrap_or_default()
         );
         println!(
-            "  largest tilt    {:.5} rad ({:.3}°) after the fault, {:.5} rad before",
+            "  largest tilt    {:.3e} rad ({:.3}°) after the fault, {:.3e} rad before",
             track.max_tilt_after,
             track.max_tilt_after.to_degrees(),
             track.max_tilt_before
         );
         println!(
-            "  altitude error  {:.5} m (largest |r3 − {:.3} m|)",
+            "  altitude error  {:.3e} m (largest |r3 − {:.3} m|)",
             track.max_alt_err, track.r3_0
         );
         println!(
