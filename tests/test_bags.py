@@ -276,3 +276,34 @@ def test_sigkill_leaves_completed_chunks_and_recover_fixes_it(ros, launch, tmp_p
     assert summary.statistics.message_count == n + 2
     assert len([1 for t, _, _ in decoded if t == "/state"]) == n
     assert any(md.name == "rosbag2" for md in metadata)
+
+
+@pytest.mark.slow
+def test_lockstep_run_recorded_played_and_rerecorded(launch, tmp_path):
+    """The real system: multirotor_launch flies hexa motor 1 in lockstep and
+    records it with `bag record`; `bag play` puts it back onto DDS and a
+    second recorder gets the same messages in the same order on every topic."""
+    d, looked = harness.find_binaries(tuple(harness.NODE_BINARIES) + ("bag",))
+    if d is None:
+        pytest.skip(f"the nodes, multirotor_launch and bag are not all built in {looked}")
+    first = tmp_path / "lockstep.mcap"
+    run = launch([d / "multirotor_launch", "--record", first, "--duration", "1.5",
+                  "--log-dir", tmp_path / "launch_logs"], name="launch")
+    assert run.wait(timeout=120) == 0, run.tail()
+    bag_log = (tmp_path / "launch_logs" / "bag.log").read_text()
+    m = re.search(r"received (\d+), written (\d+), dropped (\d+), sequence gaps (\d+)", bag_log)
+    assert m and m[1] == m[2] and m[3] == "0" and m[4] == "0", bag_log
+    a = raw_by_topic(first)
+    assert len(a["/state"]) >= 1500 and a.get("/allocation") and a.get("/motor_command")
+
+    second = tmp_path / "replayed.mcap"
+    rec = launch([d / "bag", "record", "-o", second], name="record2")
+    rec.wait_for_output(r"writing", timeout=15, stream="stderr")
+    play = launch([d / "bag", "play", first, "--wait-for-subscribers"], name="play")
+    assert play.wait(timeout=60) == 0, play.stderr()
+    time.sleep(0.5)
+    assert rec.stop() == 0
+    b = raw_by_topic(second)
+    assert set(b) == set(a)
+    for topic, msgs in a.items():
+        assert b[topic] == msgs, f"{topic}: {len(b[topic])} vs {len(msgs)}"
