@@ -40,7 +40,8 @@ pub struct PlayArgs {
     #[arg(long, num_args = 1..)]
     pub topics: Vec<String>,
     /// Wait (up to --wait-timeout s) until every topic has a matched
-    /// subscription before playing.
+    /// subscription before playing (or, once some have, until no new match
+    /// has come for 1 s).
     #[arg(long)]
     pub wait_for_subscribers: bool,
     #[arg(long, default_value_t = 10.0)]
@@ -130,7 +131,10 @@ pub fn run(a: PlayArgs) -> Result<(), BagError> {
     }
     if a.wait_for_subscribers {
         let until = Instant::now() + Duration::from_secs_f64(a.wait_timeout);
+        // Wait for every topic to match, but once some have and no new
+        // match came for a second, the others have no subscriber: go.
         let mut matched: BTreeMap<u16, i32> = BTreeMap::new();
+        let mut last_change = Instant::now();
         loop {
             for (id, (_, w)) in &writers {
                 while let Some(st) = w.try_recv_status() {
@@ -140,6 +144,7 @@ pub fn run(a: PlayArgs) -> Result<(), BagError> {
                     } = st
                     {
                         matched.insert(*id, current.count());
+                        last_change = Instant::now();
                     }
                 }
             }
@@ -148,7 +153,12 @@ pub fn run(a: PlayArgs) -> Result<(), BagError> {
                 .filter(|(id, _)| matched.get(id).copied().unwrap_or(0) <= 0)
                 .map(|(_, (n, _))| n.as_str())
                 .collect();
+            let some = missing.len() < writers.len();
             if missing.is_empty() {
+                break;
+            }
+            if some && last_change.elapsed() >= Duration::from_secs(1) {
+                eprintln!("bag play: no subscriber on {}", missing.join(", "));
                 break;
             }
             if Instant::now() >= until || stop.load(Ordering::Relaxed) {
