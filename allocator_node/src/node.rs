@@ -28,6 +28,12 @@ use multirotor_ros::{
 
 type BoxError = Box<dyn std::error::Error + Send + Sync>;
 
+/// A duration of `x` seconds kept within 1 µs ..= 10⁶ s, so that a huge or
+/// tiny parameter value cannot make `Duration` or `interval` panic.
+fn secs(x: f64) -> Duration {
+    Duration::try_from_secs_f64(x.clamp(1e-6, 1e6)).unwrap_or(Duration::from_secs(1))
+}
+
 /// The allocator's parameters.
 #[derive(Debug, Clone)]
 pub struct AllocatorParams {
@@ -196,7 +202,7 @@ async fn run(ros: RosArgs) -> Result<(), BoxError> {
         }
     );
     publish(st.allocation());
-    let period = |rate: f64| Duration::from_secs_f64(if rate > 0.0 { 1.0 / rate } else { 3600.0 });
+    let period = |rate: f64| secs(if rate > 0.0 { 1.0 / rate } else { 3600.0 });
     let mut tick = tokio::time::interval(period(p.rate));
     tick.tick().await;
     let mut rate = p.rate;

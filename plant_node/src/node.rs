@@ -55,6 +55,12 @@ use multirotor_ros::{
 
 type BoxError = Box<dyn std::error::Error + Send + Sync>;
 
+/// A duration of `x` seconds kept within 1 µs ..= 10⁶ s, so that a huge or
+/// tiny parameter value cannot make `Duration` or `interval` panic.
+fn secs(x: f64) -> Duration {
+    Duration::try_from_secs_f64(x.clamp(1e-6, 1e6)).unwrap_or(Duration::from_secs(1))
+}
+
 /// How simulated time advances.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 pub enum Mode {
@@ -171,6 +177,14 @@ impl Parameters for PlantParams {
             return Err(ParamError::invalid(
                 "control_period",
                 format!("must be at least one step ({step} s), got {control_period}"),
+            ));
+        }
+        if control_period / step > 1.0e5 {
+            return Err(ParamError::invalid(
+                "step",
+                format!(
+                    "more than 100000 RK4 steps per control period ({control_period} s / {step} s)"
+                ),
             ));
         }
         let frame = Frame::thesis(kind)
@@ -474,9 +488,9 @@ async fn run(ros: RosArgs) -> Result<(), BoxError> {
     );
 
     let mut last_stamp = out.publish(&sim, true);
-    let mut lockstep_timeout = Duration::from_secs_f64(p.lockstep_timeout);
+    let mut lockstep_timeout = secs(p.lockstep_timeout);
     let mut deadline = tokio::time::Instant::now() + lockstep_timeout;
-    let mut tick = tokio::time::interval(Duration::from_secs_f64(p.control_period));
+    let mut tick = tokio::time::interval(secs(p.control_period));
     tick.set_missed_tick_behavior(tokio::time::MissedTickBehavior::Skip);
     // wall-clock origin of simulated time (moved when the plant falls behind)
     let mut origin = Instant::now();
@@ -542,7 +556,7 @@ async fn run(ros: RosArgs) -> Result<(), BoxError> {
             Some(np) = params.changed() => {
                 sim.set_disturbance_duration(np.disturbance_duration);
                 out.viz_period = np.viz_period;
-                lockstep_timeout = Duration::from_secs_f64(np.lockstep_timeout);
+                lockstep_timeout = secs(np.lockstep_timeout);
             }
         }
     }

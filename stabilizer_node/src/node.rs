@@ -43,6 +43,12 @@ use multirotor_ros::{
 
 type BoxError = Box<dyn std::error::Error + Send + Sync>;
 
+/// A duration of `x` seconds kept within 1 µs ..= 10⁶ s, so that a huge or
+/// tiny parameter value cannot make `Duration` or `interval` panic.
+fn secs(x: f64) -> Duration {
+    Duration::try_from_secs_f64(x.clamp(1e-6, 1e6)).unwrap_or(Duration::from_secs(1))
+}
+
 /// The stabilizer's parameters.
 #[derive(Debug, Clone, PartialEq)]
 pub struct StabilizerParams {
@@ -470,7 +476,7 @@ async fn run(ros: RosArgs) -> Result<(), BoxError> {
     let mut allocations = node.subscribe(topics::ALLOCATION)?;
     let mut states = node.subscribe(topics::STATE)?;
     let mut errors = StatusLog::new();
-    let mut tick = tokio::time::interval(Duration::from_secs_f64(p.status_period));
+    let mut tick = tokio::time::interval(secs(p.status_period));
     tick.set_missed_tick_behavior(tokio::time::MissedTickBehavior::Delay);
     log::info!(
         "stabilizer {}: waiting for an allocation on {} and states on {}",
@@ -513,7 +519,7 @@ async fn run(ros: RosArgs) -> Result<(), BoxError> {
             }
             Some(np) = params.changed() => {
                 if np.status_period != stab.params.status_period {
-                    tick = tokio::time::interval(Duration::from_secs_f64(np.status_period));
+                    tick = tokio::time::interval(secs(np.status_period));
                 }
                 stab.on_params(np);
                 if let Err(e) = status.publish(stab.status()) {
