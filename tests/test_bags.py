@@ -295,6 +295,15 @@ def test_lockstep_run_recorded_played_and_rerecorded(launch, tmp_path):
     assert m and m[1] == m[2] and m[3] == "0" and m[4] == "0", bag_log
     a = raw_by_topic(first)
     assert len(a["/state"]) >= 1500 and a.get("/allocation") and a.get("/motor_command")
+    # offered_qos_profiles as rosbag2 writes them from discovery: the
+    # publisher's reliability and durability, history unknown
+    with open(first, "rb") as f:
+        channels = {c.topic: c for c in make_reader(f).get_summary().channels.values()}
+    offers = yaml.safe_load(channels["/allocation"].metadata["offered_qos_profiles"])
+    assert offers[0]["history"] == "unknown" and offers[0]["depth"] == 0
+    assert offers[0]["durability"] == "transient_local" and offers[0]["reliability"] == "reliable"
+    state_offers = yaml.safe_load(channels["/state"].metadata["offered_qos_profiles"])
+    assert state_offers[0]["durability"] == "volatile"
 
     second = tmp_path / "replayed.mcap"
     rec = launch([d / "bag", "record", "-o", second], name="record2")

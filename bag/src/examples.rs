@@ -128,7 +128,7 @@ fn add<M: RosMessage, W: std::io::Write + std::io::Seek>(
     w: &mut BagWriter<W>,
     spec: TopicSpec<M>,
 ) -> Result<ChannelId, BagError> {
-    w.add_typed_topic::<M>(&format!("/{}", spec.name), &[spec.publisher_qos()])
+    w.add_typed_topic::<M>(&format!("/{}", spec.name), &[spec.publisher_qos().into()])
 }
 
 /// What a written example holds.

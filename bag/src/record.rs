@@ -29,6 +29,7 @@ use ros2_client::qos::History;
 use crate::{
     dds::{self, RawReader},
     reader::absolute,
+    schema::OfferedQos,
     writer::WriterOptions,
     BagError, BagWriter,
 };
@@ -99,7 +100,7 @@ enum Event {
         index: usize,
         name: String,
         type_name: String,
-        offered: QosProfile,
+        offered: Vec<OfferedQos>,
     },
     Message {
         index: usize,
@@ -139,6 +140,57 @@ fn reader_qos(latched: bool, depth: usize) -> QosProfile {
 #[derive(Default)]
 struct SeqTrack {
     last: HashMap<rustdds::GUID, i64>,
+    /// The channel was announced to the writer.
+    announced: bool,
+}
+
+/// One subscribed topic.
+struct TopicState {
+    index: usize,
+    name: String,
+    type_name: String,
+    /// Offered when no publisher is discovered (the system's own QoS).
+    fallback: OfferedQos,
+    track: std::sync::Mutex<SeqTrack>,
+}
+
+impl TopicState {
+    /// What the topic's publishers offer, from discovery (as rosbag2 writes
+    /// `offered_qos_profiles`), else the fallback.
+    fn offers(&self, dp: &rustdds::DomainParticipant) -> Vec<OfferedQos> {
+        let dds_name = dds::dds_topic_name(&self.name);
+        let found: Vec<OfferedQos> = dp
+            .discovered_writers()
+            .iter()
+            .filter(|w| w.publication_topic_data.topic_name == dds_name)
+            .map(OfferedQos::from_discovered)
+            .collect();
+        if found.is_empty() {
+            vec![self.fallback.clone()]
+        } else {
+            found
+        }
+    }
+
+    /// Announce the channel once (under the track lock, so that no message
+    /// of this topic can reach the writer before it).
+    fn announce(
+        &self,
+        t: &mut SeqTrack,
+        dp: &rustdds::DomainParticipant,
+        tx: &mpsc::Sender<Event>,
+    ) {
+        if t.announced {
+            return;
+        }
+        t.announced = true;
+        let _ = tx.send(Event::Topic {
+            index: self.index,
+            name: self.name.clone(),
+            type_name: self.type_name.clone(),
+            offered: self.offers(dp),
+        });
+    }
 }
 
 impl SeqTrack {
@@ -162,30 +214,35 @@ impl SeqTrack {
 fn spawn_readers(
     rt: &tokio::runtime::Handle,
     readers: Vec<RawReader>,
-    index: usize,
-    type_name: String,
+    topic: Arc<TopicState>,
+    dp: rustdds::DomainParticipant,
     tx: mpsc::Sender<Event>,
     counters: Arc<Counters>,
 ) {
-    let track = Arc::new(std::sync::Mutex::new(SeqTrack::default()));
     for r in readers {
         let tx = tx.clone();
         let counters = Arc::clone(&counters);
-        let track = Arc::clone(&track);
-        let type_name = type_name.clone();
+        let topic = Arc::clone(&topic);
+        let dp = dp.clone();
         rt.spawn(async move {
             let mut stream = std::pin::pin!(r.as_async_stream());
             while let Some(item) = stream.next().await {
                 let dcc = match item {
                     Ok(d) => d,
                     Err(e) => {
-                        log::warn!("read error on {type_name}: {e}");
+                        log::warn!("read error on {}: {e}", topic.name);
                         continue;
                     }
                 };
                 let log_time = now_ns();
-                let (deliver, lost, before) = match track.lock() {
-                    Ok(mut t) => t.accept(dcc.writer_guid, i64::from(dcc.sequence_number)),
+                let (deliver, lost, before) = match topic.track.lock() {
+                    Ok(mut t) => {
+                        let r = t.accept(dcc.writer_guid, i64::from(dcc.sequence_number));
+                        if r.0 {
+                            topic.announce(&mut t, &dp, &tx);
+                        }
+                        r
+                    }
                     Err(_) => (true, 0, 0),
                 };
                 counters.before_match.fetch_add(before, Ordering::Relaxed);
@@ -196,10 +253,10 @@ fn spawn_readers(
                 counters.lost.fetch_add(lost, Ordering::Relaxed);
                 counters.received.fetch_add(1, Ordering::Relaxed);
                 let bytes = dcc.sample.bytes;
-                let publish_time = dds::stamp_ns(&type_name, &bytes).unwrap_or(log_time);
+                let publish_time = dds::stamp_ns(&topic.type_name, &bytes).unwrap_or(log_time);
                 if tx
                     .send(Event::Message {
-                        index,
+                        index: topic.index,
                         log_time,
                         publish_time,
                         bytes,
@@ -235,7 +292,7 @@ fn writer_thread(
                 type_name,
                 offered,
             }) => {
-                let c = w.add_topic(&name, &type_name, &[offered])?;
+                let c = w.add_topic(&name, &type_name, &offered)?;
                 channels.insert(index, c);
             }
             Some(Event::Message {
@@ -344,11 +401,13 @@ async fn record(a: RecordArgs) -> Result<(), BagError> {
     let rt = tokio::runtime::Handle::current();
     let mut subscribed: HashSet<String> = HashSet::new();
     let mut next_index = 0usize;
+    let mut states: Vec<Arc<TopicState>> = Vec::new();
     let mut subscribe = |name: &str,
                          type_name: &str,
                          latched: bool,
-                         offered: QosProfile,
-                         subscribed: &mut HashSet<String>|
+                         fallback: QosProfile,
+                         subscribed: &mut HashSet<String>,
+                         states: &mut Vec<Arc<TopicState>>|
      -> Result<(), BagError> {
         let mut readers = vec![dds::reader(
             &dp,
@@ -366,23 +425,23 @@ async fn record(a: RecordArgs) -> Result<(), BagError> {
                 &reader_qos(true, a.depth),
             )?);
         }
-        let index = next_index;
-        next_index += 1;
-        tx.send(Event::Topic {
-            index,
+        let topic = Arc::new(TopicState {
+            index: next_index,
             name: name.to_string(),
             type_name: type_name.to_string(),
-            offered,
-        })
-        .map_err(|_| BagError::Dds("the writer thread stopped".into()))?;
+            fallback: fallback.into(),
+            track: std::sync::Mutex::new(SeqTrack::default()),
+        });
+        next_index += 1;
         spawn_readers(
             &rt,
             readers,
-            index,
-            type_name.to_string(),
+            Arc::clone(&topic),
+            dp.clone(),
             tx.clone(),
             Arc::clone(&counters),
         );
+        states.push(topic);
         subscribed.insert(name.to_string());
         eprintln!("bag record: subscribed to {name} [{type_name}]");
         Ok(())
@@ -397,6 +456,7 @@ async fn record(a: RecordArgs) -> Result<(), BagError> {
                 t.latched,
                 t.offered.clone(),
                 &mut subscribed,
+                &mut states,
             )?;
         }
     }
@@ -435,7 +495,7 @@ async fn record(a: RecordArgs) -> Result<(), BagError> {
                             subscribed.insert(name);
                             continue;
                         }
-                        subscribe(&name, &ty, false, qos::default(), &mut subscribed)?;
+                        subscribe(&name, &ty, false, qos::default(), &mut subscribed, &mut states)?;
                     }
                 }
                 if let Some(p) = &progress {
@@ -454,6 +514,12 @@ async fn record(a: RecordArgs) -> Result<(), BagError> {
     }
     // let in-flight samples reach the queue, then stop the writer
     tokio::time::sleep(Duration::from_millis(50)).await;
+    // topics that got no message are in the bag too, as with rosbag2
+    for t in &states {
+        if let Ok(mut track) = t.track.lock() {
+            t.announce(&mut track, &dp, &tx);
+        }
+    }
     let _ = tx.send(Event::Stop);
     drop(tx);
     let summary = tokio::task::spawn_blocking(move || writer.join())

@@ -233,12 +233,84 @@ fn yaml_duration(out: &mut String, key: &str, d: Option<Duration>) {
     out.push_str(&format!("  {key}:\n    sec: {sec}\n    nsec: {nsec}\n"));
 }
 
+/// One offered QoS profile as rosbag2 stores it. `history` is `None` when
+/// it is not known (discovery does not carry it: rosbag2 then writes
+/// `history: unknown`, `depth: 0`); an unset duration is infinite.
+#[derive(Debug, Clone, PartialEq)]
+pub struct OfferedQos {
+    pub history: Option<History>,
+    pub reliable: bool,
+    pub transient_local: bool,
+    pub deadline: Option<Duration>,
+    pub lifespan: Option<Duration>,
+    pub manual_by_topic: bool,
+    pub liveliness_lease: Option<Duration>,
+}
+
+impl From<&QosProfile> for OfferedQos {
+    fn from(p: &QosProfile) -> Self {
+        OfferedQos {
+            history: Some(p.history),
+            reliable: matches!(p.reliability, Reliability::Reliable { .. }),
+            transient_local: p.durability == Durability::TransientLocal,
+            deadline: p.deadline,
+            lifespan: p.lifespan,
+            manual_by_topic: p.liveliness == Liveliness::ManualByTopic,
+            liveliness_lease: p.liveliness_lease,
+        }
+    }
+}
+
+impl From<QosProfile> for OfferedQos {
+    fn from(p: QosProfile) -> Self {
+        OfferedQos::from(&p)
+    }
+}
+
+fn finite(d: rustdds::Duration) -> Option<Duration> {
+    (d != rustdds::Duration::INFINITE && d.to_nanoseconds() > 0).then(|| d.to_std())
+}
+
+impl OfferedQos {
+    /// What a discovered DDS writer offers (history unknown, as in rosbag2).
+    pub fn from_discovered(w: &rustdds::discovery::DiscoveredWriterData) -> Self {
+        use rustdds::policy;
+        let p = &w.publication_topic_data;
+        let (manual_by_topic, lease) = match p.liveliness {
+            Some(policy::Liveliness::Automatic { lease_duration }) => {
+                (false, finite(lease_duration))
+            }
+            Some(policy::Liveliness::ManualByParticipant { lease_duration }) => {
+                (false, finite(lease_duration))
+            }
+            Some(policy::Liveliness::ManualByTopic { lease_duration }) => {
+                (true, finite(lease_duration))
+            }
+            None => (false, None),
+        };
+        OfferedQos {
+            history: None,
+            reliable: matches!(p.reliability, Some(policy::Reliability::Reliable { .. })),
+            transient_local: matches!(
+                p.durability,
+                Some(policy::Durability::TransientLocal)
+                    | Some(policy::Durability::Transient)
+                    | Some(policy::Durability::Persistent)
+            ),
+            deadline: p.deadline.and_then(|d| finite(d.0)),
+            lifespan: p.lifespan.and_then(|l| finite(l.duration)),
+            manual_by_topic,
+            liveliness_lease: lease,
+        }
+    }
+}
+
 /// The offered QoS profiles in rosbag2's YAML (metadata version 9, as
 /// `rosbag2_storage::serialize_rclcpp_qos_vector` writes them): a sequence
 /// of maps with history, depth, reliability, durability, deadline, lifespan,
 /// liveliness, liveliness_lease_duration, avoid_ros_namespace_conventions.
 /// An unset duration is written as `RMW_DURATION_INFINITE`.
-pub fn qos_profiles_yaml(profiles: &[QosProfile]) -> String {
+pub fn qos_profiles_yaml(profiles: &[OfferedQos]) -> String {
     if profiles.is_empty() {
         return "[]".into();
     }
@@ -248,26 +320,30 @@ pub fn qos_profiles_yaml(profiles: &[QosProfile]) -> String {
             out.push('\n');
         }
         let (history, depth) = match p.history {
-            History::KeepLast { depth } => ("keep_last", depth),
-            History::KeepAll => ("keep_all", 0),
+            Some(History::KeepLast { depth }) => ("keep_last", depth),
+            Some(History::KeepAll) => ("keep_all", 0),
+            None => ("unknown", 0),
         };
         out.push_str(&format!("- history: {history}\n  depth: {depth}\n"));
-        let reliability = match p.reliability {
-            Reliability::BestEffort => "best_effort",
-            Reliability::Reliable { .. } => "reliable",
+        let reliability = if p.reliable {
+            "reliable"
+        } else {
+            "best_effort"
         };
-        let durability = match p.durability {
-            Durability::Volatile => "volatile",
-            Durability::TransientLocal => "transient_local",
+        let durability = if p.transient_local {
+            "transient_local"
+        } else {
+            "volatile"
         };
         out.push_str(&format!(
             "  reliability: {reliability}\n  durability: {durability}\n"
         ));
         yaml_duration(&mut out, "deadline", p.deadline);
         yaml_duration(&mut out, "lifespan", p.lifespan);
-        let liveliness = match p.liveliness {
-            Liveliness::Automatic => "automatic",
-            Liveliness::ManualByTopic => "manual_by_topic",
+        let liveliness = if p.manual_by_topic {
+            "manual_by_topic"
+        } else {
+            "automatic"
         };
         out.push_str(&format!("  liveliness: {liveliness}\n"));
         yaml_duration(&mut out, "liveliness_lease_duration", p.liveliness_lease);
@@ -376,8 +452,8 @@ mod tests {
     #[test]
     fn qos_yaml_round_trip() {
         let profiles = vec![
-            multirotor_ros::qos::default(),
-            multirotor_ros::qos::latched(),
+            OfferedQos::from(multirotor_ros::qos::default()),
+            OfferedQos::from(multirotor_ros::qos::latched()),
         ];
         let y = qos_profiles_yaml(&profiles);
         assert!(y.starts_with("- history: keep_last\n  depth: 10\n  reliability: reliable\n  durability: volatile\n  deadline:\n    sec: 9223372036\n    nsec: 854775807\n"));
@@ -388,6 +464,11 @@ mod tests {
         assert_eq!(back[1].durability, Durability::TransientLocal);
         assert_eq!(back[1].history, History::KeepLast { depth: 1 });
         assert!(matches!(back[0].reliability, Reliability::Reliable { .. }));
+        let unknown = OfferedQos {
+            history: None,
+            ..profiles[0].clone()
+        };
+        assert!(qos_profiles_yaml(&[unknown]).starts_with("- history: unknown\n  depth: 0\n"));
         // older integer form
         let old = "- history: 3\n  depth: 0\n  reliability: 2\n  durability: 2\n";
         let p = parse_qos_profiles(old).unwrap();

@@ -13,10 +13,9 @@ use std::{
 
 use mcap::{records::MessageHeader, Compression, WriteOptions};
 use multirotor_msgs::{to_cdr_bytes, type_info, RosMessage};
-use ros2_client::QosProfile;
 
 use crate::{
-    schema::{qos_profiles_yaml, type_hash},
+    schema::{qos_profiles_yaml, type_hash, OfferedQos},
     BagError,
 };
 
@@ -132,7 +131,7 @@ impl<W: Write + Seek> BagWriter<W> {
         &mut self,
         topic: &str,
         type_name: &str,
-        qos: &[QosProfile],
+        qos: &[OfferedQos],
     ) -> Result<ChannelId, BagError> {
         if let Some(&c) = self.channels.get(topic) {
             return Ok(c);
@@ -166,7 +165,7 @@ impl<W: Write + Seek> BagWriter<W> {
     pub fn add_typed_topic<M: RosMessage>(
         &mut self,
         topic: &str,
-        qos: &[QosProfile],
+        qos: &[OfferedQos],
     ) -> Result<ChannelId, BagError> {
         self.add_topic(topic, M::TYPE_NAME, qos)
     }
@@ -322,7 +321,7 @@ mod tests {
         {
             let mut w = BagWriter::new(&mut buf, "t.mcap", &WriterOptions::default()).unwrap();
             let c = w
-                .add_typed_topic::<FaultSet>("/fault_set", &[multirotor_ros::qos::latched()])
+                .add_typed_topic::<FaultSet>("/fault_set", &[multirotor_ros::qos::latched().into()])
                 .unwrap();
             for i in 0..100u64 {
                 w.write(
