@@ -482,6 +482,9 @@ async fn record(a: RecordArgs) -> Result<(), BagError> {
                 if deadline.is_some_and(|d| Instant::now() >= d) {
                     break "duration reached".to_string();
                 }
+                if writer.is_finished() {
+                    break "the writer stopped".to_string();
+                }
                 // discovery: topics not known up front
                 let needs_discovery = wanted.as_ref().is_none_or(|w| w.iter().any(|t| !subscribed.contains(t)));
                 if needs_discovery {
