@@ -320,7 +320,31 @@ pub fn simulate(
             hold_one_sided_yaw: true,
         });
     }
-    let r = run(&sc, |_| {})?;
+    // a progress bar for long runs when a person watches stderr
+    let steps = (sc.duration / sc.step).round() as u64;
+    let bar =
+        (steps >= 200_000 && std::io::IsTerminal::is_terminal(&std::io::stderr())).then(|| {
+            let b = indicatif::ProgressBar::new(steps);
+            b.set_style(
+                indicatif::ProgressStyle::with_template(
+                    "simulate {bar:40} {pos}/{len} steps, {eta} left",
+                )
+                .unwrap_or_else(|_| indicatif::ProgressStyle::default_bar()),
+            );
+            b
+        });
+    let mut n = 0u64;
+    let r = run(&sc, |_| {
+        n += 1;
+        if let Some(b) = &bar {
+            if n.is_multiple_of(10_000) {
+                b.set_position(n);
+            }
+        }
+    })?;
+    if let Some(b) = bar {
+        b.finish_and_clear();
+    }
     let s = r.final_state;
     Ok(json!({
         "final": {
