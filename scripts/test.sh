@@ -18,12 +18,12 @@ cargo fmt --all -- --check
 step "cargo clippy --all-targets -D warnings"
 cargo clippy --workspace --all-targets --locked -- -D warnings
 
-step "cargo build (tests, node binaries debug and release)"
+step "cargo build (tests and the node binaries the rclpy tests start)"
 cargo test --workspace --locked --no-run
-cargo build --workspace --release --locked --bins
+cargo build --workspace --locked --bins
 
 step "cargo test (inside the private network namespace)"
 scripts/netns cargo test --workspace --offline
 
 step "rclpy integration tests (pytest, inside the private network namespace)"
-scripts/run_pytests.sh
+MULTIROTOR_BIN_DIR="$PWD/target/debug" scripts/run_pytests.sh
