@@ -229,24 +229,7 @@ async fn run(ros: RosArgs) -> Result<(), BoxError> {
 
 /// Run the node until SIGINT/SIGTERM.
 pub fn main(ros: RosArgs) -> ExitCode {
-    let rt = match tokio::runtime::Builder::new_multi_thread()
-        .worker_threads(2)
-        .enable_all()
-        .build()
-    {
-        Ok(rt) => rt,
-        Err(e) => {
-            eprintln!("allocator_node: cannot start the async runtime: {e}");
-            return ExitCode::FAILURE;
-        }
-    };
-    match rt.block_on(run(ros)) {
-        Ok(()) => ExitCode::SUCCESS,
-        Err(e) => {
-            eprintln!("allocator_node: {e}");
-            ExitCode::FAILURE
-        }
-    }
+    multirotor_ros::runtime::run_node("allocator_node", run(ros))
 }
 
 #[cfg(test)]

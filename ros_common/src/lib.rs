@@ -52,6 +52,7 @@ pub mod logging;
 mod node;
 pub mod params;
 pub mod qos;
+pub mod runtime;
 pub mod shutdown;
 pub mod topics;
 

@@ -42,12 +42,9 @@ enum Command {
 }
 
 fn main() -> ExitCode {
-    let (own, ros) = match multirotor_ros::RosArgs::from_env() {
+    let (own, ros) = match multirotor_ros::runtime::split_args("stabilizer_node") {
         Ok(x) => x,
-        Err(e) => {
-            eprintln!("stabilizer_node: {e}");
-            return ExitCode::from(2);
-        }
+        Err(code) => return code,
     };
     let cli = match Cli::try_parse_from(own) {
         Ok(c) => c,
