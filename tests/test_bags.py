@@ -28,7 +28,20 @@ from mcap_ros2.decoder import DecoderFactory
 import harness
 
 ROOT = Path(__file__).resolve().parent.parent
-BAGS = sorted((ROOT / "bags").glob("*.mcap"))
+def _example_bags():
+    """The example bags in the repository: tracked by git (a run's own bags,
+    like the main job's bags/main_job.mcap, are not examples)."""
+    try:
+        out = subprocess.run(["git", "-C", str(ROOT), "ls-files", "bags/*.mcap"],
+                             capture_output=True, text=True, check=True).stdout.split()
+        if out:
+            return sorted(ROOT / f for f in out)
+    except (OSError, subprocess.CalledProcessError):
+        pass
+    return sorted(b for b in (ROOT / "bags").glob("*.mcap") if not b.name.startswith("main_job"))
+
+
+BAGS = _example_bags()
 SYSTEM_TOPICS = {"/state", "/allocation", "/motor_command", "/fault_set", "/flight_state",
                  "/stabilizer/status", "/clock", "/tf", "/pose", "/markers"}
 
