@@ -116,3 +116,15 @@ def wait_for_subscribers(ros):
 @pytest.fixture
 def wait_for_publishers(ros):
     return ros.wait_for_publishers
+
+
+@pytest.fixture(scope="session")
+def bins():
+    """The folder of the built node binaries (see harness.find_binaries)."""
+    d, looked = harness.find_binaries()
+    if d is None:
+        pytest.fail(
+            f"the node binaries are not built (looked in {looked}); run "
+            "`cargo build --release -p plant_node -p allocator_node -p stabilizer_node "
+            "-p multirotor_launch` first")
+    return d

@@ -47,17 +47,6 @@ G = 9.80665
 sys.path.insert(0, str(ROOT / "tests"))
 
 
-@pytest.fixture(scope="session")
-def bins():
-    d, looked = harness.find_binaries()
-    if d is None:
-        pytest.fail(
-            f"the node binaries are not built (looked in {looked}); run "
-            "`cargo build --release -p plant_node -p allocator_node -p stabilizer_node "
-            "-p multirotor_launch` first")
-    return d
-
-
 def start_nodes(launch, bins, *, frame="hexa", mode="lockstep", plant=(), allocator=(),
                 stabilizer=()):
     """plant_node, allocator_node, stabilizer_node with `frame`."""

@@ -10,17 +10,6 @@ import pytest
 import harness
 
 
-@pytest.fixture(scope="session")
-def bins():
-    d, looked = harness.find_binaries()
-    if d is None:
-        pytest.fail(
-            f"the node binaries are not built (looked in {looked}); run "
-            "`cargo build --release -p plant_node -p allocator_node -p stabilizer_node "
-            "-p multirotor_launch` first")
-    return d
-
-
 def run_launcher(launch, bins, tmp_path, name, *args):
     p = launch([bins / "multirotor_launch", "--json", "--log-dir", tmp_path / name, *args],
                name=name)
