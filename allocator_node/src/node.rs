@@ -76,14 +76,19 @@ impl Parameters for AllocatorParams {
     }
 }
 
-/// The allocator's state, without DDS: the inputs and the last good
-/// allocation message.
+/// The allocator's state, without DDS: the inputs, the last good
+/// allocation message and the note on the last rejected input.
 pub struct AllocatorState {
     frame: Frame,
     faults: FaultSet,
     flight_state: FlightState,
     /// Simulated time of the last clock received (s).
     pub time: f64,
+    /// The last good allocation, as solved.
+    solved: msg::Allocation,
+    /// Why the last input was refused (empty once an input is taken).
+    note: String,
+    /// `solved` with `note` appended to its message: what is published.
     last: msg::Allocation,
 }
 
@@ -93,8 +98,11 @@ impl AllocatorState {
         let faults = FaultSet::none(frame.kind());
         let flight_state = FlightState::hover();
         let a = Allocator::new(frame.clone(), faults)?.solve(&flight_state)?;
+        let solved = convert::allocation_msg(0.0, &a);
         Ok(AllocatorState {
-            last: convert::allocation_msg(0.0, &a),
+            last: solved.clone(),
+            solved,
+            note: String::new(),
             frame,
             faults,
             flight_state,
@@ -102,19 +110,58 @@ impl AllocatorState {
         })
     }
 
-    /// The last good allocation.
+    /// The last good allocation; its `message` ends with why the last input
+    /// was refused, if it was (`rejected ...: reason; keeping ...`).
     pub fn allocation(&self) -> &msg::Allocation {
         &self.last
     }
 
-    /// Solve for new inputs; on an error keep everything as it was.
-    fn solve(&mut self, faults: FaultSet, fs: FlightState) -> Result<(), String> {
-        let a = Allocator::new(self.frame.clone(), faults)
-            .and_then(|al| al.solve(&fs))
-            .map_err(|e| e.to_string())?;
+    /// Say why an input was refused, on `/rosout` and in the next allocation.
+    pub fn reject(&mut self, note: String) {
+        log::warn!("{note}");
+        self.note = note;
+        self.compose();
+    }
+
+    fn compose(&mut self) {
+        self.last = self.solved.clone();
+        if !self.note.is_empty() {
+            self.last.message = if self.last.message.is_empty() {
+                self.note.clone()
+            } else {
+                format!("{} | {}", self.last.message, self.note)
+            };
+        }
+    }
+
+    /// Solve for new inputs; on an error keep everything as it was. A
+    /// flight state (a command) whose allocation is infeasible while the
+    /// fault set can still hover is refused; a fault set (a fact) is always
+    /// taken, infeasible or not.
+    fn solve(&mut self, faults: FaultSet, fs: FlightState, command: bool) -> Result<(), String> {
+        let allocator = Allocator::new(self.frame.clone(), faults).map_err(|e| e.to_string())?;
+        let a = allocator.solve(&fs).map_err(|e| e.to_string())?;
+        if command && !a.is_feasible() {
+            let can_hover = allocator
+                .solve(&FlightState::hover())
+                .is_ok_and(|h| h.is_feasible());
+            if can_hover {
+                return Err(format!(
+                    "the remaining motors {:?} cannot realize it within [u_min, u_max] ({})",
+                    faults
+                        .remaining_motors()
+                        .iter()
+                        .map(|j| j + 1)
+                        .collect::<Vec<_>>(),
+                    a.message
+                ));
+            }
+        }
         self.faults = faults;
         self.flight_state = fs;
-        self.last = convert::allocation_msg(self.time, &a);
+        self.solved = convert::allocation_msg(self.time, &a);
+        self.note.clear();
+        self.compose();
         let m = &self.last;
         let level = if a.is_feasible() {
             Level::Info
@@ -139,36 +186,42 @@ impl AllocatorState {
         Ok(())
     }
 
-    /// A new fault set; true if it was taken.
+    /// A new fault set; true if it was taken. Refused (and noted): unknown
+    /// or repeated motors, more failures than the frame is treated with.
     pub fn on_fault_set(&mut self, m: &msg::FaultSet) -> bool {
         let r = convert::fault_set_from_msg(self.frame.kind(), m)
             .map_err(|e| e.to_string())
-            .and_then(|f| self.solve(f, self.flight_state));
+            .and_then(|f| self.solve(f, self.flight_state, false));
         match r {
             Ok(()) => true,
             Err(e) => {
-                log::warn!(
-                    "ignoring fault_set {:?}: {e}; keeping {}",
+                self.reject(format!(
+                    "rejected fault_set {:?}: {e}; keeping failed motors {}",
                     m.failed_motors,
                     self.faults.label()
-                );
+                ));
                 false
             }
         }
     }
 
-    /// A new flight state; true if it was taken.
+    /// A new flight state; true if it was taken. Refused (and noted): NaN/∞,
+    /// θ or φ at ±π/2, |c| > 100 m/s², or not realizable by the remaining
+    /// motors within their limits.
     pub fn on_flight_state(&mut self, m: &msg::FlightState) -> bool {
         let r = convert::flight_state_from_msg(m)
             .map_err(|e| e.to_string())
-            .and_then(|fs| self.solve(self.faults, fs));
+            .and_then(|fs| self.solve(self.faults, fs, true));
         match r {
             Ok(()) => true,
             Err(e) => {
-                log::warn!(
-                    "ignoring flight_state {m:?}: {e}; keeping {:?}",
-                    self.flight_state
-                );
+                let fs = self.flight_state;
+                self.reject(format!(
+                    "rejected flight_state {{theta: {}, phi: {}, psi_ddot: {}, theta_ddot: {}, phi_ddot: {}, c: {}}}: {e}; \
+                     keeping {{theta: {}, phi: {}, psi_ddot: {}, theta_ddot: {}, phi_ddot: {}, c: {}}}",
+                    m.theta, m.phi, m.psi_ddot, m.theta_ddot, m.phi_ddot, m.c,
+                    fs.theta, fs.phi, fs.psi_ddot, fs.theta_ddot, fs.phi_ddot, fs.c
+                ));
                 false
             }
         }
@@ -206,6 +259,10 @@ async fn run(ros: RosArgs) -> Result<(), BoxError> {
     let mut tick = tokio::time::interval(period(p.rate));
     tick.tick().await;
     let mut rate = p.rate;
+    // malformed messages are dropped inside the subscriptions: look at the
+    // counts a few times a second and say so in the allocation
+    let mut watch = tokio::time::interval(Duration::from_millis(200));
+    let mut malformed = 0u64;
     loop {
         tokio::select! {
             signal = shutdown.recv() => {
@@ -213,9 +270,31 @@ async fn run(ros: RosArgs) -> Result<(), BoxError> {
                 break;
             }
             _ = tick.tick() => if rate > 0.0 { publish(st.allocation()) },
-            Some(m) = faults.recv() => if st.on_fault_set(&m) { publish(st.allocation()) },
-            Some(m) = flight.recv() => if st.on_flight_state(&m) { publish(st.allocation()) },
+            // taken or refused, the allocation goes out: new, or the last
+            // good one saying why the input was refused
+            Some(m) = faults.recv() => {
+                st.on_fault_set(&m);
+                publish(st.allocation());
+            }
+            Some(m) = flight.recv() => {
+                st.on_flight_state(&m);
+                publish(st.allocation());
+            }
             Some(c) = clock.recv() => st.time = Time::as_secs_f64(&c.clock),
+            _ = watch.tick() => {
+                let n = faults.dropped() + flight.dropped() + clock.dropped();
+                if n > malformed {
+                    malformed = n;
+                    st.reject(format!(
+                        "dropped {n} malformed message(s) so far (fault_set {}, flight_state {}, clock {}); \
+                         keeping the last good inputs",
+                        faults.dropped(),
+                        flight.dropped(),
+                        clock.dropped()
+                    ));
+                    publish(st.allocation());
+                }
+            }
             Some(np) = params.changed() => {
                 rate = np.rate;
                 tick = tokio::time::interval(period(rate));
@@ -263,12 +342,88 @@ mod tests {
             theta: std::f64::consts::FRAC_PI_2,
             ..Default::default()
         }));
-        assert_eq!(st.allocation(), &a);
+        let kept = st.allocation();
+        assert_eq!((&kept.rpm, &kept.failed_motors), (&a.rpm, &a.failed_motors));
+        assert!(
+            kept.message.contains("rejected flight_state"),
+            "{}",
+            kept.message
+        );
+        assert!(kept.message.contains("π/2"), "{}", kept.message);
+        // repeated motors, too many failures, φ at π/2, huge c, a tilt the
+        // motors cannot hold: refused, each with its reason
+        for (failed, why) in [
+            (vec![2, 2], "more than once"),
+            (vec![1, 2, 3, 4], "at most 3"),
+            (vec![0], "does not exist"),
+        ] {
+            assert!(!st.on_fault_set(&msg::FaultSet {
+                failed_motors: failed.clone()
+            }));
+            assert!(
+                st.allocation().message.contains(why),
+                "{failed:?}: {}",
+                st.allocation().message
+            );
+            assert_eq!(st.allocation().failed_motors, vec![1]);
+        }
+        for (fs, why) in [
+            (
+                msg::FlightState {
+                    phi: -std::f64::consts::FRAC_PI_2,
+                    ..Default::default()
+                },
+                "sideways",
+            ),
+            (
+                msg::FlightState {
+                    c: 150.0,
+                    ..Default::default()
+                },
+                "beyond 100",
+            ),
+            (
+                msg::FlightState {
+                    theta: 1.4,
+                    ..Default::default()
+                },
+                "cannot realize",
+            ),
+            (
+                msg::FlightState {
+                    c: f64::INFINITY,
+                    ..Default::default()
+                },
+                "finite",
+            ),
+        ] {
+            assert!(!st.on_flight_state(&fs), "{fs:?}");
+            assert!(
+                st.allocation().message.contains(why),
+                "{fs:?}: {}",
+                st.allocation().message
+            );
+            assert_eq!(st.allocation().rpm, a.rpm);
+        }
         assert!(st.on_flight_state(&msg::FlightState {
             theta: 0.0873,
             ..Default::default()
         }));
         assert_eq!(st.allocation().flight_state.theta, 0.0873);
         assert_eq!(st.allocation().failed_motors, vec![1]);
+        // an accepted input clears the note
+        assert!(
+            !st.allocation().message.contains("rejected"),
+            "{}",
+            st.allocation().message
+        );
+        // a fault set (a fact) is taken even when it leaves nothing realizable
+        assert!(st.on_fault_set(&msg::FaultSet {
+            failed_motors: vec![1, 2, 3]
+        }));
+        assert_eq!(st.allocation().fault_type, msg::Allocation::INFEASIBLE);
+        assert!(!st.allocation().message.is_empty());
+        assert!(st.allocation().condition_number.is_finite());
+        assert!(st.allocation().u.iter().all(|u| u.is_finite()));
     }
 }

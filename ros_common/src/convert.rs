@@ -217,11 +217,42 @@ pub fn fault_set_msg(f: &FaultSet) -> msg::FaultSet {
     }
 }
 
-/// A validated fault set of a `kind` frame; a motor 0 or above 2p is
-/// [`ModelError::UnknownMotor`]. Duplicates count once; empty = no fault.
+/// A validated fault set of a `kind` frame. Refused: a motor 0 or above 2p
+/// ([`ModelError::UnknownMotor`]), a motor listed twice, and more failures
+/// than the frame is treated with (the thesis's n ≤ 2p − 2, hexa n ≤ 3:
+/// [`FrameKind::max_failures_in_thesis`]). Empty = no fault.
 pub fn fault_set_from_msg(kind: FrameKind, m: &msg::FaultSet) -> Result<FaultSet, ModelError> {
     let motors: Vec<u32> = m.failed_motors.iter().map(|&x| u32::from(x)).collect();
-    FaultSet::new(kind, &motors)
+    let f = FaultSet::new(kind, &motors)?;
+    if f.count() != motors.len() {
+        let twice: Vec<String> = f
+            .failed_motors()
+            .iter()
+            .filter(|&&j| motors.iter().filter(|&&x| x == u32::from(j)).count() > 1)
+            .map(|j| j.to_string())
+            .collect();
+        return Err(ModelError::InvalidParameter {
+            name: "failed_motors".into(),
+            reason: format!(
+                "motor {} listed more than once in {:?}",
+                twice.join(", "),
+                m.failed_motors
+            ),
+        });
+    }
+    let most = kind.max_failures_in_thesis();
+    if f.count() > most {
+        return Err(ModelError::InvalidParameter {
+            name: "failed_motors".into(),
+            reason: format!(
+                "{} failed motors {}: a {} is treated with at most {most} (n ≤ 2p − 2, hexa n ≤ 3)",
+                f.count(),
+                f.label(),
+                kind.name()
+            ),
+        });
+    }
+    Ok(f)
 }
 
 // ---------------------------------------------------------------- flight state
@@ -238,7 +269,14 @@ pub fn flight_state_msg(fs: &FlightState) -> msg::FlightState {
     }
 }
 
-/// A validated flight state: NaN/∞ or θ at ±π/2 (3.19) are refused.
+/// The largest |c| a flight state may command (m/s²): ten g, far beyond
+/// what any frame here can produce, so that a typo is refused outright.
+pub const MAX_VERTICAL_ACCELERATION: f64 = 100.0;
+
+/// A validated flight state. Refused: NaN/∞, θ at or beyond ±π/2 (3.19),
+/// φ at or beyond ±π/2 (the thrust would point sideways or down), and
+/// |c| > [`MAX_VERTICAL_ACCELERATION`]. Whether the remaining motors can
+/// realize it is the allocator's question.
 pub fn flight_state_from_msg(m: &msg::FlightState) -> Result<FlightState, ModelError> {
     let fs = FlightState {
         theta: m.theta,
@@ -249,6 +287,28 @@ pub fn flight_state_from_msg(m: &msg::FlightState) -> Result<FlightState, ModelE
         c: m.c,
     };
     fs.validate()?;
+    let half_pi = std::f64::consts::FRAC_PI_2;
+    if fs.theta.abs() >= half_pi {
+        return Err(ModelError::SingularAttitude { theta: fs.theta });
+    }
+    if fs.phi.abs() >= half_pi {
+        return Err(ModelError::InvalidParameter {
+            name: "phi".into(),
+            reason: format!(
+                "φ = {} rad is at or beyond ±π/2: the thrust would point sideways or down",
+                fs.phi
+            ),
+        });
+    }
+    if fs.c.abs() > MAX_VERTICAL_ACCELERATION {
+        return Err(ModelError::InvalidParameter {
+            name: "c".into(),
+            reason: format!(
+                "|c| = {} m/s² is beyond {MAX_VERTICAL_ACCELERATION} m/s²",
+                fs.c.abs()
+            ),
+        });
+    }
     Ok(fs)
 }
 
@@ -382,7 +442,10 @@ pub fn allocation_msg(t: f64, a: &Allocation) -> msg::Allocation {
         rpm: a.rpm(),
         u: a.u_vec(),
         psi_ddot: a.psi_ddot,
-        condition_number: a.condition_number(),
+        // 0 when there is no system (infeasible): no ∞ on the wire
+        condition_number: Some(a.condition_number())
+            .filter(|c| c.is_finite())
+            .unwrap_or(0.0),
         message: a.message.clone(),
     }
 }
@@ -395,12 +458,11 @@ pub fn allocation_inputs_from_msg(
     m: &msg::Allocation,
 ) -> Result<(FrameKind, FaultSet, FlightState), ModelError> {
     let kind: FrameKind = m.frame.parse()?;
-    let faults = FaultSet::new(
+    let faults = fault_set_from_msg(
         kind,
-        &m.failed_motors
-            .iter()
-            .map(|&x| u32::from(x))
-            .collect::<Vec<_>>(),
+        &msg::FaultSet {
+            failed_motors: m.failed_motors.clone(),
+        },
     )?;
     let fs = flight_state_from_msg(&m.flight_state)?;
     Ok((kind, faults, fs))
@@ -550,14 +612,55 @@ mod tests {
 
     #[test]
     fn faults_and_flight_state() {
-        let f = fault_set_from_msg(
-            FrameKind::Hexa,
-            &msg::FaultSet {
-                failed_motors: vec![1, 1, 4],
-            },
-        )
-        .unwrap();
+        let hexa = |failed: Vec<u8>| {
+            fault_set_from_msg(
+                FrameKind::Hexa,
+                &msg::FaultSet {
+                    failed_motors: failed,
+                },
+            )
+        };
+        let f = hexa(vec![4, 1]).unwrap();
         assert_eq!(fault_set_msg(&f).failed_motors, vec![1, 4]);
+        let e = hexa(vec![1, 1, 4]).unwrap_err().to_string();
+        assert!(e.contains("motor 1 listed more than once"), "{e}");
+        assert!(hexa(vec![1, 2, 3]).is_ok());
+        let e = hexa(vec![1, 2, 3, 4]).unwrap_err().to_string();
+        assert!(e.contains("at most 3"), "{e}");
+        assert!(hexa(vec![0]).is_err());
+        for (phi, c, ok) in [
+            (1.5, 0.0, true),
+            (1.5708, 0.0, false),
+            (-2.0, 0.0, false),
+            (0.0, 99.0, true),
+            (0.0, -101.0, false),
+        ] {
+            let m = msg::FlightState {
+                phi,
+                c,
+                ..Default::default()
+            };
+            assert_eq!(flight_state_from_msg(&m).is_ok(), ok, "{m:?}");
+        }
+        // no system at all (quad {1,2}): condition number 0, nothing infinite
+        let a = multirotor_model::Allocator::new(
+            Frame::thesis(FrameKind::Quad),
+            FaultSet::new(FrameKind::Quad, &[1, 2]).unwrap(),
+        )
+        .unwrap()
+        .solve(&FlightState::hover())
+        .unwrap();
+        assert!(a.condition_number().is_infinite());
+        let m = allocation_msg(0.0, &a);
+        assert_eq!(m.fault_type, msg::Allocation::INFEASIBLE);
+        assert_eq!(m.condition_number, 0.0);
+        assert!(m.u.iter().chain(&m.rpm).all(|x| x.is_finite()));
+        // θ beyond π/2 is refused too, not only where cos θ vanishes
+        assert!(flight_state_from_msg(&msg::FlightState {
+            theta: 3.0,
+            ..Default::default()
+        })
+        .is_err());
         assert!(matches!(
             fault_set_from_msg(
                 FrameKind::Quad,

@@ -539,9 +539,12 @@ impl<M: RosMessage> Publisher<M> {
 
 /// A typed subscription: an async [`Stream`] of messages (cancel-safe
 /// [`Subscription::recv`] for `tokio::select!`). Messages that fail to
-/// deserialize are logged and skipped.
+/// deserialize (malformed CDR) are dropped, counted ([`Subscription::dropped`])
+/// and logged with the running count.
 pub struct Subscription<M: RosMessage> {
     rx: mpsc::Receiver<(M, MessageInfo)>,
+    /// Malformed messages dropped so far (all readers of the topic).
+    dropped: Arc<std::sync::atomic::AtomicU64>,
     readers: Vec<Arc<ros2_client::Subscription<M>>>,
     tasks: Vec<tokio::task::JoinHandle<()>>,
     /// Last sequence number seen per publisher, when deduplicating.
@@ -564,12 +567,14 @@ impl<M: RosMessage> Subscription<M> {
         })?;
         let (tx, rx) = mpsc::channel(depth.max(1));
         let readers: Vec<_> = readers.into_iter().map(Arc::new).collect();
+        let dropped = Arc::new(std::sync::atomic::AtomicU64::new(0));
         let tasks = readers
             .iter()
             .map(|r| {
                 let r = Arc::clone(r);
                 let tx = tx.clone();
                 let topic = topic.clone();
+                let dropped = Arc::clone(&dropped);
                 runtime.spawn(async move {
                     let mut stream = std::pin::pin!(r.async_stream());
                     while let Some(item) = stream.next().await {
@@ -579,7 +584,13 @@ impl<M: RosMessage> Subscription<M> {
                                     break;
                                 }
                             }
-                            Err(e) => log::warn!("dropping a bad message on {topic}: {e}"),
+                            Err(e) => {
+                                let n =
+                                    1 + dropped.fetch_add(1, std::sync::atomic::Ordering::Relaxed);
+                                log::warn!(
+                                    "dropping a malformed message on {topic} ({n} so far): {e}"
+                                );
+                            }
                         }
                     }
                 })
@@ -587,6 +598,7 @@ impl<M: RosMessage> Subscription<M> {
             .collect();
         Ok(Subscription {
             rx,
+            dropped,
             readers,
             tasks,
             last_seq: dedup.then(HashMap::new),
@@ -645,6 +657,11 @@ impl<M: RosMessage> Subscription<M> {
     /// The resolved topic name.
     pub fn topic(&self) -> &str {
         &self.topic
+    }
+
+    /// How many malformed messages (that did not deserialize) were dropped.
+    pub fn dropped(&self) -> u64 {
+        self.dropped.load(std::sync::atomic::Ordering::Relaxed)
     }
 }
 

@@ -31,9 +31,11 @@ use std::{process::ExitCode, time::Duration};
 
 use log::Level;
 use multirotor_model::{
-    scenario::stabilizer_for, Allocation, Allocator, Dynamics, FaultSet, FeedbackLaw, FlightState,
-    Frame, FrameKind, GainDesign, LqrWeights, ModelError, MotorVector, PolePair, Poles, Saturation,
-    StabilizerConfig,
+    linearize::{controllability_rank, controlled_states, linearize},
+    scenario::stabilizer_for,
+    Allocation, Allocator, Dynamics, FaultSet, FeedbackLaw, FlightState, Frame, FrameKind,
+    GainDesign, LqrWeights, ModelError, MotorVector, OperatingPoint, PolePair, Poles, RowSet,
+    Saturation, StabilizerConfig,
 };
 use multirotor_msgs::msg;
 use multirotor_ros::{
@@ -210,6 +212,10 @@ pub struct Stabilizer {
     saturated: bool,
     /// Simulated time of the last state (s).
     time: f64,
+    /// The last input refused, with when and why (kept in the status).
+    note: String,
+    /// `note` changed since the last status.
+    note_changed: bool,
     log: StatusLog,
 }
 
@@ -223,6 +229,8 @@ impl Stabilizer {
             reference_pending: false,
             saturated: false,
             time: 0.0,
+            note: String::new(),
+            note_changed: false,
             log: StatusLog::new(),
         }
     }
@@ -238,13 +246,21 @@ impl Stabilizer {
         a: &Allocation,
     ) -> Result<FeedbackLaw, NoLaw> {
         if !a.is_feasible() {
-            return Err(NoLaw {
-                rank: None,
-                reason: format!(
-                    "no operating point: the allocation is infeasible ({})",
-                    a.message
+            let (rank, required) = self.rank_without_operating_point(kind, faults, a);
+            let remaining: Vec<usize> = faults.remaining_motors().iter().map(|j| j + 1).collect();
+            let why = format!(
+                "no operating point: the allocation is infeasible ({})",
+                a.message
+            );
+            let reason = match rank {
+                Some(r) if r < required => format!(
+                    "uncontrollable: the remaining motors {remaining:?} give controllability rank {r} < {required} \
+                     (Theorem 7) at the commanded attitude; {why}"
                 ),
-            });
+                Some(r) => format!("controllable (rank {r} of {required}) but {why}"),
+                None => why,
+            };
+            return Err(NoLaw { rank, reason });
         }
         let frame = self.frame(kind).map_err(|e| NoLaw {
             rank: None,
@@ -261,6 +277,36 @@ impl Stabilizer {
             },
             reason: e.to_string(),
         })
+    }
+
+    /// Theorem 7's rank (and the rank required) of the linearization at the
+    /// commanded attitude, level rates and u = 0, over the states the
+    /// allocation's rows would control (every state when it could not even
+    /// classify the fault set): when the allocation is infeasible there is
+    /// no operating point, but G and the kinematic part of F still say
+    /// whether the remaining motors could move every state.
+    fn rank_without_operating_point(
+        &self,
+        kind: FrameKind,
+        faults: FaultSet,
+        a: &Allocation,
+    ) -> (Option<usize>, usize) {
+        // the rows the allocator classified (type I or II) if it got that
+        // far, else every state
+        let rows = a.rows.unwrap_or(RowSet::All);
+        let states = controlled_states(rows, self.params.config.altitude_hold);
+        let op = OperatingPoint {
+            x: [0.0, a.flight_state.theta, a.flight_state.phi],
+            xdot: [0.0; 3],
+            u: MotorVector::zeros(),
+        };
+        let rank = self
+            .frame(kind)
+            .and_then(|f| Dynamics::new(f, faults))
+            .and_then(|d| linearize(&d, &op))
+            .map(|lin| controllability_rank(&lin, &states))
+            .ok();
+        (rank, states.len())
     }
 
     /// A new allocation message. `Ok(true)`: it changed the operating point
@@ -380,8 +426,33 @@ impl Stabilizer {
         }
     }
 
+    /// Note a refused input: logged (rate-limited) and kept in the status
+    /// message (`| last rejected at t = ... s: ...`) until the next one.
+    /// A flood of the same refusal publishes the status once.
+    pub fn reject(&mut self, what: String) {
+        self.log.report(Level::Warn, what.clone());
+        let note = format!("last rejected at t = {:.3} s: {what}", self.time);
+        if !self.note.ends_with(&what) {
+            self.note_changed = true;
+        }
+        self.note = note;
+    }
+
+    /// Whether a refusal was noted since the last call (publish the status).
+    pub fn take_note_changed(&mut self) -> bool {
+        std::mem::take(&mut self.note_changed)
+    }
+
     /// The status now.
     pub fn status(&self) -> msg::StabilizerStatus {
+        let mut m = self.status_without_note();
+        if !self.note.is_empty() {
+            m.message = format!("{} | {}", m.message, self.note);
+        }
+        m
+    }
+
+    fn status_without_note(&self) -> msg::StabilizerStatus {
         let active = self.params.active;
         let Some(c) = &self.current else {
             return convert::stabilizer_failure_msg(
@@ -412,8 +483,9 @@ impl Stabilizer {
         let (t, s) = match convert::state_from_msg(m) {
             Ok(x) => x,
             Err(e) => {
-                self.log
-                    .report(Level::Warn, format!("ignoring a bad state: {e}"));
+                self.reject(format!(
+                    "ignoring a bad state: {e}; keeping the last command"
+                ));
                 return None;
             }
         };
@@ -478,6 +550,8 @@ async fn run(ros: RosArgs) -> Result<(), BoxError> {
     let mut errors = StatusLog::new();
     let mut tick = tokio::time::interval(secs(p.status_period));
     tick.set_missed_tick_behavior(tokio::time::MissedTickBehavior::Delay);
+    let mut watch = tokio::time::interval(Duration::from_millis(200));
+    let mut malformed = 0u64;
     log::info!(
         "stabilizer {}: waiting for an allocation on {} and states on {}",
         if p.active {
@@ -514,7 +588,7 @@ async fn run(ros: RosArgs) -> Result<(), BoxError> {
                         }
                     }
                     Ok(false) => {}
-                    Err(e) => log::warn!("ignoring an allocation: {e}; keeping the last good one"),
+                    Err(e) => stab.reject(format!("ignoring an allocation: {e}; keeping the last good one")),
                 }
             }
             Some(np) = params.changed() => {
@@ -530,6 +604,23 @@ async fn run(ros: RosArgs) -> Result<(), BoxError> {
                 if let Err(e) = status.publish(stab.status()) {
                     errors.report(Level::Warn, e.to_string());
                 }
+            }
+            _ = watch.tick() => {
+                // malformed messages are dropped inside the subscriptions
+                let n = allocations.dropped() + states.dropped();
+                if n > malformed {
+                    malformed = n;
+                    stab.reject(format!(
+                        "dropped {n} malformed message(s) so far (allocation {}, state {})",
+                        allocations.dropped(),
+                        states.dropped()
+                    ));
+                }
+            }
+        }
+        if stab.take_note_changed() {
+            if let Err(e) = status.publish(stab.status()) {
+                errors.report(Level::Warn, e.to_string());
             }
         }
     }
@@ -635,5 +726,69 @@ mod tests {
         for (a, b) in cmd.rpm.iter().zip(&m.rpm) {
             assert!((a - b).abs() < 1e-9);
         }
+    }
+
+    #[test]
+    fn infeasible_allocations_say_whether_the_motors_could_control() {
+        let mut s = Stabilizer::new(defaults());
+        s.on_allocation(&allocation(FrameKind::Quad, &[])).unwrap();
+        let st = convert::state_msg(0.0, &State::at_rest([0.0; 3], [0.0, 0.0, 3.0]), &[]);
+        let (hover, _) = s.on_state(&st).unwrap();
+        // quad {1,2}: motors 3 and 4 alone cannot move every state
+        s.on_allocation(&allocation(FrameKind::Quad, &[1, 2]))
+            .unwrap();
+        let status = s.status();
+        assert!(!status.controllable);
+        assert!(
+            status.controllability_rank > 0 && status.controllability_rank < 8,
+            "{status:?}"
+        );
+        assert!(
+            status.message.contains("uncontrollable"),
+            "{}",
+            status.message
+        );
+        // ... and the command stays the last good feed-forward
+        let (cmd, _) = s.on_state(&st).unwrap();
+        let ff = allocation(FrameKind::Quad, &[]);
+        for (a, b) in cmd.rpm.iter().zip(&ff.rpm) {
+            assert!((a - b).abs() < 1e-6, "{:?} vs {:?}", cmd.rpm, ff.rpm);
+        }
+        // at rest on the operating point the feedback was zero as well
+        assert_eq!(cmd.rpm, hover.rpm);
+        // hexa {1,2,3}: type II rows (roll, pitch, altitude and their rates) are
+        // controllable, but no input is within the limits
+        s.on_allocation(&allocation(FrameKind::Hexa, &[1, 2, 3]))
+            .unwrap();
+        let status = s.status();
+        assert!(!status.controllable);
+        assert_eq!(status.controllability_rank, 6);
+        assert!(
+            status.message.contains("controllable (rank 6 of 6) but"),
+            "{}",
+            status.message
+        );
+    }
+
+    #[test]
+    fn refused_inputs_are_noted_in_the_status() {
+        let mut s = Stabilizer::new(defaults());
+        s.on_allocation(&allocation(FrameKind::Hexa, &[1])).unwrap();
+        let _ = s.take_note_changed();
+        let mut st = convert::state_msg(0.0, &State::at_rest([0.0; 3], [0.0, 0.0, 3.0]), &[]);
+        st.theta = f64::NAN;
+        assert!(s.on_state(&st).is_none());
+        assert!(s.take_note_changed());
+        assert!(
+            s.status().message.contains("ignoring a bad state"),
+            "{}",
+            s.status().message
+        );
+        // the same refusal again does not ask for another status
+        assert!(s.on_state(&st).is_none());
+        assert!(!s.take_note_changed());
+        let mut bad = allocation(FrameKind::Hexa, &[1]);
+        bad.failed_motors = vec![1, 1];
+        assert!(s.on_allocation(&bad).is_err());
     }
 }
