@@ -150,6 +150,14 @@ def publisher(ros, kind, topic, n):
     return pub
 
 
+def begin(ros, launch, bins, kind, topic, readers, **kw):
+    """The loop running, a publisher of `kind` on `topic` matched by
+    `readers` nodes; also the number of allocations so far and the time."""
+    w, procs = start(ros, launch, bins, **kw)
+    pub = publisher(ros, kind, topic, readers)
+    return w, procs, pub, len(w.allocations), w.t()
+
+
 def hovering(w, t0, tol=1e-3):
     """Altitude within `tol` of 3 m and level after simulated time t0."""
     after = w.since(t0)
@@ -164,10 +172,7 @@ def hovering(w, t0, tol=1e-3):
 def test_nan_or_inf_flight_state_is_rejected(ros, launch, bins):
     from multirotor_msgs.msg import Allocation, FlightState
 
-    w, procs = start(ros, launch, bins)
-    pub = publisher(ros, FlightState, "flight_state", 1)
-    n = len(w.allocations)
-    t0 = w.t()
+    w, procs, pub, n, t0 = begin(ros, launch, bins, FlightState, "flight_state", 1)
     pub.publish(FlightState(theta=float("nan")))
     a = w.wait_allocation(r"rejected flight_state \{theta: NaN.*must be a finite number", n)
     assert a.fault_type == Allocation.NONE and a.flight_state.theta == 0.0
@@ -183,10 +188,7 @@ def test_nan_or_inf_flight_state_is_rejected(ros, launch, bins):
 def test_attitude_at_half_pi_is_rejected(ros, launch, bins):
     from multirotor_msgs.msg import FlightState
 
-    w, procs = start(ros, launch, bins)
-    pub = publisher(ros, FlightState, "flight_state", 1)
-    n = len(w.allocations)
-    t0 = w.t()
+    w, procs, pub, n, t0 = begin(ros, launch, bins, FlightState, "flight_state", 1)
     pub.publish(FlightState(theta=math.pi / 2))
     w.wait_allocation(r"rejected flight_state \{theta: 1\.57.*π/2", n)
     pub.publish(FlightState(phi=-math.pi / 2))
@@ -206,10 +208,7 @@ def test_absurd_flight_states_are_rejected(ros, launch, bins):
     rad needs u > u_max): refused, the last good flight state stays."""
     from multirotor_msgs.msg import FlightState
 
-    w, procs = start(ros, launch, bins)
-    pub = publisher(ros, FlightState, "flight_state", 1)
-    n = len(w.allocations)
-    t0 = w.t()
+    w, procs, pub, n, t0 = begin(ros, launch, bins, FlightState, "flight_state", 1)
     pub.publish(FlightState(c=150.0))
     w.wait_allocation(r"rejected flight_state .*c: 150\}.*beyond 100 m/s²", n)
     pub.publish(FlightState(theta=1.4))
@@ -221,43 +220,35 @@ def test_absurd_flight_states_are_rejected(ros, launch, bins):
     hovering(w, t0)
 
 
-def test_unknown_or_repeated_motor_numbers_are_rejected(ros, launch, bins):
+def refuse_fault_sets(ros, launch, bins, cases):
+    """Each (failed motors, why) is refused by the allocator (its allocation
+    says why and keeps no failed motor) and the plant (/rosout); every motor
+    still turns and the vehicle hovers."""
     from multirotor_msgs.msg import Allocation, FaultSet
 
-    w, procs = start(ros, launch, bins)
-    pub = publisher(ros, FaultSet, "fault_set", 2)
-    n = len(w.allocations)
-    t0 = w.t()
-    for failed, why in (([0], "motor 0 does not exist"), ([7], "motor 7 does not exist"),
-                        ([2, 2], "motor 2 listed more than once")):
+    w, procs, pub, n, t0 = begin(ros, launch, bins, FaultSet, "fault_set", 2)
+    for failed, why in cases:
+        listed = re.escape(str(failed))
         pub.publish(FaultSet(failed_motors=failed))
-        a = w.wait_allocation(rf"rejected fault_set \[{', '.join(map(str, failed))}\]: .*{why}", n)
+        a = w.wait_allocation(rf"rejected fault_set {listed}: .*{why}", n)
         assert a.fault_type == Allocation.NONE and list(a.failed_motors) == []
-        w.wait_logged("plant_node", rf"ignoring fault_set \[{', '.join(map(str, failed))}\].*{why}")
+        w.wait_logged("plant_node", rf"ignoring fault_set {listed}.*{why}")
     w.wait_sim(t0 + 0.3)
     w.assert_clean(procs)
-    # every motor still turns
     assert all(min(s.rpm) > 4000 for s in w.states[-50:])
     hovering(w, t0)
+
+
+def test_unknown_or_repeated_motor_numbers_are_rejected(ros, launch, bins):
+    refuse_fault_sets(ros, launch, bins, [
+        ([0], "motor 0 does not exist"), ([7], "motor 7 does not exist"),
+        ([2, 2], "motor 2 listed more than once")])
 
 
 def test_more_failures_than_the_frame_allows_are_rejected(ros, launch, bins):
     """A hexa is treated with at most 3 failed motors (the thesis): four are
     refused by the plant and the allocator alike."""
-    from multirotor_msgs.msg import Allocation, FaultSet
-
-    w, procs = start(ros, launch, bins)
-    pub = publisher(ros, FaultSet, "fault_set", 2)
-    n = len(w.allocations)
-    t0 = w.t()
-    pub.publish(FaultSet(failed_motors=[1, 2, 3, 5]))
-    a = w.wait_allocation(r"rejected fault_set \[1, 2, 3, 5\]: .*4 failed motors .*at most 3", n)
-    assert a.fault_type == Allocation.NONE
-    w.wait_logged("plant_node", r"ignoring fault_set \[1, 2, 3, 5\].*at most 3")
-    w.wait_sim(t0 + 0.3)
-    w.assert_clean(procs)
-    assert all(min(s.rpm) > 4000 for s in w.states[-50:])
-    hovering(w, t0)
+    refuse_fault_sets(ros, launch, bins, [([1, 2, 3, 5], "4 failed motors .*at most 3")])
 
 
 def test_fault_set_with_nothing_realizable_falls_and_is_reported(ros, launch, bins):
@@ -279,8 +270,14 @@ def test_fault_set_with_nothing_realizable_falls_and_is_reported(ros, launch, bi
     assert a.condition_number >= 0.0 and math.isfinite(a.condition_number)
     s = w.wait_status(r"no operating point: the allocation is infeasible", ns)
     assert not s.controllable
-    w.wait_sim(t0 + 0.5)
-    falling = w.since(t0 + 0.3)
+    # when the plant took the fault (the first state with motors 1-3 stopped)
+    stopped = ros.wait_for(lambda: latest(w.states, lambda s: s.rpm[0] == s.rpm[1] == s.rpm[2] == 0.0),
+                           15, what="the plant to stop motors 1-3")
+    t_fault = min(s.header.stamp.sec + s.header.stamp.nanosec * 1e-9 for s in w.states
+                  if s.rpm[0] == s.rpm[1] == s.rpm[2] == 0.0)
+    assert stopped and t_fault >= t0
+    w.wait_sim(t_fault + 0.5)
+    falling = w.since(t_fault + 0.3)
     # it keeps simulating: stamps go on, the vehicle sinks and tumbles
     assert falling and falling[-1][3] < 3.0 - 0.05, falling[-1]
     assert all(s.rpm[0] == s.rpm[1] == s.rpm[2] == 0.0 for s in w.states[-20:])
