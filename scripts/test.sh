@@ -9,8 +9,14 @@ cd "$(dirname "$0")/.."
 
 step() { printf '\n==> %s\n' "$*"; }
 
-step "Python venv, ROS 2 wheels, multirotor_msgs interface package"
-scripts/setup_python.sh
+# The Python side (venv, wheels, interface package) does not feed the Rust
+# build: it runs in the background beside it, and the rclpy tests wait for it.
+step "Python venv, ROS 2 wheels, multirotor_msgs interface package (in the background)"
+mkdir -p target
+SETUP_LOG=target/setup_python.log
+scripts/setup_python.sh >"$SETUP_LOG" 2>&1 &
+SETUP_PID=$!
+trap 'kill "$SETUP_PID" 2>/dev/null || true' EXIT
 
 step "cargo fmt --check"
 cargo fmt --all -- --check
@@ -24,6 +30,15 @@ cargo build --workspace --locked --bins
 
 step "cargo test (inside the private network namespace)"
 scripts/netns cargo test --workspace --offline
+
+step "Python set-up (started at the beginning)"
+if ! wait "$SETUP_PID"; then
+    cat "$SETUP_LOG"
+    echo "scripts/setup_python.sh failed" >&2
+    exit 1
+fi
+trap - EXIT
+cat "$SETUP_LOG"
 
 step "rclpy integration tests (pytest, inside the private network namespace)"
 MULTIROTOR_BIN_DIR="$PWD/target/debug" scripts/run_pytests.sh
