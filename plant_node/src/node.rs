@@ -9,18 +9,29 @@
 //! | `tf`, `pose`, `markers` | `TFMessage`, `PoseStamped`, `MarkerArray` | every `viz_period` of simulated time |
 //! | `motor_command` | `multirotor_msgs/MotorSpeeds` | subscribed: rpm, length 2p |
 //! | `fault_set` | `multirotor_msgs/FaultSet` | subscribed (latched): failed motors stop at once, `[]` restores |
+//! | `allocation` | `multirotor_msgs/Allocation` | subscribed (latched): the feed-forward flown when commands stop (realtime) |
 //! | `disturbance` | `geometry_msgs/Wrench` | subscribed: body-frame force (N) and torque (Nm) |
 //!
 //! **Modes** (`mode` parameter):
 //! - `realtime` (default): simulated time follows the wall clock; every
 //!   `control_period` the plant advances one period (in RK4 steps of `step`)
 //!   holding the last good command (zero-order hold) and publishes `state`.
+//!   **Command watchdog**: if no good `motor_command` arrives for
+//!   `command_timeout` simulated seconds (the stabilizer died or hangs), the
+//!   plant logs a warning (it reaches `/rosout`) and flies the feed-forward
+//!   `u` of the last allocation for its own fault set (not `INFEASIBLE`;
+//!   failed motors 0), as chapter 5 does. With no such allocation it keeps
+//!   the last command and says so. While it waits it follows new
+//!   allocations and fault sets; the first good command after that is
+//!   followed again (logged). Before the first command it is in the same
+//!   state, starting from the hover allocation of the intact frame.
 //! - `lockstep`: the plant publishes `state` and waits; a `motor_command`
 //!   whose header stamp equals that state's stamp (the stabilizer copies it)
 //!   advances it by one control period, after which it publishes the next
 //!   state. Commands with another stamp are stale and ignored. If no command
 //!   comes within `lockstep_timeout` (wall seconds) the state is published
-//!   again, so a stabilizer that joins late picks the loop up.
+//!   again, so a stabilizer that joins late picks the loop up. There is no
+//!   command watchdog here: without commands simulated time stands still.
 //!
 //! **Disturbance**: a wrench acts from the control step after it arrives.
 //! With `disturbance_duration` = 0 (default) it is held until the next
@@ -101,7 +112,15 @@ pub struct PlantParams {
     pub viz_period: f64,
     /// Wall seconds before a lockstep state is published again.
     pub lockstep_timeout: f64,
+    /// Simulated seconds without a good command before the realtime plant
+    /// falls back to the allocation's feed-forward.
+    pub command_timeout: f64,
 }
+
+/// Default `command_timeout` (s of simulated time): 100 control periods, long
+/// enough not to trip on a late command, short enough that the vehicle has
+/// not gone far on a stale one.
+pub const DEFAULT_COMMAND_TIMEOUT: f64 = 0.1;
 
 fn positive(v: &ParamValues, name: &str) -> Result<f64, ParamError> {
     let x = v.f64(name)?;
@@ -165,6 +184,8 @@ impl Parameters for PlantParams {
                 .description("simulated seconds between tf, pose and markers"),
             ParamSpec::double("lockstep_timeout", 1.0)
                 .description("wall seconds without a command before lockstep republishes the state"),
+            ParamSpec::double("command_timeout", DEFAULT_COMMAND_TIMEOUT)
+                .description("realtime: simulated seconds without a good motor_command before the plant flies the allocation's feed-forward"),
         ]
     }
 
@@ -215,8 +236,35 @@ impl Parameters for PlantParams {
             disturbance_duration,
             viz_period: positive(v, "viz_period")?,
             lockstep_timeout: positive(v, "lockstep_timeout")?,
+            command_timeout: positive(v, "command_timeout")?,
         })
     }
+}
+
+/// The feed-forward of an allocation message, validated for this frame.
+#[derive(Debug, Clone)]
+struct FeedForward {
+    faults: FaultSet,
+    /// `INFEASIBLE` allocations are kept (they say there is nothing to fly).
+    feasible: bool,
+    /// u (rpm²), failed motors 0.
+    u: MotorVector,
+    fault_type: u8,
+    flight_state: FlightState,
+    message: String,
+}
+
+/// Where the command the plant holds comes from (realtime).
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum CommandSource {
+    /// Good `motor_command`s arrive within `command_timeout`.
+    MotorCommand,
+    /// No command (yet, or for `command_timeout`): the feed-forward of the
+    /// allocation for the plant's fault set.
+    FeedForward,
+    /// No command and no feasible allocation for the plant's fault set: the
+    /// last command, held.
+    LastCommand,
 }
 
 /// The simulation behind the node: the model plant, the held command and
@@ -239,6 +287,16 @@ pub struct Sim {
     periods: u64,
     period: f64,
     log: StatusLog,
+    /// Whether the command watchdog runs (realtime mode).
+    watchdog: bool,
+    command_timeout: f64,
+    /// Simulated time of the last good command, if any came.
+    last_command_at: Option<f64>,
+    source: CommandSource,
+    /// The last allocation received, and the last one usable for the
+    /// plant's fault set (same failed motors when it arrived or since).
+    latest_allocation: Option<FeedForward>,
+    feed_forward: Option<FeedForward>,
 }
 
 impl Sim {
@@ -272,6 +330,12 @@ impl Sim {
             periods: 0,
             period: p.control_period,
             log: StatusLog::new(),
+            watchdog: p.mode == Mode::Realtime,
+            command_timeout: p.command_timeout,
+            last_command_at: None,
+            source: CommandSource::FeedForward,
+            latest_allocation: None,
+            feed_forward: None,
         })
     }
 
@@ -285,12 +349,36 @@ impl Sim {
         self.periods as f64 * self.period
     }
 
+    /// Where the held command comes from now.
+    #[cfg(test)]
+    pub fn command_source(&self) -> CommandSource {
+        self.source
+    }
+
+    /// The command held now (rpm²).
+    #[cfg(test)]
+    pub fn command(&self) -> &MotorVector {
+        &self.command
+    }
+
     /// Take a motor command; false (and logged) if it is bad.
     pub fn set_command(&mut self, m: &msg::MotorSpeeds) -> bool {
         let allow_negative = self.frame.params().u_min < 0.0;
         match convert::u_from_motor_speeds(self.frame.kind(), m, allow_negative) {
             Ok(u) => {
                 self.command = u;
+                if self.watchdog && self.source != CommandSource::MotorCommand {
+                    let t = self.time();
+                    match self.last_command_at {
+                        Some(last) => log::info!(
+                            "t = {t:.4} s: motor_command again after {:.4} s without: following it",
+                            t - last
+                        ),
+                        None => log::info!("t = {t:.4} s: first motor_command: following it"),
+                    }
+                    self.source = CommandSource::MotorCommand;
+                }
+                self.last_command_at = Some(self.time());
                 self.log.report(Level::Debug, "motor command ok");
                 true
             }
@@ -302,6 +390,150 @@ impl Sim {
                 false
             }
         }
+    }
+
+    /// Take an allocation: kept for the command watchdog; flown at once when
+    /// no command is being followed and it is for the plant's fault set.
+    /// False (and logged) if it is bad or for another frame.
+    pub fn set_allocation(&mut self, m: &msg::Allocation) -> bool {
+        let kind = self.frame.kind();
+        let parsed = convert::allocation_inputs_from_msg(m).and_then(|(k, faults, fs)| {
+            if k != kind {
+                return Err(ModelError::InvalidParameter {
+                    name: "allocation".into(),
+                    reason: format!("it is for a {k}, this plant is a {kind}"),
+                });
+            }
+            let feasible = m.fault_type != msg::Allocation::INFEASIBLE;
+            let u = if feasible {
+                if m.u.len() != kind.motors() {
+                    return Err(ModelError::WrongLength {
+                        what: "allocation u",
+                        got: m.u.len(),
+                        expected: kind.motors(),
+                        frame: kind.name(),
+                    });
+                }
+                if let Some(x) = m.u.iter().find(|x| !x.is_finite()) {
+                    return Err(ModelError::NotFinite {
+                        what: "allocation u (rpm²)",
+                        value: *x,
+                    });
+                }
+                faults.apply(&MotorVector::from_fn(|j, _| {
+                    m.u.get(j).copied().unwrap_or(0.0)
+                }))
+            } else {
+                MotorVector::zeros()
+            };
+            Ok(FeedForward {
+                faults,
+                feasible,
+                u,
+                fault_type: m.fault_type,
+                flight_state: fs,
+                message: m.message.clone(),
+            })
+        });
+        match parsed {
+            Ok(ff) => {
+                self.log.report(Level::Debug, "allocation ok");
+                self.latest_allocation = Some(ff);
+                self.match_allocation();
+                true
+            }
+            Err(e) => {
+                self.log.report(
+                    Level::Warn,
+                    format!("ignoring an allocation: {e}; keeping the last good one"),
+                );
+                false
+            }
+        }
+    }
+
+    /// Update the feed-forward for the plant's fault set from the latest
+    /// allocation, and fly it if no command is being followed.
+    fn match_allocation(&mut self) {
+        let before = self.feed_forward.as_ref().map(|f| (f.faults, f.u));
+        match &self.latest_allocation {
+            Some(a) if a.faults == self.faults => self.feed_forward = Some(a.clone()),
+            _ => {
+                if self
+                    .feed_forward
+                    .as_ref()
+                    .is_some_and(|f| f.faults != self.faults)
+                {
+                    self.feed_forward = None;
+                }
+            }
+        }
+        let after = self.feed_forward.as_ref().map(|f| (f.faults, f.u));
+        if self.watchdog && self.source != CommandSource::MotorCommand && before != after {
+            self.fall_back(Level::Info, "no motor_command");
+        }
+    }
+
+    /// The command watchdog, once per control period in realtime: after
+    /// `command_timeout` without a good command, fall back.
+    pub fn check_commands(&mut self) {
+        if !self.watchdog || self.source != CommandSource::MotorCommand {
+            return;
+        }
+        let last = self.last_command_at.unwrap_or(0.0);
+        if self.time() - last >= self.command_timeout - 1e-9 {
+            let why = format!(
+                "no motor_command since t = {last:.4} s (command_timeout {} s)",
+                self.command_timeout
+            );
+            self.fall_back(Level::Warn, &why);
+        }
+    }
+
+    /// Hold the feed-forward for the plant's fault set, or else the last command.
+    fn fall_back(&mut self, level: Level, why: &str) {
+        let t = self.time();
+        let kind = self.frame.kind();
+        match self.feed_forward.as_ref().filter(|f| f.feasible) {
+            Some(f) => {
+                self.command = self.faults.apply(&f.u);
+                self.source = CommandSource::FeedForward;
+                let rpm: Vec<f64> = convert::rpm_from_u(kind, &self.command)
+                    .iter()
+                    .map(|w| (w * 10.0).round() / 10.0)
+                    .collect();
+                log::log!(
+                    level,
+                    "t = {t:.4} s: {why}: falling back to the feed-forward of the allocation \
+                     for failed motors {} (type {}, flight state θ = {}, φ = {}, c = {}): rpm {rpm:?}",
+                    f.faults.label(),
+                    convert::fault_type_label(f.fault_type),
+                    f.flight_state.theta,
+                    f.flight_state.phi,
+                    f.flight_state.c,
+                );
+            }
+            None => {
+                self.source = CommandSource::LastCommand;
+                let rpm: Vec<f64> = convert::rpm_from_u(kind, &self.command)
+                    .iter()
+                    .map(|w| (w * 10.0).round() / 10.0)
+                    .collect();
+                let reason = match &self.feed_forward {
+                    Some(f) => format!("the allocation for them is infeasible ({})", f.message),
+                    None => "no allocation for them yet".to_string(),
+                };
+                log::log!(
+                    level,
+                    "t = {t:.4} s: {why}, failed motors {}: {reason}: keeping the last command, rpm {rpm:?}",
+                    self.faults.label(),
+                );
+            }
+        }
+    }
+
+    pub fn set_command_timeout(&mut self, timeout: f64) {
+        self.command_timeout = timeout;
     }
 
     /// Take a fault set: failed motors stop at once, `[]` restores.
@@ -316,6 +548,7 @@ impl Sim {
                     self.time(),
                     f.label()
                 );
+                self.match_allocation();
                 true
             }
             Err(e) => {
@@ -474,6 +707,7 @@ async fn run(ros: RosArgs) -> Result<(), BoxError> {
     let mut commands = node.subscribe(topics::MOTOR_COMMAND)?;
     let mut faults = node.subscribe(topics::FAULT_SET)?;
     let mut disturbances = node.subscribe(topics::DISTURBANCE)?;
+    let mut allocations = node.subscribe(topics::ALLOCATION)?;
     log::info!(
         "{} plant, {:?} mode, RK4 step {} s × {} per control period of {} s, starting at r = {:?} m, \
          attitude {:?} rad, motors at the hover allocation ({:.1} rpm)",
@@ -511,6 +745,7 @@ async fn run(ros: RosArgs) -> Result<(), BoxError> {
                     if !sim.advance() {
                         break;
                     }
+                    sim.check_commands();
                     n += 1;
                 }
                 if n == MAX_CATCH_UP {
@@ -553,10 +788,14 @@ async fn run(ros: RosArgs) -> Result<(), BoxError> {
             Some(w) = disturbances.recv() => {
                 sim.set_wrench(&w);
             }
+            Some(a) = allocations.recv() => {
+                sim.set_allocation(&a);
+            }
             Some(np) = params.changed() => {
                 sim.set_disturbance_duration(np.disturbance_duration);
                 out.viz_period = np.viz_period;
                 lockstep_timeout = secs(np.lockstep_timeout);
+                sim.set_command_timeout(np.command_timeout);
             }
         }
     }
@@ -635,8 +874,149 @@ mod tests {
         assert_eq!(sim.plant().wrench(), &Wrench::default());
     }
 
+    /// The allocation message for `failed` at hover (as allocator_node sends).
+    fn allocation(p: &PlantParams, failed: &[u32]) -> msg::Allocation {
+        let f = FaultSet::new(p.frame.kind(), failed).unwrap();
+        let a = Allocator::new(p.frame.clone(), f)
+            .unwrap()
+            .solve(&FlightState::hover())
+            .unwrap();
+        convert::allocation_msg(0.0, &a)
+    }
+
+    fn command_msg(p: &PlantParams, rpm: f64) -> msg::MotorSpeeds {
+        msg::MotorSpeeds {
+            rpm: vec![rpm; p.frame.kind().motors()],
+            ..Default::default()
+        }
+    }
+
+    #[test]
+    fn watchdog_falls_back_to_the_feed_forward_and_follows_commands_again() {
+        let p = params("realtime");
+        assert_eq!(p.command_timeout, DEFAULT_COMMAND_TIMEOUT);
+        let mut sim = Sim::new(&p).unwrap();
+        assert!(sim.set_faults(&msg::FaultSet {
+            failed_motors: vec![1]
+        }));
+        let a1 = allocation(&p, &[1]);
+        assert!(sim.set_allocation(&a1));
+        // before the first command the plant flies that feed-forward
+        assert_eq!(sim.command_source(), CommandSource::FeedForward);
+        assert!(sim.set_command(&command_msg(&p, 5000.0)));
+        assert_eq!(sim.command_source(), CommandSource::MotorCommand);
+        // 99 periods (0.099 s) without a command: still holding it
+        for _ in 0..99 {
+            assert!(sim.advance());
+            sim.check_commands();
+        }
+        assert_eq!(sim.command_source(), CommandSource::MotorCommand);
+        assert_eq!(sim.command()[1], 5000.0 * 5000.0);
+        // the 100th: command_timeout reached
+        assert!(sim.advance());
+        sim.check_commands();
+        assert_eq!(sim.command_source(), CommandSource::FeedForward);
+        for j in 0..6 {
+            let expected = if j == 0 { 0.0 } else { a1.u[j] };
+            assert_eq!(sim.command()[j], expected, "motor {}", j + 1);
+        }
+        assert!(sim.command()[1] > 2.7e7, "{:?}", sim.command());
+        // a command again: followed at once
+        assert!(sim.set_command(&command_msg(&p, 4000.0)));
+        assert_eq!(sim.command_source(), CommandSource::MotorCommand);
+        assert_eq!(sim.command()[2], 4000.0 * 4000.0);
+        // a bad command does not reset the watchdog
+        for _ in 0..50 {
+            sim.advance();
+            sim.check_commands();
+        }
+        assert!(!sim.set_command(&command_msg(&p, f64::NAN)));
+        for _ in 0..50 {
+            sim.advance();
+            sim.check_commands();
+        }
+        assert_eq!(sim.command_source(), CommandSource::FeedForward);
+    }
+
+    #[test]
+    fn watchdog_without_a_matching_allocation_keeps_the_last_command() {
+        let p = params("realtime");
+        let mut sim = Sim::new(&p).unwrap();
+        assert!(sim.set_allocation(&allocation(&p, &[])));
+        assert!(sim.set_faults(&msg::FaultSet {
+            failed_motors: vec![2]
+        }));
+        assert!(sim.set_command(&command_msg(&p, 5100.0)));
+        for _ in 0..100 {
+            sim.advance();
+            sim.check_commands();
+        }
+        // the allocation is for {} and the plant has {2}
+        assert_eq!(sim.command_source(), CommandSource::LastCommand);
+        assert_eq!(sim.command()[0], 5100.0 * 5100.0);
+        // the allocator's answer for {2} comes: flown at once
+        let a2 = allocation(&p, &[2]);
+        assert!(sim.set_allocation(&a2));
+        assert_eq!(sim.command_source(), CommandSource::FeedForward);
+        assert_eq!(sim.command()[0], a2.u[0]);
+        assert_eq!(sim.command()[1], 0.0);
+        // a fault set it does not cover: the last command again
+        assert!(sim.set_faults(&msg::FaultSet {
+            failed_motors: vec![1, 2, 3]
+        }));
+        assert_eq!(sim.command_source(), CommandSource::LastCommand);
+        // and an infeasible allocation for it is not flown
+        let a123 = allocation(&p, &[1, 2, 3]);
+        assert_eq!(a123.fault_type, msg::Allocation::INFEASIBLE);
+        let held = *sim.command();
+        assert!(sim.set_allocation(&a123));
+        assert_eq!(sim.command_source(), CommandSource::LastCommand);
+        assert_eq!(sim.command(), &held);
+    }
+
+    #[test]
+    fn allocations_for_another_frame_or_malformed_are_refused() {
+        let p = params("realtime");
+        let mut sim = Sim::new(&p).unwrap();
+        let quad = PlantParams {
+            frame: Frame::thesis(FrameKind::Quad),
+            ..p.clone()
+        };
+        assert!(!sim.set_allocation(&allocation(&quad, &[])));
+        let mut bad = allocation(&p, &[]);
+        bad.u.pop();
+        assert!(!sim.set_allocation(&bad));
+        let mut bad = allocation(&p, &[]);
+        bad.u[3] = f64::INFINITY;
+        assert!(!sim.set_allocation(&bad));
+        let mut bad = allocation(&p, &[]);
+        bad.failed_motors = vec![9];
+        assert!(!sim.set_allocation(&bad));
+        // the intact hover command is still what it holds
+        assert!((sim.command()[0] - p.frame.hover_u()).abs() < 1e-6 * p.frame.hover_u());
+    }
+
+    #[test]
+    fn lockstep_has_no_watchdog() {
+        let p = params("lockstep");
+        let mut sim = Sim::new(&p).unwrap();
+        assert!(sim.set_command(&command_msg(&p, 5000.0)));
+        assert!(sim.set_allocation(&allocation(&p, &[])));
+        for _ in 0..200 {
+            sim.advance();
+            sim.check_commands();
+        }
+        assert_eq!(sim.command()[0], 5000.0 * 5000.0);
+    }
+
     #[test]
     fn bad_parameters_are_refused() {
+        let mut v = ParamValues::defaults::<PlantParams>();
+        v.0.insert(
+            "command_timeout".into(),
+            multirotor_ros::ParameterValue::Double(0.0),
+        );
+        assert!(PlantParams::from_values(&v).is_err());
         let mut v = ParamValues::defaults::<PlantParams>();
         v.0.insert(
             "mode".into(),
