@@ -391,6 +391,19 @@ impl RosNode {
             .unwrap_or(0)
     }
 
+    /// How many transient-local publishers a latched `subscription` is
+    /// matched with now (those serve their last message to a reader that
+    /// joins later); 0 for a volatile subscription.
+    pub fn matched_latched_publishers<M: RosMessage>(
+        &self,
+        subscription: &Subscription<M>,
+    ) -> usize {
+        match subscription.readers.as_slice() {
+            [_, latched] => latched.get_publisher_count(&self.node),
+            _ => 0,
+        }
+    }
+
     async fn wait_count(
         &self,
         what: String,

@@ -1,0 +1,224 @@
+"""Nodes that die in flight (issue 5): each node is SIGKILLed and started again
+while the vehicle flies, and the others must carry on without a restart.
+
+- stabilizer killed: the realtime plant's command watchdog flies the
+  allocation's feed-forward after `command_timeout` and says so; a new
+  stabilizer picks the loop up from the latched allocation and the next state.
+- allocator killed: a new one republishes the allocation for the current
+  fault set and flight state, heard from the user's transient-local
+  publishers; a late-joining transient-local subscriber gets it.
+- plant killed: a new plant starts again at t = 0 (stamps go back); the
+  stabilizer and the allocator go on without a restart and the loop holds.
+
+Build first: cargo build -p plant_node -p allocator_node -p stabilizer_node -p multirotor_launch
+
+The user's fault_set and flight_state publishers here are transient-local
+(`latched()`): a node that starts again hears their last message. An rclpy
+publisher with the default (volatile) QoS is not heard by a node that
+starts after it published (see README, "When a node dies").
+
+Simulated time is read from the `pose` stamps (every `viz_period` = 5 ms).
+"""
+
+from __future__ import annotations
+
+import math
+import re
+import signal
+
+import pytest
+
+from test_nodes_dds import Track, latest, wait_sim
+
+COMMAND_TIMEOUT = 0.1
+
+
+def latched():
+    """Reliable, transient-local, keep-last 1: what the nodes publish latched
+    topics with, and what a user publisher must use to be heard by a node
+    that (re)starts later."""
+    from rclpy.qos import DurabilityPolicy, QoSProfile
+
+    return QoSProfile(depth=1, durability=DurabilityPolicy.TRANSIENT_LOCAL)
+
+
+def plant_cmd(bins, frame, mode, *extra):
+    return [bins / "plant_node", "--ros-args", "-p", f"frame:={frame}", "-p", f"mode:={mode}",
+            "-p", "lockstep_timeout:=0.2", "-p", "viz_period:=0.005",
+            "-p", f"command_timeout:={COMMAND_TIMEOUT}", *extra]
+
+
+def allocator_cmd(bins, frame):
+    return [bins / "allocator_node", "--ros-args", "-p", f"frame:={frame}"]
+
+
+def stabilizer_cmd(bins):
+    return [bins / "stabilizer_node", "--ros-args"]
+
+
+def kill(proc):
+    """SIGKILL, as a crash: no clean shutdown, no goodbye to DDS."""
+    proc._signal(signal.SIGKILL)
+    proc.popen.wait(10)
+
+
+def tilt(samples):
+    return max(max(abs(s[5]), abs(s[6])) for s in samples)
+
+
+class Rosout:
+    """/rosout lines of one node."""
+
+    def __init__(self, ros, name):
+        from rcl_interfaces.msg import Log
+
+        self.name = name
+        self.lines = ros.subscribe(Log, "/rosout", 100)
+
+    def find(self, pattern, level=None):
+        rx = re.compile(pattern)
+        for m in self.lines:
+            if m.name == self.name and (level is None or m.level == level):
+                hit = rx.search(m.msg)
+                if hit:
+                    return hit
+        return None
+
+
+def fly_with_fault(ros, launch, bins, frame="hexa", mode="realtime", failed=(1,)):
+    """The three nodes, a transient-local fault_set publisher, the fault
+    published once both nodes heard the writer; returns what the tests use."""
+    from multirotor_msgs.msg import Allocation, FaultSet
+
+    allocations = ros.subscribe(Allocation, "allocation", latched())
+    track = Track(ros)
+    procs = {
+        "plant": launch(plant_cmd(bins, frame, mode), name="plant_node"),
+        "allocator": launch(allocator_cmd(bins, frame), name="allocator_node"),
+        "stabilizer": launch(stabilizer_cmd(bins), name="stabilizer_node"),
+    }
+    faults = ros.publisher(FaultSet, "fault_set", latched())
+    ros.wait_for(lambda: allocations, 30, what="a first allocation")
+    ros.wait_for(lambda: track.samples, 30, what="the loop to run (pose)")
+    ros.wait_for_match(faults, 2, 30)  # plant and allocator
+    # with a transient-local writer, the matched readers also get the last
+    # sample when they match: publish once and wait for both to log it
+    faults.publish(FaultSet(failed_motors=list(failed)))
+    label = "{" + ",".join(str(m) for m in failed) + "}"
+    procs["plant"].wait_for_output(re.escape(f"fault set {label}"), 15)
+    a = ros.wait_for(lambda: latest(allocations, lambda m: list(m.failed_motors) == list(failed)),
+                     15, what=f"an allocation for {label}")
+    return procs, faults, allocations, track, a
+
+
+def test_stabilizer_killed_in_flight_plant_falls_back_then_recovers(ros, launch, bins):
+    """hexa, motor 1 failed, realtime. SIGKILL the stabilizer: within
+    command_timeout (+ one control period) of simulated time after the last
+    command the plant says (on /rosout, WARN) that it flies the feed-forward
+    of the allocation for {1}, and does: motors 1 and 4 at 0, the others at
+    5233.8 rpm (4.50). The vehicle keeps flying (finite state). A new
+    stabilizer resynchronizes from the latched allocation and the next state;
+    the plant logs that it follows motor_command again and the tilt comes back
+    under 0.01 rad (the held hover shows < 0.005 rad; see below)."""
+    from rcl_interfaces.msg import Log
+
+    rosout = Rosout(ros, "plant_node")
+    procs, _, _, track, a = fly_with_fault(ros, launch, bins)
+    t_fault = track.t()
+    wait_sim(ros, track, t_fault + 0.5)
+    before = tilt(track.since(t_fault + 0.3))
+    assert before < 0.005, f"tilt {before} rad before the kill"
+
+    t_kill = track.t()
+    kill(procs["stabilizer"])
+    m = procs["plant"].wait_for_output(
+        r"t = ([0-9.]+) s: no motor_command since t = ([0-9.]+) s \(command_timeout 0.1 s\): "
+        r"falling back to the feed-forward of the allocation for failed motors \{1\} "
+        r"\(type I, [^)]*\): rpm \[([^\]]*)\]", 5)
+    t_fall, t_last = float(m.group(1)), float(m.group(2))
+    assert t_last >= t_kill - 0.05, (t_last, t_kill)
+    assert COMMAND_TIMEOUT - 1e-6 <= t_fall - t_last <= COMMAND_TIMEOUT + 0.002, (t_fall, t_last)
+    rpm = [float(x) for x in m.group(3).split(",")]
+    assert rpm[0] == 0.0 and abs(rpm[3]) < 0.1
+    for j in (1, 2, 4, 5):
+        assert rpm[j] == pytest.approx(a.rpm[j], abs=0.1)
+    ros.wait_for(lambda: rosout.find(r"falling back to the feed-forward", Log.WARN), 10,
+                 what="the fallback warning on /rosout")
+
+    # the feed-forward alone, for 0.5 s of simulated time
+    wait_sim(ros, track, t_fall + 0.5)
+    alone = track.since(t_fall)
+    assert all(all(math.isfinite(x) for x in s) for s in alone)
+    ff_tilt = tilt(alone)
+    print(f"tilt on the feed-forward alone over 0.5 s: {ff_tilt:.3e} rad")
+    assert ff_tilt < 0.05, f"tilt {ff_tilt} rad on the feed-forward"
+
+    procs["stabilizer"] = launch(stabilizer_cmd(bins), name="stabilizer_node")
+    m = procs["plant"].wait_for_output(
+        r"t = ([0-9.]+) s: motor_command again after ([0-9.]+) s without: following it", 30)
+    t_back = float(m.group(1))
+    print(f"stabilizer back after {float(m.group(2)):.3f} s of simulated time")
+    wait_sim(ros, track, t_back + 1.0)
+    after = tilt(track.since(t_back + 0.5))
+    assert after < 0.01, f"tilt {after} rad 0.5 s after the stabilizer came back"
+    procs["plant"].assert_alive()
+    procs["allocator"].assert_alive()
+
+
+def test_allocator_restarted_republishes_the_current_allocation(ros, launch, bins):
+    """hexa, motor 1 failed and flight_state θ = 0.0873, both from
+    transient-local publishers that stay alive. SIGKILL the allocator and
+    start a new one: it hears both latched inputs and publishes the
+    allocation for {1} at θ = 0.0873 (type I); a transient-local subscriber
+    that joins afterwards gets it too. The stabilizer and the plant are not
+    restarted and the pitch stays held at 0.0873 rad."""
+    from multirotor_msgs.msg import Allocation, FlightState
+
+    procs, _, allocations, track, _ = fly_with_fault(ros, launch, bins)
+    flight = ros.publisher(FlightState, "flight_state", latched())
+    ros.wait_for_match(flight, 1, 30)
+
+    def heard():
+        # again until heard: a sample sent before the RustDDS reader has
+        # matched this writer would come only with its next heartbeat (3 s)
+        flight.publish(FlightState(theta=0.0873))
+        return latest(allocations, lambda m: m.flight_state.theta == 0.0873)
+
+    ros.wait_for(heard, 15, what="an allocation for θ = 0.0873", interval=0.2)
+    ros.wait_for(lambda: any(s[5] > 0.08 for s in track.samples), 15, what="the pitch to move")
+    t_pitch = next(s[0] for s in track.samples if s[5] > 0.08)
+    # the pitch settled (slowest pitch pole −10 s⁻¹), and a flight that has
+    # been on for a while (the allocator waits for latched inputs when it
+    # joins a flight: clock past 1 s)
+    wait_sim(ros, track, max(1.5, t_pitch + 0.6))
+
+    kill(procs["allocator"])
+    n = len(allocations)
+    t_kill = track.t()
+    procs["allocator"] = launch(allocator_cmd(bins, "hexa"), name="allocator_node")
+    new = ros.wait_for(lambda: latest(allocations[n:], lambda m: list(m.failed_motors) == [1]
+                                      and m.flight_state.theta == 0.0873), 30,
+                       what="the new allocator's allocation for {1} at θ = 0.0873")
+    assert new.fault_type == Allocation.TYPE_I, new
+    # and it published nothing else before (no hover with no fault, which the
+    # stabilizer would have flown until the latched inputs came)
+    first = allocations[n]
+    assert list(first.failed_motors) == [1] and first.flight_state.theta == 0.0873, \
+        [(list(m.failed_motors), m.flight_state.theta) for m in allocations[n:]]
+    procs["allocator"].wait_for_output(r"joining a flight: waiting", 5)
+
+    late_node = ros.create_node("late_joiner")
+    late = ros.subscribe(Allocation, "allocation", latched(), node=late_node)
+    got = ros.wait_for(lambda: late and late[-1], 15, what="the latched allocation")
+    assert list(got.failed_motors) == [1] and got.flight_state.theta == 0.0873, got
+    assert got.fault_type == Allocation.TYPE_I
+
+    wait_sim(ros, track, track.t() + 0.5)
+    since = track.since(t_kill)
+    worst = max(abs(s[5] - 0.0873) for s in since)
+    print(f"largest pitch error around the allocator's restart: {worst:.3e} rad")
+    assert worst < 0.01
+    assert max(abs(s[6]) for s in since) < 0.01
+    procs["plant"].assert_alive()
+    procs["stabilizer"].assert_alive()
+    assert not re.search(r"motor_command again", procs["plant"].output())
