@@ -222,3 +222,124 @@ def test_allocator_restarted_republishes_the_current_allocation(ros, launch, bin
     procs["plant"].assert_alive()
     procs["stabilizer"].assert_alive()
     assert not re.search(r"motor_command again", procs["plant"].output())
+
+
+def test_plant_restarted_the_others_go_on(ros, launch, bins):
+    """hexa, motor 1 failed, realtime. SIGKILL the plant and start a new one
+    elsewhere (r = (0, 0, 4) m): its stamps start again from 0. The stabilizer
+    and the allocator are not restarted: the new plant hears the latched fault
+    set {1} and allocation, the stabilizer notices that time went back, takes
+    the new altitude as its reference (else it would pull the vehicle back to
+    3 m), and the loop holds: tilt < 0.01 rad, altitude within 0.05 m of 4 m."""
+    procs, _, _, track, _ = fly_with_fault(ros, launch, bins)
+    wait_sim(ros, track, track.t() + 0.3)
+    kill(procs["plant"])
+    new_track = Track(ros)
+    procs["plant"] = launch(plant_cmd(bins, "hexa", "realtime",
+                                      "-p", "initial_position:=[0.0, 0.0, 4.0]"),
+                            name="plant_node")
+    procs["plant"].wait_for_output(r"fault set \{1\}", 15)
+    procs["plant"].wait_for_output(r"first motor_command: following it", 15)
+    procs["stabilizer"].wait_for_output(r"simulated time went back from [0-9.]+ s to", 15)
+    wait_sim(ros, new_track, 1.5)
+    flown = new_track.since(0.0)
+    assert all(all(math.isfinite(x) for x in s) for s in flown)
+    assert tilt(flown) < 0.01, f"tilt {tilt(flown)} rad"
+    alt = max(abs(s[3] - 4.0) for s in flown)
+    assert alt < 0.05, f"altitude error {alt} m"
+    procs["stabilizer"].assert_alive()
+    procs["allocator"].assert_alive()
+
+
+# --- PX4-style fault sequences ------------------------------------------------------
+
+def fly_sequence(ros, launch, bins, frame, steps, settle=0.5):
+    """Fly `steps` (fault sets) in turn in one realtime flight, `settle` s of
+    simulated time each. Returns [(fault set, allocation, largest tilt,
+    largest altitude error)] up to and including the first infeasible step,
+    after which the vehicle is not expected to hold."""
+    from multirotor_msgs.msg import Allocation, FaultSet
+
+    procs, faults, allocations, track, _ = fly_with_fault(ros, launch, bins, frame=frame,
+                                                          failed=steps[0])
+    results = []
+    for i, step in enumerate(steps):
+        if i > 0:
+            faults.publish(FaultSet(failed_motors=list(step)))
+        a = ros.wait_for(lambda: (allocations[-1] if list(allocations[-1].failed_motors)
+                                  == list(step) else None), 15,
+                         what=f"the allocation for {step}")
+        t0 = track.t()
+        if a.fault_type == Allocation.INFEASIBLE:
+            results.append((step, a, None, None, None))
+            break
+        wait_sim(ros, track, t0 + settle)
+        window = track.since(t0)
+        settled = track.since(t0 + settle - 0.1)
+        results.append((step, a, tilt(window), max(abs(s[3] - 3.0) for s in window),
+                        tilt(settled)))
+    for p in procs.values():
+        p.assert_alive()
+    for step, a, tl, alt, late in results:
+        print(f"{frame} {list(step)}: type {a.fault_type}, largest tilt {tl}, "
+              f"altitude error {alt}, tilt at the end {late}")
+    return results
+
+
+def check_holds(results, tilt_limit=0.5, late_limit=0.03, altitude_limit=0.2):
+    """Held: the tilt never reaches `tilt_limit`, is back under `late_limit`
+    in the last 0.1 s of the step, and the altitude stays within
+    `altitude_limit` of 3 m. Over DDS in realtime a fault reaches the plant
+    at once but the stabilizer's new law only after the allocator and the
+    stabilizer have run: a few ms on an idle machine (largest tilts 1e-6 to
+    0.03 rad), but on a loaded one (load 8 on 2 cores) the stabilizer was
+    seen 86 ms late and the octo tilted 0.28 rad before it recovered. The
+    slowest attitude pole (−10 s⁻¹) takes 0.28 rad to 0.014 rad in 0.3 s."""
+    for step, a, tl, alt, late in results:
+        if tl is None:
+            continue
+        assert tl < tilt_limit, f"{list(step)}: tilt {tl} rad"
+        assert late < late_limit, f"{list(step)}: tilt {late} rad at the end of the step"
+        assert alt < altitude_limit, f"{list(step)}: altitude error {alt} m"
+
+
+@pytest.mark.parametrize("frame, motors", [("hexa", 6), ("octo", 8)])
+def test_px4_each_motor_removed_and_restored_in_one_flight(ros, launch, bins, frame, motors):
+    """One flight: motor 1 fails, is restored, motor 2 fails, ..., each for
+    0.5 s of simulated time. Every single failure of the hexa and the octo is
+    type I (allocator_node solve), so the vehicle holds at every step."""
+    from multirotor_msgs.msg import Allocation
+
+    steps = []
+    for j in range(1, motors + 1):
+        steps += [(j,), ()]
+    results = fly_sequence(ros, launch, bins, frame, steps)
+    assert [r[0] for r in results] == steps
+    for step, a, *_ in results:
+        expected = Allocation.TYPE_I if step else Allocation.NONE
+        assert a.fault_type == expected, (step, a)
+        assert all(a.rpm[j - 1] == 0.0 for j in step)
+    check_holds(results)
+
+
+@pytest.mark.parametrize("frame", ["hexa", "octo"])
+def test_px4_motors_lost_one_after_another(ros, launch, bins, frame):
+    """{1}, {1,2}, {1,2,3}: the first two hold (type I); {1,2,3} is
+    infeasible for both frames within u_max (allocator_node solve: the hexa
+    would need u4 = 1.10e8 rpm², the octo u5 = 1.64e8 rpm², above 1e8), and the
+    allocation says so with a message naming the limit; the stabilizer says
+    it has no operating point."""
+    from multirotor_msgs.msg import Allocation, StabilizerStatus
+
+    statuses = ros.subscribe(StabilizerStatus, "stabilizer/status")
+    steps = [(1,), (1, 2), (1, 2, 3)]
+    results = fly_sequence(ros, launch, bins, frame, steps)
+    assert [r[0] for r in results] == steps
+    assert [r[1].fault_type for r in results] == [
+        Allocation.TYPE_I, Allocation.TYPE_I, Allocation.INFEASIBLE]
+    check_holds(results[:2])
+    last = results[2][1]
+    assert "u_max" in last.message, last.message
+    ros.wait_for(lambda: latest(statuses, lambda s: "infeasible" in s.message
+                                and "{1,2,3}" in s.message), 15,
+                 what="the stabilizer to say {1,2,3} is infeasible")

@@ -53,6 +53,7 @@ use std::{
     time::{Duration, Instant},
 };
 
+use futures::FutureExt;
 use log::Level;
 use multirotor_model::{
     Allocator, Dynamics, FaultSet, FlightState, Frame, FrameKind, ModelError, MotorVector, Plant,
@@ -470,7 +471,12 @@ impl Sim {
         }
         let after = self.feed_forward.as_ref().map(|f| (f.faults, f.u));
         if self.watchdog && self.source != CommandSource::MotorCommand && before != after {
-            self.fall_back(Level::Info, "no motor_command");
+            let why = if self.last_command_at.is_none() {
+                "no motor_command yet"
+            } else {
+                "still no motor_command"
+            };
+            self.fall_back(Level::Info, why);
         }
     }
 
@@ -739,15 +745,20 @@ async fn run(ros: RosArgs) -> Result<(), BoxError> {
                 break;
             }
             _ = tick.tick(), if realtime => {
+                // commands already here count before the watchdog looks
+                // (the plant may have been kept off the CPU for a while)
+                while let Some(Some(m)) = commands.recv().now_or_never() {
+                    sim.set_command(&m);
+                }
                 let target = origin_t + origin.elapsed().as_secs_f64();
                 let mut n = 0;
                 while sim.time() + 0.5 * p.control_period <= target && n < MAX_CATCH_UP {
                     if !sim.advance() {
                         break;
                     }
-                    sim.check_commands();
                     n += 1;
                 }
+                sim.check_commands();
                 if n == MAX_CATCH_UP {
                     lag.report(Level::Warn, "falling behind the wall clock; simulated time slips");
                     origin = Instant::now();

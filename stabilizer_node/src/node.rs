@@ -417,6 +417,14 @@ impl Stabilizer {
                 return None;
             }
         };
+        if t < self.time {
+            log::info!(
+                "simulated time went back from {:.4} s to {t:.4} s (the plant started again?): \
+                 new altitude reference",
+                self.time
+            );
+            self.reference_pending = true;
+        }
         self.time = t;
         let Some(c) = &self.current else {
             self.log
