@@ -350,9 +350,18 @@ def test_px4_motors_lost_one_after_another(ros, launch, bins, frame, steps):
 
 @pytest.mark.xfail(strict=True, reason="known defect: hexa {1,2} is type I but its operating "
                    "point has motors 4 and 5 at u_min = 0, so the saturated law cannot "
-                   "take a tilt back (plant_node simulate --frame hexa --failed 1,2 --stabilize "
-                   "--dtheta0 0.01: θ stays at -0.037 rad; {1,6} likewise)")
-def test_px4_hexa_adjacent_pair_holds(ros, launch, bins):
-    """hexa {1}, then {1,2}: the allocation says type I, so it should hold."""
-    results = fly_sequence(ros, launch, bins, "hexa", [(1,), (1, 2)])
-    check_holds(results)
+                   "take a tilt back ({1,6} likewise)")
+def test_hexa_adjacent_pair_takes_a_tilt_back(bins):
+    """hexa {1,2} is type I (allocator_node solve), so the stabilized loop
+    should take a 0.01 rad pitch back to 0. It does not (θ ends at −0.037 rad);
+    over DDS the switch from {1} sometimes leaves 0.16 rad, sometimes nothing,
+    which is why this is checked here with the deterministic one-process
+    simulation rather than in the flight above."""
+    import json
+    import subprocess
+
+    out = subprocess.run([bins / "plant_node", "simulate", "--frame", "hexa", "--failed", "1,2",
+                          "--stabilize", "--dtheta0", "0.01", "--duration", "2", "--json"],
+                         capture_output=True, text=True, timeout=60, check=True)
+    final = json.loads(out.stdout)["final"]
+    assert abs(final["theta"]) < 1e-3, final
