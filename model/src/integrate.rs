@@ -140,6 +140,12 @@ impl Plant {
                 value: f64::NAN,
             });
         }
+        // θ may not cross ±π/2 within a step either (3.19): past it the
+        // Euler angles no longer describe the attitude
+        if next[1].abs() >= std::f64::consts::FRAC_PI_2 {
+            return Err(ModelError::SingularAttitude { theta: next[1] });
+        }
+        check_theta(next[1])?;
         self.state = next;
         self.time += h;
         Ok(())

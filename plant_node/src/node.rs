@@ -600,6 +600,11 @@ impl Sim {
         self.disturbance_duration = d;
     }
 
+    /// Why the integration stopped, if it did (the last good state stays).
+    pub fn halted(&self) -> Option<&str> {
+        self.halted.as_deref()
+    }
+
     /// Advance one control period holding the command. False if halted.
     pub fn advance(&mut self) -> bool {
         if self.halted.is_some() {
@@ -764,7 +769,9 @@ async fn run(ros: RosArgs) -> Result<(), BoxError> {
                     origin = Instant::now();
                     origin_t = sim.time();
                 }
-                if n > 0 {
+                // halted: the last good state goes on being published, so
+                // that everyone sees where it stopped
+                if n > 0 || sim.halted().is_some() {
                     last_stamp = out.publish(&sim, false);
                 }
             }
@@ -858,6 +865,31 @@ mod tests {
         }));
         assert_eq!(sim.plant().motor_rpm()[0], 0.0);
         assert_eq!(sim.state_msg().rpm[0], 0.0);
+    }
+
+    #[test]
+    fn a_halted_integration_keeps_the_last_good_state() {
+        let p = params("lockstep");
+        let mut sim = Sim::new(&p).unwrap();
+        // a pitch torque no motor can answer: θ runs into π/2 (3.19)
+        assert!(sim.set_wrench(&geometry_msgs::Wrench {
+            torque: geometry_msgs::Vector3::new(0.0, 50.0, 0.0),
+            ..Default::default()
+        }));
+        let mut steps = 0;
+        while sim.advance() {
+            steps += 1;
+            assert!(steps < 10_000, "never halted");
+        }
+        let why = sim.halted().unwrap().to_string();
+        assert!(why.contains("integration stopped"), "{why}");
+        let last = sim.state_msg();
+        assert!(!sim.advance());
+        assert_eq!(sim.state_msg(), last);
+        assert!(
+            last.theta.is_finite() && last.theta.abs() < std::f64::consts::FRAC_PI_2,
+            "{last:?}"
+        );
     }
 
     #[test]
