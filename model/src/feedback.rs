@@ -123,19 +123,34 @@ impl FeedbackLaw {
     }
 
     fn yaw_authority_range(&self) -> Option<(f64, f64)> {
-        use microlp::{ComparisonOp, OptimizationDirection, Problem};
+        use microlp::OptimizationDirection::{Maximize, Minimize};
+        let lo = self.extreme_acceleration(0, &[1, 2, 3], Minimize)?;
+        let hi = self.extreme_acceleration(0, &[1, 2, 3], Maximize)?;
+        Some((lo, hi))
+    }
+
+    /// The extreme of acceleration row `row` (0 ψ̈, 1 θ̈, 2 φ̈, 3 r̈3) that
+    /// δu within the limits around the operating point reaches with the rows
+    /// `held` kept at the operating point (a small LP; None if it fails).
+    fn extreme_acceleration(
+        &self,
+        row: usize,
+        held: &[usize],
+        dir: microlp::OptimizationDirection,
+    ) -> Option<f64> {
+        use microlp::{ComparisonOp, Problem};
         let rem = &self.gain.remaining;
         let span = self.u_max - self.u_min;
         if !(span.is_finite() && span > 0.0) || rem.is_empty() {
             return None;
         }
-        let extreme = |dir: OptimizationDirection| {
+        let solve = || {
             let mut lp = Problem::new(dir);
             let d: Vec<_> = rem
                 .iter()
                 .map(|&j| {
                     lp.add_var(
-                        self.accel_rows[(0, j)] * span,
+                        self.accel_rows[(row, j)] * span,
                         (
                             (self.u_min - self.op.u[j]) / span,
                             (self.u_max - self.op.u[j]) / span,
@@ -143,24 +158,60 @@ impl FeedbackLaw {
                     )
                 })
                 .collect();
-            for r in 1..4 {
-                let row: Vec<f64> = rem.iter().map(|&j| self.accel_rows[(r, j)]).collect();
-                let s = row.iter().fold(0.0f64, |m, c| m.max(c.abs()));
+            for &r in held {
+                let coeffs: Vec<f64> = rem.iter().map(|&j| self.accel_rows[(r, j)]).collect();
+                let s = coeffs.iter().fold(0.0f64, |m, c| m.max(c.abs()));
                 if s > 0.0 {
-                    let expr: Vec<_> = d.iter().zip(&row).map(|(&v, &c)| (v, c / s)).collect();
+                    let expr: Vec<_> = d.iter().zip(&coeffs).map(|(&v, &c)| (v, c / s)).collect();
                     lp.add_constraint(expr.as_slice(), ComparisonOp::Eq, 0.0);
                 }
             }
-            lp.solve().map(|sol| sol.objective())
+            lp.solve().map(|sol| sol.objective()).ok()
         };
-        let run = || -> Option<(f64, f64)> {
-            let lo = extreme(OptimizationDirection::Minimize).ok()?;
-            let hi = extreme(OptimizationDirection::Maximize).ok()?;
-            Some((lo, hi))
-        };
-        std::panic::catch_unwind(std::panic::AssertUnwindSafe(run))
+        std::panic::catch_unwind(std::panic::AssertUnwindSafe(solve))
             .ok()
             .flatten()
+    }
+
+    /// The yaw acceleration ψ̈ (rad/s²) the operating point's inputs give
+    /// (non-zero: the vehicle spins up, as type II does).
+    pub fn yaw_acceleration_at_operating_point(&self) -> f64 {
+        (0..MAX_MOTORS)
+            .map(|j| self.accel_rows[(0, j)] * self.op.u[j] * self.remaining_mask[j])
+            .sum()
+    }
+
+    /// Tilt directions (`"+θ̈"`, `"−θ̈"`, `"+φ̈"`, `"−φ̈"`) the limits do not
+    /// allow at the operating point with thrust held and yaw free. Four
+    /// directions that span the plane positively are enough: if the
+    /// reachable (θ̈, φ̈) do not surround 0, one of them is out of reach.
+    /// Non-empty means a tilt one way can never be taken back (e.g. hexa
+    /// {1,2}: hover puts motors 4 and 5 at u_min) although Theorem 7 says
+    /// controllable.
+    pub fn unreachable_tilt_directions(&self) -> Vec<&'static str> {
+        use microlp::OptimizationDirection::{Maximize, Minimize};
+        let scale = |row: usize| {
+            self.gain
+                .remaining
+                .iter()
+                .fold(0.0f64, |m, &j| m.max(self.accel_rows[(row, j)].abs()))
+                * (self.u_max - self.u_min)
+        };
+        let mut out = Vec::new();
+        for (row, other, plus, minus) in [(1usize, 2usize, "+θ̈", "−θ̈"), (2, 1, "+φ̈", "−φ̈")]
+        {
+            let eps = 1e-6 * scale(row).max(1e-300);
+            let held = [other, 3];
+            match self.extreme_acceleration(row, &held, Maximize) {
+                Some(hi) if hi > eps => {}
+                _ => out.push(plus),
+            }
+            match self.extreme_acceleration(row, &held, Minimize) {
+                Some(lo) if lo < -eps => {}
+                _ => out.push(minus),
+            }
+        }
+        out
     }
 
     /// `δu = −K δX` (Theorem 8) for a linearized state error.

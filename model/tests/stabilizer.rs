@@ -261,3 +261,79 @@ fn lqr_gain_stabilizes_and_is_controllable() {
     let bad = Poles::attitude(PolePair(1.0, -2.0), PolePair(-1.0, -1.0));
     assert!(design(&lin, RowSet::All, &GainDesign::Poles(bad), true).is_err());
 }
+
+/// The law of the hover allocation of `failed` on `kind` (None: infeasible).
+fn hover_law(kind: FrameKind, failed: &[u32]) -> Option<multirotor_model::FeedbackLaw> {
+    let frame = Frame::thesis(kind);
+    let faults = FaultSet::new(kind, failed).unwrap();
+    let a = Allocator::new(frame.clone(), faults)
+        .unwrap()
+        .solve(&FlightState::hover())
+        .unwrap();
+    multirotor_model::scenario::stabilizer_for(
+        &Dynamics::new(frame, faults).unwrap(),
+        &a,
+        &StabilizerConfig::default(),
+    )
+    .ok()
+}
+
+#[test]
+fn tilt_out_of_reach_at_the_operating_point_is_detected() {
+    // hexa {1,2}: hover puts motors 4 and 5 at u_min = 0; Theorem 7 says
+    // controllable, but a tilt one way cannot be taken back
+    let law = hover_law(FrameKind::Hexa, &[1, 2]).unwrap();
+    let out = law.unreachable_tilt_directions();
+    assert!(!out.is_empty(), "hexa {{1,2}}");
+    // the mirror pair {1,6} as well
+    assert!(!hover_law(FrameKind::Hexa, &[1, 6])
+        .unwrap()
+        .unreachable_tilt_directions()
+        .is_empty());
+    // intact frames and the hexa with one motor failed reach every tilt
+    for (kind, failed) in [
+        (FrameKind::Quad, &[][..]),
+        (FrameKind::Hexa, &[]),
+        (FrameKind::Octo, &[]),
+        (FrameKind::Hexa, &[1]),
+        (FrameKind::Hexa, &[1, 3]),
+        (FrameKind::Octo, &[1]),
+    ] {
+        let law = hover_law(kind, failed).unwrap();
+        assert_eq!(
+            law.unreachable_tilt_directions(),
+            Vec::<&str>::new(),
+            "{kind:?} {failed:?}"
+        );
+    }
+    // over every fault set the thesis allows: the flagged ones include the
+    // type II quad {2} (it spins: ψ̈ ≠ 0 at the operating point) and the
+    // type I hexa {1,2} (it does not); none of them feeds yaw back
+    let mut flagged = Vec::new();
+    for kind in [FrameKind::Quad, FrameKind::Hexa, FrameKind::Octo] {
+        for f in FaultSet::all_in_thesis(kind) {
+            let failed: Vec<u32> = f.failed_motors().iter().map(|&m| u32::from(m)).collect();
+            if let Some(law) = hover_law(kind, &failed) {
+                if !law.unreachable_tilt_directions().is_empty() {
+                    assert!(!law.yaw_controlled(), "{kind:?} {}", f.label());
+                    flagged.push((kind, f.label(), law.yaw_acceleration_at_operating_point()));
+                }
+            }
+        }
+    }
+    let spin = |kind, label: &str| {
+        flagged
+            .iter()
+            .find(|(k, l, _)| *k == kind && l == label)
+            .map(|(_, _, s)| *s)
+    };
+    assert!(
+        spin(FrameKind::Quad, "{2}").is_some_and(|s| s.abs() > 1.0),
+        "{flagged:?}"
+    );
+    assert!(
+        spin(FrameKind::Hexa, "{1,2}").is_some_and(|s| s.abs() < 1e-6),
+        "{flagged:?}"
+    );
+    assert!(spin(FrameKind::Hexa, "{1}").is_none());
+}

@@ -193,6 +193,34 @@ struct Current {
     law: Result<FeedbackLaw, NoLaw>,
 }
 
+/// What the status says when the limits leave a tilt direction out of reach
+/// at the operating point ([`FeedbackLaw::unreachable_tilt_directions`]):
+/// Theorem 7 holds, but a tilt that way is taken back only if the vehicle
+/// spins (type II), else never. Empty when every tilt is reachable.
+fn tilt_out_of_reach(law: &FeedbackLaw, u_min: f64) -> String {
+    let out = law.unreachable_tilt_directions();
+    if out.is_empty() {
+        return String::new();
+    }
+    let at_min: Vec<usize> = law
+        .gain
+        .remaining
+        .iter()
+        .filter(|&&j| law.op.u[j] - u_min <= 1e-9 * law.op.u.amax().max(1.0))
+        .map(|j| j + 1)
+        .collect();
+    let spin = law.yaw_acceleration_at_operating_point();
+    format!(
+        "; tilt {} out of reach within the motor limits (motors {at_min:?} at u_min at the operating point): {}",
+        out.join(", "),
+        if spin.abs() > 1e-6 {
+            format!("taken back only through the yaw spin (ψ̈ = {spin:.3} rad/s²)")
+        } else {
+            "a tilt that way cannot be taken back, the vehicle drifts (not robustly stabilizable)".to_string()
+        }
+    )
+}
+
 /// The altitude reference of the current flight state.
 #[derive(Debug, Clone, Copy)]
 struct Reference {
@@ -353,13 +381,22 @@ impl Stabilizer {
         }
         let law = self.design(kind, faults, &a);
         match &law {
-            Ok(_) => log::info!(
-                "new operating point ({} {}, type {}): {}",
-                kind,
-                faults.label(),
-                a.fault_type.label(),
-                self.summary_of(&law)
-            ),
+            Ok(_) => {
+                let summary = self.summary_of(&law);
+                // a tilt that cannot be taken back is worth a warning
+                let level = if summary.contains("cannot be taken back") {
+                    Level::Warn
+                } else {
+                    Level::Info
+                };
+                log::log!(
+                    level,
+                    "new operating point ({} {}, type {}): {summary}",
+                    kind,
+                    faults.label(),
+                    a.fault_type.label(),
+                )
+            }
             Err(e) => log::warn!(
                 "new operating point ({} {}, type {}): no stabilizer: {}; commanding the feed-forward",
                 kind,
@@ -411,10 +448,11 @@ impl Stabilizer {
                     })
                     .collect();
                 format!(
-                    "controllable (rank {}), K {rows}×{cols} by {design}, closed-loop poles [{}]{}{}",
+                    "controllable (rank {}), K {rows}×{cols} by {design}, closed-loop poles [{}]{}{}{}",
                     l.gain.rank,
                     poles.join(", "),
                     if l.yaw_controlled() { "" } else { ", yaw not fed back" },
+                    tilt_out_of_reach(l, self.params.u_min),
                     if self.params.active {
                         ""
                     } else {
@@ -798,5 +836,21 @@ mod tests {
         let mut bad = allocation(FrameKind::Hexa, &[1]);
         bad.failed_motors = vec![1, 1];
         assert!(s.on_allocation(&bad).is_err());
+    }
+
+    #[test]
+    fn a_tilt_out_of_reach_is_said() {
+        let mut s = Stabilizer::new(defaults());
+        s.on_allocation(&allocation(FrameKind::Hexa, &[1, 2]))
+            .unwrap();
+        let m = s.status().message;
+        assert!(s.status().controllable);
+        assert!(m.contains("motors [4, 5] at u_min"), "{m}");
+        assert!(m.contains("cannot be taken back"), "{m}");
+        s.on_allocation(&allocation(FrameKind::Quad, &[2])).unwrap();
+        let m = s.status().message;
+        assert!(m.contains("taken back only through the yaw spin"), "{m}");
+        s.on_allocation(&allocation(FrameKind::Hexa, &[1])).unwrap();
+        assert!(!s.status().message.contains("out of reach"));
     }
 }
