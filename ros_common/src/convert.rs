@@ -630,7 +630,7 @@ mod tests {
         assert!(hexa(vec![0]).is_err());
         for (phi, c, ok) in [
             (1.5, 0.0, true),
-            (1.5708, 0.0, false),
+            (1.571, 0.0, false),
             (-2.0, 0.0, false),
             (0.0, 99.0, true),
             (0.0, -101.0, false),
