@@ -4,7 +4,7 @@
 //! With no subcommand it runs the ROS 2 node (see `node.rs`); `solve` is the
 //! one-shot calculator of INTERFACES.md.
 
-mod node;
+use allocator_node::node;
 
 use clap::{Parser, Subcommand};
 use multirotor_model::cli::{self, FlightArgs, FrameArgs};

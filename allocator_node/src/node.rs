@@ -175,7 +175,9 @@ impl AllocatorState {
     }
 }
 
-async fn run(ros: RosArgs) -> Result<(), BoxError> {
+/// The node until SIGINT/SIGTERM, on the caller's tokio runtime (several
+/// nodes can share one process, as in `loop_bench`).
+pub async fn run(ros: RosArgs) -> Result<(), BoxError> {
     let mut shutdown = Shutdown::new()?;
     let (mut node, mut params) = NodeBuilder::new("allocator_node")
         .args(ros)

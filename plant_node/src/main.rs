@@ -4,7 +4,7 @@
 //! With no subcommand it runs the ROS 2 node (see `node.rs`); `simulate` runs
 //! the whole loop (allocation, feedback, plant) in one process without DDS.
 
-mod node;
+use plant_node::node;
 
 use clap::{Parser, Subcommand};
 use multirotor_model::cli::{self, FlightArgs, FrameArgs, GainArgs, SimulateArgs};

@@ -463,7 +463,9 @@ impl Outputs {
 /// catching up (and lets simulated time slip behind the wall clock).
 const MAX_CATCH_UP: u32 = 50;
 
-async fn run(ros: RosArgs) -> Result<(), BoxError> {
+/// The node until SIGINT/SIGTERM, on the caller's tokio runtime (several
+/// nodes can share one process, as in `loop_bench`).
+pub async fn run(ros: RosArgs) -> Result<(), BoxError> {
     let mut shutdown = Shutdown::new()?;
     let (mut node, mut params) = NodeBuilder::new("plant_node")
         .args(ros)

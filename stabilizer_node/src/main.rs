@@ -5,7 +5,7 @@
 //! With no subcommand it runs the ROS 2 node (see `node.rs`); `gain` is the
 //! one-shot calculator of INTERFACES.md.
 
-mod node;
+use stabilizer_node::node;
 
 use clap::{Parser, Subcommand};
 use multirotor_model::cli::{self, FlightArgs, FrameArgs, GainArgs};

@@ -1,0 +1,5 @@
+//! The `allocator_node` ROS 2 node as a library: [`node::run`] runs it on
+//! the caller's tokio runtime, so that one process can run several nodes
+//! (`loop_bench`); the `allocator_node` binary is `main.rs` around it.
+
+pub mod node;
