@@ -9,13 +9,13 @@ use std::{
     time::{Duration, Instant},
 };
 
-use futures::{Stream, StreamExt};
+use futures::Stream;
 use multirotor_msgs::{builtin_interfaces, RosMessage};
 use ros2_client::{
     Context, Gid, MessageInfo, MessageTypeName, Name, Node, NodeName, NodeOptions, ParameterValue,
     QosProfile,
 };
-use tokio::sync::{mpsc, watch};
+use tokio::sync::watch;
 
 use crate::{
     args::RosArgs,
@@ -344,15 +344,14 @@ impl RosNode {
     }
 
     /// A subscription to `M` on `topic` with the given QoS, as an async
-    /// stream. Needs a tokio runtime.
+    /// stream.
     pub fn subscription<M: RosMessage>(
         &mut self,
         topic: &str,
         qos: QosProfile,
     ) -> Result<Subscription<M>, RosError> {
-        let depth = qos::depth(&qos);
         let (full, reader) = self.reader::<M>(topic, qos)?;
-        Subscription::start(full, vec![reader], depth, false)
+        Ok(Subscription::new(full, vec![reader], false))
     }
 
     /// A subscription to a project topic.
@@ -373,7 +372,7 @@ impl RosNode {
         }
         let (full, volatile) = self.reader::<M>(spec.name, qos::default())?;
         let (_, latched) = self.reader::<M>(spec.name, qos::latched())?;
-        Subscription::start(full, vec![volatile, latched], 2 * qos::DEFAULT_DEPTH, true)
+        Ok(Subscription::new(full, vec![volatile, latched], true))
     }
 
     /// How many subscriptions `publisher` is matched with now.
@@ -540,58 +539,34 @@ impl<M: RosMessage> Publisher<M> {
 /// A typed subscription: an async [`Stream`] of messages (cancel-safe
 /// [`Subscription::recv`] for `tokio::select!`). Messages that fail to
 /// deserialize are logged and skipped.
+///
+/// Receiving polls the DDS readers directly from the task that awaits
+/// `recv`: RustDDS's reader thread wakes that task itself, with no
+/// forwarding task or channel in between (one thread wake-up less per
+/// message, which is most of a lockstep step's cost; see `loop_bench`).
+/// Messages wait in the readers' histories (the QoS depth) until taken.
 pub struct Subscription<M: RosMessage> {
-    rx: mpsc::Receiver<(M, MessageInfo)>,
-    readers: Vec<Arc<ros2_client::Subscription<M>>>,
-    tasks: Vec<tokio::task::JoinHandle<()>>,
+    readers: Vec<ros2_client::Subscription<M>>,
+    /// The reader polled first next time (round robin, so that one busy
+    /// reader cannot starve the other).
+    next: usize,
     /// Last sequence number seen per publisher, when deduplicating.
     last_seq: Option<HashMap<Gid, i64>>,
     topic: String,
 }
 
+/// Most samples taken in one poll before yielding (bad or duplicate
+/// samples are skipped in a loop; this keeps one poll bounded).
+const MAX_TAKES_PER_POLL: usize = 64;
+
 impl<M: RosMessage> Subscription<M> {
-    fn start(
-        topic: String,
-        readers: Vec<ros2_client::Subscription<M>>,
-        depth: usize,
-        dedup: bool,
-    ) -> Result<Self, RosError> {
-        let runtime = tokio::runtime::Handle::try_current().map_err(|_| RosError::Create {
-            what: "subscription",
-            topic: topic.clone(),
-            reason: "needs a tokio runtime (create subscriptions inside the node's async main)"
-                .into(),
-        })?;
-        let (tx, rx) = mpsc::channel(depth.max(1));
-        let readers: Vec<_> = readers.into_iter().map(Arc::new).collect();
-        let tasks = readers
-            .iter()
-            .map(|r| {
-                let r = Arc::clone(r);
-                let tx = tx.clone();
-                let topic = topic.clone();
-                runtime.spawn(async move {
-                    let mut stream = std::pin::pin!(r.async_stream());
-                    while let Some(item) = stream.next().await {
-                        match item {
-                            Ok(m) => {
-                                if tx.send(m).await.is_err() {
-                                    break;
-                                }
-                            }
-                            Err(e) => log::warn!("dropping a bad message on {topic}: {e}"),
-                        }
-                    }
-                })
-            })
-            .collect();
-        Ok(Subscription {
-            rx,
+    fn new(topic: String, readers: Vec<ros2_client::Subscription<M>>, dedup: bool) -> Self {
+        Subscription {
             readers,
-            tasks,
+            next: 0,
             last_seq: dedup.then(HashMap::new),
             topic,
-        })
+        }
     }
 
     fn accept(&mut self, info: &MessageInfo) -> bool {
@@ -608,20 +583,47 @@ impl<M: RosMessage> Subscription<M> {
         }
     }
 
+    /// One sample from the first reader that has one, starting at `next`;
+    /// `Pending` (with the waker left in every reader) if none has.
+    fn poll_take(
+        &mut self,
+        cx: &mut TaskContext<'_>,
+    ) -> Poll<ros2_client::ReadResult<(M, MessageInfo)>> {
+        let n = self.readers.len();
+        for i in 0..n {
+            let idx = (self.next + i) % n;
+            // A fresh stream per poll: it only borrows the reader, and the
+            // waker it registers is kept by the reader itself.
+            let mut stream = std::pin::pin!(self.readers[idx].async_stream());
+            if let Poll::Ready(Some(item)) = stream.as_mut().poll_next(cx) {
+                self.next = (idx + 1) % n;
+                return Poll::Ready(item);
+            }
+        }
+        Poll::Pending
+    }
+
     fn poll_recv_with_info(&mut self, cx: &mut TaskContext<'_>) -> Poll<Option<(M, MessageInfo)>> {
-        loop {
-            match self.rx.poll_recv(cx) {
-                Poll::Ready(Some((m, info))) => {
+        for _ in 0..MAX_TAKES_PER_POLL {
+            match self.poll_take(cx) {
+                Poll::Ready(Ok((m, info))) => {
                     if self.accept(&info) {
                         return Poll::Ready(Some((m, info)));
                     }
                 }
-                other => return other,
+                Poll::Ready(Err(e)) => {
+                    log::warn!("dropping a bad message on {}: {e}", self.topic);
+                }
+                Poll::Pending => return Poll::Pending,
             }
         }
+        // more to skip: let other tasks run first
+        cx.waker().wake_by_ref();
+        Poll::Pending
     }
 
-    /// The next message; `None` only if the subscription ended. Cancel-safe.
+    /// The next message; `None` only if the subscription ended. Cancel-safe:
+    /// a message is taken from DDS only in the poll that returns it.
     pub async fn recv(&mut self) -> Option<M> {
         self.recv_with_info().await.map(|(m, _)| m)
     }
@@ -634,12 +636,11 @@ impl<M: RosMessage> Subscription<M> {
 
     /// A message if one is waiting.
     pub fn try_recv(&mut self) -> Option<M> {
-        while let Ok((m, info)) = self.rx.try_recv() {
-            if self.accept(&info) {
-                return Some(m);
-            }
+        let mut cx = TaskContext::from_waker(futures::task::noop_waker_ref());
+        match self.poll_recv_with_info(&mut cx) {
+            Poll::Ready(Some((m, _))) => Some(m),
+            _ => None,
         }
-        None
     }
 
     /// The resolved topic name.
@@ -648,19 +649,14 @@ impl<M: RosMessage> Subscription<M> {
     }
 }
 
+// Nothing in a subscription is pinned (streams are made afresh per poll).
+impl<M: RosMessage> Unpin for Subscription<M> {}
+
 impl<M: RosMessage> Stream for Subscription<M> {
     type Item = M;
     fn poll_next(self: Pin<&mut Self>, cx: &mut TaskContext<'_>) -> Poll<Option<M>> {
         self.get_mut()
             .poll_recv_with_info(cx)
             .map(|o| o.map(|(m, _)| m))
-    }
-}
-
-impl<M: RosMessage> Drop for Subscription<M> {
-    fn drop(&mut self) {
-        for t in &self.tasks {
-            t.abort();
-        }
     }
 }

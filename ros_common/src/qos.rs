@@ -43,15 +43,6 @@ pub fn latched() -> QosProfile {
         .history(History::KeepLast { depth: 1 })
 }
 
-/// The history depth of `qos` (1 for keep-all, which only bounds channel
-/// sizes here).
-pub(crate) fn depth(qos: &QosProfile) -> usize {
-    match qos.history {
-        History::KeepLast { depth } => depth.max(1),
-        History::KeepAll => DEFAULT_DEPTH,
-    }
-}
-
 #[cfg(test)]
 mod tests {
     use super::*;
