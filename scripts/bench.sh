@@ -30,3 +30,5 @@ print(f"gain (linearize + controllability + pole placement): {ns('gain: lineariz
 print(f"feedback when saturated: {ns('feedback command, saturated (redistribution)'):.0f} ns")
 print(f"plant_node simulate end to end: 1,000,000 stabilized steps in {wall:.2f} s = {1e6/wall:,.0f} steps/s")
 PY
+# the closed loop over DDS: three processes vs one process, with the recorder
+scripts/bench_loop.sh --repeat 3

@@ -77,10 +77,7 @@ mod tests {
     #[test]
     fn stat_lines() {
         let line = "4242 (tokio-runtime-w) S 1 4242 4242 0 -1 4194560 1203 0 0 0 157 43 0 0 20 0 9 0 1234 0 0";
-        assert_eq!(
-            parse_stat(line),
-            Some(("tokio-runtime-w".to_string(), 200))
-        );
+        assert_eq!(parse_stat(line), Some(("tokio-runtime-w".to_string(), 200)));
         // a name with spaces and a parenthesis
         let line = "7 (spin a) b)) R 1 7 7 0 -1 0 0 0 0 0 5 6 0 0 20 0 1 0 1 0 0";
         assert_eq!(parse_stat(line), Some(("spin a) b)".to_string(), 11)));

@@ -180,7 +180,13 @@ struct Proc {
     log: PathBuf,
 }
 
-fn spawn(exe: &Path, name: &str, args: &[String], domain: u16, log_dir: &Path) -> Result<Proc, BoxError> {
+fn spawn(
+    exe: &Path,
+    name: &str,
+    args: &[String],
+    domain: u16,
+    log_dir: &Path,
+) -> Result<Proc, BoxError> {
     let log = log_dir.join(format!("{name}.log"));
     let out = File::create(&log).map_err(|e| format!("cannot create {}: {e}", log.display()))?;
     let err = out.try_clone()?;
@@ -265,7 +271,10 @@ fn now_ns() -> i64 {
 /// The recorder's own counts from its last line: received, written,
 /// dropped, sequence gaps.
 fn recorder_counts(log: &str) -> Option<[u64; 4]> {
-    let line = log.lines().rev().find(|l| l.starts_with("bag record: stopped"))?;
+    let line = log
+        .lines()
+        .rev()
+        .find(|l| l.starts_with("bag record: stopped"))?;
     let after = |key: &str| -> Option<u64> {
         let i = line.find(key)? + key.len();
         line[i..]
@@ -430,7 +439,13 @@ async fn run_once(
                     "--workers".to_string(),
                     a.workers.to_string(),
                 ];
-                nodes.push(spawn(&std::env::current_exe()?, "nodes", &args, domain, log_dir)?);
+                nodes.push(spawn(
+                    &std::env::current_exe()?,
+                    "nodes",
+                    &args,
+                    domain,
+                    log_dir,
+                )?);
             }
         }
         Ok(())
@@ -619,17 +634,30 @@ impl<'a> Summary<'a> {
     }
 }
 
-type Figure = (&'static str, Box<dyn Fn(&RunResult) -> Option<f64>>, &'static str);
+type Figure = (
+    &'static str,
+    Box<dyn Fn(&RunResult) -> Option<f64>>,
+    &'static str,
+);
 
 fn figures() -> Vec<Figure> {
-    let pct = |name, f: fn(&RunResult) -> Option<Percentiles>, g: fn(Percentiles) -> f64| -> Figure {
-        (name, Box::new(move |r: &RunResult| f(r).map(g)), "us")
-    };
+    let pct = |name,
+               f: fn(&RunResult) -> Option<Percentiles>,
+               g: fn(Percentiles) -> f64|
+     -> Figure { (name, Box::new(move |r: &RunResult| f(r).map(g)), "us") };
     let cpu = |name: &'static str, process: &'static str| -> Figure {
-        (name, Box::new(move |r: &RunResult| r.cpu_of(process)), "cores")
+        (
+            name,
+            Box::new(move |r: &RunResult| r.cpu_of(process)),
+            "cores",
+        )
     };
     vec![
-        ("control steps/s", Box::new(|r: &RunResult| Some(r.steps_per_s)), "n"),
+        (
+            "control steps/s",
+            Box::new(|r: &RunResult| Some(r.steps_per_s)),
+            "n",
+        ),
         pct("state→command p50 (µs)", |r| r.latency, |p| p.p50),
         pct("state→command p99 (µs)", |r| r.latency, |p| p.p99),
         pct("state→command max (µs)", |r| r.latency, |p| p.max),
@@ -644,7 +672,11 @@ fn figures() -> Vec<Figure> {
         cpu("CPU plant_node (cores)", "plant_node"),
         cpu("CPU allocator_node (cores)", "allocator_node"),
         cpu("CPU stabilizer_node (cores)", "stabilizer_node"),
-        ("CPU three nodes (cores)", Box::new(|r: &RunResult| r.nodes_cpu()), "cores"),
+        (
+            "CPU three nodes (cores)",
+            Box::new(|r: &RunResult| r.nodes_cpu()),
+            "cores",
+        ),
         cpu("CPU bag record (cores)", "bag"),
         cpu("CPU observer (cores)", "observer"),
     ]
@@ -715,7 +747,10 @@ fn table(a: &BenchArgs, results: &[RunResult]) -> String {
                 }
             }
             if b.unpaired > 0 {
-                out += &format!("{label} {} steps without a motor_command seen\n", b.unpaired);
+                out += &format!(
+                    "{label} {} steps without a motor_command seen\n",
+                    b.unpaired
+                );
             }
             if b.config == Config::OneProcess {
                 if let Some(c) = b.cpu.iter().find(|c| c.name == "nodes") {
@@ -725,7 +760,10 @@ fn table(a: &BenchArgs, results: &[RunResult]) -> String {
                         .filter(|(_, f)| *f >= 0.005)
                         .map(|(n, f)| format!("{n} {f:.2}"))
                         .collect();
-                    out += &format!("(b) threads of the one process (cores): {}\n", threads.join(", "));
+                    out += &format!(
+                        "(b) threads of the one process (cores): {}\n",
+                        threads.join(", ")
+                    );
                 }
             }
         }
@@ -841,8 +879,12 @@ async fn bench(a: BenchArgs) -> Result<(), BoxError> {
             r.steps,
             r.wall,
             r.steps_per_s,
-            r.latency.map(|p| format!("{:.0}", p.p50)).unwrap_or("–".into()),
-            r.latency.map(|p| format!("{:.0}", p.p99)).unwrap_or("–".into()),
+            r.latency
+                .map(|p| format!("{:.0}", p.p50))
+                .unwrap_or("–".into()),
+            r.latency
+                .map(|p| format!("{:.0}", p.p99))
+                .unwrap_or("–".into()),
         );
         results.push(r);
     }
