@@ -395,12 +395,11 @@ async fn run_once(
         domain_id: domain,
         ..RosEnv::from_env()?
     };
-    let (node, _) = NodeBuilder::new("loop_bench_observer")
+    let (mut node, _) = NodeBuilder::new("loop_bench_observer")
         .args(RosArgs::default())
         .env(env)
         .without_logger()
         .build::<()>()?;
-    let mut node = node;
     // a deep reader history: the observer must not lose samples when it lags
     let deep = qos::default().history(History::KeepLast { depth: 4096 });
     let mut states = node.subscription::<msg::MultirotorState>(topics::STATE.name, deep.clone())?;
@@ -451,15 +450,23 @@ async fn run_once(
         Ok(())
     })();
     let measured = match started {
-        Ok(()) => measure(a, &mut states, &mut commands, &mut nodes, &recorder).await,
+        Ok(()) => {
+            measure(
+                a,
+                (config, domain),
+                &mut states,
+                &mut commands,
+                &mut nodes,
+                &recorder,
+            )
+            .await
+        }
         Err(e) => Err(e),
     };
     stop(&mut nodes, Duration::from_secs(5)).await;
     stop(&mut recorder, Duration::from_secs(20)).await;
     node.shutdown().await;
     let (mut result, window_ns) = measured?;
-    result.config = config;
-    result.domain = domain;
     if let Some(r) = recorder.first() {
         let counts = recorder_counts(&std::fs::read_to_string(&r.log).unwrap_or_default());
         let bytes = std::fs::read(&bag_path)
@@ -483,10 +490,11 @@ async fn run_once(
     Ok(result)
 }
 
-/// Follow the loop until the window is done; the result (config and
-/// recorder figures still to fill in) and the window in ns since the epoch.
+/// Follow the loop until the window is done; the result (recorder figures
+/// still to fill in) and the window in ns since the epoch.
 async fn measure(
     a: &BenchArgs,
+    (config, domain): (Config, u16),
     states: &mut multirotor_ros::Subscription<msg::MultirotorState>,
     commands: &mut multirotor_ros::Subscription<msg::MotorSpeeds>,
     nodes: &mut [Proc],
@@ -595,8 +603,8 @@ async fn measure(
     }
     Ok((
         RunResult {
-            config: Config::Separate,
-            domain: 0,
+            config,
+            domain,
             steps: measured,
             wall,
             steps_per_s: measured as f64 / ((last - first) as f64 / 1e9).max(1e-9),
