@@ -564,8 +564,8 @@ pub struct Subscription<M: RosMessage> {
     /// The reader polled first next time (round robin, so that one busy
     /// reader cannot starve the other).
     next: usize,
-    /// Malformed messages dropped so far (all readers of the topic).
-    dropped: u64,
+    /// Malformed messages dropped so far, per reader.
+    dropped: Vec<u64>,
     /// Last sequence number seen per publisher, when deduplicating.
     last_seq: Option<HashMap<Gid, i64>>,
     topic: String,
@@ -578,9 +578,9 @@ const MAX_TAKES_PER_POLL: usize = 64;
 impl<M: RosMessage> Subscription<M> {
     fn new(topic: String, readers: Vec<ros2_client::Subscription<M>>, dedup: bool) -> Self {
         Subscription {
+            dropped: vec![0; readers.len()],
             readers,
             next: 0,
-            dropped: 0,
             last_seq: dedup.then(HashMap::new),
             topic,
         }
@@ -605,7 +605,7 @@ impl<M: RosMessage> Subscription<M> {
     fn poll_take(
         &mut self,
         cx: &mut TaskContext<'_>,
-    ) -> Poll<ros2_client::ReadResult<(M, MessageInfo)>> {
+    ) -> Poll<(usize, ros2_client::ReadResult<(M, MessageInfo)>)> {
         let n = self.readers.len();
         for i in 0..n {
             let idx = (self.next + i) % n;
@@ -614,7 +614,7 @@ impl<M: RosMessage> Subscription<M> {
             let mut stream = std::pin::pin!(self.readers[idx].async_stream());
             if let Poll::Ready(Some(item)) = stream.as_mut().poll_next(cx) {
                 self.next = (idx + 1) % n;
-                return Poll::Ready(item);
+                return Poll::Ready((idx, item));
             }
         }
         Poll::Pending
@@ -623,17 +623,19 @@ impl<M: RosMessage> Subscription<M> {
     fn poll_recv_with_info(&mut self, cx: &mut TaskContext<'_>) -> Poll<Option<(M, MessageInfo)>> {
         for _ in 0..MAX_TAKES_PER_POLL {
             match self.poll_take(cx) {
-                Poll::Ready(Ok((m, info))) => {
+                Poll::Ready((_, Ok((m, info)))) => {
                     if self.accept(&info) {
                         return Poll::Ready(Some((m, info)));
                     }
                 }
-                Poll::Ready(Err(e)) => {
-                    self.dropped += 1;
+                Poll::Ready((reader, Err(e))) => {
+                    // a latched topic's two readers may both get the same
+                    // sample: count per reader, report the larger count
+                    self.dropped[reader] += 1;
                     log::warn!(
                         "dropping a malformed message on {} ({} so far): {e}",
                         self.topic,
-                        self.dropped
+                        self.dropped()
                     );
                 }
                 Poll::Pending => return Poll::Pending,
@@ -671,8 +673,10 @@ impl<M: RosMessage> Subscription<M> {
     }
 
     /// How many malformed messages (that did not deserialize) were dropped.
+    /// (A latched topic has two readers that may both see a sample: the
+    /// larger of their counts.)
     pub fn dropped(&self) -> u64 {
-        self.dropped
+        self.dropped.iter().copied().max().unwrap_or(0)
     }
 }
 
