@@ -1,0 +1,56 @@
+//! A global allocator wrapper that remembers the largest single request, so
+//! that a decoder which trusts a length field ("allocate 4 GiB for a
+//! sequence of 0xFFFFFFFF elements") is caught even where the machine's
+//! overcommit would let the allocation succeed.
+//!
+//! Install it in the binary or test that runs the fuzzer:
+//! `#[global_allocator] static A: multirotor_fuzz::alloc::Counting = multirotor_fuzz::alloc::Counting;`
+
+use std::alloc::{GlobalAlloc, Layout, System};
+use std::sync::atomic::{AtomicUsize, Ordering};
+
+static LARGEST: AtomicUsize = AtomicUsize::new(0);
+
+/// The system allocator, recording the largest allocation since [`reset`].
+pub struct Counting;
+
+unsafe impl GlobalAlloc for Counting {
+    unsafe fn alloc(&self, layout: Layout) -> *mut u8 {
+        LARGEST.fetch_max(layout.size(), Ordering::Relaxed);
+        // SAFETY: forwarded unchanged to the system allocator.
+        unsafe { System.alloc(layout) }
+    }
+    unsafe fn alloc_zeroed(&self, layout: Layout) -> *mut u8 {
+        LARGEST.fetch_max(layout.size(), Ordering::Relaxed);
+        // SAFETY: forwarded unchanged to the system allocator.
+        unsafe { System.alloc_zeroed(layout) }
+    }
+    unsafe fn dealloc(&self, ptr: *mut u8, layout: Layout) {
+        // SAFETY: `ptr` came from the system allocator with this layout.
+        unsafe { System.dealloc(ptr, layout) }
+    }
+    unsafe fn realloc(&self, ptr: *mut u8, layout: Layout, new_size: usize) -> *mut u8 {
+        LARGEST.fetch_max(new_size, Ordering::Relaxed);
+        // SAFETY: forwarded unchanged to the system allocator.
+        unsafe { System.realloc(ptr, layout, new_size) }
+    }
+}
+
+/// Forget the largest allocation seen so far.
+pub fn reset() {
+    LARGEST.store(0, Ordering::Relaxed);
+}
+
+/// The largest single allocation (bytes) since [`reset`].
+pub fn largest() -> usize {
+    LARGEST.load(Ordering::Relaxed)
+}
+
+/// Whether [`Counting`] is the global allocator of this process.
+pub fn installed() -> bool {
+    reset();
+    let v: Vec<u8> = Vec::with_capacity(12_345);
+    let seen = largest() >= 12_345;
+    drop(std::hint::black_box(v));
+    seen
+}
