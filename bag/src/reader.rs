@@ -94,8 +94,11 @@ pub fn absolute(topic: &str) -> String {
 pub fn read_lenient(bytes: &[u8]) -> Result<BagContents, BagError> {
     let mut out = BagContents::default();
     let mut schemas: BTreeMap<u16, (String, String, Vec<u8>)> = BTreeMap::new();
+    // The mcap crate trusts the lengths in the file: hand it only the part
+    // whose records are sound (see `sound_prefix`).
+    let (sound, damage) = sound_prefix(bytes);
     let reader = mcap::read::ChunkFlattener::new_with_options(
-        bytes,
+        &bytes[..sound],
         mcap::read::Options::IgnoreEndMagic.into(),
     )?;
     for record in reader {
@@ -142,7 +145,127 @@ pub fn read_lenient(bytes: &[u8]) -> Result<BagContents, BagError> {
     if out.complete && !bytes.ends_with(mcap::MAGIC) {
         out.complete = false;
     }
+    if let Some(reason) = damage {
+        out.complete = false;
+        out.error.get_or_insert(reason);
+    }
     Ok(out)
+}
+
+/// Largest uncompressed chunk accepted (the writer's chunks are far smaller).
+const MAX_CHUNK: u64 = 1 << 30;
+
+fn le_u64(b: &[u8], at: usize) -> Option<u64> {
+    Some(u64::from_le_bytes(
+        b.get(at..at.checked_add(8)?)?.try_into().ok()?,
+    ))
+}
+
+fn le_u32(b: &[u8], at: usize) -> Option<u32> {
+    Some(u32::from_le_bytes(
+        b.get(at..at.checked_add(4)?)?.try_into().ok()?,
+    ))
+}
+
+/// Whether `records` is a whole number of records (opcode, u64 length,
+/// body), each within it.
+fn records_fit(records: &[u8]) -> bool {
+    let mut pos = 0usize;
+    while pos < records.len() {
+        let Some(len) = le_u64(records, pos + 1) else {
+            return false;
+        };
+        match usize::try_from(len)
+            .ok()
+            .and_then(|l| (pos + 9).checked_add(l))
+        {
+            Some(end) if end <= records.len() => pos = end,
+            _ => return false,
+        }
+    }
+    true
+}
+
+/// Why the chunk record body `body` cannot be read safely, if it cannot:
+/// header fields out of bounds, records that overrun the chunk, a zstd
+/// stream that does not decompress to the size the header announces.
+fn chunk_problem(body: &[u8]) -> Option<String> {
+    let cut = || "its header is cut off".to_string();
+    let check = || -> Result<(), String> {
+        let uncompressed_size = le_u64(body, 16).ok_or_else(cut)?;
+        let compression_len = le_u32(body, 28).ok_or_else(cut)? as usize;
+        let records_at = 32usize.checked_add(compression_len).ok_or_else(cut)?;
+        let compression = body.get(32..records_at).ok_or_else(cut)?;
+        let compressed_size = le_u64(body, records_at).ok_or_else(cut)?;
+        let data = usize::try_from(compressed_size)
+            .ok()
+            .and_then(|n| body.get(records_at + 8..(records_at + 8).checked_add(n)?))
+            .ok_or("its records overrun it")?;
+        if uncompressed_size > MAX_CHUNK {
+            return Err(format!("it claims {uncompressed_size} uncompressed bytes"));
+        }
+        match compression {
+            b"" => {
+                if compressed_size != uncompressed_size || !records_fit(data) {
+                    return Err("its records do not fit it".into());
+                }
+            }
+            b"zstd" => {
+                use std::io::Read;
+                let mut out = Vec::new();
+                let decoded = zstd::stream::read::Decoder::new(data)
+                    .and_then(|d| d.take(uncompressed_size + 1).read_to_end(&mut out));
+                match decoded {
+                    Ok(n) if n as u64 == uncompressed_size && records_fit(&out) => {}
+                    _ => return Err("it does not decompress to its records".into()),
+                }
+            }
+            // lz4 and others are left to the mcap crate
+            _ => {}
+        }
+        Ok(())
+    };
+    check().err()
+}
+
+/// The length of the prefix of `bytes` whose records are sound, and why the
+/// rest is not. The `mcap` crate (0.24) trusts every length it reads: a
+/// damaged length makes it allocate gigabytes, panic (an overflow in its
+/// chunk reader) or, with zstd, loop forever; so records are checked here
+/// first — each record within the file, each chunk's header and records
+/// within the chunk, a zstd chunk decompressing to the size it announces —
+/// and reading stops before the first damaged one.
+fn sound_prefix(bytes: &[u8]) -> (usize, Option<String>) {
+    if bytes.len() < 8 || &bytes[..8] != mcap::MAGIC {
+        // the mcap crate reports the missing magic itself
+        return (bytes.len(), None);
+    }
+    let mut pos = 8usize;
+    while pos < bytes.len() {
+        if bytes[pos..] == *mcap::MAGIC {
+            return (bytes.len(), None);
+        }
+        let op = bytes[pos];
+        let end = le_u64(bytes, pos + 1)
+            .and_then(|l| usize::try_from(l).ok())
+            .and_then(|l| (pos + 9).checked_add(l))
+            .filter(|&end| end <= bytes.len());
+        let Some(end) = end else {
+            return (
+                pos,
+                Some(format!(
+                    "the record at byte {pos} is cut off or its length is damaged"
+                )),
+            );
+        };
+        if op == 0x06 {
+            if let Some(why) = chunk_problem(&bytes[pos + 9..end]) {
+                return (pos, Some(format!("damaged chunk at byte {pos}: {why}")));
+            }
+        }
+        pos = end;
+    }
+    (bytes.len(), None)
 }
 
 /// Read a whole bag file; an incomplete or damaged file is an error that
@@ -225,4 +348,90 @@ pub fn info_text(path: &Path, c: &BagContents) -> String {
         s.push_str("Incomplete file: no summary/footer; `bag recover` rewrites it\n");
     }
     s
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::{BagWriter, WriterOptions};
+    use multirotor_msgs::msg::FaultSet;
+    use std::io::Cursor;
+
+    /// A bag of `n` fault sets in small chunks, zstd or not.
+    fn bag(zstd: bool, n: u32) -> Vec<u8> {
+        let mut buf = Cursor::new(Vec::new());
+        {
+            let options = WriterOptions {
+                compression: zstd.then_some(mcap::Compression::Zstd),
+                chunk_size: 64,
+                ..WriterOptions::default()
+            };
+            let mut w = BagWriter::new(&mut buf, "t.mcap", &options).unwrap();
+            let c = w
+                .add_typed_topic::<FaultSet>("/fault_set", &[multirotor_ros::qos::latched().into()])
+                .unwrap();
+            for i in 0..n {
+                let m = FaultSet {
+                    failed_motors: vec![(i % 6 + 1) as u8],
+                };
+                w.write(c, 1000 + u64::from(i), 0, &m).unwrap();
+            }
+            w.finish().unwrap();
+        }
+        buf.into_inner()
+    }
+
+    /// Offsets of the chunk records (opcode 6), walking the top level.
+    fn chunks(b: &[u8]) -> Vec<usize> {
+        let mut out = Vec::new();
+        let mut pos = 8;
+        while pos + 9 <= b.len() && b[pos..] != *mcap::MAGIC {
+            if b[pos] == 0x06 {
+                out.push(pos);
+            }
+            pos += 9 + le_u64(b, pos + 1).unwrap() as usize;
+        }
+        out
+    }
+
+    #[test]
+    fn a_sound_bag_is_read_whole() {
+        for zstd in [false, true] {
+            let b = bag(zstd, 40);
+            assert_eq!(sound_prefix(&b), (b.len(), None));
+            let c = read_lenient(&b).unwrap();
+            assert!(c.complete && c.error.is_none());
+            assert_eq!(c.messages.len(), 40);
+        }
+    }
+
+    #[test]
+    fn damaged_lengths_stop_reading_before_the_damage() {
+        for zstd in [false, true] {
+            let b = bag(zstd, 40);
+            let ch = chunks(&b);
+            assert!(ch.len() >= 3, "{} chunks", ch.len());
+            let third = ch[2];
+            // the compressed size of the third chunk (after its compression string)
+            let clen = le_u32(&b, third + 9 + 28).unwrap() as usize;
+            let at = third + 9 + 32 + clen;
+            for bad in [0u64, 1, 0xFFFF_FFFF, u64::MAX] {
+                let mut d = b.clone();
+                d[at..at + 8].copy_from_slice(&bad.to_le_bytes());
+                let (n, why) = sound_prefix(&d);
+                assert_eq!(n, third, "zstd {zstd}, size {bad}");
+                assert!(why.is_some());
+                let c = read_lenient(&d).unwrap();
+                assert!(!c.complete);
+                assert!(c.error.is_some());
+                // the first two chunks are read
+                assert!(!c.messages.is_empty() && c.messages.len() < 40);
+            }
+            // a record length beyond the file
+            let mut d = b.clone();
+            d[third + 1..third + 9].copy_from_slice(&u64::MAX.to_le_bytes());
+            assert_eq!(sound_prefix(&d).0, third);
+            assert!(read_lenient(&d).unwrap().error.is_some());
+        }
+    }
 }
