@@ -58,6 +58,11 @@ pub struct RecordArgs {
     /// Reader history depth per topic.
     #[arg(long, default_value_t = 1000)]
     pub depth: usize,
+    /// At the end, write the counts (received, written, sequence gaps =
+    /// lost, duplicates, sent before we matched; in total and per topic) to
+    /// this JSON file.
+    #[arg(long, value_name = "FILE")]
+    pub stats: Option<PathBuf>,
 }
 
 /// A topic of the live system: name, type and what its publishers offer.
@@ -152,6 +157,8 @@ struct TopicState {
     /// Offered when no publisher is discovered (the system's own QoS).
     fallback: OfferedQos,
     track: std::sync::Mutex<SeqTrack>,
+    /// This topic's share of the [`Counters`].
+    counters: Counters,
 }
 
 impl TopicState {
@@ -245,13 +252,18 @@ fn spawn_readers(
                     }
                     Err(_) => (true, 0, 0),
                 };
-                counters.before_match.fetch_add(before, Ordering::Relaxed);
+                for c in [&*counters, &topic.counters] {
+                    c.before_match.fetch_add(before, Ordering::Relaxed);
+                    if deliver {
+                        c.lost.fetch_add(lost, Ordering::Relaxed);
+                        c.received.fetch_add(1, Ordering::Relaxed);
+                    } else {
+                        c.duplicates.fetch_add(1, Ordering::Relaxed);
+                    }
+                }
                 if !deliver {
-                    counters.duplicates.fetch_add(1, Ordering::Relaxed);
                     continue;
                 }
-                counters.lost.fetch_add(lost, Ordering::Relaxed);
-                counters.received.fetch_add(1, Ordering::Relaxed);
                 let bytes = dcc.sample.bytes;
                 let publish_time = dds::stamp_ns(&topic.type_name, &bytes).unwrap_or(log_time);
                 if tx
@@ -431,6 +443,7 @@ async fn record(a: RecordArgs) -> Result<(), BagError> {
             type_name: type_name.to_string(),
             fallback: fallback.into(),
             track: std::sync::Mutex::new(SeqTrack::default()),
+            counters: Counters::default(),
         });
         next_index += 1;
         spawn_readers(
@@ -541,7 +554,45 @@ async fn record(a: RecordArgs) -> Result<(), BagError> {
         output.display()
     );
     for t in &summary.topics {
-        eprintln!("  {:24} {:>8} [{}]", t.name, t.message_count, t.type_name);
+        let gaps = states
+            .iter()
+            .find(|s| s.name == t.name)
+            .map(|s| s.counters.lost.load(Ordering::Relaxed))
+            .unwrap_or(0);
+        eprintln!(
+            "  {:24} {:>8} [{}] sequence gaps {gaps}",
+            t.name, t.message_count, t.type_name
+        );
+    }
+    if let Some(path) = &a.stats {
+        let load = |c: &Counters| {
+            serde_json::json!({
+                "received": c.received.load(Ordering::Relaxed),
+                "lost": c.lost.load(Ordering::Relaxed),
+                "duplicates": c.duplicates.load(Ordering::Relaxed),
+                "before_match": c.before_match.load(Ordering::Relaxed),
+            })
+        };
+        let per_topic: serde_json::Map<String, serde_json::Value> = states
+            .iter()
+            .map(|s| {
+                let mut v = load(&s.counters);
+                v["type"] = s.type_name.clone().into();
+                v["written"] = summary
+                    .topics
+                    .iter()
+                    .find(|t| t.name == s.name)
+                    .map(|t| t.message_count)
+                    .unwrap_or(0)
+                    .into();
+                (s.name.clone(), v)
+            })
+            .collect();
+        let mut total = load(&counters);
+        total["written"] = written.into();
+        total["topics"] = per_topic.into();
+        total["output"] = output.display().to_string().into();
+        std::fs::write(path, format!("{total:#}\n")).map_err(|e| BagError::io(path, e))?;
     }
     drop(sub);
     drop(context);
