@@ -14,14 +14,33 @@ static LARGEST: AtomicUsize = AtomicUsize::new(0);
 /// The system allocator, recording the largest allocation since [`reset`].
 pub struct Counting;
 
+thread_local! {
+    static IN_TRACE: std::cell::Cell<bool> = const { std::cell::Cell::new(false) };
+}
+
+/// With `FUZZ_ALLOC_BACKTRACE` set, print where an allocation above the
+/// fuzzer's limit comes from (once per thread at a time).
+fn note(size: usize) {
+    LARGEST.fetch_max(size, Ordering::Relaxed);
+    if size > crate::ALLOCATION_LIMIT && !IN_TRACE.with(|t| t.replace(true)) {
+        if std::env::var_os("FUZZ_ALLOC_BACKTRACE").is_some() {
+            eprintln!(
+                "fuzz: allocation of {size} bytes at\n{}",
+                std::backtrace::Backtrace::force_capture()
+            );
+        }
+        IN_TRACE.with(|t| t.set(false));
+    }
+}
+
 unsafe impl GlobalAlloc for Counting {
     unsafe fn alloc(&self, layout: Layout) -> *mut u8 {
-        LARGEST.fetch_max(layout.size(), Ordering::Relaxed);
+        note(layout.size());
         // SAFETY: forwarded unchanged to the system allocator.
         unsafe { System.alloc(layout) }
     }
     unsafe fn alloc_zeroed(&self, layout: Layout) -> *mut u8 {
-        LARGEST.fetch_max(layout.size(), Ordering::Relaxed);
+        note(layout.size());
         // SAFETY: forwarded unchanged to the system allocator.
         unsafe { System.alloc_zeroed(layout) }
     }
@@ -30,7 +49,7 @@ unsafe impl GlobalAlloc for Counting {
         unsafe { System.dealloc(ptr, layout) }
     }
     unsafe fn realloc(&self, ptr: *mut u8, layout: Layout, new_size: usize) -> *mut u8 {
-        LARGEST.fetch_max(new_size, Ordering::Relaxed);
+        note(new_size);
         // SAFETY: forwarded unchanged to the system allocator.
         unsafe { System.realloc(ptr, layout, new_size) }
     }

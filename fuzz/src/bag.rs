@@ -10,13 +10,16 @@
 //! (`state`, `allocation`, `fault_set`), the recorder's stamp reader, and
 //! the QoS YAML that `bag play` parses from every channel.
 //!
-//! Known hang, not in `--target all`: with zstd-compressed chunks, a chunk
-//! whose compressed size is corrupted so that the zstd frame ends early
-//! makes the `mcap` crate's (0.24) chunk reader loop forever (in
-//! `sans_io::linear_reader::decompress_inner`, zstd asks for more input but
-//! is handed none, and nothing checks progress). `bag info`, `recover`,
-//! `play` and `plot` read through it. Target `bag-zstd` fuzzes with the
-//! compressed seeds and shows it: `fuzz --target bag-zstd --seed 1 --index 240`.
+//! Not in `--target all` yet: the `mcap` crate (0.24) trusts the lengths
+//! in a file. [`multirotor_bag::read_lenient`] now checks records and chunks
+//! before handing them over, which removed what this target found first (a
+//! subtraction overflow panic in its chunk reader, multi-gigabyte reads of
+//! record lengths, and an endless loop on a zstd chunk whose compressed size
+//! is damaged); what remains are string and map lengths inside a record
+//! (binrw's `count_with` reserves the announced length, up to 4 GiB, before
+//! reading), reported as allocation failures:
+//! `fuzz --target bag --seed 1 --index 27` (`FUZZ_ALLOC_BACKTRACE=1` shows
+//! where).
 
 use std::path::Path;
 
@@ -42,7 +45,6 @@ pub struct BagInput {
 /// The `bag` target.
 pub struct BagTarget {
     seeds: Vec<Vec<u8>>,
-    name: &'static str,
 }
 
 /// A small bag of the closed loop's topics, written to `path`.
@@ -103,16 +105,11 @@ fn write_seed(path: &Path, compressed: bool) -> Result<Vec<u8>, String> {
 }
 
 impl BagTarget {
-    /// Seeds with uncompressed chunks (target `bag`).
+    /// Seeds with uncompressed and with zstd chunks.
     pub fn new() -> BagTarget {
-        Self::with_compression(false)
-    }
-
-    /// Seeds with uncompressed or (target `bag-zstd`) zstd chunks.
-    pub fn with_compression(zstd: bool) -> BagTarget {
         let dir = std::env::temp_dir();
         let mut seeds = Vec::new();
-        for compressed in [zstd] {
+        for compressed in [false, true] {
             let path = dir.join(format!(
                 "multirotor_fuzz_seed_{}_{compressed}.mcap",
                 std::process::id()
@@ -126,10 +123,7 @@ impl BagTarget {
         if seeds.is_empty() {
             seeds.push(mcap::MAGIC.to_vec());
         }
-        BagTarget {
-            seeds,
-            name: if zstd { "bag-zstd" } else { "bag" },
-        }
+        BagTarget { seeds }
     }
 }
 
@@ -143,7 +137,7 @@ impl Target for BagTarget {
     type Input = BagInput;
 
     fn name(&self) -> &'static str {
-        self.name
+        "bag"
     }
 
     fn generate(&mut self, rng: &mut Rng) -> BagInput {

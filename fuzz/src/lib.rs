@@ -25,8 +25,7 @@
 //!   node's `Parameters`, then the node's state built from the result; and
 //!   random parameter values against `Parameters::from_values`.
 //! - `bag`: the lenient MCAP reader on mutated bags, then the typed decode
-//!   of what it found (`bag-zstd`, not in `all`: the same with compressed
-//!   chunks, which hangs the `mcap` crate's reader, see [`bag`]).
+//!   of what it found (not in `all` yet, see [`bag`]).
 
 pub mod alloc;
 pub mod bag;
@@ -52,9 +51,9 @@ use rng::Rng;
 /// Names of the targets, in the order `--target all` runs them.
 pub const TARGETS: [&str; 3] = ["msgs", "cli", "params"];
 
-/// Targets that run only when named: they fail today, in the `mcap`
-/// crate's reader (see [`bag`]).
-pub const KNOWN_FAILING: [&str; 2] = ["bag", "bag-zstd"];
+/// Targets that run only when named: `bag` still finds oversized
+/// allocations in the `mcap` crate's record parser (see [`bag`]).
+pub const KNOWN_FAILING: [&str; 1] = ["bag"];
 
 /// A single allocation above this (bytes) is a failure: no valid input of
 /// ours needs it, so it means a length field was trusted.
@@ -283,7 +282,6 @@ pub fn run_named(name: &str, seed: u64, first: u64, n: u64) -> Result<Report, St
         "cli" => run(&mut cli::CliTarget::new(), seed, first, n),
         "params" => run(&mut params::ParamsTarget::new(), seed, first, n),
         "bag" => run(&mut bag::BagTarget::new(), seed, first, n),
-        "bag-zstd" => run(&mut bag::BagTarget::with_compression(true), seed, first, n),
         other => {
             return Err(format!(
                 "unknown target `{other}` (expected all or one of {})",

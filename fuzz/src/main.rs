@@ -25,7 +25,7 @@ struct Args {
     /// Seed of the run: the same seed gives the same inputs.
     #[arg(long, default_value_t = 1)]
     seed: u64,
-    /// all, or one of msgs, cli, params, bag.
+    /// all (msgs, cli, params), or one of msgs, cli, params, bag.
     #[arg(long, default_value = "all")]
     target: String,
     /// Run only input INDEX (with --target and --seed: reproduce a finding).

@@ -1,4 +1,4 @@
-//! The short fuzz run of CI: 20,000 inputs (5,000 per target, seconds),
+//! The short fuzz run of CI: 21,000 inputs (7,000 per target, seconds),
 //! no panic, no failure, no oversized allocation.
 
 use multirotor_fuzz::{alloc::Counting, run_named, TARGETS};
@@ -9,12 +9,12 @@ static ALLOCATOR: Counting = Counting;
 #[test]
 fn short_run_finds_no_panic() {
     for t in TARGETS {
-        let r = run_named(t, 20_260_101, 0, 5_000).expect("known target");
+        let r = run_named(t, 20_260_101, 0, 7_000).expect("known target");
         println!("{}", r.line());
         for f in &r.findings {
             println!("  #{}: {}\n    input: {}", f.index, f.what, f.input);
         }
-        assert_eq!(r.inputs, 5_000);
+        assert_eq!(r.inputs, 7_000);
         assert!(
             r.passed(),
             "{t}: {} panics, {} failures",
