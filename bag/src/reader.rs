@@ -205,10 +205,8 @@ fn chunk_problem(body: &[u8]) -> Option<String> {
             return Err(format!("it claims {uncompressed_size} uncompressed bytes"));
         }
         match compression {
-            b"" => {
-                if compressed_size != uncompressed_size || !records_fit(data) {
-                    return Err("its records do not fit it".into());
-                }
+            b"" if compressed_size != uncompressed_size || !records_fit(data) => {
+                return Err("its records do not fit it".into());
             }
             b"zstd" => {
                 use std::io::Read;

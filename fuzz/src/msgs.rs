@@ -245,8 +245,10 @@ fn use_allocation(n: &mut Nodes, m: &msg::Allocation) -> Result<(), String> {
         let mut s = nodes::stabilizer::Stabilizer::new(n.stabilizer_params.clone());
         let _ = s.on_allocation(m);
         let _ = s.status();
-        let mut st = msg::MultirotorState::default();
-        st.rpm = m.rpm.clone();
+        let st = msg::MultirotorState {
+            rpm: m.rpm.clone(),
+            ..Default::default()
+        };
         let _ = s.on_state(&st);
     }
     r.map(|_| ()).map_err(|e| e.to_string())
