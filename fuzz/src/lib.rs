@@ -275,6 +275,23 @@ pub fn run<T: Target>(target: &mut T, seed: u64, first: u64, n: u64) -> Report {
     r
 }
 
+/// The input `index` of the named target in a run seeded `seed`, as text
+/// (without running it: for an input that hangs).
+pub fn show_named(name: &str, seed: u64, index: u64) -> Result<String, String> {
+    fn show<T: Target>(t: &mut T, seed: u64, index: u64) -> String {
+        let mut rng = Rng::for_input(seed, t.name(), index);
+        let input = t.generate(&mut rng);
+        t.describe(&input)
+    }
+    Ok(match name {
+        "msgs" => show(&mut msgs::MsgsTarget::new(), seed, index),
+        "cli" => show(&mut cli::CliTarget::new(), seed, index),
+        "params" => show(&mut params::ParamsTarget::new(), seed, index),
+        "bag" => show(&mut bag::BagTarget::new(), seed, index),
+        other => return Err(format!("unknown target `{other}`")),
+    })
+}
+
 /// Run the named target (one of [`TARGETS`]).
 pub fn run_named(name: &str, seed: u64, first: u64, n: u64) -> Result<Report, String> {
     Ok(match name {

@@ -34,6 +34,9 @@ struct Args {
     /// Print the summary as JSON on stdout.
     #[arg(long)]
     json: bool,
+    /// With --index: print the input instead of running it.
+    #[arg(long, requires = "index")]
+    show: bool,
 }
 
 fn json(r: &Report) -> serde_json::Value {
@@ -76,6 +79,18 @@ fn main() -> ExitCode {
     } else {
         vec![args.target.as_str()]
     };
+    if let (true, Some(i)) = (args.show, args.index) {
+        for t in &targets {
+            match multirotor_fuzz::show_named(t, args.seed, i) {
+                Ok(s) => println!("{t} #{i}: {s}"),
+                Err(e) => {
+                    eprintln!("fuzz: {e}");
+                    return ExitCode::from(2);
+                }
+            }
+        }
+        return ExitCode::SUCCESS;
+    }
     let (first, per_target) = match args.index {
         Some(i) => (i, 1),
         None => (0, (args.inputs / targets.len() as u64).max(1)),

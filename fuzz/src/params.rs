@@ -283,10 +283,8 @@ fn start(node: Node, args: &RosArgs) -> Result<(), String> {
         Node::Plant => {
             let (name, ns, p) = resolve::<nodes::plant::PlantParams>(args, original)?;
             let mut sim = nodes::plant::Sim::new(&p).map_err(|e| e.to_string())?;
-            // one control period, if it is a sane number of RK4 steps
-            if p.control_period / p.step <= 10_000.0 {
-                sim.advance();
-            }
+            // one control period (from_values bounds its RK4 steps)
+            sim.advance();
             let _ = sim.state_msg();
             (name, ns)
         }

@@ -174,6 +174,9 @@ fn controller(
     })
 }
 
+/// Most RK4 steps a [`run`] takes (hours of computing); more is refused.
+pub const MAX_STEPS: f64 = 1e10;
+
 /// Run a scenario, calling `observe` before every step and after the last.
 pub fn run(sc: &Scenario, mut observe: impl FnMut(&Sample)) -> Result<Report, ModelError> {
     if !(sc.duration.is_finite() && sc.duration >= 0.0) {
@@ -186,6 +189,17 @@ pub fn run(sc: &Scenario, mut observe: impl FnMut(&Sample)) -> Result<Report, Mo
         return Err(ModelError::InvalidParameter {
             name: "step".into(),
             reason: format!("must be positive, got {}", sc.step),
+        });
+    }
+    // a step so small that the count of steps overflows would never end
+    let steps = sc.duration / sc.step;
+    if !(steps.is_finite() && steps <= MAX_STEPS) {
+        return Err(ModelError::InvalidParameter {
+            name: "step".into(),
+            reason: format!(
+                "{} s in steps of {} s is more than {MAX_STEPS:e} steps",
+                sc.duration, sc.step
+            ),
         });
     }
     let kind = sc.frame.kind();

@@ -261,3 +261,28 @@ fn lqr_gain_stabilizes_and_is_controllable() {
     let bad = Poles::attitude(PolePair(1.0, -2.0), PolePair(-1.0, -1.0));
     assert!(design(&lin, RowSet::All, &GainDesign::Poles(bad), true).is_err());
 }
+
+/// Found by the fuzzer (`plant_node simulate --step 5e-324`): a step so
+/// small that duration/step is not a usable count of steps is refused at
+/// once instead of running for ever.
+#[test]
+fn a_step_too_small_to_count_is_refused() {
+    for (duration, step) in [(1.0, 5e-324), (1.0, 1e-300), (1e6, 1e-6)] {
+        let mut sc = Scenario::new(
+            Frame::thesis(FrameKind::Hexa),
+            FaultSet::none(FrameKind::Hexa),
+        );
+        sc.duration = duration;
+        sc.step = step;
+        let e = run(&sc, |_| {}).unwrap_err().to_string();
+        assert!(e.contains("step"), "{e}");
+    }
+    // a fine step over a short time still runs
+    let mut sc = Scenario::new(
+        Frame::thesis(FrameKind::Hexa),
+        FaultSet::none(FrameKind::Hexa),
+    );
+    sc.duration = 1e-4;
+    sc.step = 1e-6;
+    assert_eq!(run(&sc, |_| {}).unwrap().steps, 100);
+}
