@@ -91,13 +91,15 @@ fn main() -> ExitCode {
         }
         return ExitCode::SUCCESS;
     }
-    let (first, per_target) = match args.index {
-        Some(i) => (i, 1),
-        None => (0, (args.inputs / targets.len() as u64).max(1)),
-    };
+    let k = targets.len() as u64;
     let mut reports = Vec::new();
-    for t in &targets {
-        match run_named(t, args.seed, first, per_target) {
+    for (j, t) in targets.iter().enumerate() {
+        // the inputs split evenly, the first targets taking the remainder
+        let (first, n) = match args.index {
+            Some(i) => (i, 1),
+            None => (0, args.inputs / k + u64::from((j as u64) < args.inputs % k)),
+        };
+        match run_named(t, args.seed, first, n) {
             Ok(r) => {
                 if !args.json {
                     println!("{}", r.line());
