@@ -106,7 +106,9 @@ sample() {
         p=${PID[$n]:-}
         [ -n "$p" ] && [ -r "/proc/$p/status" ] || continue
         rss=$(awk '/^VmRSS:/ {print $2}' "/proc/$p/status" 2>/dev/null || true)
-        fds=$(find "/proc/$p/fd" -mindepth 1 -maxdepth 1 2>/dev/null | wc -l)
+        # the process may exit between the check above and here (set -e
+        # with pipefail would end the script without a word)
+        fds=$(find "/proc/$p/fd" -mindepth 1 -maxdepth 1 2>/dev/null | wc -l || true)
         [ -n "$rss" ] && echo "$t,$n,$p,$rss,$fds"
     done
     return 0
