@@ -1,0 +1,72 @@
+#!/usr/bin/env python3
+"""Check the documentation's links: every relative link (and image) in
+README.md, docs/*.md, bags/README.md and scripts/README.md resolves to a file
+or folder inside the repository, every #anchor to a heading of its target
+page (GitHub's slug rule), and no page points outside the repository.
+
+    scripts/check_links.py        # exit 0 and "N links ok", or one line per bad link and exit 1
+"""
+import re
+import sys
+from pathlib import Path
+
+ROOT = Path(__file__).resolve().parent.parent
+PAGES = [ROOT / "README.md", ROOT / "bags" / "README.md", ROOT / "scripts" / "README.md",
+         *sorted((ROOT / "docs").glob("*.md"))]
+LINK = re.compile(r"!?\[[^\]]*\]\(([^)\s]+)\)")
+# names of files that live outside the repository and must not be cited as files
+OUTSIDE = re.compile(r"shared/|MODEL\.md|INTERFACES\.md|ARCHITECTURE\.md|000_5b7734ba8d7cd0ab")
+
+
+def slug(heading: str) -> str:
+    text = re.sub(r"[`*_]{2,}|`", "", heading.strip()).lower()
+    text = "".join(c for c in text if c.isalnum() or c in " -_")
+    return text.replace(" ", "-")
+
+
+def anchors(page: Path) -> set:
+    found, seen, fence = set(), {}, False
+    for line in page.read_text(encoding="utf-8").splitlines():
+        if line.startswith("```"):
+            fence = not fence
+        if fence or not line.startswith("#"):
+            continue
+        s = slug(line.lstrip("#"))
+        n = seen.get(s, 0)
+        seen[s] = n + 1
+        found.add(s if n == 0 else f"{s}-{n}")
+    return found
+
+
+def main() -> int:
+    bad, count = [], 0
+    for page in PAGES:
+        if not page.is_file():
+            continue
+        text = page.read_text(encoding="utf-8")
+        rel = page.relative_to(ROOT)
+        for lineno, line in enumerate(text.splitlines(), 1):
+            if OUTSIDE.search(line):
+                bad.append(f"{rel}:{lineno}: names a file outside the repository: {line.strip()[:80]}")
+        for m in LINK.finditer(text):
+            target = m.group(1)
+            lineno = text.count("\n", 0, m.start()) + 1
+            if re.match(r"[a-z]+:", target):  # http:, https:, mailto:
+                continue
+            count += 1
+            path, _, anchor = target.partition("#")
+            dest = (page.parent / path).resolve() if path else page
+            if ROOT not in dest.parents and dest != ROOT:
+                bad.append(f"{rel}:{lineno}: {target} leaves the repository")
+            elif not dest.exists():
+                bad.append(f"{rel}:{lineno}: {target} does not exist")
+            elif anchor and dest.suffix == ".md" and anchor not in anchors(dest):
+                bad.append(f"{rel}:{lineno}: {target}: no heading #{anchor} in {dest.relative_to(ROOT)}")
+    for b in bad:
+        print(b)
+    print(f"{count} links checked, {len(bad)} bad")
+    return 1 if bad else 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
