@@ -235,7 +235,7 @@ pub fn q_matrix(kind: FrameKind) -> &'static [[f64; MAX_MOTORS]] {
     }
 }
 
-/// The Q rows that square the system (MODEL.md's rule): delete the failed
+/// The Q rows that square the system (the rule of docs/model.md, "The Q rule"): delete the failed
 /// columns, keep in index order the first rows whose non-zero entries avoid
 /// every failed motor, as many as needed; if too few are clean, append the
 /// others in index order with their failed entries deleted. None if Q has too few rows.

@@ -1,4 +1,4 @@
-//! Every printed number of MODEL.md's table, through the public API, to 1e-6 relative.
+//! Every printed number of the table in docs/model.md, through the public API, to 1e-6 relative.
 
 use multirotor_model::{Allocator, FaultSet, FaultType, FlightState, Frame, FrameKind};
 
