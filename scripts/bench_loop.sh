@@ -1,5 +1,5 @@
 #!/usr/bin/env bash
-# The loop benchmark (README "Loop benchmark"): builds the three nodes, the
+# The loop benchmark (docs/benchmarks.md): builds the three nodes, the
 # recorder and loop_bench (release), then runs loop_bench inside scripts/netns:
 # the lockstep loop with `bag record`, as three processes and as one process,
 # reporting control steps/s, state→command latency (p50, p99, max), recorder

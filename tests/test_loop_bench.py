@@ -1,4 +1,4 @@
-"""loop_bench (README "Loop benchmark"): a short run of both configurations
+"""loop_bench (docs/benchmarks.md): a short run of both configurations
 completes and its figures hang together. A smoke test only: speeds are not
 asserted here (they come from scripts/bench_loop.sh, never from a test)."""
 

@@ -15,7 +15,7 @@ Build first: cargo build -p plant_node -p allocator_node -p stabilizer_node -p m
 The user's fault_set and flight_state publishers here are transient-local
 (`latched()`): a node that starts again hears their last message. An rclpy
 publisher with the default (volatile) QoS is not heard by a node that
-starts after it published (see README, "When a node dies").
+starts after it published (see docs/reliability.md, "When a node dies").
 
 Simulated time is read from the `pose` stamps (every `viz_period` = 5 ms).
 """

@@ -2,7 +2,7 @@
 with `bag record` on, inside this private network namespace) must lose no
 message on the reliable topics, keep every process's resident memory and open
 files flat, and keep every process running. The full run is
-`scripts/soak.sh` (600 s); README "Soak and fuzzing" has its figures."""
+`scripts/soak.sh` (600 s); docs/reliability.md has its figures."""
 
 from __future__ import annotations
 
