@@ -4,9 +4,11 @@ README.md, docs/*.md, bags/README.md and scripts/README.md resolves to a file
 or folder inside the repository, every #anchor to a heading of its target
 page (GitHub's slug rule), and no page points outside the repository.
 
-    scripts/check_links.py        # exit 0 and "N links ok", or one line per bad link and exit 1
+    scripts/check_links.py          # the pages: one line per bad link, exit 1 if any
+    scripts/check_links.py --repo   # also: no tracked file names a file outside the repository
 """
 import re
+import subprocess
 import sys
 from pathlib import Path
 
@@ -62,6 +64,20 @@ def main() -> int:
                 bad.append(f"{rel}:{lineno}: {target} does not exist")
             elif anchor and dest.suffix == ".md" and anchor not in anchors(dest):
                 bad.append(f"{rel}:{lineno}: {target}: no heading #{anchor} in {dest.relative_to(ROOT)}")
+    if "--repo" in sys.argv[1:]:
+        files = subprocess.run(["git", "-C", str(ROOT), "ls-files"], capture_output=True,
+                               text=True, check=True).stdout.split()
+        for name in files:
+            path = ROOT / name
+            if name == "scripts/check_links.py" or path in PAGES or not path.is_file():
+                continue
+            try:
+                lines = path.read_text(encoding="utf-8").splitlines()
+            except UnicodeDecodeError:
+                continue  # binary (bags, plots)
+            for lineno, line in enumerate(lines, 1):
+                if OUTSIDE.search(line):
+                    bad.append(f"{name}:{lineno}: names a file outside the repository: {line.strip()[:80]}")
     for b in bad:
         print(b)
     print(f"{count} links checked, {len(bad)} bad")
