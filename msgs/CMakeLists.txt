@@ -6,6 +6,22 @@ project(multirotor_msgs C CXX)
 
 find_package(ament_cmake REQUIRED)
 find_package(rosidl_default_generators REQUIRED)
+
+# The Rust types of these messages are this folder's own crate (Cargo.toml,
+# src/, build.rs), which the nodes use with ros2-client. A rosidl_generator_rs
+# (ros2_rust) in the underlay would generate a second crate of the same name
+# for rclrs (share/multirotor_msgs/rust, registered as a rust_package), which
+# colcon-ros-cargo then writes into the workspace's .cargo/config.toml as a
+# [patch.crates-io] of every cargo build there. Leave that generator out
+# unless asked for: -DMULTIROTOR_MSGS_RCLRS=ON (docs/colcon.md).
+option(MULTIROTOR_MSGS_RCLRS "also generate rclrs bindings with an underlay's rosidl_generator_rs" OFF)
+if(NOT MULTIROTOR_MSGS_RCLRS)
+  foreach(_point rosidl_generate_idl_interfaces rosidl_generate_interfaces)
+    if(DEFINED AMENT_EXTENSIONS_${_point})
+      list(FILTER AMENT_EXTENSIONS_${_point} EXCLUDE REGEX "^rosidl_generator_rs:")
+    endif()
+  endforeach()
+endif()
 find_package(builtin_interfaces REQUIRED)
 find_package(std_msgs REQUIRED)
 find_package(geometry_msgs REQUIRED)

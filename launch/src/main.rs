@@ -94,17 +94,36 @@ struct Node {
     log: PathBuf,
 }
 
-fn spawn(
+/// Where the executable `exe` of the ROS 2 package `pkg` is: next to this
+/// launcher (a cargo build: `target/debug`, `target/release`), else where
+/// `ros2 run pkg exe` looks in a colcon install, `<prefix>/lib/<pkg>/<exe>`
+/// for each prefix of `ament_prefix_path` (`AMENT_PREFIX_PATH`, first wins).
+fn locate(
     bin_dir: &Path,
+    pkg: &str,
+    exe: &str,
+    ament_prefix_path: Option<&std::ffi::OsStr>,
+) -> Option<PathBuf> {
+    let beside = bin_dir.join(exe);
+    if beside.is_file() {
+        return Some(beside);
+    }
+    std::env::split_paths(ament_prefix_path?)
+        .filter(|prefix| !prefix.as_os_str().is_empty())
+        .map(|prefix| prefix.join("lib").join(pkg).join(exe))
+        .find(|path| path.is_file())
+}
+
+fn spawn(
+    exe: &Path,
     name: &'static str,
     args: &[String],
     log_dir: &Path,
 ) -> Result<Node, BoxError> {
-    let exe = bin_dir.join(name);
     let log = log_dir.join(format!("{name}.log"));
     let out = File::create(&log).map_err(|e| format!("cannot create {}: {e}", log.display()))?;
     let err = out.try_clone()?;
-    let child = Command::new(&exe)
+    let child = Command::new(exe)
         .args(args)
         .stdin(Stdio::null())
         .stdout(out)
@@ -212,16 +231,27 @@ async fn run(args: Args) -> Result<bool, BoxError> {
         .parent()
         .ok_or("cannot find the folder of this executable")?
         .to_path_buf();
+    let ament_prefix_path = std::env::var_os("AMENT_PREFIX_PATH");
+    let find = |pkg: &str, exe: &str| locate(&bin_dir, pkg, exe, ament_prefix_path.as_deref());
+    let mut exes = Vec::new();
     for b in ["plant_node", "allocator_node", "stabilizer_node"] {
-        if !bin_dir.join(b).is_file() {
-            return Err(format!(
-                "{} is missing: build the nodes first (cargo build --release -p plant_node -p allocator_node \
-                 -p stabilizer_node -p multirotor_launch, or scripts/main_job.sh)",
-                bin_dir.join(b).display()
-            )
-            .into());
+        // the node packages are named after their one executable
+        match find(b, b) {
+            Some(path) => exes.push(path),
+            None => {
+                return Err(format!(
+                    "{b} is neither next to this launcher ({}) nor in lib/{b}/ of a prefix of \
+                     AMENT_PREFIX_PATH: build the nodes first (cargo build --release -p plant_node \
+                     -p allocator_node -p stabilizer_node -p multirotor_launch, or \
+                     scripts/main_job.sh, or colcon build and source install/setup.bash)",
+                    bin_dir.display()
+                )
+                .into())
+            }
         }
     }
+    let [plant_exe, allocator_exe, stabilizer_exe] =
+        <[PathBuf; 3]>::try_from(exes).map_err(|_| "three node executables expected")?;
     let log_dir = match &args.log_dir {
         Some(d) => d.clone(),
         None => std::env::temp_dir().join(format!("multirotor_launch-{}", std::process::id())),
@@ -245,7 +275,7 @@ async fn run(args: Args) -> Result<bool, BoxError> {
     let mut nodes = Vec::new();
     let started = (|| -> Result<(), BoxError> {
         nodes.push(spawn(
-            &bin_dir,
+            &plant_exe,
             "plant_node",
             &p(&[
                 "--ros-args",
@@ -259,7 +289,7 @@ async fn run(args: Args) -> Result<bool, BoxError> {
             &log_dir,
         )?);
         nodes.push(spawn(
-            &bin_dir,
+            &allocator_exe,
             "allocator_node",
             &p(&["--ros-args", "-p", &frame]),
             &log_dir,
@@ -276,19 +306,15 @@ async fn run(args: Args) -> Result<bool, BoxError> {
         if lockstep {
             stab.extend(p(&["-r", &format!("state:={GATED_STATE}")]));
         }
-        nodes.push(spawn(&bin_dir, "stabilizer_node", &stab, &log_dir)?);
+        nodes.push(spawn(&stabilizer_exe, "stabilizer_node", &stab, &log_dir)?);
         if let Some(path) = &args.record {
-            let bag = bin_dir.join("bag");
-            if bag.is_file() {
+            if let Some(bag) = find("multirotor_bag", "bag") {
                 let path = path.to_string_lossy().to_string();
-                nodes.push(spawn(
-                    &bin_dir,
-                    "bag",
-                    &p(&["record", "-o", &path]),
-                    &log_dir,
-                )?);
+                nodes.push(spawn(&bag, "bag", &p(&["record", "-o", &path]), &log_dir)?);
             } else {
-                log::warn!("{} is not built: not recording", bag.display());
+                log::warn!(
+                    "bag is neither next to this launcher nor in lib/multirotor_bag/ of AMENT_PREFIX_PATH: not recording"
+                );
             }
         }
         Ok(())
@@ -560,5 +586,76 @@ fn main() -> ExitCode {
             eprintln!("multirotor_launch: {e}");
             ExitCode::FAILURE
         }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::locate;
+    use std::{ffi::OsString, fs, path::PathBuf};
+
+    fn scratch(tag: &str) -> PathBuf {
+        let dir = std::env::temp_dir().join(format!(
+            "multirotor_launch_locate_{tag}_{}",
+            std::process::id()
+        ));
+        let _ = fs::remove_dir_all(&dir);
+        fs::create_dir_all(&dir).unwrap();
+        dir
+    }
+
+    fn touch(path: &std::path::Path) {
+        fs::create_dir_all(path.parent().unwrap()).unwrap();
+        fs::write(path, b"").unwrap();
+    }
+
+    #[test]
+    fn beside_the_launcher_first_then_the_ament_prefixes_in_order() {
+        let root = scratch("order");
+        let bin_dir = root.join("target/debug");
+        fs::create_dir_all(&bin_dir).unwrap();
+        let (first, second) = (root.join("install/a"), root.join("install/b"));
+        touch(&second.join("lib/plant_node/plant_node"));
+        let path =
+            std::env::join_paths([root.join("missing"), first.clone(), second.clone()]).unwrap();
+        // only the second prefix has it
+        assert_eq!(
+            locate(&bin_dir, "plant_node", "plant_node", Some(&path)),
+            Some(second.join("lib/plant_node/plant_node"))
+        );
+        // the first prefix wins once it has it too
+        touch(&first.join("lib/plant_node/plant_node"));
+        assert_eq!(
+            locate(&bin_dir, "plant_node", "plant_node", Some(&path)),
+            Some(first.join("lib/plant_node/plant_node"))
+        );
+        // and a binary next to the launcher wins over every prefix
+        touch(&bin_dir.join("plant_node"));
+        assert_eq!(
+            locate(&bin_dir, "plant_node", "plant_node", Some(&path)),
+            Some(bin_dir.join("plant_node"))
+        );
+        // the package folder is the package's, not the executable's
+        touch(&second.join("lib/multirotor_bag/bag"));
+        assert_eq!(
+            locate(&bin_dir, "multirotor_bag", "bag", Some(&path)),
+            Some(second.join("lib/multirotor_bag/bag"))
+        );
+        assert_eq!(locate(&bin_dir, "bag", "bag", Some(&path)), None);
+        fs::remove_dir_all(&root).unwrap();
+    }
+
+    #[test]
+    fn nothing_found_without_a_prefix_path_or_with_an_empty_one() {
+        let root = scratch("none");
+        let bin_dir = root.join("target/debug");
+        fs::create_dir_all(&bin_dir).unwrap();
+        assert_eq!(locate(&bin_dir, "plant_node", "plant_node", None), None);
+        let empty = OsString::new();
+        assert_eq!(
+            locate(&bin_dir, "plant_node", "plant_node", Some(&empty)),
+            None
+        );
+        fs::remove_dir_all(&root).unwrap();
     }
 }
