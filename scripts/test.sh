@@ -40,5 +40,10 @@ fi
 trap - EXIT
 cat "$SETUP_LOG"
 
+# --- colcon (issue 14): needs the cargo build and the venv above ---
+step "colcon workspace: colcon build on the shared target dir, ament index, rclpy, DDS smoke test"
+scripts/colcon_check.sh
+# --- end colcon ---
+
 step "rclpy integration tests (pytest, inside the private network namespace)"
 MULTIROTOR_BIN_DIR="$PWD/target/debug" scripts/run_pytests.sh
