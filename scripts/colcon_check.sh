@@ -110,7 +110,7 @@ stamp() { for pkg in $RUST_PKGS; do while read -r exe; do stat -c '%n %Y.%y' "ta
 before=$(stamp)
 t_build=$(now_ms)
 in_ws "colcon build --executor sequential \
-    --cmake-args -DBUILD_TESTING=OFF -DCMAKE_BUILD_TYPE=Release -DPython3_EXECUTABLE='$PY' \
+    --cmake-args -DBUILD_TESTING=OFF -DPython3_EXECUTABLE='$PY' \
     --cargo-args --workspace --bins --locked --config '$WS/.cargo/config.toml'" \
     > "$WS/check/build.log" 2>&1 || { grep -v '^{"packages"' "$WS/check/build.log" | tail -n 60; die "colcon build failed"; }
 build_s=$(since "$t_build")
