@@ -11,12 +11,11 @@
        cargo ament-build; it speaks DDS through ros2-client and links no ROS library.
        The interface package is a build dependency so that colcon builds it first. -->
   <depend>multirotor_msgs</depend>
-  <!-- It starts plant_node, allocator_node, stabilizer_node (and bag) from
-       lib/<pkg>/ of AMENT_PREFIX_PATH, but does not depend on them here:
-       colcon-ros-cargo would write the installed copies of their sources into
-       the workspace's .cargo/config.toml as [patch.crates-io], which cargo
-       cannot load (their Cargo.toml inherits from the cargo workspace); see
-       docs/colcon.md. colcon builds the whole set anyway. -->
+  <!-- started from lib/<pkg>/ of AMENT_PREFIX_PATH -->
+  <exec_depend>plant_node</exec_depend>
+  <exec_depend>allocator_node</exec_depend>
+  <exec_depend>stabilizer_node</exec_depend>
+  <exec_depend>multirotor_bag</exec_depend>
 
   <export>
     <build_type>ament_cargo</build_type>

@@ -147,10 +147,16 @@ def cmd_index(ws: str, spec_path: str) -> None:
               "StabilizerStatus"):
         if f"msg/{t}.msg" not in interfaces:
             fail(f"rosidl_interfaces of {MSGS} lacks msg/{t}.msg: {sorted(interfaces)}")
+    for name in spec:
+        if has_resource("rust_packages", name):
+            fail(f"{name} is registered as a rust_package: colcon-ros-cargo would patch its "
+                 "installed copy into every cargo build of the workspace (its Cargo.toml needs "
+                 "[package.metadata.ros-env] include = true, see docs/colcon.md)")
     if has_resource("rust_packages", MSGS):
         fail(f"{MSGS} is registered as a rust_package: a rosidl_generator_rs in the underlay "
              "generated a second multirotor_msgs crate (see docs/colcon.md)")
-    ok(f"{MSGS}: rosidl_interfaces lists the 6 messages; no generated second Rust crate")
+    ok(f"{MSGS}: rosidl_interfaces lists the 6 messages; no generated second Rust crate; "
+       "no package registered as a rust_package")
 
     # what `ros2 run PKG EXE` runs: PREFIX/lib/PKG/EXE, executable; and
     # `ros2 pkg executables PKG` lists exactly the files there

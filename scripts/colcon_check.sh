@@ -123,8 +123,15 @@ elif [ "$(stamp)" != "$before" ]; then
 else
     log "ok: colcon's cargo found the shared target directory fresh (no binary relinked)"
 fi
-log "colcon-ros-cargo's $WS/.cargo/config.toml:"
-sed 's/^/    /' "$WS/.cargo/config.toml" >&2
+# colcon-ros-cargo patches crates-io with every rust_packages resource of the
+# environment; ours register none ([package.metadata.ros-env] in Cargo.toml)
+no_patches() {
+    if grep -v -x -e '' -e '\[patch.crates-io\]' "$WS/.cargo/config.toml" >&2; then
+        die "colcon-ros-cargo wrote patches into $WS/.cargo/config.toml ($1)"
+    fi
+    log "ok: colcon-ros-cargo's .cargo/config.toml: an empty [patch.crates-io] ($1)"
+}
+no_patches "first build"
 # a user's plain cargo build inside such a workspace reads that file
 cargo build --workspace --bins --locked --offline --quiet --config "$WS/.cargo/config.toml" \
     || die "cargo build with colcon-ros-cargo's .cargo/config.toml fails"
@@ -137,6 +144,14 @@ log "ok: plain cargo build --workspace --bins with colcon-ros-cargo's .cargo/con
 [ -f "$WS/install/setup.bash" ] || die "no install/setup.bash"
 in_install "python '$ROOT/scripts/colcon_check.py' index '$WS' '$SPEC'"
 in_install "exec '$ROOT/scripts/netns' python '$ROOT/scripts/colcon_check.py' smoke '$WS' '$SPEC'"
+
+# a rebuild from a shell with the overlay sourced (as with `source
+# ~/ws/install/setup.bash` in ~/.bashrc): the installed packages are in the
+# environment's ament index now, and must still not be patched in
+in_install "colcon build --executor sequential --packages-skip multirotor_msgs \
+    --cargo-args --workspace --bins --locked --config '$WS/.cargo/config.toml'" \
+    > "$WS/check/rebuild.log" 2>&1 || { grep -v '^{"packages"' "$WS/check/rebuild.log" | tail -n 40; die "colcon build from a shell with install/setup.sh sourced failed"; }
+no_patches "rebuild with install/setup.sh sourced"
 
 # --- 6. an underlay with ros2_rust's rosidl_generator_rs ------------------------------
 # would generate a second multirotor_msgs crate. A stand-in registered the way
