@@ -30,6 +30,10 @@ cargo build --workspace --locked --bins
 
 step "cargo test (inside the private network namespace)"
 scripts/netns cargo test --workspace --offline
+# `cargo test` links target/debug/<bin> to its own build of each binary (the
+# dev-dependencies' features); link the plain build's back, which colcon's
+# cargo and the rclpy tests use (nothing is compiled: both builds exist).
+cargo build --workspace --locked --bins --offline
 
 step "Python set-up (started at the beginning)"
 if ! wait "$SETUP_PID"; then
