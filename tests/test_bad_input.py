@@ -120,6 +120,18 @@ class Watch:
             lambda: latest(self.allocations[since:], lambda a: rx.search(a.message)), timeout,
             what=f"an allocation whose message matches {pattern!r}")
 
+    def wait_rejected(self, input_pattern: str, reason_pattern: str, since=0, timeout=15.0):
+        """The allocation (after `since`) whose typed `rejected_input` and
+        `rejected_reason` match; it also carries when (`rejected_stamp`)."""
+        ri, rr = re.compile(input_pattern), re.compile(reason_pattern)
+        a = self.ros.wait_for(
+            lambda: latest(self.allocations[since:],
+                           lambda a: ri.search(a.rejected_input) and rr.search(a.rejected_reason)),
+            timeout,
+            what=f"an allocation rejecting {input_pattern!r} because {reason_pattern!r}")
+        assert (a.rejected_stamp.sec, a.rejected_stamp.nanosec) != (0, 0), a
+        return a
+
     def wait_status(self, pattern: str, since=0, timeout=15.0):
         rx = re.compile(pattern)
         return self.ros.wait_for(
@@ -174,10 +186,10 @@ def test_nan_or_inf_flight_state_is_rejected(ros, launch, bins):
 
     w, procs, pub, n, t0 = begin(ros, launch, bins, FlightState, "flight_state", 1)
     pub.publish(FlightState(theta=float("nan")))
-    a = w.wait_allocation(r"rejected flight_state \{theta: NaN.*must be a finite number", n)
+    a = w.wait_rejected(r"^flight_state \{theta: NaN", r"must be a finite number", n)
     assert a.fault_type == Allocation.NONE and a.flight_state.theta == 0.0
     pub.publish(FlightState(c=float("inf")))
-    a = w.wait_allocation(r"rejected flight_state .*c: inf\}.*finite", n)
+    a = w.wait_rejected(r"^flight_state .*c: inf\}$", r"finite", n)
     assert a.flight_state.c == 0.0
     w.wait_logged("allocator_node", r"rejected flight_state .*NaN")
     w.wait_sim(t0 + 0.3)
@@ -190,13 +202,17 @@ def test_attitude_at_half_pi_is_rejected(ros, launch, bins):
 
     w, procs, pub, n, t0 = begin(ros, launch, bins, FlightState, "flight_state", 1)
     pub.publish(FlightState(theta=math.pi / 2))
-    w.wait_allocation(r"rejected flight_state \{theta: 1\.57.*π/2", n)
+    w.wait_rejected(r"^flight_state \{theta: 1\.57", r"π/2", n)
     pub.publish(FlightState(phi=-math.pi / 2))
-    w.wait_allocation(r"rejected flight_state \{theta: 0, phi: -1\.57.*sideways or down", n)
+    w.wait_rejected(r"^flight_state \{theta: 0, phi: -1\.57", r"sideways or down", n)
     # a good one is taken and clears the note
+    m = len(w.allocations)
     pub.publish(FlightState(theta=0.05))
-    a = w.wait_allocation(r"^$", len(w.allocations))
-    assert a.flight_state.theta == 0.05
+    a = ros.wait_for(lambda: latest(w.allocations[m:], lambda a: a.flight_state.theta == 0.05), 15,
+                     what="the good flight state taken")
+    assert (a.rejected_input, a.rejected_reason) == ("", ""), a
+    assert (a.rejected_stamp.sec, a.rejected_stamp.nanosec) == (0, 0), a
+    assert a.message == "", a.message
     w.assert_clean(procs)
     assert all(a.flight_state.theta in (0.0, 0.05) and a.flight_state.phi == 0.0
                for a in w.allocations)
@@ -210,9 +226,9 @@ def test_absurd_flight_states_are_rejected(ros, launch, bins):
 
     w, procs, pub, n, t0 = begin(ros, launch, bins, FlightState, "flight_state", 1)
     pub.publish(FlightState(c=150.0))
-    w.wait_allocation(r"rejected flight_state .*c: 150\}.*beyond 100 m/s²", n)
+    w.wait_rejected(r"^flight_state .*c: 150\}$", r"beyond 100 m/s²", n)
     pub.publish(FlightState(theta=1.4))
-    a = w.wait_allocation(r"rejected flight_state \{theta: 1\.4.*cannot realize it within", n)
+    a = w.wait_rejected(r"^flight_state \{theta: 1\.4", r"cannot realize it within", n)
     assert a.flight_state.theta == 0.0 and a.flight_state.c == 0.0
     assert max(a.u) <= 1e8
     w.wait_sim(t0 + 0.3)
@@ -230,7 +246,7 @@ def refuse_fault_sets(ros, launch, bins, cases):
     for failed, why in cases:
         listed = re.escape(str(failed))
         pub.publish(FaultSet(failed_motors=failed))
-        a = w.wait_allocation(rf"rejected fault_set {listed}: .*{why}", n)
+        a = w.wait_rejected(rf"^fault_set {listed}$", why, n)
         assert a.fault_type == Allocation.NONE and list(a.failed_motors) == []
         w.wait_logged("plant_node", rf"ignoring fault_set {listed}.*{why}")
     w.wait_sim(t0 + 0.3)
@@ -419,8 +435,8 @@ def test_malformed_cdr_is_dropped_and_counted(ros, launch, bins):
     for topic, raw in MALFORMED.items():
         pubs[topic].publish(raw)
     pubs["flight_state"].publish(MALFORMED["flight_state"])
-    w.wait_allocation(r"dropped 3 malformed message\(s\) so far \(fault_set 1, flight_state 2", n,
-                      timeout=20)
+    w.wait_rejected(r"^malformed messages \(fault_set 1, flight_state 2, clock 0\)$",
+                    r"dropped 3 malformed message\(s\) so far", n, timeout=20)
     w.wait_logged("plant_node", r"dropping a malformed message on /motor_command \(1 so far\)")
     w.wait_logged("plant_node", r"dropping a malformed message on /fault_set \(1 so far\)")
     w.wait_logged("allocator_node", r"dropping a malformed message on /flight_state \(2 so far\)")
@@ -429,6 +445,6 @@ def test_malformed_cdr_is_dropped_and_counted(ros, launch, bins):
     pubs["flight_state"].publish(FlightState(theta=0.02))
     a = ros.wait_for(lambda: latest(w.allocations[m:], lambda a: a.flight_state.theta == 0.02),
                      15, what="the good flight state after the malformed ones")
-    assert "malformed" not in a.message
+    assert a.rejected_input == "" and "malformed" not in a.message
     w.assert_clean(procs)
     hovering(w, t0, tol=0.03)

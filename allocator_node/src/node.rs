@@ -86,10 +86,21 @@ pub struct AllocatorState {
     pub time: f64,
     /// The last good allocation, as solved.
     solved: msg::Allocation,
-    /// Why the last input was refused (empty once an input is taken).
-    note: String,
-    /// `solved` with `note` appended to its message: what is published.
+    /// The last input refused since the last one taken, if any.
+    rejection: Option<Rejection>,
+    /// `solved` with the rejection in its `rejected_*` fields and appended
+    /// to its message: what is published.
     last: msg::Allocation,
+}
+
+/// A refused input: what it was, why it was refused, when (simulated time),
+/// and the sentence said about it (`/rosout`, the allocation's message).
+#[derive(Debug, Clone)]
+struct Rejection {
+    input: String,
+    reason: String,
+    time: f64,
+    text: String,
 }
 
 impl AllocatorState {
@@ -102,7 +113,7 @@ impl AllocatorState {
         Ok(AllocatorState {
             last: solved.clone(),
             solved,
-            note: String::new(),
+            rejection: None,
             frame,
             faults,
             flight_state,
@@ -110,27 +121,39 @@ impl AllocatorState {
         })
     }
 
-    /// The last good allocation; its `message` ends with why the last input
-    /// was refused, if it was (`rejected ...: reason; keeping ...`).
+    /// The last good allocation; `rejected_input`, `rejected_reason` and
+    /// `rejected_stamp` say which input was refused last, why and when (empty
+    /// once an input is taken), and its `message` ends with the same
+    /// (`rejected ...: reason; keeping ...`).
     pub fn allocation(&self) -> &msg::Allocation {
         &self.last
     }
 
-    /// Say why an input was refused, on `/rosout` and in the next allocation.
-    pub fn reject(&mut self, note: String) {
-        log::warn!("{note}");
-        self.note = note;
+    /// Say why an input was refused, on `/rosout` and in the next allocation:
+    /// `input` (e.g. `flight_state {theta: 1.4, ...}`), `reason`, and the
+    /// sentence `text` for people.
+    pub fn reject(&mut self, input: String, reason: String, text: String) {
+        log::warn!("{text}");
+        self.rejection = Some(Rejection {
+            input,
+            reason,
+            time: self.time,
+            text,
+        });
         self.compose();
     }
 
     fn compose(&mut self) {
         self.last = self.solved.clone();
-        if !self.note.is_empty() {
+        if let Some(r) = &self.rejection {
             self.last.message = if self.last.message.is_empty() {
-                self.note.clone()
+                r.text.clone()
             } else {
-                format!("{} | {}", self.last.message, self.note)
+                format!("{} | {}", self.last.message, r.text)
             };
+            self.last.rejected_input = r.input.clone();
+            self.last.rejected_reason = r.reason.clone();
+            self.last.rejected_stamp = convert::stamp(r.time);
         }
     }
 
@@ -160,7 +183,7 @@ impl AllocatorState {
         self.faults = faults;
         self.flight_state = fs;
         self.solved = convert::allocation_msg(self.time, &a);
-        self.note.clear();
+        self.rejection = None;
         self.compose();
         let m = &self.last;
         let level = if a.is_feasible() {
@@ -195,11 +218,12 @@ impl AllocatorState {
         match r {
             Ok(()) => true,
             Err(e) => {
-                self.reject(format!(
-                    "rejected fault_set {:?}: {e}; keeping failed motors {}",
-                    m.failed_motors,
+                let input = format!("fault_set {:?}", m.failed_motors);
+                let text = format!(
+                    "rejected {input}: {e}; keeping failed motors {}",
                     self.faults.label()
-                ));
+                );
+                self.reject(input, e, text);
                 false
             }
         }
@@ -216,12 +240,15 @@ impl AllocatorState {
             Ok(()) => true,
             Err(e) => {
                 let fs = self.flight_state;
-                self.reject(format!(
-                    "rejected flight_state {{theta: {}, phi: {}, psi_ddot: {}, theta_ddot: {}, phi_ddot: {}, c: {}}}: {e}; \
-                     keeping {{theta: {}, phi: {}, psi_ddot: {}, theta_ddot: {}, phi_ddot: {}, c: {}}}",
+                let input = format!(
+                    "flight_state {{theta: {}, phi: {}, psi_ddot: {}, theta_ddot: {}, phi_ddot: {}, c: {}}}",
                     m.theta, m.phi, m.psi_ddot, m.theta_ddot, m.phi_ddot, m.c,
+                );
+                let text = format!(
+                    "rejected {input}: {e}; keeping {{theta: {}, phi: {}, psi_ddot: {}, theta_ddot: {}, phi_ddot: {}, c: {}}}",
                     fs.theta, fs.phi, fs.psi_ddot, fs.theta_ddot, fs.phi_ddot, fs.c
-                ));
+                );
+                self.reject(input, e, text);
                 false
             }
         }
@@ -300,13 +327,19 @@ pub async fn run(ros: RosArgs) -> Result<(), BoxError> {
                 let n = faults.dropped() + flight.dropped() + clock.dropped();
                 if n > malformed {
                     malformed = n;
-                    st.reject(format!(
-                        "dropped {n} malformed message(s) so far (fault_set {}, flight_state {}, clock {}); \
-                         keeping the last good inputs",
+                    let counts = format!(
+                        "fault_set {}, flight_state {}, clock {}",
                         faults.dropped(),
                         flight.dropped(),
                         clock.dropped()
-                    ));
+                    );
+                    st.reject(
+                        format!("malformed messages ({counts})"),
+                        format!("dropped {n} malformed message(s) so far: they do not deserialize"),
+                        format!(
+                            "dropped {n} malformed message(s) so far ({counts}); keeping the last good inputs"
+                        ),
+                    );
                     publish(st.allocation());
                 }
             }
@@ -458,11 +491,17 @@ mod tests {
         let kept = st.allocation();
         assert_eq!((&kept.rpm, &kept.failed_motors), (&a.rpm, &a.failed_motors));
         assert!(
+            kept.rejected_input.starts_with("flight_state {theta: 1.57"),
+            "{}",
+            kept.rejected_input
+        );
+        assert!(kept.rejected_reason.contains("π/2"), "{kept:?}");
+        // the text for people says the same
+        assert!(
             kept.message.contains("rejected flight_state"),
             "{}",
             kept.message
         );
-        assert!(kept.message.contains("π/2"), "{}", kept.message);
         // repeated motors, too many failures, φ at π/2, huge c, a tilt the
         // motors cannot hold: refused, each with its reason
         for (failed, why) in [
@@ -473,10 +512,14 @@ mod tests {
             assert!(!st.on_fault_set(&msg::FaultSet {
                 failed_motors: failed.clone()
             }));
+            assert_eq!(
+                st.allocation().rejected_input,
+                format!("fault_set {failed:?}")
+            );
             assert!(
-                st.allocation().message.contains(why),
+                st.allocation().rejected_reason.contains(why),
                 "{failed:?}: {}",
-                st.allocation().message
+                st.allocation().rejected_reason
             );
             assert_eq!(st.allocation().failed_motors, vec![1]);
         }
@@ -512,10 +555,11 @@ mod tests {
         ] {
             assert!(!st.on_flight_state(&fs), "{fs:?}");
             assert!(
-                st.allocation().message.contains(why),
+                st.allocation().rejected_reason.contains(why),
                 "{fs:?}: {}",
-                st.allocation().message
+                st.allocation().rejected_reason
             );
+            assert!(st.allocation().rejected_input.starts_with("flight_state {"));
             assert_eq!(st.allocation().rpm, a.rpm);
         }
         assert!(st.on_flight_state(&msg::FlightState {
@@ -530,6 +574,9 @@ mod tests {
             "{}",
             st.allocation().message
         );
+        assert_eq!(st.allocation().rejected_input, "");
+        assert_eq!(st.allocation().rejected_reason, "");
+        assert_eq!(st.allocation().rejected_stamp, Time::default());
         // a fault set (a fact) is taken even when it leaves nothing realizable
         assert!(st.on_fault_set(&msg::FaultSet {
             failed_motors: vec![1, 2, 3]

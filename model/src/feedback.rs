@@ -37,6 +37,28 @@ pub struct Command {
     pub degraded: bool,
 }
 
+/// A direction of tilt acceleration at the operating point (θ̈ or φ̈, either
+/// sign), for [`FeedbackLaw::unreachable_tilt_directions`].
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum TiltDirection {
+    ThetaPositive,
+    ThetaNegative,
+    PhiPositive,
+    PhiNegative,
+}
+
+impl TiltDirection {
+    /// `+θ̈`, `−θ̈`, `+φ̈` or `−φ̈`.
+    pub fn label(self) -> &'static str {
+        match self {
+            TiltDirection::ThetaPositive => "+θ̈",
+            TiltDirection::ThetaNegative => "−θ̈",
+            TiltDirection::PhiPositive => "+φ̈",
+            TiltDirection::PhiNegative => "−φ̈",
+        }
+    }
+}
+
 /// The feedback law around one operating point.
 #[derive(Debug, Clone)]
 pub struct FeedbackLaw {
@@ -181,14 +203,14 @@ impl FeedbackLaw {
             .sum()
     }
 
-    /// Tilt directions (`"+θ̈"`, `"−θ̈"`, `"+φ̈"`, `"−φ̈"`) the limits do not
+    /// Tilt directions (+θ̈, −θ̈, +φ̈, −φ̈) the limits do not
     /// allow at the operating point with thrust held and yaw free. Four
     /// directions that span the plane positively are enough: if the
     /// reachable (θ̈, φ̈) do not surround 0, one of them is out of reach.
     /// Non-empty means a tilt one way can never be taken back (e.g. hexa
     /// {1,2}: hover puts motors 4 and 5 at u_min) although Theorem 7 says
     /// controllable.
-    pub fn unreachable_tilt_directions(&self) -> Vec<&'static str> {
+    pub fn unreachable_tilt_directions(&self) -> Vec<TiltDirection> {
         use microlp::OptimizationDirection::{Maximize, Minimize};
         let scale = |row: usize| {
             self.gain
@@ -198,8 +220,15 @@ impl FeedbackLaw {
                 * (self.u_max - self.u_min)
         };
         let mut out = Vec::new();
-        for (row, other, plus, minus) in [(1usize, 2usize, "+θ̈", "−θ̈"), (2, 1, "+φ̈", "−φ̈")]
-        {
+        for (row, other, plus, minus) in [
+            (
+                1usize,
+                2usize,
+                TiltDirection::ThetaPositive,
+                TiltDirection::ThetaNegative,
+            ),
+            (2, 1, TiltDirection::PhiPositive, TiltDirection::PhiNegative),
+        ] {
             let eps = 1e-6 * scale(row).max(1e-300);
             let held = [other, 3];
             match self.extreme_acceleration(row, &held, Maximize) {

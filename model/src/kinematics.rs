@@ -4,7 +4,7 @@
 //!
 //! Angles are `x = (ψ, θ, φ)` (yaw, pitch, roll), `η = (θ, φ)`.
 
-use nalgebra::{Matrix3, Vector3};
+use nalgebra::{Matrix3, Rotation3, UnitQuaternion, Vector3};
 
 /// `B(ψ, θ, φ) = R_ψ R_θ R_φ`, (2.6): body coordinates → inertial coordinates.
 pub fn b_matrix(x: &Vector3<f64>) -> Matrix3<f64> {
@@ -103,6 +103,25 @@ pub fn body_rate_matrix(theta: f64, phi: f64) -> Matrix3<f64> {
     Matrix3::new(-st, 0.0, 1.0, ct * sf, cf, 0.0, ct * cf, -sf, 0.0)
 }
 
+/// The attitude `B(x) = R_ψ R_θ R_φ` of (2.6)–(2.9) as a unit quaternion
+/// `[w, x, y, z]` (body → inertial, the Hamilton convention ROS uses), with
+/// `w ≥ 0`.
+pub fn attitude_quaternion(x: &[f64; 3]) -> [f64; 4] {
+    let b = Rotation3::from_matrix_unchecked(b_matrix(&Vector3::from(*x)));
+    let q = UnitQuaternion::from_rotation_matrix(&b);
+    let s = if q.w < 0.0 { -1.0 } else { 1.0 };
+    [s * q.w, s * q.i, s * q.j, s * q.k]
+}
+
+/// The body angular velocity `Ω = (p, q, r) = B(x)ᵀ ω_ẋ(ψ, θ) ẋ` (rad/s):
+/// the inertial angular velocity ω = ω_ẋ ẋ of (3.10)–(3.11) in body
+/// coordinates, B of (2.6)–(2.9).
+pub fn body_rates(x: &[f64; 3], xdot: &[f64; 3]) -> [f64; 3] {
+    let w =
+        b_matrix(&Vector3::from(*x)).transpose() * (omega_xdot(x[0], x[1]) * Vector3::from(*xdot));
+    [w[0], w[1], w[2]]
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -157,5 +176,50 @@ mod tests {
             pd - 0.9 * t.sin(),
         );
         assert!((w - w310).norm() < 1e-15);
+    }
+
+    /// The quaternion of B against an independent construction: the
+    /// product of the elementary rotations' quaternions about e3, e2, e1
+    /// (half angles), and against B itself acting on vectors.
+    #[test]
+    fn attitude_quaternion_is_b() {
+        for x in xs() {
+            let [w, qx, qy, qz] = attitude_quaternion(&[x[0], x[1], x[2]]);
+            let q = nalgebra::Quaternion::new(w, qx, qy, qz);
+            assert!((q.norm() - 1.0).abs() < 1e-14);
+            let half = |a: f64, axis: [f64; 3]| {
+                let (s, c) = (0.5 * a).sin_cos();
+                nalgebra::Quaternion::new(c, s * axis[0], s * axis[1], s * axis[2])
+            };
+            let prod = half(x[0], [0.0, 0.0, 1.0])
+                * half(x[1], [0.0, 1.0, 0.0])
+                * half(x[2], [1.0, 0.0, 0.0]);
+            let same = (q - prod).norm().min((q + prod).norm());
+            assert!(same < 1e-14, "{x:?}: {q:?} vs {prod:?}");
+            let v = Vector3::new(0.3, -1.2, 2.0);
+            let rotated = q * nalgebra::Quaternion::from_imag(v) * q.conjugate();
+            assert!((rotated.imag() - b_matrix(&x) * v).norm() < 1e-14);
+        }
+    }
+
+    /// Ω against an independent construction: Bᵀ Ḃ is the cross matrix of
+    /// the body rates (differentiate Bᵀ B = I), with Ḃ from the partial
+    /// derivatives of B.
+    #[test]
+    fn body_rates_are_the_vee_of_bt_b_dot() {
+        let xdot = Vector3::new(0.7, -1.1, 2.3);
+        for x in xs() {
+            let s = b_matrix(&x).transpose() * b_dot(&x, &xdot);
+            let vee = [s[(2, 1)], s[(0, 2)], s[(1, 0)]];
+            let omega = body_rates(&[x[0], x[1], x[2]], &[xdot[0], xdot[1], xdot[2]]);
+            for k in 0..3 {
+                assert!(
+                    (omega[k] - vee[k]).abs() < 1e-13,
+                    "{x:?}: {omega:?} vs {vee:?}"
+                );
+            }
+            // and at rest there is no rotation
+            assert_eq!(body_rates(&[x[0], x[1], x[2]], &[0.0; 3]), [0.0; 3]);
+        }
     }
 }

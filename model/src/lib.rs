@@ -29,7 +29,7 @@ pub use allocation::{Allocation, Allocator, FaultType, FlightState, Method, RowS
 pub use dynamics::{Dynamics, State, StateVector, Wrench};
 pub use error::ModelError;
 pub use fault::FaultSet;
-pub use feedback::{FeedbackLaw, Saturation};
+pub use feedback::{FeedbackLaw, Saturation, TiltDirection};
 pub use frame::{Frame, FrameKind, FrameParams, MotorVector, MAX_MOTORS};
 pub use gain::{Gain, GainDesign, LqrWeights, PolePair, Poles};
 pub use integrate::Plant;

@@ -302,7 +302,7 @@ fn tilt_out_of_reach_at_the_operating_point_is_detected() {
         let law = hover_law(kind, failed).unwrap();
         assert_eq!(
             law.unreachable_tilt_directions(),
-            Vec::<&str>::new(),
+            Vec::<multirotor_model::TiltDirection>::new(),
             "{kind:?} {failed:?}"
         );
     }

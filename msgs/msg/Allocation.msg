@@ -19,3 +19,16 @@ float64 psi_ddot
 float64 condition_number
 # Why, when infeasible; how, when the realizable fallback was used.
 string message
+# Steady yaw rate (rad/s) at which rotor drag balances the remaining motors' yaw torque
+# (type II with drag on); 0 when yaw is held or drag is off. psi_ddot stays the value at psi_dot = 0.
+float64 psi_dot_equilibrium
+# Which operating point rpm/u are: the thesis's (Q rule, (5.1)) or the largest-margin
+# null-space fallback that keeps every motor within [u_min, u_max].
+uint8 OPERATING_POINT_THESIS=0
+uint8 OPERATING_POINT_MARGIN=1
+uint8 operating_point
+# The last refused input (e.g. "flight_state {theta: 1.4}") and why, and when (simulated time);
+# empty/zero when none since the last accepted input.
+string rejected_input
+string rejected_reason
+builtin_interfaces/Time rejected_stamp

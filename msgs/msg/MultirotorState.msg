@@ -11,3 +11,11 @@ geometry_msgs/Point position
 geometry_msgs/Vector3 velocity
 # Speeds the motors actually turn at (rpm), one per motor; failed motors are 0.
 float64[] rpm
+# The attitude as a unit quaternion (body to world, B(x) of (2.6)) and the body rates
+# Omega = B^T omega_xdot xdot (p, q, r), rad/s ((2.9), (3.11)).
+geometry_msgs/Quaternion orientation
+geometry_msgs/Vector3 body_rates
+# Ground contact at z = 0 (docs/model.md): on the ground now; vertical speed (m/s, >= 0)
+# at the last touchdown, 0 before any.
+bool on_ground
+float64 impact_speed

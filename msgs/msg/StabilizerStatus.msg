@@ -11,3 +11,19 @@ float64[] closed_loop_poles_real
 float64[] closed_loop_poles_imag
 bool saturated
 string message
+# Tilt-acceleration directions out of reach within [u_min, u_max] at the operating point (bit set).
+uint8 TILT_THETA_POSITIVE=1
+uint8 TILT_THETA_NEGATIVE=2
+uint8 TILT_PHI_POSITIVE=4
+uint8 TILT_PHI_NEGATIVE=8
+uint8 tilt_out_of_reach
+# Every tilt direction can be taken back within the limits at the operating point.
+bool robustly_stabilizable
+# Out-of-reach tilt directions are taken back only through the yaw spin (spinning type II).
+bool tilt_through_spin
+# Malformed messages dropped so far on this node's subscriptions.
+uint32 dropped_messages
+# The last refused input, why and when (simulated time; empty/zero when none).
+string rejected_input
+string rejected_reason
+builtin_interfaces/Time rejected_stamp

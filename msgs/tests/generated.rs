@@ -46,6 +46,10 @@ fn our_field_lists() {
             ("position", "geometry_msgs/Point"),
             ("velocity", "geometry_msgs/Vector3"),
             ("rpm", "float64[]"),
+            ("orientation", "geometry_msgs/Quaternion"),
+            ("body_rates", "geometry_msgs/Vector3"),
+            ("on_ground", "bool"),
+            ("impact_speed", "float64"),
         ]
     );
     assert_eq!(
@@ -61,6 +65,11 @@ fn our_field_lists() {
             ("psi_ddot", "float64"),
             ("condition_number", "float64"),
             ("message", "string"),
+            ("psi_dot_equilibrium", "float64"),
+            ("operating_point", "uint8"),
+            ("rejected_input", "string"),
+            ("rejected_reason", "string"),
+            ("rejected_stamp", "builtin_interfaces/Time"),
         ]
     );
     assert_eq!(
@@ -77,6 +86,13 @@ fn our_field_lists() {
             ("closed_loop_poles_imag", "float64[]"),
             ("saturated", "bool"),
             ("message", "string"),
+            ("tilt_out_of_reach", "uint8"),
+            ("robustly_stabilizable", "bool"),
+            ("tilt_through_spin", "bool"),
+            ("dropped_messages", "uint32"),
+            ("rejected_input", "string"),
+            ("rejected_reason", "string"),
+            ("rejected_stamp", "builtin_interfaces/Time"),
         ]
     );
 }
@@ -91,6 +107,22 @@ fn constants_and_defaults() {
             Allocation::INFEASIBLE
         ),
         (0u8, 1u8, 2u8, 3u8)
+    );
+    assert_eq!(
+        (
+            Allocation::OPERATING_POINT_THESIS,
+            Allocation::OPERATING_POINT_MARGIN
+        ),
+        (0u8, 1u8)
+    );
+    assert_eq!(
+        (
+            StabilizerStatus::TILT_THETA_POSITIVE,
+            StabilizerStatus::TILT_THETA_NEGATIVE,
+            StabilizerStatus::TILT_PHI_POSITIVE,
+            StabilizerStatus::TILT_PHI_NEGATIVE
+        ),
+        (1u8, 2u8, 4u8, 8u8)
     );
     // `float64 w 1` in Quaternion.msg.
     assert_eq!(
@@ -148,6 +180,7 @@ fn full_definition_as_rosbag2_writes_it() {
         order,
         [
             "geometry_msgs/Point",
+            "geometry_msgs/Quaternion",
             "geometry_msgs/Vector3",
             "std_msgs/Header",
             "builtin_interfaces/Time"

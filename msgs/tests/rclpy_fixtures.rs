@@ -8,7 +8,7 @@ use std::collections::HashMap;
 use multirotor_msgs::{
     builtin_interfaces::Time,
     from_cdr_bytes,
-    geometry_msgs::{Point, TransformStamped, Vector3, Wrench},
+    geometry_msgs::{Point, Quaternion, TransformStamped, Vector3, Wrench},
     msg::{Allocation, FaultSet, FlightState, MotorSpeeds, MultirotorState, StabilizerStatus},
     rosgraph_msgs::Clock,
     std_msgs::Header,
@@ -96,6 +96,15 @@ fn rust_and_rclpy_agree() {
             position: Point::new(0.0, 1.0, 3.0),
             velocity: Vector3::new(0.5, -0.5, 0.0),
             rpm: vec![1.0, 2.0],
+            orientation: Quaternion {
+                x: 0.1,
+                y: -0.2,
+                z: 0.3,
+                w: 0.9,
+            },
+            body_rates: Vector3::new(0.25, -0.5, 1.5),
+            on_ground: true,
+            impact_speed: 1.75,
         },
         false,
     );
@@ -115,6 +124,14 @@ fn rust_and_rclpy_agree() {
             psi_ddot: 12.5,
             condition_number: 3.25,
             message: "realizable fallback".into(),
+            psi_dot_equilibrium: -2.5,
+            operating_point: Allocation::OPERATING_POINT_MARGIN,
+            rejected_input: "flight_state {theta: 1.4}".into(),
+            rejected_reason: "cannot realize it".into(),
+            rejected_stamp: Time {
+                sec: 3,
+                nanosec: 250_000_000,
+            },
         },
         false,
     );
@@ -132,6 +149,14 @@ fn rust_and_rclpy_agree() {
             closed_loop_poles_imag: vec![0.0],
             saturated: false,
             message: "ok".into(),
+            tilt_out_of_reach: StabilizerStatus::TILT_THETA_NEGATIVE
+                | StabilizerStatus::TILT_PHI_POSITIVE,
+            robustly_stabilizable: false,
+            tilt_through_spin: true,
+            dropped_messages: 7,
+            rejected_input: "state".into(),
+            rejected_reason: "theta must be a finite number".into(),
+            rejected_stamp: Time { sec: 1, nanosec: 5 },
         },
         false,
     );

@@ -18,8 +18,9 @@
 //! [`Quaternion::from_euler_zyx`]`(ψ, θ, φ)`.
 
 use multirotor_model::{
-    allocation::signed_sqrt, Allocation, FaultSet, FaultType, FlightState, Frame, FrameKind, Gain,
-    ModelError, MotorVector, Plant, State, StateVector, Wrench, MAX_MOTORS,
+    allocation::signed_sqrt, kinematics, Allocation, FaultSet, FaultType, FlightState, Frame,
+    FrameKind, Gain, Method, ModelError, MotorVector, Plant, State, StateVector, Wrench,
+    MAX_MOTORS,
 };
 use multirotor_msgs::{
     builtin_interfaces::{Duration, Time},
@@ -60,7 +61,13 @@ pub fn clock_msg(t: f64) -> Clock {
 
 /// The attitude quaternion of `B = R_ψ R_θ R_φ` (2.6), body → world.
 pub fn attitude_quaternion(x: &[f64; 3]) -> Quaternion {
-    Quaternion::from_euler_zyx(x[0], x[1], x[2])
+    let [w, qx, qy, qz] = kinematics::attitude_quaternion(x);
+    Quaternion {
+        x: qx,
+        y: qy,
+        z: qz,
+        w,
+    }
 }
 
 // ---------------------------------------------------------------- state
@@ -80,6 +87,14 @@ pub fn state_msg(t: f64, state: &State, rpm: &[f64]) -> msg::MultirotorState {
         position: Point::new(state.r[0], state.r[1], state.r[2]),
         velocity: Vector3::new(state.rdot[0], state.rdot[1], state.rdot[2]),
         rpm: rpm.to_vec(),
+        orientation: attitude_quaternion(&state.x),
+        body_rates: {
+            let [p, q, r] = kinematics::body_rates(&state.x, &state.xdot);
+            Vector3::new(p, q, r)
+        },
+        // ground contact is not modelled yet: in the air, no touchdown
+        on_ground: false,
+        impact_speed: 0.0,
     }
 }
 
@@ -447,6 +462,20 @@ pub fn allocation_msg(t: f64, a: &Allocation) -> msg::Allocation {
             .filter(|c| c.is_finite())
             .unwrap_or(0.0),
         message: a.message.clone(),
+        // rotor drag is not modelled yet: no steady spin rate
+        psi_dot_equilibrium: 0.0,
+        operating_point: operating_point_code(a),
+        ..msg::Allocation::default()
+    }
+}
+
+/// The `operating_point` constant of an allocation: `OPERATING_POINT_MARGIN`
+/// when the largest-margin null-space fallback gave `u`, else
+/// `OPERATING_POINT_THESIS` (the thesis's Q rule, (5.1), or nothing feasible).
+pub fn operating_point_code(a: &Allocation) -> u8 {
+    match a.method {
+        Some(Method::LargestMargin) => msg::Allocation::OPERATING_POINT_MARGIN,
+        Some(Method::ThesisQ) | None => msg::Allocation::OPERATING_POINT_THESIS,
     }
 }
 
@@ -494,6 +523,7 @@ pub fn stabilizer_status_msg(
         closed_loop_poles_imag: gain.poles.iter().map(|p| p.im).collect(),
         saturated,
         message: message.to_string(),
+        ..msg::StabilizerStatus::default()
     }
 }
 
@@ -568,6 +598,21 @@ mod tests {
         };
         let m = state_msg(1.25, &st, &[1.0, 2.0, 3.0, 4.0]);
         assert_eq!(m.header.frame_id, "world");
+        // the quaternion and body rates of the same Euler state: Ω = E(η) ẋ (2.15)
+        assert_eq!(m.orientation, attitude_quaternion(&st.x));
+        let e = multirotor_model::kinematics::body_rate_matrix(st.x[1], st.x[2]);
+        let omega = e * nalgebra::Vector3::from(st.xdot);
+        for (got, want) in [m.body_rates.x, m.body_rates.y, m.body_rates.z]
+            .iter()
+            .zip(omega.iter())
+        {
+            assert!(
+                (got - want).abs() < 1e-12,
+                "{:?} vs {omega:?}",
+                m.body_rates
+            );
+        }
+        assert!(!m.on_ground && m.impact_speed == 0.0);
         assert_eq!(m.header.stamp.sec, 1);
         assert_eq!(m.header.stamp.nanosec, 250_000_000);
         let (t, v) = state_from_msg(&m).unwrap();
@@ -747,6 +792,39 @@ mod tests {
         let f = stabilizer_failure_msg(0.0, true, Some(4), "uncontrollable");
         assert!(!f.controllable);
         assert_eq!(f.controllability_rank, 4);
+    }
+
+    /// The octo's single failures: one of them needs the largest-margin
+    /// operating point (the Q rule gives u < 0), the others are the thesis's.
+    #[test]
+    fn operating_point_kind() {
+        let mut kinds = Vec::new();
+        for f in FaultSet::all_in_thesis(FrameKind::Octo)
+            .into_iter()
+            .filter(|f| f.failed_motors().len() == 1)
+        {
+            let a = Allocator::new(Frame::thesis(FrameKind::Octo), f)
+                .unwrap()
+                .solve(&FlightState::hover())
+                .unwrap();
+            let m = allocation_msg(0.0, &a);
+            let margin = a.method == Some(Method::LargestMargin);
+            assert_eq!(
+                m.operating_point == msg::Allocation::OPERATING_POINT_MARGIN,
+                margin,
+                "{}",
+                f.label()
+            );
+            assert_eq!(m.psi_dot_equilibrium, 0.0);
+            assert!(m.rejected_input.is_empty() && m.rejected_reason.is_empty());
+            kinds.push(m.operating_point);
+        }
+        assert_eq!(kinds.len(), 8);
+        let margin = kinds
+            .iter()
+            .filter(|&&k| k == msg::Allocation::OPERATING_POINT_MARGIN)
+            .count();
+        assert_eq!(margin, 1, "{kinds:?}");
     }
 
     #[test]

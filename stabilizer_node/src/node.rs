@@ -35,7 +35,7 @@ use multirotor_model::{
     scenario::stabilizer_for,
     Allocation, Allocator, Dynamics, FaultSet, FeedbackLaw, FlightState, Frame, FrameKind,
     GainDesign, LqrWeights, ModelError, MotorVector, OperatingPoint, PolePair, Poles, RowSet,
-    Saturation, StabilizerConfig,
+    Saturation, StabilizerConfig, TiltDirection,
 };
 use multirotor_msgs::msg;
 use multirotor_ros::{
@@ -191,34 +191,96 @@ struct Current {
     flight_state: FlightState,
     allocation: Allocation,
     law: Result<FeedbackLaw, NoLaw>,
+    /// Which tilt directions the law can take back (with a law only).
+    tilt: Option<TiltVerdict>,
 }
 
-/// What the status says when the limits leave a tilt direction out of reach
-/// at the operating point ([`FeedbackLaw::unreachable_tilt_directions`]):
-/// Theorem 7 holds, but a tilt that way is taken back only if the vehicle
-/// spins (type II), else never. Empty when every tilt is reachable.
-fn tilt_out_of_reach(law: &FeedbackLaw, u_min: f64) -> String {
-    let out = law.unreachable_tilt_directions();
-    if out.is_empty() {
-        return String::new();
-    }
-    let at_min: Vec<usize> = law
-        .gain
-        .remaining
-        .iter()
-        .filter(|&&j| law.op.u[j] - u_min <= 1e-9 * law.op.u.amax().max(1.0))
-        .map(|j| j + 1)
-        .collect();
-    let spin = law.yaw_acceleration_at_operating_point();
-    format!(
-        "; tilt {} out of reach within the motor limits (motors {at_min:?} at u_min at the operating point): {}",
-        out.join(", "),
-        if spin.abs() > 1e-6 {
-            format!("taken back only through the yaw spin (ψ̈ = {spin:.3} rad/s²)")
-        } else {
-            "a tilt that way cannot be taken back, the vehicle drifts (not robustly stabilizable)".to_string()
+/// The verdict on the tilt directions at the operating point
+/// ([`FeedbackLaw::unreachable_tilt_directions`], four small LPs, solved
+/// once per law): Theorem 7 holds, but a tilt acceleration the limits leave
+/// out of reach is taken back only if the vehicle spins (type II), else never.
+#[derive(Debug, Clone, PartialEq)]
+pub struct TiltVerdict {
+    /// The directions out of reach within `[u_min, u_max]`.
+    pub out_of_reach: Vec<TiltDirection>,
+    /// The remaining motors at `u_min` at the operating point (1-based).
+    pub at_min: Vec<usize>,
+    /// ψ̈ at the operating point (rad/s²).
+    pub spin: f64,
+}
+
+impl TiltVerdict {
+    /// The verdict on `law` with the lower limit `u_min`.
+    pub fn of(law: &FeedbackLaw, u_min: f64) -> TiltVerdict {
+        TiltVerdict {
+            out_of_reach: law.unreachable_tilt_directions(),
+            at_min: law
+                .gain
+                .remaining
+                .iter()
+                .filter(|&&j| law.op.u[j] - u_min <= 1e-9 * law.op.u.amax().max(1.0))
+                .map(|j| j + 1)
+                .collect(),
+            spin: law.yaw_acceleration_at_operating_point(),
         }
-    )
+    }
+
+    /// Every tilt direction can be taken back within the limits.
+    pub fn robustly_stabilizable(&self) -> bool {
+        self.out_of_reach.is_empty()
+    }
+
+    /// The directions out of reach are taken back only through the yaw spin.
+    pub fn through_spin(&self) -> bool {
+        !self.out_of_reach.is_empty() && self.spin.abs() > 1e-6
+    }
+
+    /// A tilt one way can never be taken back: the vehicle drifts.
+    pub fn drifts(&self) -> bool {
+        !self.out_of_reach.is_empty() && !self.through_spin()
+    }
+
+    /// `StabilizerStatus.tilt_out_of_reach`: the `TILT_*` bits.
+    pub fn bits(&self) -> u8 {
+        self.out_of_reach
+            .iter()
+            .map(|d| match d {
+                TiltDirection::ThetaPositive => msg::StabilizerStatus::TILT_THETA_POSITIVE,
+                TiltDirection::ThetaNegative => msg::StabilizerStatus::TILT_THETA_NEGATIVE,
+                TiltDirection::PhiPositive => msg::StabilizerStatus::TILT_PHI_POSITIVE,
+                TiltDirection::PhiNegative => msg::StabilizerStatus::TILT_PHI_NEGATIVE,
+            })
+            .fold(0, |b, d| b | d)
+    }
+
+    /// What the status message says (empty when every tilt is reachable).
+    fn text(&self) -> String {
+        if self.out_of_reach.is_empty() {
+            return String::new();
+        }
+        let out: Vec<&str> = self.out_of_reach.iter().map(|d| d.label()).collect();
+        format!(
+            "; tilt {} out of reach within the motor limits (motors {:?} at u_min at the operating point): {}",
+            out.join(", "),
+            self.at_min,
+            if self.through_spin() {
+                format!("taken back only through the yaw spin (ψ̈ = {:.3} rad/s²)", self.spin)
+            } else {
+                "a tilt that way cannot be taken back, the vehicle drifts (not robustly stabilizable)"
+                    .to_string()
+            }
+        )
+    }
+}
+
+/// A refused input: what, why, when (simulated time), and the sentence for
+/// people.
+#[derive(Debug, Clone)]
+struct Rejection {
+    input: String,
+    reason: String,
+    time: f64,
+    text: String,
 }
 
 /// The altitude reference of the current flight state.
@@ -240,10 +302,12 @@ pub struct Stabilizer {
     saturated: bool,
     /// Simulated time of the last state (s).
     time: f64,
-    /// The last input refused, with when and why (kept in the status).
-    note: String,
-    /// `note` changed since the last status.
+    /// The last input refused (kept in the status until the next one).
+    rejection: Option<Rejection>,
+    /// `rejection` changed since the last status.
     note_changed: bool,
+    /// Malformed messages dropped so far by the node's subscriptions.
+    dropped: u64,
     log: StatusLog,
 }
 
@@ -257,8 +321,9 @@ impl Stabilizer {
             reference_pending: false,
             saturated: false,
             time: 0.0,
-            note: String::new(),
+            rejection: None,
             note_changed: false,
+            dropped: 0,
             log: StatusLog::new(),
         }
     }
@@ -380,11 +445,12 @@ impl Stabilizer {
             self.u_ff = None;
         }
         let law = self.design(kind, faults, &a);
+        let tilt = self.tilt_of(&law);
         match &law {
             Ok(_) => {
-                let summary = self.summary_of(&law);
+                let summary = self.summary_of(&law, tilt.as_ref());
                 // a tilt that cannot be taken back is worth a warning
-                let level = if summary.contains("cannot be taken back") {
+                let level = if tilt.as_ref().is_some_and(TiltVerdict::drifts) {
                     Level::Warn
                 } else {
                     Level::Info
@@ -411,6 +477,7 @@ impl Stabilizer {
             flight_state: fs,
             allocation: a,
             law,
+            tilt,
         });
         Ok(true)
     }
@@ -420,14 +487,25 @@ impl Stabilizer {
         self.params = p;
         if let Some(c) = &self.current {
             let law = self.design(c.kind, c.faults, &c.allocation);
-            log::info!("parameters changed: {}", self.summary_of(&law));
+            let tilt = self.tilt_of(&law);
+            log::info!(
+                "parameters changed: {}",
+                self.summary_of(&law, tilt.as_ref())
+            );
             if let Some(c) = self.current.as_mut() {
                 c.law = law;
+                c.tilt = tilt;
             }
         }
     }
 
-    fn summary_of(&self, law: &Result<FeedbackLaw, NoLaw>) -> String {
+    fn tilt_of(&self, law: &Result<FeedbackLaw, NoLaw>) -> Option<TiltVerdict> {
+        law.as_ref()
+            .ok()
+            .map(|l| TiltVerdict::of(l, self.params.u_min))
+    }
+
+    fn summary_of(&self, law: &Result<FeedbackLaw, NoLaw>, tilt: Option<&TiltVerdict>) -> String {
         match law {
             Ok(l) => {
                 let (rows, cols, _) = l.gain.reduced();
@@ -452,7 +530,7 @@ impl Stabilizer {
                     l.gain.rank,
                     poles.join(", "),
                     if l.yaw_controlled() { "" } else { ", yaw not fed back" },
-                    tilt_out_of_reach(l, self.params.u_min),
+                    tilt.map(TiltVerdict::text).unwrap_or_default(),
                     if self.params.active {
                         ""
                     } else {
@@ -464,16 +542,35 @@ impl Stabilizer {
         }
     }
 
-    /// Note a refused input: logged (rate-limited) and kept in the status
-    /// message (`| last rejected at t = ... s: ...`) until the next one.
-    /// A flood of the same refusal publishes the status once.
-    pub fn reject(&mut self, what: String) {
-        self.log.report(Level::Warn, what.clone());
-        let note = format!("last rejected at t = {:.3} s: {what}", self.time);
-        if !self.note.ends_with(&what) {
+    /// Note a refused input (`input`, `reason`, and the sentence `text` for
+    /// people): logged (rate-limited) and kept in the status (the
+    /// `rejected_*` fields, and `| last rejected at t = ... s: text` in the
+    /// message) until the next one. A flood of the same refusal publishes
+    /// the status once.
+    pub fn reject(&mut self, input: &str, reason: String, text: String) {
+        self.log.report(Level::Warn, text.clone());
+        if self.rejection.as_ref().is_none_or(|r| r.text != text) {
             self.note_changed = true;
         }
-        self.note = note;
+        self.rejection = Some(Rejection {
+            input: input.to_string(),
+            reason,
+            time: self.time,
+            text,
+        });
+    }
+
+    /// The malformed messages the node's subscriptions dropped so far; a new
+    /// count is noted as a refusal.
+    pub fn set_dropped(&mut self, n: u64, text: String) {
+        if n > self.dropped {
+            self.dropped = n;
+            self.reject(
+                "malformed messages",
+                format!("dropped {n} malformed message(s) so far: they do not deserialize"),
+                text,
+            );
+        }
     }
 
     /// Whether a refusal was noted since the last call (publish the status).
@@ -484,8 +581,15 @@ impl Stabilizer {
     /// The status now.
     pub fn status(&self) -> msg::StabilizerStatus {
         let mut m = self.status_without_note();
-        if !self.note.is_empty() {
-            m.message = format!("{} | {}", m.message, self.note);
+        m.dropped_messages = u32::try_from(self.dropped).unwrap_or(u32::MAX);
+        if let Some(r) = &self.rejection {
+            m.message = format!(
+                "{} | last rejected at t = {:.3} s: {}",
+                m.message, r.time, r.text
+            );
+            m.rejected_input = r.input.clone();
+            m.rejected_reason = r.reason.clone();
+            m.rejected_stamp = convert::stamp(r.time);
         }
         m
     }
@@ -505,13 +609,25 @@ impl Stabilizer {
             c.kind,
             c.faults.label(),
             c.allocation.fault_type.label(),
-            self.summary_of(&c.law)
+            self.summary_of(&c.law, c.tilt.as_ref())
         );
-        match &c.law {
-            Ok(l) => {
-                convert::stabilizer_status_msg(self.time, active, &l.gain, self.saturated, &text)
+        match (&c.law, &c.tilt) {
+            (Ok(l), tilt) => {
+                let mut m = convert::stabilizer_status_msg(
+                    self.time,
+                    active,
+                    &l.gain,
+                    self.saturated,
+                    &text,
+                );
+                if let Some(t) = tilt {
+                    m.tilt_out_of_reach = t.bits();
+                    m.robustly_stabilizable = t.robustly_stabilizable();
+                    m.tilt_through_spin = t.through_spin();
+                }
+                m
             }
-            Err(e) => convert::stabilizer_failure_msg(self.time, active, e.rank, &text),
+            (Err(e), _) => convert::stabilizer_failure_msg(self.time, active, e.rank, &text),
         }
     }
 
@@ -521,9 +637,11 @@ impl Stabilizer {
         let (t, s) = match convert::state_from_msg(m) {
             Ok(x) => x,
             Err(e) => {
-                self.reject(format!(
-                    "ignoring a bad state: {e}; keeping the last command"
-                ));
+                self.reject(
+                    "state",
+                    e.to_string(),
+                    format!("ignoring a bad state: {e}; keeping the last command"),
+                );
                 return None;
             }
         };
@@ -599,7 +717,6 @@ pub async fn run(ros: RosArgs) -> Result<(), BoxError> {
     let mut tick = tokio::time::interval(secs(p.status_period));
     tick.set_missed_tick_behavior(tokio::time::MissedTickBehavior::Delay);
     let mut watch = tokio::time::interval(Duration::from_millis(200));
-    let mut malformed = 0u64;
     log::info!(
         "stabilizer {}: waiting for an allocation on {} and states on {}",
         if p.active {
@@ -636,7 +753,10 @@ pub async fn run(ros: RosArgs) -> Result<(), BoxError> {
                         }
                     }
                     Ok(false) => {}
-                    Err(e) => stab.reject(format!("ignoring an allocation: {e}; keeping the last good one")),
+                    Err(e) => {
+                        let text = format!("ignoring an allocation: {e}; keeping the last good one");
+                        stab.reject("allocation", e, text);
+                    }
                 }
             }
             Some(np) = params.changed() => {
@@ -656,14 +776,11 @@ pub async fn run(ros: RosArgs) -> Result<(), BoxError> {
             _ = watch.tick() => {
                 // malformed messages are dropped inside the subscriptions
                 let n = allocations.dropped() + states.dropped();
-                if n > malformed {
-                    malformed = n;
-                    stab.reject(format!(
-                        "dropped {n} malformed message(s) so far (allocation {}, state {})",
-                        allocations.dropped(),
-                        states.dropped()
-                    ));
-                }
+                stab.set_dropped(n, format!(
+                    "dropped {n} malformed message(s) so far (allocation {}, state {})",
+                    allocations.dropped(),
+                    states.dropped()
+                ));
             }
         }
         if stab.take_note_changed() {
@@ -827,10 +944,17 @@ mod tests {
         st.theta = f64::NAN;
         assert!(s.on_state(&st).is_none());
         assert!(s.take_note_changed());
+        let status = s.status();
+        assert_eq!(status.rejected_input, "state");
         assert!(
-            s.status().message.contains("ignoring a bad state"),
+            status.rejected_reason.contains("finite"),
             "{}",
-            s.status().message
+            status.rejected_reason
+        );
+        assert!(
+            status.message.contains("ignoring a bad state"),
+            "{}",
+            status.message
         );
         // the same refusal again does not ask for another status
         assert!(s.on_state(&st).is_none());
@@ -838,6 +962,14 @@ mod tests {
         let mut bad = allocation(FrameKind::Hexa, &[1]);
         bad.failed_motors = vec![1, 1];
         assert!(s.on_allocation(&bad).is_err());
+        // malformed messages: counted in the status, noted once per new count
+        s.set_dropped(2, "dropped 2".into());
+        assert!(s.take_note_changed());
+        s.set_dropped(2, "dropped 2".into());
+        assert!(!s.take_note_changed());
+        let status = s.status();
+        assert_eq!(status.dropped_messages, 2);
+        assert_eq!(status.rejected_input, "malformed messages");
     }
 
     #[test]
@@ -845,14 +977,81 @@ mod tests {
         let mut s = Stabilizer::new(defaults());
         s.on_allocation(&allocation(FrameKind::Hexa, &[1, 2]))
             .unwrap();
-        let m = s.status().message;
-        assert!(s.status().controllable);
-        assert!(m.contains("motors [4, 5] at u_min"), "{m}");
-        assert!(m.contains("cannot be taken back"), "{m}");
+        let st = s.status();
+        assert!(st.controllable);
+        assert!(!st.robustly_stabilizable && !st.tilt_through_spin, "{st:?}");
+        assert_ne!(st.tilt_out_of_reach, 0);
+        assert!(
+            st.message.contains("motors [4, 5] at u_min"),
+            "{}",
+            st.message
+        );
+        assert!(
+            st.message.contains("cannot be taken back"),
+            "{}",
+            st.message
+        );
         s.on_allocation(&allocation(FrameKind::Quad, &[2])).unwrap();
-        let m = s.status().message;
-        assert!(m.contains("taken back only through the yaw spin"), "{m}");
+        let st = s.status();
+        assert!(!st.robustly_stabilizable && st.tilt_through_spin, "{st:?}");
+        assert_ne!(st.tilt_out_of_reach, 0);
+        assert!(
+            st.message.contains("taken back only through the yaw spin"),
+            "{}",
+            st.message
+        );
         s.on_allocation(&allocation(FrameKind::Hexa, &[1])).unwrap();
-        assert!(!s.status().message.contains("out of reach"));
+        let st = s.status();
+        assert!(st.robustly_stabilizable && !st.tilt_through_spin);
+        assert_eq!(st.tilt_out_of_reach, 0);
+        assert!(!st.message.contains("out of reach"));
+        // no law: nothing is robustly stabilizable
+        s.on_allocation(&allocation(FrameKind::Hexa, &[1, 2, 3]))
+            .unwrap();
+        assert!(!s.status().robustly_stabilizable);
+    }
+
+    /// The bits name the directions the model finds out of reach.
+    #[test]
+    fn tilt_bits_follow_the_directions() {
+        let law = |kind, failed: &[u32]| {
+            let a = Allocator::new(Frame::thesis(kind), FaultSet::new(kind, failed).unwrap())
+                .unwrap()
+                .solve(&FlightState::hover())
+                .unwrap();
+            let d =
+                Dynamics::new(Frame::thesis(kind), FaultSet::new(kind, failed).unwrap()).unwrap();
+            stabilizer_for(&d, &a, &StabilizerConfig::default()).unwrap()
+        };
+        for (kind, failed) in [(FrameKind::Hexa, &[1u32, 2][..]), (FrameKind::Quad, &[2])] {
+            let l = law(kind, failed);
+            let v = TiltVerdict::of(&l, 0.0);
+            let dirs = l.unreachable_tilt_directions();
+            assert!(!dirs.is_empty());
+            for (d, bit) in [
+                (
+                    TiltDirection::ThetaPositive,
+                    msg::StabilizerStatus::TILT_THETA_POSITIVE,
+                ),
+                (
+                    TiltDirection::ThetaNegative,
+                    msg::StabilizerStatus::TILT_THETA_NEGATIVE,
+                ),
+                (
+                    TiltDirection::PhiPositive,
+                    msg::StabilizerStatus::TILT_PHI_POSITIVE,
+                ),
+                (
+                    TiltDirection::PhiNegative,
+                    msg::StabilizerStatus::TILT_PHI_NEGATIVE,
+                ),
+            ] {
+                assert_eq!(
+                    v.bits() & bit != 0,
+                    dirs.contains(&d),
+                    "{kind:?} {failed:?} {d:?}"
+                );
+            }
+        }
     }
 }
