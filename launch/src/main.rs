@@ -35,10 +35,8 @@ use std::{
 use clap::Parser;
 use multirotor_model::{FaultSet, FrameKind};
 use multirotor_msgs::msg;
-use multirotor_ros::{convert, qos, topics, NodeBuilder, RosArgs, Shutdown};
+use multirotor_ros::{convert, qos, topics, BoxError, NodeBuilder, RosArgs, Shutdown};
 use serde_json::json;
-
-type BoxError = Box<dyn std::error::Error + Send + Sync>;
 
 /// The topic the stabilizer reads states from in lockstep.
 const GATED_STATE: &str = "state_gated";

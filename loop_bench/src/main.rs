@@ -50,12 +50,10 @@ use std::{
 use clap::{Parser, Subcommand, ValueEnum};
 use multirotor_model::FrameKind;
 use multirotor_msgs::{builtin_interfaces::Time, msg};
-use multirotor_ros::{qos, topics, MessageInfo, NodeBuilder, RosArgs, RosEnv};
+use multirotor_ros::{qos, topics, BoxError, MessageInfo, NodeBuilder, RosArgs, RosEnv};
 use ros2_client::qos::History;
 use serde_json::{json, Value};
 use stats::Percentiles;
-
-type BoxError = Box<dyn std::error::Error + Send + Sync>;
 
 /// The plant's control period (its default `control_period`), in ns: a
 /// state's header stamp divided by it is the step index.

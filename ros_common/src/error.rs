@@ -79,5 +79,8 @@ pub enum RosError {
     Signal(#[source] std::io::Error),
 }
 
+/// Any error, for the body of a node or tool (`?` on every error type).
+pub type BoxError = Box<dyn std::error::Error + Send + Sync>;
+
 /// Result with [`RosError`].
 pub type Result<T, E = RosError> = std::result::Result<T, E>;

@@ -11,6 +11,9 @@
 //! - [`qos`], [`topics`]: the QoS profiles and the project's topics.
 //! - [`logging`]: `log::info!` & co. to stderr and `/rosout`.
 //! - [`shutdown`]: SIGINT / SIGTERM.
+//! - [`runtime`]: what every `main` does (arguments, the tokio runtime,
+//!   exit codes), and [`runtime::secs`] for durations from parameters.
+//! - [`dropped`]: reporting the malformed messages the subscriptions drop.
 //! - [`RosNode`]: the node, with publishers, subscriptions (async streams),
 //!   waiting for matches, and clean shutdown.
 //!
@@ -46,6 +49,7 @@
 
 pub mod args;
 pub mod convert;
+pub mod dropped;
 pub mod env;
 mod error;
 pub mod logging;
@@ -57,8 +61,9 @@ pub mod shutdown;
 pub mod topics;
 
 pub use args::RosArgs;
+pub use dropped::DroppedWatch;
 pub use env::RosEnv;
-pub use error::{Result, RosError};
+pub use error::{BoxError, Result, RosError};
 pub use logging::StatusLog;
 pub use node::{NodeBuilder, Publisher, RosNode, Subscription};
 pub use params::{ParamError, ParamSpec, ParamValues, Parameters, Params};

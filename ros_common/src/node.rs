@@ -21,7 +21,7 @@ use crate::{
     args::RosArgs,
     env::RosEnv,
     error::RosError,
-    logging::{self, LogConfig},
+    logging::{self, LogConfig, StatusLog},
     params::{self, ParamState, ParamValues, Parameters, Params},
     qos,
     topics::TopicSpec,
@@ -524,6 +524,19 @@ impl<M: RosMessage> Publisher<M> {
             topic: self.topic.clone(),
             reason: e.to_string(),
         })
+    }
+
+    /// Publish `msg`; a failure is reported (warning, rate-limited by
+    /// `errors`) instead of returned: a node goes on when one message could
+    /// not be written. False if it failed.
+    pub fn publish_or_report(&self, msg: M, errors: &mut StatusLog) -> bool {
+        match self.publish(msg) {
+            Ok(()) => true,
+            Err(e) => {
+                errors.report(log::Level::Warn, e.to_string());
+                false
+            }
+        }
     }
 
     /// Publish, waiting asynchronously instead of blocking when the writer's

@@ -4,6 +4,7 @@
 
 use std::future::Future;
 use std::process::ExitCode;
+use std::time::Duration;
 
 use crate::RosArgs;
 
@@ -39,5 +40,28 @@ where
             eprintln!("{node_name}: {e}");
             ExitCode::FAILURE
         }
+    }
+}
+
+/// A duration of `x` seconds kept within 1 µs ..= 10⁶ s, so that a huge,
+/// tiny or non-finite parameter value cannot make `Duration` or
+/// `tokio::time::interval` panic.
+pub fn secs(x: f64) -> Duration {
+    Duration::try_from_secs_f64(x.clamp(1e-6, 1e6)).unwrap_or(Duration::from_secs(1))
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn secs_is_clamped_and_never_panics() {
+        assert_eq!(secs(0.25), Duration::from_millis(250));
+        assert_eq!(secs(0.0), Duration::from_micros(1));
+        assert_eq!(secs(-3.0), Duration::from_micros(1));
+        assert_eq!(secs(1e300), Duration::from_secs(1_000_000));
+        assert_eq!(secs(f64::INFINITY), Duration::from_secs(1_000_000));
+        // NaN clamps to NaN, which Duration refuses: one second
+        assert_eq!(secs(f64::NAN), Duration::from_secs(1));
     }
 }

@@ -1,0 +1,210 @@
+//! The plant's parameters (`ros2 param` names), validated.
+
+use multirotor_model::{Frame, FrameKind, ModelError, State};
+use multirotor_ros::{ParamError, ParamSpec, ParamValues, Parameters};
+
+/// How simulated time advances.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Mode {
+    /// Paced to the wall clock, zero-order hold on the last command.
+    Realtime,
+    /// One control period per `motor_command` received.
+    Lockstep,
+}
+
+impl std::str::FromStr for Mode {
+    type Err = String;
+    fn from_str(s: &str) -> Result<Self, String> {
+        match s {
+            "realtime" => Ok(Mode::Realtime),
+            "lockstep" => Ok(Mode::Lockstep),
+            other => Err(format!(
+                "unknown mode `{other}` (expected realtime or lockstep)"
+            )),
+        }
+    }
+}
+
+/// The plant's parameters.
+#[derive(Debug, Clone)]
+pub struct PlantParams {
+    /// The frame with its limits and motor lag.
+    pub frame: Frame,
+    pub mode: Mode,
+    /// RK4 step (s); the control period is split into whole steps.
+    pub step: f64,
+    /// Control period (s): one `state` per period.
+    pub control_period: f64,
+    /// Initial state (at rest).
+    pub initial: State,
+    /// Seconds of simulated time each disturbance acts (0 = until the next).
+    pub disturbance_duration: f64,
+    /// Simulated seconds between `tf`/`pose`/`markers`.
+    pub viz_period: f64,
+    /// Wall seconds before a lockstep state is published again.
+    pub lockstep_timeout: f64,
+    /// Simulated seconds without a good command before the realtime plant
+    /// falls back to the allocation's feed-forward.
+    pub command_timeout: f64,
+}
+
+/// Default `command_timeout` (s of simulated time): 100 control periods, long
+/// enough not to trip on a late command, short enough that the vehicle has
+/// not gone far on a stale one.
+pub const DEFAULT_COMMAND_TIMEOUT: f64 = 0.1;
+
+fn positive(v: &ParamValues, name: &str) -> Result<f64, ParamError> {
+    let x = v.f64(name)?;
+    if !(x.is_finite() && x > 0.0) {
+        return Err(ParamError::invalid(
+            name,
+            format!("must be a positive number, got {x}"),
+        ));
+    }
+    Ok(x)
+}
+
+fn triple(v: &ParamValues, name: &str) -> Result<[f64; 3], ParamError> {
+    let a = v.f64_array(name)?;
+    match a.as_slice() {
+        [x, y, z] if a.iter().all(|c| c.is_finite()) => Ok([*x, *y, *z]),
+        _ => Err(ParamError::invalid(
+            name,
+            format!("needs three finite numbers, got {a:?}"),
+        )),
+    }
+}
+
+fn model_err(name: &str, e: ModelError) -> ParamError {
+    ParamError::invalid(name, e.to_string())
+}
+
+impl Parameters for PlantParams {
+    fn declare() -> Vec<ParamSpec> {
+        vec![
+            ParamSpec::string("frame", "hexa")
+                .read_only()
+                .description("quad, hexa or octo (Tables 5.1-5.3)"),
+            ParamSpec::string("mode", "realtime")
+                .read_only()
+                .description("realtime (paced to the wall clock) or lockstep (one control period per motor_command)"),
+            ParamSpec::double("step", 2.5e-4)
+                .read_only()
+                .description("RK4 step (s)"),
+            ParamSpec::double("control_period", 1e-3)
+                .read_only()
+                .description("control period (s): state is published once per period"),
+            ParamSpec::double_array("initial_position", vec![0.0, 0.0, 3.0])
+                .read_only()
+                .description("r(0) (m), inertial frame, e3 up"),
+            ParamSpec::double_array("initial_attitude", vec![0.0, 0.0, 0.0])
+                .read_only()
+                .description("(psi, theta, phi)(0) (rad)"),
+            ParamSpec::double("u_min", 0.0)
+                .read_only()
+                .description("smallest motor input (rpm^2)"),
+            ParamSpec::double("u_max", multirotor_model::frame::DEFAULT_U_MAX)
+                .read_only()
+                .description("largest motor input (rpm^2)"),
+            ParamSpec::double("motor_time_constant", 0.0)
+                .read_only()
+                .description("first-order motor lag (s), 0 = instantaneous"),
+            ParamSpec::double("disturbance_duration", 0.0)
+                .description("simulated seconds each disturbance message acts (0 = until the next message)"),
+            ParamSpec::double("viz_period", 0.02)
+                .description("simulated seconds between tf, pose and markers"),
+            ParamSpec::double("lockstep_timeout", 1.0)
+                .description("wall seconds without a command before lockstep republishes the state"),
+            ParamSpec::double("command_timeout", DEFAULT_COMMAND_TIMEOUT)
+                .description("realtime: simulated seconds without a good motor_command before the plant flies the allocation's feed-forward"),
+        ]
+    }
+
+    fn from_values(v: &ParamValues) -> Result<Self, ParamError> {
+        let kind: FrameKind = v.parse("frame")?;
+        let mode: Mode = v.parse("mode")?;
+        let step = positive(v, "step")?;
+        let control_period = positive(v, "control_period")?;
+        if control_period < step {
+            return Err(ParamError::invalid(
+                "control_period",
+                format!("must be at least one step ({step} s), got {control_period}"),
+            ));
+        }
+        if control_period / step > 1.0e5 {
+            return Err(ParamError::invalid(
+                "step",
+                format!(
+                    "more than 100000 RK4 steps per control period ({control_period} s / {step} s)"
+                ),
+            ));
+        }
+        let frame = Frame::thesis(kind)
+            .with_limits(v.f64("u_min")?, v.f64("u_max")?)
+            .map_err(|e| model_err("u_min/u_max", e))?
+            .with_motor_time_constant(v.f64("motor_time_constant")?)
+            .map_err(|e| model_err("motor_time_constant", e))?;
+        let initial = State::at_rest(
+            triple(v, "initial_attitude")?,
+            triple(v, "initial_position")?,
+        );
+        initial
+            .validate()
+            .map_err(|e| model_err("initial_attitude", e))?;
+        let disturbance_duration = v.f64("disturbance_duration")?;
+        if !(disturbance_duration.is_finite() && disturbance_duration >= 0.0) {
+            return Err(ParamError::invalid(
+                "disturbance_duration",
+                format!("must be ≥ 0, got {disturbance_duration}"),
+            ));
+        }
+        Ok(PlantParams {
+            frame,
+            mode,
+            step,
+            control_period,
+            initial,
+            disturbance_duration,
+            viz_period: positive(v, "viz_period")?,
+            lockstep_timeout: positive(v, "lockstep_timeout")?,
+            command_timeout: positive(v, "command_timeout")?,
+        })
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn bad_parameters_are_refused() {
+        let mut v = ParamValues::defaults::<PlantParams>();
+        v.0.insert(
+            "command_timeout".into(),
+            multirotor_ros::ParameterValue::Double(0.0),
+        );
+        assert!(PlantParams::from_values(&v).is_err());
+        let mut v = ParamValues::defaults::<PlantParams>();
+        v.0.insert(
+            "mode".into(),
+            multirotor_ros::ParameterValue::String("fast".into()),
+        );
+        assert!(PlantParams::from_values(&v).is_err());
+        let mut v = ParamValues::defaults::<PlantParams>();
+        v.0.insert(
+            "initial_attitude".into(),
+            multirotor_ros::ParameterValue::DoubleArray(vec![
+                0.0,
+                std::f64::consts::FRAC_PI_2,
+                0.0,
+            ]),
+        );
+        assert!(PlantParams::from_values(&v).is_err());
+        let mut v = ParamValues::defaults::<PlantParams>();
+        v.0.insert(
+            "control_period".into(),
+            multirotor_ros::ParameterValue::Double(1e-5),
+        );
+        assert!(PlantParams::from_values(&v).is_err());
+    }
+}

@@ -1,0 +1,715 @@
+//! The simulation behind the node, without DDS: the model plant
+//! ([`multirotor_model::Plant`], RK4 over the 12 states of Theorems 1, 2),
+//! the held command with its watchdog, and the disturbance.
+
+use std::time::Instant;
+
+use log::Level;
+use multirotor_model::{
+    Allocator, Dynamics, FaultSet, FlightState, Frame, ModelError, MotorVector, Plant, Wrench,
+};
+use multirotor_msgs::{geometry_msgs, msg};
+use multirotor_ros::{convert, StatusLog};
+
+use crate::params::{Mode, PlantParams};
+
+/// The feed-forward of an allocation message, validated for this frame.
+#[derive(Debug, Clone)]
+struct FeedForward {
+    faults: FaultSet,
+    /// `INFEASIBLE` allocations are kept (they say there is nothing to fly).
+    feasible: bool,
+    /// u (rpm²), failed motors 0.
+    u: MotorVector,
+    fault_type: u8,
+    flight_state: FlightState,
+    message: String,
+}
+
+/// Where the command the plant holds comes from (realtime).
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum CommandSource {
+    /// Good `motor_command`s arrive within `command_timeout`.
+    MotorCommand,
+    /// No command (yet, or for `command_timeout`): the feed-forward of the
+    /// allocation for the plant's fault set.
+    FeedForward,
+    /// No command and no feasible allocation for the plant's fault set: the
+    /// last command, held.
+    LastCommand,
+}
+
+/// The simulation behind the node: the model plant, the held command and
+/// the disturbance, with no DDS in it.
+pub struct Sim {
+    plant: Plant,
+    frame: Frame,
+    faults: FaultSet,
+    /// The last good command (rpm²), held between commands.
+    command: MotorVector,
+    /// RK4 steps per control period and their length.
+    substeps: usize,
+    h: f64,
+    /// Simulated time at which the current disturbance stops, if it does.
+    wrench_until: Option<f64>,
+    /// Why the integration stopped, if it did.
+    halted: Option<String>,
+    disturbance_duration: f64,
+    /// Control periods done.
+    periods: u64,
+    period: f64,
+    log: StatusLog,
+    /// Whether the command watchdog runs (realtime mode).
+    watchdog: bool,
+    command_timeout: f64,
+    /// Simulated time of the last good command, if any came.
+    last_command_at: Option<f64>,
+    source: CommandSource,
+    /// The last allocation received, and the last one usable for the
+    /// plant's fault set (same failed motors when it arrived or since).
+    latest_allocation: Option<FeedForward>,
+    feed_forward: Option<FeedForward>,
+}
+
+impl Sim {
+    /// A plant at `p.initial` with the motors at the hover allocation of
+    /// the intact frame.
+    pub fn new(p: &PlantParams) -> Result<Sim, ModelError> {
+        let kind = p.frame.kind();
+        let faults = FaultSet::none(kind);
+        let hover = Allocator::new(p.frame.clone(), faults)?.solve(&FlightState::hover())?;
+        let u0 = hover.u.unwrap_or_else(|| {
+            MotorVector::from_fn(|j, _| {
+                if j < kind.motors() {
+                    p.frame.hover_u()
+                } else {
+                    0.0
+                }
+            })
+        });
+        let plant = Plant::new(Dynamics::new(p.frame.clone(), faults)?, p.initial, u0)?;
+        let substeps = ((p.control_period / p.step).round() as usize).max(1);
+        Ok(Sim {
+            plant,
+            frame: p.frame.clone(),
+            faults,
+            command: u0,
+            substeps,
+            h: p.control_period / substeps as f64,
+            wrench_until: None,
+            halted: None,
+            disturbance_duration: p.disturbance_duration,
+            periods: 0,
+            period: p.control_period,
+            log: StatusLog::new(),
+            watchdog: p.mode == Mode::Realtime,
+            command_timeout: p.command_timeout,
+            last_command_at: None,
+            source: CommandSource::FeedForward,
+            latest_allocation: None,
+            feed_forward: None,
+        })
+    }
+
+    pub fn plant(&self) -> &Plant {
+        &self.plant
+    }
+
+    /// The frame flown.
+    pub fn frame(&self) -> &Frame {
+        &self.frame
+    }
+
+    /// The plant's fault set.
+    pub fn faults(&self) -> &FaultSet {
+        &self.faults
+    }
+
+    /// The RK4 step (s): the control period split into whole steps.
+    pub fn rk4_step(&self) -> f64 {
+        self.h
+    }
+
+    /// RK4 steps per control period.
+    pub fn substeps(&self) -> usize {
+        self.substeps
+    }
+
+    /// Simulated time (s): whole control periods done × the period, so that
+    /// stamps do not drift with the sum of RK4 steps.
+    pub fn time(&self) -> f64 {
+        self.periods as f64 * self.period
+    }
+
+    /// Where the held command comes from now.
+    #[cfg(test)]
+    pub fn command_source(&self) -> CommandSource {
+        self.source
+    }
+
+    /// The command held now (rpm²).
+    #[cfg(test)]
+    pub fn command(&self) -> &MotorVector {
+        &self.command
+    }
+
+    /// Take a motor command; false (and logged) if it is bad.
+    pub fn set_command(&mut self, m: &msg::MotorSpeeds) -> bool {
+        let allow_negative = self.frame.params().u_min < 0.0;
+        match convert::u_from_motor_speeds(self.frame.kind(), m, allow_negative) {
+            Ok(u) => {
+                self.command = u;
+                if self.watchdog && self.source != CommandSource::MotorCommand {
+                    let t = self.time();
+                    match self.last_command_at {
+                        Some(last) => log::info!(
+                            "t = {t:.4} s: motor_command again after {:.4} s without: following it",
+                            t - last
+                        ),
+                        None => log::info!("t = {t:.4} s: first motor_command: following it"),
+                    }
+                    self.source = CommandSource::MotorCommand;
+                }
+                self.last_command_at = Some(self.time());
+                self.log.report(Level::Debug, "motor command ok");
+                true
+            }
+            Err(e) => {
+                self.log.report(
+                    Level::Warn,
+                    format!("ignoring motor_command: {e}; keeping the last good command"),
+                );
+                false
+            }
+        }
+    }
+
+    /// Take an allocation: kept for the command watchdog; flown at once when
+    /// no command is being followed and it is for the plant's fault set.
+    /// False (and logged) if it is bad or for another frame.
+    pub fn set_allocation(&mut self, m: &msg::Allocation) -> bool {
+        let kind = self.frame.kind();
+        let parsed = convert::allocation_inputs_from_msg(m).and_then(|(k, faults, fs)| {
+            if k != kind {
+                return Err(ModelError::InvalidParameter {
+                    name: "allocation".into(),
+                    reason: format!("it is for a {k}, this plant is a {kind}"),
+                });
+            }
+            let feasible = m.fault_type != msg::Allocation::INFEASIBLE;
+            let u = if feasible {
+                if m.u.len() != kind.motors() {
+                    return Err(ModelError::WrongLength {
+                        what: "allocation u",
+                        got: m.u.len(),
+                        expected: kind.motors(),
+                        frame: kind.name(),
+                    });
+                }
+                if let Some(x) = m.u.iter().find(|x| !x.is_finite()) {
+                    return Err(ModelError::NotFinite {
+                        what: "allocation u (rpm²)",
+                        value: *x,
+                    });
+                }
+                faults.apply(&MotorVector::from_fn(|j, _| {
+                    m.u.get(j).copied().unwrap_or(0.0)
+                }))
+            } else {
+                MotorVector::zeros()
+            };
+            Ok(FeedForward {
+                faults,
+                feasible,
+                u,
+                fault_type: m.fault_type,
+                flight_state: fs,
+                message: m.message.clone(),
+            })
+        });
+        match parsed {
+            Ok(ff) => {
+                self.log.report(Level::Debug, "allocation ok");
+                self.latest_allocation = Some(ff);
+                self.match_allocation();
+                true
+            }
+            Err(e) => {
+                self.log.report(
+                    Level::Warn,
+                    format!("ignoring an allocation: {e}; keeping the last good one"),
+                );
+                false
+            }
+        }
+    }
+
+    /// Update the feed-forward for the plant's fault set from the latest
+    /// allocation, and fly it if no command is being followed.
+    fn match_allocation(&mut self) {
+        let before = self.feed_forward.as_ref().map(|f| (f.faults, f.u));
+        match &self.latest_allocation {
+            Some(a) if a.faults == self.faults => self.feed_forward = Some(a.clone()),
+            _ => {
+                if self
+                    .feed_forward
+                    .as_ref()
+                    .is_some_and(|f| f.faults != self.faults)
+                {
+                    self.feed_forward = None;
+                }
+            }
+        }
+        let after = self.feed_forward.as_ref().map(|f| (f.faults, f.u));
+        if self.watchdog && self.source != CommandSource::MotorCommand && before != after {
+            let why = if self.last_command_at.is_none() {
+                "no motor_command yet"
+            } else {
+                "still no motor_command"
+            };
+            self.fall_back(Level::Info, why);
+        }
+    }
+
+    /// The command watchdog, once per control period in realtime: after
+    /// `command_timeout` without a good command, fall back.
+    pub fn check_commands(&mut self) {
+        if !self.watchdog || self.source != CommandSource::MotorCommand {
+            return;
+        }
+        let last = self.last_command_at.unwrap_or(0.0);
+        if self.time() - last >= self.command_timeout - 1e-9 {
+            let why = format!(
+                "no motor_command since t = {last:.4} s (command_timeout {} s)",
+                self.command_timeout
+            );
+            self.fall_back(Level::Warn, &why);
+        }
+    }
+
+    /// Hold the feed-forward for the plant's fault set, or else the last command.
+    fn fall_back(&mut self, level: Level, why: &str) {
+        let t = self.time();
+        let kind = self.frame.kind();
+        match self.feed_forward.as_ref().filter(|f| f.feasible) {
+            Some(f) => {
+                self.command = self.faults.apply(&f.u);
+                self.source = CommandSource::FeedForward;
+                let rpm: Vec<f64> = convert::rpm_from_u(kind, &self.command)
+                    .iter()
+                    .map(|w| (w * 10.0).round() / 10.0)
+                    .collect();
+                log::log!(
+                    level,
+                    "t = {t:.4} s: {why}: falling back to the feed-forward of the allocation \
+                     for failed motors {} (type {}, flight state θ = {}, φ = {}, c = {}): rpm {rpm:?}",
+                    f.faults.label(),
+                    convert::fault_type_label(f.fault_type),
+                    f.flight_state.theta,
+                    f.flight_state.phi,
+                    f.flight_state.c,
+                );
+            }
+            None => {
+                self.source = CommandSource::LastCommand;
+                let rpm: Vec<f64> = convert::rpm_from_u(kind, &self.command)
+                    .iter()
+                    .map(|w| (w * 10.0).round() / 10.0)
+                    .collect();
+                let reason = match &self.feed_forward {
+                    Some(f) => format!("the allocation for them is infeasible ({})", f.message),
+                    None => "no allocation for them yet".to_string(),
+                };
+                log::log!(
+                    level,
+                    "t = {t:.4} s: {why}, failed motors {}: {reason}: keeping the last command, rpm {rpm:?}",
+                    self.faults.label(),
+                );
+            }
+        }
+    }
+
+    pub fn set_command_timeout(&mut self, timeout: f64) {
+        self.command_timeout = timeout;
+    }
+
+    /// Take a fault set: failed motors stop at once, `[]` restores.
+    pub fn set_faults(&mut self, m: &msg::FaultSet) -> bool {
+        let result = convert::fault_set_from_msg(self.frame.kind(), m)
+            .and_then(|f| self.plant.set_fault_set(f).map(|()| f));
+        match result {
+            Ok(f) => {
+                self.faults = f;
+                log::info!(
+                    "t = {:.4} s: fault set {} (failed motors stop at once)",
+                    self.time(),
+                    f.label()
+                );
+                self.match_allocation();
+                true
+            }
+            Err(e) => {
+                log::warn!(
+                    "ignoring fault_set {:?}: {e}; keeping {}",
+                    m.failed_motors,
+                    self.faults.label()
+                );
+                false
+            }
+        }
+    }
+
+    /// Take a body-frame disturbance.
+    pub fn set_wrench(&mut self, m: &geometry_msgs::Wrench) -> bool {
+        let w = match convert::wrench_from_msg(m) {
+            Ok(w) => w,
+            Err(e) => {
+                log::warn!("ignoring disturbance: {e}");
+                return false;
+            }
+        };
+        if let Err(e) = self.plant.set_wrench(w) {
+            log::warn!("ignoring disturbance: {e}");
+            return false;
+        }
+        self.wrench_until = (self.disturbance_duration > 0.0 && w != Wrench::default())
+            .then(|| self.plant.time() + self.disturbance_duration);
+        log::info!(
+            "t = {:.4} s: disturbance force {:?} N, torque {:?} Nm (body frame){}",
+            self.time(),
+            w.force,
+            w.torque,
+            match self.wrench_until {
+                Some(_) => format!(" for {} s", self.disturbance_duration),
+                None => " until the next message".to_string(),
+            }
+        );
+        true
+    }
+
+    pub fn set_disturbance_duration(&mut self, d: f64) {
+        self.disturbance_duration = d;
+    }
+
+    /// Why the integration stopped, if it did (the last good state stays).
+    pub fn halted(&self) -> Option<&str> {
+        self.halted.as_deref()
+    }
+
+    /// Advance one control period holding the command. False if halted.
+    pub fn advance(&mut self) -> bool {
+        if self.halted.is_some() {
+            return false;
+        }
+        for _ in 0..self.substeps {
+            if let Some(end) = self.wrench_until {
+                // stop the disturbance at the first step boundary at or past its end
+                if self.plant.time() >= end - 1e-9 * self.h {
+                    self.wrench_until = None;
+                    // a zero wrench is always accepted
+                    let _ = self.plant.set_wrench(Wrench::default());
+                    log::info!("t = {:.4} s: disturbance ended", self.plant.time());
+                }
+            }
+            if let Err(e) = self.plant.step(self.h, &self.command) {
+                let why = format!(
+                    "integration stopped at t = {:.4} s: {e}; publishing the last good state",
+                    self.plant.time()
+                );
+                log::error!("{why}");
+                self.halted = Some(why);
+                return false;
+            }
+        }
+        self.periods += 1;
+        true
+    }
+
+    /// The state message at the current time.
+    pub fn state_msg(&self) -> msg::MultirotorState {
+        convert::state_msg(self.time(), &self.plant.state(), &self.plant.motor_rpm())
+    }
+}
+
+/// Most control periods done in one wall tick before the plant gives up
+/// catching up (and lets simulated time slip behind the wall clock).
+pub const MAX_CATCH_UP: u32 = 50;
+
+/// Realtime pacing: simulated time follows the wall clock from where it
+/// started (moved when the plant falls behind).
+pub struct WallClock {
+    origin: Instant,
+    origin_t: f64,
+    lag: StatusLog,
+}
+
+impl WallClock {
+    /// Simulated time 0 is now.
+    pub fn new() -> WallClock {
+        WallClock {
+            origin: Instant::now(),
+            origin_t: 0.0,
+            lag: StatusLog::new(),
+        }
+    }
+
+    /// Advance `sim` by the control periods it is behind the wall clock (at
+    /// most [`MAX_CATCH_UP`]; beyond, simulated time slips and that is
+    /// said), then run the command watchdog. Returns the periods done.
+    pub fn catch_up(&mut self, sim: &mut Sim) -> u32 {
+        let target = self.origin_t + self.origin.elapsed().as_secs_f64();
+        let mut n = 0;
+        while sim.time() + 0.5 * sim.period <= target && n < MAX_CATCH_UP {
+            if !sim.advance() {
+                break;
+            }
+            n += 1;
+        }
+        sim.check_commands();
+        if n == MAX_CATCH_UP {
+            self.lag.report(
+                Level::Warn,
+                "falling behind the wall clock; simulated time slips",
+            );
+            self.origin = Instant::now();
+            self.origin_t = sim.time();
+        }
+        n
+    }
+}
+
+impl Default for WallClock {
+    fn default() -> Self {
+        Self::new()
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::params::DEFAULT_COMMAND_TIMEOUT;
+    use multirotor_model::FrameKind;
+    use multirotor_ros::{ParamValues, Parameters};
+
+    fn params(mode: &str) -> PlantParams {
+        let mut v = ParamValues::defaults::<PlantParams>();
+        v.0.insert(
+            "mode".into(),
+            multirotor_ros::ParameterValue::String(mode.into()),
+        );
+        PlantParams::from_values(&v).unwrap()
+    }
+
+    #[test]
+    fn hovers_from_rest_and_refuses_bad_input() {
+        let p = params("lockstep");
+        let mut sim = Sim::new(&p).unwrap();
+        for _ in 0..500 {
+            assert!(sim.advance());
+        }
+        let s = sim.plant().state();
+        assert!((s.r[2] - 3.0).abs() < 1e-9, "{s:?}");
+        assert!((sim.time() - 0.5).abs() < 1e-12);
+        assert!(!sim.set_command(&msg::MotorSpeeds {
+            rpm: vec![1.0; 4],
+            ..Default::default()
+        }));
+        assert!(!sim.set_command(&msg::MotorSpeeds {
+            rpm: vec![f64::NAN; 6],
+            ..Default::default()
+        }));
+        assert!(!sim.set_faults(&msg::FaultSet {
+            failed_motors: vec![7]
+        }));
+        assert!(sim.set_faults(&msg::FaultSet {
+            failed_motors: vec![1]
+        }));
+        assert_eq!(sim.plant().motor_rpm()[0], 0.0);
+        assert_eq!(sim.state_msg().rpm[0], 0.0);
+    }
+
+    #[test]
+    fn a_halted_integration_keeps_the_last_good_state() {
+        let p = params("lockstep");
+        let mut sim = Sim::new(&p).unwrap();
+        // a pitch torque no motor can answer: θ runs into π/2 (3.19)
+        assert!(sim.set_wrench(&geometry_msgs::Wrench {
+            torque: geometry_msgs::Vector3::new(0.0, 50.0, 0.0),
+            ..Default::default()
+        }));
+        let mut steps = 0;
+        while sim.advance() {
+            steps += 1;
+            assert!(steps < 10_000, "never halted");
+        }
+        let why = sim.halted().unwrap().to_string();
+        assert!(why.contains("integration stopped"), "{why}");
+        let last = sim.state_msg();
+        assert!(!sim.advance());
+        assert_eq!(sim.state_msg(), last);
+        assert!(
+            last.theta.is_finite() && last.theta.abs() < std::f64::consts::FRAC_PI_2,
+            "{last:?}"
+        );
+    }
+
+    #[test]
+    fn disturbance_for_a_duration() {
+        let mut p = params("lockstep");
+        p.disturbance_duration = 0.01;
+        let mut sim = Sim::new(&p).unwrap();
+        assert!(sim.set_wrench(&geometry_msgs::Wrench {
+            torque: geometry_msgs::Vector3::new(1.0, 0.0, 0.0),
+            ..Default::default()
+        }));
+        for _ in 0..10 {
+            sim.advance();
+        }
+        // φ̇ = τ t / I11 after 10 ms
+        let phidot = sim.plant().state().xdot[2];
+        let expected = 1.0 * 0.01 / p.frame.params().inertia[0];
+        assert!(
+            (phidot - expected).abs() < 0.02 * expected,
+            "{phidot} vs {expected}"
+        );
+        for _ in 0..10 {
+            sim.advance();
+        }
+        assert_eq!(sim.plant().wrench(), &Wrench::default());
+    }
+
+    /// The allocation message for `failed` at hover (as allocator_node sends).
+    fn allocation(p: &PlantParams, failed: &[u32]) -> msg::Allocation {
+        let f = FaultSet::new(p.frame.kind(), failed).unwrap();
+        let a = Allocator::new(p.frame.clone(), f)
+            .unwrap()
+            .solve(&FlightState::hover())
+            .unwrap();
+        convert::allocation_msg(0.0, &a)
+    }
+
+    fn command_msg(p: &PlantParams, rpm: f64) -> msg::MotorSpeeds {
+        msg::MotorSpeeds {
+            rpm: vec![rpm; p.frame.kind().motors()],
+            ..Default::default()
+        }
+    }
+
+    #[test]
+    fn watchdog_falls_back_to_the_feed_forward_and_follows_commands_again() {
+        let p = params("realtime");
+        assert_eq!(p.command_timeout, DEFAULT_COMMAND_TIMEOUT);
+        let mut sim = Sim::new(&p).unwrap();
+        assert!(sim.set_faults(&msg::FaultSet {
+            failed_motors: vec![1]
+        }));
+        let a1 = allocation(&p, &[1]);
+        assert!(sim.set_allocation(&a1));
+        // before the first command the plant flies that feed-forward
+        assert_eq!(sim.command_source(), CommandSource::FeedForward);
+        assert!(sim.set_command(&command_msg(&p, 5000.0)));
+        assert_eq!(sim.command_source(), CommandSource::MotorCommand);
+        // 99 periods (0.099 s) without a command: still holding it
+        for _ in 0..99 {
+            assert!(sim.advance());
+            sim.check_commands();
+        }
+        assert_eq!(sim.command_source(), CommandSource::MotorCommand);
+        assert_eq!(sim.command()[1], 5000.0 * 5000.0);
+        // the 100th: command_timeout reached
+        assert!(sim.advance());
+        sim.check_commands();
+        assert_eq!(sim.command_source(), CommandSource::FeedForward);
+        for j in 0..6 {
+            let expected = if j == 0 { 0.0 } else { a1.u[j] };
+            assert_eq!(sim.command()[j], expected, "motor {}", j + 1);
+        }
+        assert!(sim.command()[1] > 2.7e7, "{:?}", sim.command());
+        // a command again: followed at once
+        assert!(sim.set_command(&command_msg(&p, 4000.0)));
+        assert_eq!(sim.command_source(), CommandSource::MotorCommand);
+        assert_eq!(sim.command()[2], 4000.0 * 4000.0);
+        // a bad command does not reset the watchdog
+        for _ in 0..50 {
+            sim.advance();
+            sim.check_commands();
+        }
+        assert!(!sim.set_command(&command_msg(&p, f64::NAN)));
+        for _ in 0..50 {
+            sim.advance();
+            sim.check_commands();
+        }
+        assert_eq!(sim.command_source(), CommandSource::FeedForward);
+    }
+
+    #[test]
+    fn watchdog_without_a_matching_allocation_keeps_the_last_command() {
+        let p = params("realtime");
+        let mut sim = Sim::new(&p).unwrap();
+        assert!(sim.set_allocation(&allocation(&p, &[])));
+        assert!(sim.set_faults(&msg::FaultSet {
+            failed_motors: vec![2]
+        }));
+        assert!(sim.set_command(&command_msg(&p, 5100.0)));
+        for _ in 0..100 {
+            sim.advance();
+            sim.check_commands();
+        }
+        // the allocation is for {} and the plant has {2}
+        assert_eq!(sim.command_source(), CommandSource::LastCommand);
+        assert_eq!(sim.command()[0], 5100.0 * 5100.0);
+        // the allocator's answer for {2} comes: flown at once
+        let a2 = allocation(&p, &[2]);
+        assert!(sim.set_allocation(&a2));
+        assert_eq!(sim.command_source(), CommandSource::FeedForward);
+        assert_eq!(sim.command()[0], a2.u[0]);
+        assert_eq!(sim.command()[1], 0.0);
+        // a fault set it does not cover: the last command again
+        assert!(sim.set_faults(&msg::FaultSet {
+            failed_motors: vec![1, 2, 3]
+        }));
+        assert_eq!(sim.command_source(), CommandSource::LastCommand);
+        // and an infeasible allocation for it is not flown
+        let a123 = allocation(&p, &[1, 2, 3]);
+        assert_eq!(a123.fault_type, msg::Allocation::INFEASIBLE);
+        let held = *sim.command();
+        assert!(sim.set_allocation(&a123));
+        assert_eq!(sim.command_source(), CommandSource::LastCommand);
+        assert_eq!(sim.command(), &held);
+    }
+
+    #[test]
+    fn allocations_for_another_frame_or_malformed_are_refused() {
+        let p = params("realtime");
+        let mut sim = Sim::new(&p).unwrap();
+        let quad = PlantParams {
+            frame: Frame::thesis(FrameKind::Quad),
+            ..p.clone()
+        };
+        assert!(!sim.set_allocation(&allocation(&quad, &[])));
+        let mut bad = allocation(&p, &[]);
+        bad.u.pop();
+        assert!(!sim.set_allocation(&bad));
+        let mut bad = allocation(&p, &[]);
+        bad.u[3] = f64::INFINITY;
+        assert!(!sim.set_allocation(&bad));
+        let mut bad = allocation(&p, &[]);
+        bad.failed_motors = vec![9];
+        assert!(!sim.set_allocation(&bad));
+        // the intact hover command is still what it holds
+        assert!((sim.command()[0] - p.frame.hover_u()).abs() < 1e-6 * p.frame.hover_u());
+    }
+
+    #[test]
+    fn lockstep_has_no_watchdog() {
+        let p = params("lockstep");
+        let mut sim = Sim::new(&p).unwrap();
+        assert!(sim.set_command(&command_msg(&p, 5000.0)));
+        assert!(sim.set_allocation(&allocation(&p, &[])));
+        for _ in 0..200 {
+            sim.advance();
+            sim.check_commands();
+        }
+        assert_eq!(sim.command()[0], 5000.0 * 5000.0);
+    }
+}

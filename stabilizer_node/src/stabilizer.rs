@@ -1,0 +1,678 @@
+//! The stabilizer without DDS: allocation in, status and commands out.
+
+use log::Level;
+use multirotor_model::{
+    linearize::{controllability_rank, controlled_states, linearize},
+    scenario::stabilizer_for,
+    Allocation, Allocator, Dynamics, FaultSet, FeedbackLaw, FlightState, Frame, FrameKind,
+    GainDesign, ModelError, MotorVector, OperatingPoint, RowSet,
+};
+use multirotor_msgs::msg;
+use multirotor_ros::{convert, StatusLog};
+
+use crate::params::StabilizerParams;
+use crate::tilt::TiltVerdict;
+
+/// Why there is no law: the rank when known, and the reason.
+#[derive(Debug, Clone)]
+struct NoLaw {
+    rank: Option<usize>,
+    reason: String,
+}
+
+struct Current {
+    kind: FrameKind,
+    faults: FaultSet,
+    flight_state: FlightState,
+    allocation: Allocation,
+    law: Result<FeedbackLaw, NoLaw>,
+    /// Which tilt directions the law can take back (with a law only).
+    tilt: Option<TiltVerdict>,
+}
+
+/// A refused input: what, why, when (simulated time), and the sentence for
+/// people.
+#[derive(Debug, Clone)]
+struct Rejection {
+    input: String,
+    reason: String,
+    time: f64,
+    text: String,
+}
+
+/// The altitude reference of the current flight state.
+#[derive(Debug, Clone, Copy)]
+struct Reference {
+    r3_0: f64,
+    t0: f64,
+    c: f64,
+}
+
+/// The stabilizer without DDS: allocation in, status and commands out.
+pub struct Stabilizer {
+    params: StabilizerParams,
+    current: Option<Current>,
+    /// The last good feed-forward and its frame.
+    u_ff: Option<(FrameKind, MotorVector)>,
+    reference: Option<Reference>,
+    reference_pending: bool,
+    saturated: bool,
+    /// Simulated time of the last state (s).
+    time: f64,
+    /// The last input refused (kept in the status until the next one).
+    rejection: Option<Rejection>,
+    /// `rejection` changed since the last status.
+    note_changed: bool,
+    /// Malformed messages dropped so far by the node's subscriptions.
+    dropped: u64,
+    log: StatusLog,
+}
+
+impl Stabilizer {
+    pub fn new(params: StabilizerParams) -> Self {
+        Stabilizer {
+            params,
+            current: None,
+            u_ff: None,
+            reference: None,
+            reference_pending: false,
+            saturated: false,
+            time: 0.0,
+            rejection: None,
+            note_changed: false,
+            dropped: 0,
+            log: StatusLog::new(),
+        }
+    }
+
+    fn frame(&self, kind: FrameKind) -> Result<Frame, ModelError> {
+        Frame::thesis(kind).with_limits(self.params.u_min, self.params.u_max)
+    }
+
+    fn design(
+        &self,
+        kind: FrameKind,
+        faults: FaultSet,
+        a: &Allocation,
+    ) -> Result<FeedbackLaw, NoLaw> {
+        if !a.is_feasible() {
+            let (rank, required) = self.rank_without_operating_point(kind, faults, a);
+            let remaining: Vec<usize> = faults.remaining_motors().iter().map(|j| j + 1).collect();
+            let why = format!(
+                "no operating point: the allocation is infeasible ({})",
+                a.message
+            );
+            let reason = match rank {
+                Some(r) if r < required => format!(
+                    "uncontrollable: the remaining motors {remaining:?} give controllability rank {r} < {required} \
+                     (Theorem 7) at the commanded attitude; {why}"
+                ),
+                Some(r) => format!("controllable (rank {r} of {required}) but {why}"),
+                None => why,
+            };
+            return Err(NoLaw { rank, reason });
+        }
+        let frame = self.frame(kind).map_err(|e| NoLaw {
+            rank: None,
+            reason: e.to_string(),
+        })?;
+        let d = Dynamics::new(frame, faults).map_err(|e| NoLaw {
+            rank: None,
+            reason: e.to_string(),
+        })?;
+        stabilizer_for(&d, a, &self.params.config).map_err(|e| NoLaw {
+            rank: match &e {
+                ModelError::Uncontrollable { rank, .. } => Some(*rank),
+                _ => None,
+            },
+            reason: e.to_string(),
+        })
+    }
+
+    /// Theorem 7's rank (and the rank required) of the linearization at the
+    /// commanded attitude, level rates and u = 0, over the states the
+    /// allocation's rows would control (every state when it could not even
+    /// classify the fault set): when the allocation is infeasible there is
+    /// no operating point, but G and the kinematic part of F still say
+    /// whether the remaining motors could move every state.
+    fn rank_without_operating_point(
+        &self,
+        kind: FrameKind,
+        faults: FaultSet,
+        a: &Allocation,
+    ) -> (Option<usize>, usize) {
+        // the rows the allocator classified (type I or II) if it got that
+        // far, else every state
+        let rows = a.rows.unwrap_or(RowSet::All);
+        let states = controlled_states(rows, self.params.config.altitude_hold);
+        let op = OperatingPoint {
+            x: [0.0, a.flight_state.theta, a.flight_state.phi],
+            xdot: [0.0; 3],
+            u: MotorVector::zeros(),
+        };
+        let rank = self
+            .frame(kind)
+            .and_then(|f| Dynamics::new(f, faults))
+            .and_then(|d| linearize(&d, &op))
+            .map(|lin| controllability_rank(&lin, &states))
+            .ok();
+        (rank, states.len())
+    }
+
+    /// A new allocation message. `Ok(true)`: it changed the operating point
+    /// and the law was designed again (publish the status); `Ok(false)`:
+    /// the same as the current one (the allocator republishes).
+    pub fn on_allocation(&mut self, m: &msg::Allocation) -> Result<bool, String> {
+        let (kind, faults, fs) =
+            convert::allocation_inputs_from_msg(m).map_err(|e| format!("bad allocation: {e}"))?;
+        if let Some(c) = &self.current {
+            if c.kind == kind && c.faults == faults && c.flight_state == fs {
+                return Ok(false);
+            }
+        }
+        let frame = self.frame(kind).map_err(|e| e.to_string())?;
+        let a = Allocator::new(frame, faults)
+            .and_then(|al| al.solve(&fs))
+            .map_err(|e| format!("cannot solve the allocation again: {e}"))?;
+        if a.is_feasible() && m.u.len() == kind.motors() {
+            let ours = a.u_vec();
+            let scale = ours.iter().fold(1.0f64, |s, u| s.max(u.abs()));
+            if ours
+                .iter()
+                .zip(&m.u)
+                .any(|(x, y)| (x - y).abs() > 1e-6 * scale)
+            {
+                log::warn!(
+                    "the allocation solved here {ours:?} differs from the allocator's {:?}: \
+                     are u_min/u_max the same on both nodes?",
+                    m.u
+                );
+            }
+        }
+        let flight_changed = self
+            .current
+            .as_ref()
+            .is_none_or(|c| c.flight_state != fs || c.kind != kind);
+        if flight_changed {
+            self.reference_pending = true;
+        }
+        if let Some(u) = a.u {
+            self.u_ff = Some((kind, u));
+        } else if self.u_ff.is_some_and(|(k, _)| k != kind) {
+            self.u_ff = None;
+        }
+        let law = self.design(kind, faults, &a);
+        let tilt = self.tilt_of(&law);
+        match &law {
+            Ok(_) => {
+                let summary = self.summary_of(&law, tilt.as_ref());
+                // a tilt that cannot be taken back is worth a warning
+                let level = if tilt.as_ref().is_some_and(TiltVerdict::drifts) {
+                    Level::Warn
+                } else {
+                    Level::Info
+                };
+                log::log!(
+                    level,
+                    "new operating point ({} {}, type {}): {summary}",
+                    kind,
+                    faults.label(),
+                    a.fault_type.label(),
+                )
+            }
+            Err(e) => log::warn!(
+                "new operating point ({} {}, type {}): no stabilizer: {}; commanding the feed-forward",
+                kind,
+                faults.label(),
+                a.fault_type.label(),
+                e.reason
+            ),
+        }
+        self.current = Some(Current {
+            kind,
+            faults,
+            flight_state: fs,
+            allocation: a,
+            law,
+            tilt,
+        });
+        Ok(true)
+    }
+
+    /// The parameters in use.
+    pub fn params(&self) -> &StabilizerParams {
+        &self.params
+    }
+
+    /// New parameters: design K again.
+    pub fn on_params(&mut self, p: StabilizerParams) {
+        self.params = p;
+        if let Some(c) = &self.current {
+            let law = self.design(c.kind, c.faults, &c.allocation);
+            let tilt = self.tilt_of(&law);
+            log::info!(
+                "parameters changed: {}",
+                self.summary_of(&law, tilt.as_ref())
+            );
+            if let Some(c) = self.current.as_mut() {
+                c.law = law;
+                c.tilt = tilt;
+            }
+        }
+    }
+
+    fn tilt_of(&self, law: &Result<FeedbackLaw, NoLaw>) -> Option<TiltVerdict> {
+        law.as_ref()
+            .ok()
+            .map(|l| TiltVerdict::of(l, self.params.u_min))
+    }
+
+    fn summary_of(&self, law: &Result<FeedbackLaw, NoLaw>, tilt: Option<&TiltVerdict>) -> String {
+        match law {
+            Ok(l) => {
+                let (rows, cols, _) = l.gain.reduced();
+                let design = match self.params.config.design {
+                    GainDesign::Poles(_) => "pole placement",
+                    GainDesign::Lqr(_) => "LQR",
+                };
+                let poles: Vec<String> = l
+                    .gain
+                    .poles
+                    .iter()
+                    .map(|p| {
+                        if p.im.abs() < 1e-9 {
+                            format!("{:.3}", p.re)
+                        } else {
+                            format!("{:.3}{:+.3}i", p.re, p.im)
+                        }
+                    })
+                    .collect();
+                format!(
+                    "controllable (rank {}), K {rows}×{cols} by {design}, closed-loop poles [{}]{}{}{}",
+                    l.gain.rank,
+                    poles.join(", "),
+                    if l.yaw_controlled() { "" } else { ", yaw not fed back" },
+                    tilt.map(TiltVerdict::text).unwrap_or_default(),
+                    if self.params.active {
+                        ""
+                    } else {
+                        "; inactive: commanding the feed-forward alone"
+                    }
+                )
+            }
+            Err(e) => format!("not stabilized: {}", e.reason),
+        }
+    }
+
+    /// Note a refused input (`input`, `reason`, and the sentence `text` for
+    /// people): logged (rate-limited) and kept in the status (the
+    /// `rejected_*` fields, and `| last rejected at t = ... s: text` in the
+    /// message) until the next one. A flood of the same refusal publishes
+    /// the status once.
+    pub fn reject(&mut self, input: &str, reason: String, text: String) {
+        self.log.report(Level::Warn, text.clone());
+        if self.rejection.as_ref().is_none_or(|r| r.text != text) {
+            self.note_changed = true;
+        }
+        self.rejection = Some(Rejection {
+            input: input.to_string(),
+            reason,
+            time: self.time,
+            text,
+        });
+    }
+
+    /// The malformed messages the node's subscriptions dropped so far
+    /// ([`multirotor_ros::DroppedWatch`]); a new count is noted as a refusal.
+    pub fn set_dropped(&mut self, n: u64, text: String) {
+        if n > self.dropped {
+            self.dropped = n;
+            self.reject(
+                "malformed messages",
+                format!("dropped {n} malformed message(s) so far: they do not deserialize"),
+                text,
+            );
+        }
+    }
+
+    /// Whether a refusal was noted since the last call (publish the status).
+    pub fn take_note_changed(&mut self) -> bool {
+        std::mem::take(&mut self.note_changed)
+    }
+
+    /// The status now.
+    pub fn status(&self) -> msg::StabilizerStatus {
+        let mut m = self.status_without_note();
+        m.dropped_messages = u32::try_from(self.dropped).unwrap_or(u32::MAX);
+        if let Some(r) = &self.rejection {
+            m.message = format!(
+                "{} | last rejected at t = {:.3} s: {}",
+                m.message, r.time, r.text
+            );
+            m.rejected_input = r.input.clone();
+            m.rejected_reason = r.reason.clone();
+            m.rejected_stamp = convert::stamp(r.time);
+        }
+        m
+    }
+
+    fn status_without_note(&self) -> msg::StabilizerStatus {
+        let active = self.params.active;
+        let Some(c) = &self.current else {
+            return convert::stabilizer_failure_msg(
+                self.time,
+                active,
+                None,
+                "waiting for an allocation",
+            );
+        };
+        let text = format!(
+            "{} failed {} (type {}): {}",
+            c.kind,
+            c.faults.label(),
+            c.allocation.fault_type.label(),
+            self.summary_of(&c.law, c.tilt.as_ref())
+        );
+        match (&c.law, &c.tilt) {
+            (Ok(l), tilt) => {
+                let mut m = convert::stabilizer_status_msg(
+                    self.time,
+                    active,
+                    &l.gain,
+                    self.saturated,
+                    &text,
+                );
+                if let Some(t) = tilt {
+                    m.tilt_out_of_reach = t.bits();
+                    m.robustly_stabilizable = t.robustly_stabilizable();
+                    m.tilt_through_spin = t.through_spin();
+                }
+                m
+            }
+            (Err(e), _) => convert::stabilizer_failure_msg(self.time, active, e.rank, &text),
+        }
+    }
+
+    /// The command answering a state (same stamp), and whether `saturated`
+    /// changed; None when there is nothing to command yet or the state is bad.
+    pub fn on_state(&mut self, m: &msg::MultirotorState) -> Option<(msg::MotorSpeeds, bool)> {
+        let (t, s) = match convert::state_from_msg(m) {
+            Ok(x) => x,
+            Err(e) => {
+                self.reject(
+                    "state",
+                    e.to_string(),
+                    format!("ignoring a bad state: {e}; keeping the last command"),
+                );
+                return None;
+            }
+        };
+        if t < self.time {
+            log::info!(
+                "simulated time went back from {:.4} s to {t:.4} s (the plant started again?): \
+                 new altitude reference",
+                self.time
+            );
+            self.reference_pending = true;
+        }
+        self.time = t;
+        let Some(c) = &self.current else {
+            self.log
+                .report(Level::Info, "waiting for an allocation before commanding");
+            return None;
+        };
+        if self.reference_pending || self.reference.is_none() {
+            self.reference = Some(Reference {
+                r3_0: s[8],
+                t0: t,
+                c: c.flight_state.c,
+            });
+            self.reference_pending = false;
+        }
+        let r = self.reference.unwrap_or(Reference {
+            r3_0: s[8],
+            t0: t,
+            c: 0.0,
+        });
+        let tau = t - r.t0;
+        let r3_ref = r.r3_0 + 0.5 * r.c * tau * tau;
+        let r3dot_ref = r.c * tau;
+        let (u, saturated) = match (&c.law, self.params.active) {
+            (Ok(law), true) => {
+                let cmd = law.command(&s, r3_ref, r3dot_ref);
+                (cmd.u, cmd.saturated)
+            }
+            _ => match self.u_ff {
+                Some((k, u)) if k == c.kind => (u, false),
+                _ => {
+                    self.log.report(
+                        Level::Warn,
+                        "no feed-forward to command yet (infeasible allocation)",
+                    );
+                    return None;
+                }
+            },
+        };
+        self.log.report(Level::Debug, "commanding");
+        let changed = saturated != self.saturated;
+        self.saturated = saturated;
+        let mut cmd = convert::motor_speeds_msg(t, c.kind, &u);
+        cmd.header.stamp = m.header.stamp.clone();
+        Some((cmd, changed))
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use multirotor_model::State;
+    use multirotor_ros::{ParamValues, Parameters};
+
+    fn defaults() -> StabilizerParams {
+        StabilizerParams::from_values(&ParamValues::defaults::<StabilizerParams>()).unwrap()
+    }
+
+    fn allocation(kind: FrameKind, failed: &[u32]) -> msg::Allocation {
+        let a = Allocator::new(Frame::thesis(kind), FaultSet::new(kind, failed).unwrap())
+            .unwrap()
+            .solve(&FlightState::hover())
+            .unwrap();
+        convert::allocation_msg(0.0, &a)
+    }
+
+    #[test]
+    fn designs_on_new_allocations_and_answers_states() {
+        let mut s = Stabilizer::new(defaults());
+        let st = convert::state_msg(0.0, &State::at_rest([0.0; 3], [0.0, 0.0, 3.0]), &[]);
+        assert!(s.on_state(&st).is_none(), "no allocation yet");
+        assert!(!s.status().controllable);
+        assert_eq!(s.on_allocation(&allocation(FrameKind::Hexa, &[])), Ok(true));
+        assert_eq!(
+            s.on_allocation(&allocation(FrameKind::Hexa, &[])),
+            Ok(false)
+        );
+        let status = s.status();
+        assert!(status.controllable, "{}", status.message);
+        assert_eq!(status.gain_rows, 6);
+        let (cmd, _) = s.on_state(&st).unwrap();
+        assert_eq!(cmd.rpm.len(), 6);
+        assert_eq!(cmd.header.stamp, st.header.stamp);
+        assert_eq!(
+            s.on_allocation(&allocation(FrameKind::Hexa, &[1])),
+            Ok(true)
+        );
+        let status = s.status();
+        assert_eq!(status.gain_rows, 5);
+        let (cmd, _) = s.on_state(&st).unwrap();
+        assert_eq!(cmd.rpm[0], 0.0);
+        assert!(s
+            .on_allocation(&msg::Allocation {
+                frame: "tri".into(),
+                ..Default::default()
+            })
+            .is_err());
+        let mut bad = st.clone();
+        bad.theta = f64::NAN;
+        assert!(s.on_state(&bad).is_none());
+    }
+
+    #[test]
+    fn new_poles_show_in_the_status() {
+        let mut s = Stabilizer::new(defaults());
+        s.on_allocation(&allocation(FrameKind::Hexa, &[])).unwrap();
+        let mut v = ParamValues::defaults::<StabilizerParams>();
+        v.0.insert(
+            "poles".into(),
+            multirotor_ros::ParameterValue::DoubleArray(vec![-30.0, -15.0]),
+        );
+        s.on_params(StabilizerParams::from_values(&v).unwrap());
+        let st = s.status();
+        assert!(
+            st.closed_loop_poles_real
+                .iter()
+                .any(|p| (p + 30.0).abs() < 1e-6),
+            "{st:?}"
+        );
+        assert!(st
+            .closed_loop_poles_real
+            .iter()
+            .any(|p| (p + 15.0).abs() < 1e-6));
+        v.0.insert(
+            "poles".into(),
+            multirotor_ros::ParameterValue::DoubleArray(vec![1.0, -15.0]),
+        );
+        assert!(StabilizerParams::from_values(&v).is_err());
+    }
+
+    #[test]
+    fn inactive_commands_the_feed_forward() {
+        let mut p = defaults();
+        p.active = false;
+        let mut s = Stabilizer::new(p);
+        let m = allocation(FrameKind::Quad, &[2]);
+        s.on_allocation(&m).unwrap();
+        let st = convert::state_msg(0.0, &State::at_rest([0.0, 0.1, 0.0], [0.0, 0.0, 3.0]), &[]);
+        let (cmd, _) = s.on_state(&st).unwrap();
+        for (a, b) in cmd.rpm.iter().zip(&m.rpm) {
+            assert!((a - b).abs() < 1e-9);
+        }
+    }
+
+    #[test]
+    fn infeasible_allocations_say_whether_the_motors_could_control() {
+        let mut s = Stabilizer::new(defaults());
+        s.on_allocation(&allocation(FrameKind::Quad, &[])).unwrap();
+        let st = convert::state_msg(0.0, &State::at_rest([0.0; 3], [0.0, 0.0, 3.0]), &[]);
+        let (hover, _) = s.on_state(&st).unwrap();
+        // quad {1,2}: motors 3 and 4 alone cannot move every state
+        s.on_allocation(&allocation(FrameKind::Quad, &[1, 2]))
+            .unwrap();
+        let status = s.status();
+        assert!(!status.controllable);
+        assert!(
+            status.controllability_rank > 0 && status.controllability_rank < 8,
+            "{status:?}"
+        );
+        assert!(
+            status.message.contains("uncontrollable"),
+            "{}",
+            status.message
+        );
+        // ... and the command stays the last good feed-forward
+        let (cmd, _) = s.on_state(&st).unwrap();
+        let ff = allocation(FrameKind::Quad, &[]);
+        for (a, b) in cmd.rpm.iter().zip(&ff.rpm) {
+            assert!((a - b).abs() < 1e-6, "{:?} vs {:?}", cmd.rpm, ff.rpm);
+        }
+        // at rest on the operating point the feedback was zero as well
+        assert_eq!(cmd.rpm, hover.rpm);
+        // hexa {1,2,3}: type II rows (roll, pitch, altitude and their rates) are
+        // controllable, but no input is within the limits
+        s.on_allocation(&allocation(FrameKind::Hexa, &[1, 2, 3]))
+            .unwrap();
+        let status = s.status();
+        assert!(!status.controllable);
+        assert_eq!(status.controllability_rank, 6);
+        assert!(
+            status.message.contains("controllable (rank 6 of 6) but"),
+            "{}",
+            status.message
+        );
+    }
+
+    #[test]
+    fn refused_inputs_are_noted_in_the_status() {
+        let mut s = Stabilizer::new(defaults());
+        s.on_allocation(&allocation(FrameKind::Hexa, &[1])).unwrap();
+        let _ = s.take_note_changed();
+        let mut st = convert::state_msg(0.0, &State::at_rest([0.0; 3], [0.0, 0.0, 3.0]), &[]);
+        st.theta = f64::NAN;
+        assert!(s.on_state(&st).is_none());
+        assert!(s.take_note_changed());
+        let status = s.status();
+        assert_eq!(status.rejected_input, "state");
+        assert!(
+            status.rejected_reason.contains("finite"),
+            "{}",
+            status.rejected_reason
+        );
+        assert!(
+            status.message.contains("ignoring a bad state"),
+            "{}",
+            status.message
+        );
+        // the same refusal again does not ask for another status
+        assert!(s.on_state(&st).is_none());
+        assert!(!s.take_note_changed());
+        let mut bad = allocation(FrameKind::Hexa, &[1]);
+        bad.failed_motors = vec![1, 1];
+        assert!(s.on_allocation(&bad).is_err());
+        // malformed messages: counted in the status, noted once per new count
+        s.set_dropped(2, "dropped 2".into());
+        assert!(s.take_note_changed());
+        s.set_dropped(2, "dropped 2".into());
+        assert!(!s.take_note_changed());
+        let status = s.status();
+        assert_eq!(status.dropped_messages, 2);
+        assert_eq!(status.rejected_input, "malformed messages");
+    }
+
+    #[test]
+    fn a_tilt_out_of_reach_is_said() {
+        let mut s = Stabilizer::new(defaults());
+        s.on_allocation(&allocation(FrameKind::Hexa, &[1, 2]))
+            .unwrap();
+        let st = s.status();
+        assert!(st.controllable);
+        assert!(!st.robustly_stabilizable && !st.tilt_through_spin, "{st:?}");
+        assert_ne!(st.tilt_out_of_reach, 0);
+        assert!(
+            st.message.contains("motors [4, 5] at u_min"),
+            "{}",
+            st.message
+        );
+        assert!(
+            st.message.contains("cannot be taken back"),
+            "{}",
+            st.message
+        );
+        s.on_allocation(&allocation(FrameKind::Quad, &[2])).unwrap();
+        let st = s.status();
+        assert!(!st.robustly_stabilizable && st.tilt_through_spin, "{st:?}");
+        assert_ne!(st.tilt_out_of_reach, 0);
+        assert!(
+            st.message.contains("taken back only through the yaw spin"),
+            "{}",
+            st.message
+        );
+        s.on_allocation(&allocation(FrameKind::Hexa, &[1])).unwrap();
+        let st = s.status();
+        assert!(st.robustly_stabilizable && !st.tilt_through_spin);
+        assert_eq!(st.tilt_out_of_reach, 0);
+        assert!(!st.message.contains("out of reach"));
+        // no law: nothing is robustly stabilizable
+        s.on_allocation(&allocation(FrameKind::Hexa, &[1, 2, 3]))
+            .unwrap();
+        assert!(!s.status().robustly_stabilizable);
+    }
+}
