@@ -4,11 +4,9 @@
 use std::process::ExitCode;
 
 use clap::{Parser, Subcommand};
-use multirotor_model::{
-    cli::{self, FlightArgs, FrameArgs},
-    ModelError,
-};
-use serde_json::Value;
+use multirotor_cli::{report, FlightArgs, FrameArgs};
+use multirotor_model::{Allocation, Allocator, Method, ModelError};
+use serde_json::{json, Value};
 
 /// `allocator_node [solve ...] [--ros-args ...]`.
 #[derive(Debug, Parser)]
@@ -41,16 +39,52 @@ impl Command {
     /// Compute the report (no DDS, no output).
     pub fn run(&self) -> Result<Value, ModelError> {
         match self {
-            Command::Solve { frame, flight, .. } => cli::solve(frame, flight),
+            Command::Solve { frame, flight, .. } => solve(frame, flight),
         }
     }
 
     /// Compute and print the report; the exit code.
     pub fn report(&self) -> ExitCode {
         match self {
-            Command::Solve { json, .. } => cli::report(self.run(), *json, "allocator_node solve"),
+            Command::Solve { json, .. } => report(self.run(), *json, "allocator_node solve"),
         }
     }
+}
+
+fn fault_type_label(a: &Allocation) -> &'static str {
+    a.fault_type.label()
+}
+
+/// The JSON of `allocator_node solve`.
+pub fn allocation_json(a: &Allocation) -> Value {
+    json!({
+        "frame": a.frame.name(),
+        "failed_motors": a.fault_set.failed_motors(),
+        "fault_type": fault_type_label(a),
+        "case": if a.is_line_case() { Some("D") } else { None },
+        "rpm": a.rpm(),
+        "u": a.u_vec(),
+        "psi_ddot": a.psi_ddot,
+        "method": a.method.map(|m| match m {
+            Method::ThesisQ => "thesis_q",
+            Method::LargestMargin => "largest_margin",
+        }),
+        "margin": if a.is_feasible() { Some(a.margin) } else { None },
+        "condition_number": finite_or_null(a.condition_number()),
+        "message": a.message,
+    })
+}
+
+fn finite_or_null(v: f64) -> Option<f64> {
+    v.is_finite().then_some(v)
+}
+
+/// `allocator_node solve`.
+pub fn solve(frame: &FrameArgs, flight: &FlightArgs) -> Result<Value, ModelError> {
+    let f = frame.frame()?;
+    let faults = frame.fault_set(&f)?;
+    let a = Allocator::new(f, faults)?.solve(&flight.flight_state())?;
+    Ok(allocation_json(&a))
 }
 
 /// The `allocator_node` binary.

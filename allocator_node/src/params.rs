@@ -1,7 +1,10 @@
 //! The allocator's parameters (`ros2 param` names), validated.
 
-use multirotor_model::{Frame, FrameKind};
-use multirotor_ros::{ParamError, ParamSpec, ParamValues, Parameters};
+use multirotor_model::Frame;
+use multirotor_ros::{
+    node_params::{frame_spec, frame_with_limits, motor_limit_specs},
+    ParamError, ParamSpec, ParamValues, Parameters,
+};
 
 /// The allocator's parameters.
 #[derive(Debug, Clone)]
@@ -14,26 +17,18 @@ pub struct AllocatorParams {
 
 impl Parameters for AllocatorParams {
     fn declare() -> Vec<ParamSpec> {
+        let [u_min, u_max] = motor_limit_specs();
         vec![
-            ParamSpec::string("frame", "hexa")
-                .read_only()
-                .description("quad, hexa or octo (Tables 5.1-5.3)"),
-            ParamSpec::double("u_min", 0.0)
-                .read_only()
-                .description("smallest motor input (rpm^2)"),
-            ParamSpec::double("u_max", multirotor_model::frame::DEFAULT_U_MAX)
-                .read_only()
-                .description("largest motor input (rpm^2)"),
+            frame_spec(),
+            u_min.read_only(),
+            u_max.read_only(),
             ParamSpec::double("rate", 2.0)
                 .description("republish the allocation at this rate (Hz); 0 = only on change"),
         ]
     }
 
     fn from_values(v: &ParamValues) -> Result<Self, ParamError> {
-        let kind: FrameKind = v.parse("frame")?;
-        let frame = Frame::thesis(kind)
-            .with_limits(v.f64("u_min")?, v.f64("u_max")?)
-            .map_err(|e| ParamError::invalid("u_min/u_max", e.to_string()))?;
+        let frame = frame_with_limits(v)?;
         let rate = v.f64("rate")?;
         if !(rate.is_finite() && rate >= 0.0) {
             return Err(ParamError::invalid(

@@ -1,92 +1,26 @@
 //! Target `cli`: the command lines of the three node binaries.
 //!
-//! The parsers are the binaries' own argument groups
-//! ([`multirotor_model::cli`]: `FrameArgs`, `FlightArgs`, `GainArgs`,
-//! `SimulateArgs`) composed as each `main.rs` composes them (the `Cli`
-//! structs below mirror those files: the binaries' are private). An input is
-//! an argument vector built from the parsers' own flags (read from clap),
+//! The parsers are the binaries' own: each node crate's public
+//! `cli::Cli` (`allocator_node solve`, `stabilizer_node gain`,
+//! `plant_node simulate`, with the shared argument groups of
+//! `multirotor_cli`), so what is fuzzed is what ships. An input is an
+//! argument vector built from the parsers' own flags (read from clap),
 //! values that are often hostile (NaN, ∞, huge, negative, empty, unicode,
 //! lists of the wrong length, a `--frame-file` with mangled JSON) and
 //! random tokens, sometimes with a `--ros-args` part. It goes through what
 //! `main` does: [`multirotor_ros::RosArgs::split`], then `try_parse_from`;
-//! a parsed `solve` and `gain` always run, `simulate` when it is short
-//! (at most 2,000 RK4 steps).
+//! a parsed `solve` and `gain` always run (`Command::run`, the calculator
+//! without printing), `simulate` when it is short (at most 2,000 RK4 steps).
 
 use std::path::PathBuf;
 
-use clap::{CommandFactory, Parser, Subcommand};
-use multirotor_model::cli::{self, FlightArgs, FrameArgs, GainArgs, SimulateArgs};
+use allocator_node::cli::Cli as AllocatorCli;
+use clap::{CommandFactory, Parser};
 use multirotor_ros::RosArgs;
+use plant_node::cli::{Cli as PlantCli, Command as PlantCommand};
+use stabilizer_node::cli::Cli as StabilizerCli;
 
 use crate::{mutate::mutate_text, rng::Rng, Target};
-
-/// `allocator_node` (allocator_node/src/main.rs).
-#[derive(Parser, Debug)]
-#[command(name = "allocator_node")]
-pub struct AllocatorCli {
-    #[command(subcommand)]
-    command: Option<AllocatorCommand>,
-}
-
-#[derive(Subcommand, Debug)]
-enum AllocatorCommand {
-    Solve {
-        #[command(flatten)]
-        frame: FrameArgs,
-        #[command(flatten)]
-        flight: FlightArgs,
-        #[arg(long)]
-        json: bool,
-    },
-}
-
-/// `stabilizer_node` (stabilizer_node/src/main.rs).
-#[derive(Parser, Debug)]
-#[command(name = "stabilizer_node")]
-pub struct StabilizerCli {
-    #[command(subcommand)]
-    command: Option<StabilizerCommand>,
-}
-
-#[derive(Subcommand, Debug)]
-enum StabilizerCommand {
-    Gain {
-        #[command(flatten)]
-        frame: FrameArgs,
-        #[command(flatten)]
-        flight: FlightArgs,
-        #[command(flatten)]
-        gain: GainArgs,
-        #[arg(long)]
-        altitude_hold: bool,
-        #[arg(long)]
-        json: bool,
-    },
-}
-
-/// `plant_node` (plant_node/src/main.rs).
-#[derive(Parser, Debug)]
-#[command(name = "plant_node")]
-pub struct PlantCli {
-    #[command(subcommand)]
-    command: Option<PlantCommand>,
-}
-
-#[derive(Subcommand, Debug)]
-enum PlantCommand {
-    Simulate {
-        #[command(flatten)]
-        frame: FrameArgs,
-        #[command(flatten)]
-        flight: FlightArgs,
-        #[command(flatten)]
-        gain: GainArgs,
-        #[command(flatten)]
-        sim: SimulateArgs,
-        #[arg(long)]
-        json: bool,
-    },
-}
 
 /// A flag of a subcommand, as clap declares it.
 #[derive(Debug, Clone)]
@@ -354,39 +288,28 @@ impl Target for CliTarget {
                 .map_err(|e| e.to_string())?
                 .command
             {
-                Some(AllocatorCommand::Solve { frame, flight, .. }) => cli::solve(&frame, &flight),
+                Some(c) => c.run(),
                 None => return Ok(()),
             },
             1 => match StabilizerCli::try_parse_from(own)
                 .map_err(|e| e.to_string())?
                 .command
             {
-                Some(StabilizerCommand::Gain {
-                    frame,
-                    flight,
-                    gain,
-                    altitude_hold,
-                    ..
-                }) => cli::gain(&frame, &flight, &gain, altitude_hold),
+                Some(c) => c.run(),
                 None => return Ok(()),
             },
             _ => match PlantCli::try_parse_from(own)
                 .map_err(|e| e.to_string())?
                 .command
             {
-                Some(PlantCommand::Simulate {
-                    frame,
-                    flight,
-                    gain,
-                    sim,
-                    ..
-                }) => {
+                Some(c) => {
+                    let PlantCommand::Simulate { sim, .. } = &c;
                     let steps = sim.duration / sim.step;
                     if steps.is_finite() && steps > 2000.0 {
                         // parsed; too long to run in a fuzz loop
                         return Ok(());
                     }
-                    cli::simulate(&frame, &flight, &gain, &sim)
+                    c.run()
                 }
                 None => return Ok(()),
             },

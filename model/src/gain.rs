@@ -79,6 +79,18 @@ impl Poles {
             altitude: DEFAULT_ALTITUDE_POLES,
         }
     }
+    /// The attitude poles as the six values [`Poles::parse`] reads (yaw,
+    /// pitch, roll pairs).
+    pub fn attitude_list(&self) -> Vec<f64> {
+        vec![
+            self.yaw.0,
+            self.yaw.1,
+            self.pitch.0,
+            self.pitch.1,
+            self.roll.0,
+            self.roll.1,
+        ]
+    }
     /// Parse `-300,-150` (all attitude axes) or six values (yaw, pitch, roll pairs).
     pub fn parse(list: &[f64], altitude: PolePair) -> Result<Self, ModelError> {
         let p = match list {
@@ -144,6 +156,50 @@ impl LqrWeights {
 pub enum GainDesign {
     Poles(Poles),
     Lqr(LqrWeights),
+}
+
+impl GainDesign {
+    /// The design from the lists a user gives (node parameters or command
+    /// line): `poles`, two values (every attitude axis) or six (yaw, pitch,
+    /// roll pairs); `altitude_poles`, two values; and with `lqr` =
+    /// `Some((q, r))` LQR instead, with the eight state weights `q` (ψ θ φ ψ̇
+    /// θ̇ φ̇ r3 ṙ3) and the input weight `r`. Everything given is validated,
+    /// the poles also when LQR is chosen. Errors name the parameter
+    /// (`poles`, `altitude_poles`, `lqr_q`, `lqr_r`).
+    pub fn parse(
+        poles: &[f64],
+        altitude_poles: &[f64],
+        lqr: Option<(&[f64], f64)>,
+    ) -> Result<GainDesign, ModelError> {
+        let altitude = match altitude_poles {
+            [a, b] => PolePair(*a, *b),
+            other => {
+                return Err(ModelError::InvalidParameter {
+                    name: "altitude_poles".into(),
+                    reason: format!("needs 2 values, got {}", other.len()),
+                })
+            }
+        };
+        let poles = Poles::parse(poles, altitude)?;
+        let Some((q, r)) = lqr else {
+            return Ok(GainDesign::Poles(poles));
+        };
+        let q: [f64; NX] = q.try_into().map_err(|_| ModelError::InvalidParameter {
+            name: "lqr_q".into(),
+            reason: format!("needs {NX} values, got {}", q.len()),
+        })?;
+        let w = LqrWeights { q, r };
+        w.validate()?;
+        Ok(GainDesign::Lqr(w))
+    }
+
+    /// `pole placement` or `LQR`.
+    pub fn label(&self) -> &'static str {
+        match self {
+            GainDesign::Poles(_) => "pole placement",
+            GainDesign::Lqr(_) => "LQR",
+        }
+    }
 }
 
 /// The designed gain and what is known about the closed loop.
@@ -363,4 +419,58 @@ fn lqr(
         }
     }
     Ok(out)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn gain_design_parse() {
+        let alt = [-4.0, -2.0];
+        match GainDesign::parse(&[-30.0, -15.0], &alt, None).unwrap() {
+            GainDesign::Poles(p) => {
+                assert_eq!(p.yaw, PolePair(-30.0, -15.0));
+                assert_eq!(p.roll, PolePair(-30.0, -15.0));
+                assert_eq!(p.altitude, DEFAULT_ALTITUDE_POLES);
+            }
+            other => panic!("{other:?}"),
+        }
+        let six = [-4.0, -2.0, -20.0, -10.0, -20.0, -10.0];
+        assert_eq!(
+            GainDesign::parse(&six, &alt, None).unwrap(),
+            GainDesign::Poles(Poles::default_poles())
+        );
+        let q = [1.0; NX];
+        assert_eq!(
+            GainDesign::parse(&six, &alt, Some((&q, 5.0))).unwrap(),
+            GainDesign::Lqr(LqrWeights { q, r: 5.0 })
+        );
+        let name = |r: Result<GainDesign, ModelError>| match r {
+            Err(ModelError::InvalidParameter { name, .. }) => name,
+            other => panic!("{other:?}"),
+        };
+        assert_eq!(name(GainDesign::parse(&[-1.0], &alt, None)), "poles");
+        assert_eq!(
+            name(GainDesign::parse(&[1.0, -2.0], &alt, None)),
+            "poles (yaw)"
+        );
+        assert_eq!(
+            name(GainDesign::parse(&six, &[-1.0], None)),
+            "altitude_poles"
+        );
+        assert_eq!(
+            name(GainDesign::parse(&six, &alt, Some((&q[..3], 1.0)))),
+            "lqr_q"
+        );
+        assert_eq!(
+            name(GainDesign::parse(&six, &alt, Some((&q, 0.0)))),
+            "lqr_r"
+        );
+        // the poles are checked also when LQR is chosen
+        assert_eq!(
+            name(GainDesign::parse(&[5.0, 1.0], &alt, Some((&q, 1.0)))),
+            "poles (yaw)"
+        );
+    }
 }

@@ -11,8 +11,6 @@
 //! [`scenario`], which wires them into one closed loop.
 
 pub mod allocation;
-#[cfg(feature = "cli")]
-pub mod cli;
 pub mod dynamics;
 pub mod error;
 pub mod fault;

@@ -4,12 +4,13 @@
 
 use std::process::ExitCode;
 
-use clap::{Parser, Subcommand};
+use clap::{Args, Parser, Subcommand};
+use multirotor_cli::{report, FlightArgs, FrameArgs, GainArgs};
 use multirotor_model::{
-    cli::{self, FlightArgs, FrameArgs, GainArgs, SimulateArgs},
-    ModelError,
+    scenario::{run, Scenario, StabilizerConfig},
+    FaultType, ModelError, Saturation,
 };
-use serde_json::Value;
+use serde_json::{json, Value};
 
 /// `plant_node [simulate ...] [--ros-args ...]`.
 #[derive(Debug, Parser)]
@@ -52,16 +53,128 @@ impl Command {
                 gain,
                 sim,
                 ..
-            } => cli::simulate(frame, flight, gain, sim),
+            } => simulate(frame, flight, gain, sim),
         }
     }
 
     /// Compute and print the report; the exit code.
     pub fn report(&self) -> ExitCode {
         match self {
-            Command::Simulate { json, .. } => cli::report(self.run(), *json, "plant_node simulate"),
+            Command::Simulate { json, .. } => report(self.run(), *json, "plant_node simulate"),
         }
     }
+}
+
+/// Arguments of `plant_node simulate` beyond frame, fault set and flight state.
+#[derive(Debug, Clone, Args)]
+pub struct SimulateArgs {
+    /// Time (s) at which the failed motors stop; without it they are failed from t = 0.
+    #[arg(long)]
+    pub fail_at: Option<f64>,
+    /// Simulated time (s).
+    #[arg(long, default_value_t = 1.0)]
+    pub duration: f64,
+    /// RK4 step (s); the control law is updated every step.
+    #[arg(long, default_value_t = 1e-4)]
+    pub step: f64,
+    /// Initial yaw offset from the operating point (rad).
+    #[arg(long, default_value_t = 0.0, allow_hyphen_values = true)]
+    pub dpsi0: f64,
+    /// Initial pitch offset (rad).
+    #[arg(long, default_value_t = 0.0, allow_hyphen_values = true)]
+    pub dtheta0: f64,
+    /// Initial roll offset (rad).
+    #[arg(long, default_value_t = 0.0, allow_hyphen_values = true)]
+    pub dphi0: f64,
+    /// Close the loop with the state feedback of Theorems 7, 8 (else feed-forward only, as chapter 5).
+    #[arg(long)]
+    pub stabilize: bool,
+    /// Stabilize the rotation only, as the thesis does (no altitude hold).
+    #[arg(long)]
+    pub no_altitude_hold: bool,
+    /// What to do when the feedback leaves the motor limits.
+    #[arg(long, value_enum, default_value = "prioritized")]
+    pub saturation: SaturationArg,
+}
+
+#[derive(Debug, Clone, Copy, clap::ValueEnum)]
+pub enum SaturationArg {
+    /// Keep thrust, pitch, roll before yaw.
+    Prioritized,
+    /// Clamp each motor.
+    Clamp,
+}
+
+/// `plant_node simulate`: the whole loop in one process.
+pub fn simulate(
+    frame: &FrameArgs,
+    flight: &FlightArgs,
+    gain: &GainArgs,
+    sim: &SimulateArgs,
+) -> Result<Value, ModelError> {
+    let f = frame.frame()?;
+    let faults = frame.fault_set(&f)?;
+    let mut sc = Scenario::new(f, faults);
+    sc.fail_at = sim.fail_at;
+    sc.flight_state = flight.flight_state();
+    sc.duration = sim.duration;
+    sc.step = sim.step;
+    sc.initial_offset = [sim.dpsi0, sim.dtheta0, sim.dphi0];
+    if sim.stabilize {
+        sc.stabilizer = Some(StabilizerConfig {
+            design: gain.design()?,
+            altitude_hold: !sim.no_altitude_hold,
+            saturation: match sim.saturation {
+                SaturationArg::Prioritized => Saturation::Prioritized,
+                SaturationArg::Clamp => Saturation::Clamp,
+            },
+            hold_one_sided_yaw: true,
+        });
+    }
+    // a progress bar for long runs when a person watches stderr
+    let steps = (sc.duration / sc.step).round() as u64;
+    let bar =
+        (steps >= 200_000 && std::io::IsTerminal::is_terminal(&std::io::stderr())).then(|| {
+            let b = indicatif::ProgressBar::new(steps);
+            b.set_style(
+                indicatif::ProgressStyle::with_template(
+                    "simulate {bar:40} {pos}/{len} steps, {eta} left",
+                )
+                .unwrap_or_else(|_| indicatif::ProgressStyle::default_bar()),
+            );
+            b
+        });
+    let mut n = 0u64;
+    let r = run(&sc, |_| {
+        n += 1;
+        if let Some(b) = &bar {
+            if n.is_multiple_of(10_000) {
+                b.set_position(n);
+            }
+        }
+    })?;
+    if let Some(b) = bar {
+        b.finish_and_clear();
+    }
+    let s = r.final_state;
+    Ok(json!({
+        "final": {
+            "t": r.t,
+            "psi": s.x[0], "theta": s.x[1], "phi": s.x[2],
+            "psi_dot": s.xdot[0], "theta_dot": s.xdot[1], "phi_dot": s.xdot[2],
+            "position": s.r, "velocity": s.rdot,
+            "rpm": r.rpm,
+        },
+        "fault_type": r.allocation.fault_type.label(),
+        "feasible": r.allocation.fault_type != FaultType::Infeasible,
+        "allocation_message": r.allocation.message,
+        "stabilizer_error": r.stabilizer_error,
+        "max_attitude_deviation": r.max_attitude_deviation,
+        "max_altitude_deviation": r.max_altitude_deviation,
+        "steps": r.steps,
+        "saturated_steps": r.saturated_steps,
+        "degraded_steps": r.degraded_steps,
+    }))
 }
 
 /// The `plant_node` binary.

@@ -1,7 +1,10 @@
 //! The plant's parameters (`ros2 param` names), validated.
 
-use multirotor_model::{Frame, FrameKind, ModelError, State};
-use multirotor_ros::{ParamError, ParamSpec, ParamValues, Parameters};
+use multirotor_model::{Frame, ModelError, State};
+use multirotor_ros::{
+    node_params::{frame_spec, frame_with_limits, model_error, motor_limit_specs},
+    ParamError, ParamSpec, ParamValues, Parameters,
+};
 
 /// How simulated time advances.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
@@ -76,15 +79,14 @@ fn triple(v: &ParamValues, name: &str) -> Result<[f64; 3], ParamError> {
 }
 
 fn model_err(name: &str, e: ModelError) -> ParamError {
-    ParamError::invalid(name, e.to_string())
+    model_error(name, e)
 }
 
 impl Parameters for PlantParams {
     fn declare() -> Vec<ParamSpec> {
+        let [u_min, u_max] = motor_limit_specs();
         vec![
-            ParamSpec::string("frame", "hexa")
-                .read_only()
-                .description("quad, hexa or octo (Tables 5.1-5.3)"),
+            frame_spec(),
             ParamSpec::string("mode", "realtime")
                 .read_only()
                 .description("realtime (paced to the wall clock) or lockstep (one control period per motor_command)"),
@@ -100,12 +102,8 @@ impl Parameters for PlantParams {
             ParamSpec::double_array("initial_attitude", vec![0.0, 0.0, 0.0])
                 .read_only()
                 .description("(psi, theta, phi)(0) (rad)"),
-            ParamSpec::double("u_min", 0.0)
-                .read_only()
-                .description("smallest motor input (rpm^2)"),
-            ParamSpec::double("u_max", multirotor_model::frame::DEFAULT_U_MAX)
-                .read_only()
-                .description("largest motor input (rpm^2)"),
+            u_min.read_only(),
+            u_max.read_only(),
             ParamSpec::double("motor_time_constant", 0.0)
                 .read_only()
                 .description("first-order motor lag (s), 0 = instantaneous"),
@@ -121,7 +119,6 @@ impl Parameters for PlantParams {
     }
 
     fn from_values(v: &ParamValues) -> Result<Self, ParamError> {
-        let kind: FrameKind = v.parse("frame")?;
         let mode: Mode = v.parse("mode")?;
         let step = positive(v, "step")?;
         let control_period = positive(v, "control_period")?;
@@ -139,9 +136,7 @@ impl Parameters for PlantParams {
                 ),
             ));
         }
-        let frame = Frame::thesis(kind)
-            .with_limits(v.f64("u_min")?, v.f64("u_max")?)
-            .map_err(|e| model_err("u_min/u_max", e))?
+        let frame = frame_with_limits(v)?
             .with_motor_time_constant(v.f64("motor_time_constant")?)
             .map_err(|e| model_err("motor_time_constant", e))?;
         let initial = State::at_rest(

@@ -6,6 +6,7 @@
 //!   participant (ros2-client's `Context::new()` always uses domain 0).
 //! - [`args`]: `--ros-args -p name:=value --params-file F -r __ns:=/ns
 //!   -r __node:=name -r from:=to --log-level L`.
+//! - [`node_params`]: `frame`, `u_min`, `u_max`, declared once for every node.
 //! - [`params`]: typed parameter sets, served to `ros2 param` / rclpy, with
 //!   validation and change notification.
 //! - [`qos`], [`topics`]: the QoS profiles and the project's topics.
@@ -54,6 +55,7 @@ pub mod env;
 mod error;
 pub mod logging;
 mod node;
+pub mod node_params;
 pub mod params;
 pub mod qos;
 pub mod runtime;

@@ -1,9 +1,10 @@
 //! The stabilizer's parameters (`ros2 param` names), validated.
 
-use multirotor_model::{
-    Frame, FrameKind, GainDesign, LqrWeights, PolePair, Poles, Saturation, StabilizerConfig,
+use multirotor_model::{GainDesign, Poles, Saturation, StabilizerConfig};
+use multirotor_ros::{
+    node_params::{model_error, motor_limit_specs, motor_limits},
+    ParamError, ParamSpec, ParamValues, Parameters,
 };
-use multirotor_ros::{ParamError, ParamSpec, ParamValues, Parameters};
 
 /// The stabilizer's parameters.
 #[derive(Debug, Clone, PartialEq)]
@@ -21,17 +22,13 @@ pub struct StabilizerParams {
 /// The default `poles`: yaw −4, −2; pitch −20, −10; roll −20, −10
 /// ([`Poles::default_poles`]).
 pub fn default_poles() -> Vec<f64> {
-    let p = Poles::default_poles();
-    vec![p.yaw.0, p.yaw.1, p.pitch.0, p.pitch.1, p.roll.0, p.roll.1]
-}
-
-fn invalid(name: &str, e: impl std::fmt::Display) -> ParamError {
-    ParamError::invalid(name, e.to_string())
+    Poles::default_poles().attitude_list()
 }
 
 impl Parameters for StabilizerParams {
     fn declare() -> Vec<ParamSpec> {
         let alt = multirotor_model::gain::DEFAULT_ALTITUDE_POLES;
+        let [u_min, u_max] = motor_limit_specs();
         vec![
             ParamSpec::bool("active", true)
                 .description("false: command the feed-forward alone (chapter 5)"),
@@ -53,42 +50,18 @@ impl Parameters for StabilizerParams {
             ParamSpec::bool("hold_one_sided_yaw", true).description(
                 "hold yaw instead of feeding it back when it can be accelerated one way only",
             ),
-            ParamSpec::double("u_min", 0.0)
-                .description("smallest motor input (rpm^2), as the plant's"),
-            ParamSpec::double("u_max", multirotor_model::frame::DEFAULT_U_MAX)
-                .description("largest motor input (rpm^2), as the plant's"),
+            u_min,
+            u_max,
             ParamSpec::double("status_period", 1.0)
                 .description("wall seconds between periodic stabilizer/status messages"),
         ]
     }
 
     fn from_values(v: &ParamValues) -> Result<Self, ParamError> {
-        let alt = v.f64_array("altitude_poles")?;
-        let altitude = match alt.as_slice() {
-            [a, b] => PolePair(*a, *b),
-            _ => {
-                return Err(ParamError::invalid(
-                    "altitude_poles",
-                    format!("needs 2 values, got {}", alt.len()),
-                ))
-            }
-        };
-        let poles =
-            Poles::parse(&v.f64_array("poles")?, altitude).map_err(|e| invalid("poles", e))?;
-        let design = match v.str("design")? {
-            "poles" => GainDesign::Poles(poles),
-            "lqr" => {
-                let q = v.f64_array("lqr_q")?;
-                let q: [f64; 8] = q.as_slice().try_into().map_err(|_| {
-                    ParamError::invalid("lqr_q", format!("needs 8 values, got {}", q.len()))
-                })?;
-                let w = LqrWeights {
-                    q,
-                    r: v.f64("lqr_r")?,
-                };
-                w.validate().map_err(|e| invalid("lqr_q/lqr_r", e))?;
-                GainDesign::Lqr(w)
-            }
+        // the poles are validated also for LQR (a later switch to poles works)
+        let lqr = match v.str("design")? {
+            "poles" => None,
+            "lqr" => Some((v.f64_array("lqr_q")?, v.f64("lqr_r")?)),
             other => {
                 return Err(ParamError::invalid(
                     "design",
@@ -96,6 +69,12 @@ impl Parameters for StabilizerParams {
                 ))
             }
         };
+        let design = GainDesign::parse(
+            &v.f64_array("poles")?,
+            &v.f64_array("altitude_poles")?,
+            lqr.as_ref().map(|(q, r)| (q.as_slice(), *r)),
+        )
+        .map_err(|e| model_error("poles", e))?;
         let saturation = match v.str("saturation")? {
             "prioritized" => Saturation::Prioritized,
             "clamp" => Saturation::Clamp,
@@ -106,10 +85,7 @@ impl Parameters for StabilizerParams {
                 ))
             }
         };
-        let (u_min, u_max) = (v.f64("u_min")?, v.f64("u_max")?);
-        Frame::thesis(FrameKind::Quad)
-            .with_limits(u_min, u_max)
-            .map_err(|e| invalid("u_min/u_max", e))?;
+        let (u_min, u_max) = motor_limits(v)?;
         let status_period = v.f64("status_period")?;
         if !(status_period.is_finite() && status_period > 0.0) {
             return Err(ParamError::invalid(

@@ -5,7 +5,7 @@ use multirotor_model::{
     linearize::{controllability_rank, controlled_states, linearize},
     scenario::stabilizer_for,
     Allocation, Allocator, Dynamics, FaultSet, FeedbackLaw, FlightState, Frame, FrameKind,
-    GainDesign, ModelError, MotorVector, OperatingPoint, RowSet,
+    ModelError, MotorVector, OperatingPoint, RowSet,
 };
 use multirotor_msgs::msg;
 use multirotor_ros::{convert, StatusLog};
@@ -271,10 +271,7 @@ impl Stabilizer {
         match law {
             Ok(l) => {
                 let (rows, cols, _) = l.gain.reduced();
-                let design = match self.params.config.design {
-                    GainDesign::Poles(_) => "pole placement",
-                    GainDesign::Lqr(_) => "LQR",
-                };
+                let design = self.params.config.design.label();
                 let poles: Vec<String> = l
                     .gain
                     .poles

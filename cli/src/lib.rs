@@ -1,0 +1,173 @@
+//! The command-line argument groups the node binaries share (`--frame`,
+//! the motor limits, the fault set, the flight state, the gain design) and
+//! how a one-shot calculator prints its result. The calculators themselves
+//! live in each node crate's `cli` module (`allocator_node solve`,
+//! `stabilizer_node gain`, `plant_node simulate`). No DDS.
+
+use clap::Args;
+use multirotor_model::{FaultSet, FlightState, Frame, FrameKind, GainDesign, ModelError, Poles};
+use serde_json::Value;
+
+/// `--frame`, a parameter file, motor limits and lag.
+#[derive(Debug, Clone, Args)]
+pub struct FrameArgs {
+    /// quad, hexa or octo (Tables 5.1–5.3).
+    #[arg(long, default_value = "hexa")]
+    pub frame: FrameKind,
+    /// JSON file with custom parameters: {"frame": "hexa", "mass": .., "inertia": [..], "arm": .., "k_f": .., "k_m": .., "u_max": ..}.
+    #[arg(long, value_name = "FILE")]
+    pub frame_file: Option<std::path::PathBuf>,
+    /// Smallest motor input (rpm²); -1e12 disables the clamp.
+    #[arg(long, allow_hyphen_values = true)]
+    pub u_min: Option<f64>,
+    /// Largest motor input (rpm²); default 10000² = 1e8.
+    #[arg(long, allow_hyphen_values = true)]
+    pub u_max: Option<f64>,
+    /// First-order motor lag time constant (s); 0 as in the thesis.
+    #[arg(long)]
+    pub motor_time_constant: Option<f64>,
+    /// Failed motors, 1-based, comma separated (e.g. 1,3).
+    #[arg(long, value_delimiter = ',', value_name = "MOTORS")]
+    pub failed: Vec<u32>,
+}
+
+impl FrameArgs {
+    pub fn frame(&self) -> Result<Frame, ModelError> {
+        let mut frame = match &self.frame_file {
+            Some(path) => {
+                let text =
+                    std::fs::read_to_string(path).map_err(|e| ModelError::InvalidParameter {
+                        name: "frame-file".into(),
+                        reason: format!("{}: {e}", path.display()),
+                    })?;
+                Frame::from_json(&text)?
+            }
+            None => Frame::thesis(self.frame),
+        };
+        if self.u_min.is_some() || self.u_max.is_some() {
+            let p = *frame.params();
+            frame =
+                frame.with_limits(self.u_min.unwrap_or(p.u_min), self.u_max.unwrap_or(p.u_max))?;
+        }
+        if let Some(tau) = self.motor_time_constant {
+            frame = frame.with_motor_time_constant(tau)?;
+        }
+        Ok(frame)
+    }
+    pub fn fault_set(&self, frame: &Frame) -> Result<FaultSet, ModelError> {
+        FaultSet::new(frame.kind(), &self.failed)
+    }
+}
+
+/// The commanded flight state (Table 4.1).
+#[derive(Debug, Clone, Args)]
+pub struct FlightArgs {
+    /// Pitch to hold (rad).
+    #[arg(long, default_value_t = 0.0, allow_hyphen_values = true)]
+    pub theta: f64,
+    /// Roll to hold (rad).
+    #[arg(long, default_value_t = 0.0, allow_hyphen_values = true)]
+    pub phi: f64,
+    /// Yaw acceleration (rad/s²).
+    #[arg(long, default_value_t = 0.0, allow_hyphen_values = true)]
+    pub psi_ddot: f64,
+    /// Pitch acceleration (rad/s²).
+    #[arg(long, default_value_t = 0.0, allow_hyphen_values = true)]
+    pub theta_ddot: f64,
+    /// Roll acceleration (rad/s²).
+    #[arg(long, default_value_t = 0.0, allow_hyphen_values = true)]
+    pub phi_ddot: f64,
+    /// Vertical acceleration (m/s²), 0 = constant altitude.
+    #[arg(long, default_value_t = 0.0, allow_hyphen_values = true)]
+    pub c: f64,
+}
+
+impl FlightArgs {
+    pub fn flight_state(&self) -> FlightState {
+        FlightState {
+            theta: self.theta,
+            phi: self.phi,
+            psi_ddot: self.psi_ddot,
+            theta_ddot: self.theta_ddot,
+            phi_ddot: self.phi_ddot,
+            c: self.c,
+        }
+    }
+}
+
+/// How the stabilizer's gain is designed.
+#[derive(Debug, Clone, Args)]
+pub struct GainArgs {
+    /// Closed-loop poles: two (every attitude axis) or six (yaw, pitch, roll pairs).
+    #[arg(
+        long,
+        value_delimiter = ',',
+        allow_hyphen_values = true,
+        value_name = "POLES",
+        default_values_t = default_poles()
+    )]
+    pub poles: Vec<f64>,
+    /// Altitude poles (with altitude hold).
+    #[arg(
+        long,
+        value_delimiter = ',',
+        allow_hyphen_values = true,
+        value_name = "POLES",
+        default_values_t = default_altitude_poles()
+    )]
+    pub altitude_poles: Vec<f64>,
+    /// LQR instead of poles: 8 state weights (ψ θ φ ψ̇ θ̇ φ̇ r3 ṙ3).
+    #[arg(long, value_delimiter = ',', value_name = "Q")]
+    pub lqr_q: Vec<f64>,
+    /// LQR input weight on δu/u_max.
+    #[arg(long, default_value_t = 100.0)]
+    pub lqr_r: f64,
+}
+
+/// The default attitude poles, as a list: yaw −4, −2; pitch −20, −10;
+/// roll −20, −10 ([`Poles::default_poles`]).
+fn default_poles() -> Vec<f64> {
+    Poles::default_poles().attitude_list()
+}
+
+/// The default altitude poles, as a list
+/// ([`multirotor_model::gain::DEFAULT_ALTITUDE_POLES`]).
+fn default_altitude_poles() -> Vec<f64> {
+    let p = multirotor_model::gain::DEFAULT_ALTITUDE_POLES;
+    vec![p.0, p.1]
+}
+
+impl GainArgs {
+    /// The design: LQR when `--lqr-q` is given, else the poles
+    /// ([`GainDesign::parse`]).
+    pub fn design(&self) -> Result<GainDesign, ModelError> {
+        let lqr = (!self.lqr_q.is_empty()).then_some((self.lqr_q.as_slice(), self.lqr_r));
+        GainDesign::parse(&self.poles, &self.altitude_poles, lqr)
+    }
+}
+
+/// Print a calculator's result — JSON on stdout (pretty without `--json`) —
+/// or its error as one line on stderr, and give the exit code.
+pub fn report(
+    result: Result<Value, ModelError>,
+    as_json: bool,
+    what: &str,
+) -> std::process::ExitCode {
+    match result {
+        Ok(value) => {
+            if as_json {
+                println!("{value}");
+            } else {
+                println!(
+                    "{}",
+                    serde_json::to_string_pretty(&value).unwrap_or_default()
+                );
+            }
+            std::process::ExitCode::SUCCESS
+        }
+        Err(e) => {
+            eprintln!("{what}: {e}");
+            std::process::ExitCode::FAILURE
+        }
+    }
+}
