@@ -69,10 +69,7 @@ pub fn run(a: PlayArgs) -> Result<(), BagError> {
     let only: Option<HashSet<String>> =
         (!a.topics.is_empty()).then(|| a.topics.iter().map(|t| absolute(t)).collect());
 
-    let rt = tokio::runtime::Builder::new_multi_thread()
-        .worker_threads(1)
-        .enable_all()
-        .build()
+    let rt = multirotor_ros::runtime::build(1)
         .map_err(|e| BagError::Dds(format!("cannot start the runtime: {e}")))?;
     let stop = Arc::new(AtomicBool::new(false));
     let stop_signal = Arc::clone(&stop);

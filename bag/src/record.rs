@@ -359,10 +359,7 @@ pub fn run(a: RecordArgs) -> Result<(), BagError> {
     if a.depth == 0 {
         return Err(BagError::Usage("--depth must be at least 1".into()));
     }
-    let rt = tokio::runtime::Builder::new_multi_thread()
-        .worker_threads(2)
-        .enable_all()
-        .build()
+    let rt = multirotor_ros::runtime::build(2)
         .map_err(|e| BagError::Dds(format!("cannot start the runtime: {e}")))?;
     rt.block_on(record(a))
 }

@@ -1,0 +1,132 @@
+//! The launcher's summary: text, or JSON with `--json`.
+
+use std::path::Path;
+
+use multirotor_model::FaultSet;
+use multirotor_ros::convert;
+use serde_json::json;
+
+use crate::flight::Flight;
+use crate::Args;
+
+/// What "held" means: largest tilt after the fault (rad) and altitude error (m).
+pub const TILT_LIMIT: f64 = 0.05;
+pub const ALTITUDE_LIMIT: f64 = 0.2;
+
+/// Whether the vehicle held: no error, tilt and altitude within the limits.
+pub fn held(f: &Flight) -> bool {
+    f.error.is_none() && f.track.max_tilt_after < TILT_LIMIT && f.track.max_alt_err < ALTITUDE_LIMIT
+}
+
+/// Print the summary on stdout.
+pub fn print(
+    args: &Args,
+    faults: &FaultSet,
+    f: &Flight,
+    wall_s: f64,
+    nodes: &[String],
+    log_dir: &Path,
+) {
+    let track = &f.track;
+    let last = track.last.clone().unwrap_or_default();
+    let t0 = track.t0.unwrap_or(0.0);
+    let ft = f
+        .allocation
+        .as_ref()
+        .map(|a| convert::fault_type_label(a.fault_type))
+        .unwrap_or("unknown");
+    let held = held(f);
+    let mode = if args.is_lockstep() {
+        "lockstep"
+    } else {
+        "realtime"
+    };
+    if args.json {
+        let summary = json!({
+            "frame": args.frame.name(),
+            "failed_motors": faults.failed_motors(),
+            "fail_at": args.fail_at,
+            "duration": args.duration,
+            "mode": mode,
+            "active": !args.passive,
+            "fault_type": ft,
+            "allocation_rpm": f.allocation.as_ref().map(|a| a.rpm.clone()),
+            "max_tilt_before_fault": track.max_tilt_before,
+            "max_tilt_after_fault": track.max_tilt_after,
+            "max_altitude_error": track.max_alt_err,
+            "held": held,
+            "states": track.states,
+            "wall_seconds": wall_s,
+            "final": {
+                "t": last.header.stamp.as_secs_f64() - t0,
+                "psi": last.psi, "theta": last.theta, "phi": last.phi,
+                "psi_dot": last.psi_dot, "theta_dot": last.theta_dot, "phi_dot": last.phi_dot,
+                "position": [last.position.x, last.position.y, last.position.z],
+                "velocity": [last.velocity.x, last.velocity.y, last.velocity.z],
+                "rpm": last.rpm,
+            },
+            "stabilizer": f.last_status.as_ref().map(|s| s.message.clone()),
+            "error": f.error,
+            "logs": log_dir.display().to_string(),
+        });
+        println!("{summary}");
+        return;
+    }
+    let fmt_rpm = |v: &[f64]| {
+        v.iter()
+            .map(|w| format!("{w:.1}"))
+            .collect::<Vec<_>>()
+            .join(", ")
+    };
+    println!(
+        "multirotor_launch: {}, motors {} fail at t = {} s, stabilizer {}, {mode}, {} s simulated ({} states in {:.1} s wall)",
+        args.frame.name(),
+        faults.label(),
+        args.fail_at,
+        if args.passive { "off" } else { "on" },
+        args.duration,
+        track.states,
+        wall_s
+    );
+    println!(
+        "  fault type      {ft}{}",
+        f.allocation
+            .as_ref()
+            .map(|a| format!(
+                " (feed-forward rpm [{}], ψ̈ = {:.4} rad/s²)",
+                fmt_rpm(&a.rpm),
+                a.psi_ddot
+            ))
+            .unwrap_or_default()
+    );
+    println!(
+        "  largest tilt    {:.3e} rad ({:.3}°) after the fault, {:.3e} rad before",
+        track.max_tilt_after,
+        track.max_tilt_after.to_degrees(),
+        track.max_tilt_before
+    );
+    println!(
+        "  altitude error  {:.3e} m (largest |r3 − {:.3} m|)",
+        track.max_alt_err, track.r3_0
+    );
+    println!(
+        "  final           t = {:.3} s, r = ({:.4}, {:.4}, {:.4}) m, ψ θ φ = ({:.5}, {:.5}, {:.5}) rad, rpm [{}]",
+        last.header.stamp.as_secs_f64() - t0,
+        last.position.x,
+        last.position.y,
+        last.position.z,
+        last.psi,
+        last.theta,
+        last.phi,
+        fmt_rpm(&last.rpm)
+    );
+    if let Some(s) = &f.last_status {
+        println!("  stabilizer      {}", s.message);
+    }
+    println!(
+        "  held            {} (tilt after the fault < {TILT_LIMIT} rad, altitude error < {ALTITUDE_LIMIT} m)",
+        if held { "yes" } else { "NO" }
+    );
+    println!("  nodes           {}", nodes.join("; "));
+    println!("  logs            {}", log_dir.display());
+}

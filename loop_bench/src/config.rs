@@ -1,0 +1,67 @@
+//! What to measure: the benchmark's options and the two configurations.
+
+use std::path::PathBuf;
+
+use clap::ValueEnum;
+use multirotor_model::FrameKind;
+
+#[derive(clap::Args, Debug, Clone)]
+pub struct BenchArgs {
+    /// Control steps measured per run (after the warm-up).
+    #[arg(long, default_value_t = 20_000)]
+    pub steps: u64,
+    /// Control steps after the first motor command before measuring.
+    #[arg(long, default_value_t = 1_000)]
+    pub warmup: u64,
+    /// Runs of each configuration, alternating; the table shows the best run and the spread.
+    #[arg(long, default_value_t = 1)]
+    pub repeat: usize,
+    /// quad, hexa or octo.
+    #[arg(long, default_value = "hexa")]
+    pub frame: FrameKind,
+    /// Worker threads of the one-process configuration's tokio runtime (each node binary has 2).
+    #[arg(long, default_value_t = 2)]
+    pub workers: usize,
+    /// Only this configuration.
+    #[arg(long, value_enum)]
+    pub only: Option<Config>,
+    /// Without `bag record`.
+    #[arg(long)]
+    pub no_record: bool,
+    /// ROS_DOMAIN_ID of the first run; run i uses this + i.
+    #[arg(long, default_value_t = 40)]
+    pub domain_base: u16,
+    /// Where the nodes' and the recorder's logs go (default: a new folder under the temp dir).
+    #[arg(long, value_name = "DIR")]
+    pub log_dir: Option<PathBuf>,
+    /// Keep the recorded bags in the log folder.
+    #[arg(long)]
+    pub keep_bags: bool,
+    /// Print the results as JSON on stdout (the table goes to stderr).
+    #[arg(long)]
+    pub json: bool,
+}
+
+/// How the three nodes are run.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, ValueEnum)]
+pub enum Config {
+    /// Three processes: the node binaries.
+    Separate,
+    /// One process: three tokio tasks, three participants.
+    OneProcess,
+}
+
+impl Config {
+    pub fn label(self) -> &'static str {
+        match self {
+            Config::Separate => "three processes",
+            Config::OneProcess => "one process",
+        }
+    }
+    pub fn key(self) -> &'static str {
+        match self {
+            Config::Separate => "separate",
+            Config::OneProcess => "one_process",
+        }
+    }
+}

@@ -1,0 +1,299 @@
+//! The figures of a run, the table (best run of each configuration, the
+//! spread, the ratio one process / three processes) and the JSON.
+
+use serde_json::{json, Value};
+
+use crate::config::{BenchArgs, Config};
+use crate::stats::Percentiles;
+use multirotor_procs::nodes::NODES;
+
+/// The targets of the issue: 5× real time at 1 kHz, and p99 ≤ 1 ms.
+const TARGET_STEPS_PER_S: f64 = 5_000.0;
+const TARGET_P99_US: f64 = 1_000.0;
+
+/// CPU of one process over the window (1.0 = one core).
+#[derive(Debug, Clone)]
+pub struct ProcCpu {
+    pub name: String,
+    pub total: f64,
+    pub threads: Vec<(String, f64)>,
+}
+
+/// What the recorder did over the window.
+#[derive(Debug, Clone)]
+pub struct RecorderFigures {
+    pub in_window: u64,
+    pub per_s: f64,
+    /// received, written, dropped, sequence gaps over the whole run.
+    pub counts: Option<[u64; 4]>,
+}
+
+/// One run of one configuration.
+#[derive(Debug, Clone)]
+pub struct RunResult {
+    pub config: Config,
+    pub domain: u16,
+    pub steps: i64,
+    pub wall: f64,
+    pub steps_per_s: f64,
+    pub latency: Option<Percentiles>,
+    pub step: Option<Percentiles>,
+    pub unpaired: usize,
+    pub recorder: Option<RecorderFigures>,
+    pub cpu: Vec<ProcCpu>,
+}
+
+impl RunResult {
+    pub fn cpu_of(&self, name: &str) -> Option<f64> {
+        self.cpu.iter().find(|c| c.name == name).map(|c| c.total)
+    }
+
+    /// CPU of the three nodes together (one process or three).
+    pub fn nodes_cpu(&self) -> Option<f64> {
+        match self.config {
+            Config::OneProcess => self.cpu_of("nodes"),
+            Config::Separate => NODES.iter().map(|n| self.cpu_of(n)).sum(),
+        }
+    }
+
+    pub fn to_json(&self) -> Value {
+        let pct = |p: &Option<Percentiles>| {
+            p.map(|p| json!({"p50_us": p.p50, "p99_us": p.p99, "max_us": p.max, "samples": p.n}))
+        };
+        json!({
+            "config": self.config.key(),
+            "domain_id": self.domain,
+            "steps": self.steps,
+            "wall_seconds": self.wall,
+            "steps_per_s": self.steps_per_s,
+            "state_to_command": pct(&self.latency),
+            "control_step": pct(&self.step),
+            "steps_without_command": self.unpaired,
+            "recorder": self.recorder.as_ref().map(|r| json!({
+                "messages_in_window": r.in_window,
+                "messages_per_s": r.per_s,
+                "received": r.counts.map(|c| c[0]),
+                "written": r.counts.map(|c| c[1]),
+                "dropped": r.counts.map(|c| c[2]),
+                "sequence_gaps": r.counts.map(|c| c[3]),
+            })),
+            "cpu": self.cpu.iter().map(|c| json!({
+                "process": c.name,
+                "cores": c.total,
+                "threads": c.threads.iter().map(|(n, f)| json!({"name": n, "cores": f})).collect::<Vec<_>>(),
+            })).collect::<Vec<_>>(),
+            "nodes_cpu_cores": self.nodes_cpu(),
+        })
+    }
+}
+
+/// Best run (most steps/s) of a configuration and the spread of a figure.
+pub struct Summary<'a> {
+    pub runs: Vec<&'a RunResult>,
+}
+
+impl<'a> Summary<'a> {
+    fn best(&self) -> Option<&'a RunResult> {
+        self.runs
+            .iter()
+            .copied()
+            .max_by(|a, b| a.steps_per_s.total_cmp(&b.steps_per_s))
+    }
+    fn spread(&self, f: &dyn Fn(&RunResult) -> Option<f64>) -> Option<(f64, f64)> {
+        let v: Vec<f64> = self.runs.iter().filter_map(|r| f(r)).collect();
+        if v.is_empty() {
+            return None;
+        }
+        Some((
+            v.iter().copied().fold(f64::INFINITY, f64::min),
+            v.iter().copied().fold(f64::NEG_INFINITY, f64::max),
+        ))
+    }
+}
+
+pub type Figure = (
+    &'static str,
+    Box<dyn Fn(&RunResult) -> Option<f64>>,
+    &'static str,
+);
+
+fn figures() -> Vec<Figure> {
+    let pct = |name,
+               f: fn(&RunResult) -> Option<Percentiles>,
+               g: fn(Percentiles) -> f64|
+     -> Figure { (name, Box::new(move |r: &RunResult| f(r).map(g)), "us") };
+    let cpu = |name: &'static str, process: &'static str| -> Figure {
+        (
+            name,
+            Box::new(move |r: &RunResult| r.cpu_of(process)),
+            "cores",
+        )
+    };
+    vec![
+        (
+            "control steps/s",
+            Box::new(|r: &RunResult| Some(r.steps_per_s)),
+            "n",
+        ),
+        pct("state→command p50 (µs)", |r| r.latency, |p| p.p50),
+        pct("state→command p99 (µs)", |r| r.latency, |p| p.p99),
+        pct("state→command max (µs)", |r| r.latency, |p| p.max),
+        pct("control step p50 (µs)", |r| r.step, |p| p.p50),
+        pct("control step p99 (µs)", |r| r.step, |p| p.p99),
+        pct("control step max (µs)", |r| r.step, |p| p.max),
+        (
+            "recorder messages/s",
+            Box::new(|r: &RunResult| r.recorder.as_ref().map(|x| x.per_s)),
+            "n",
+        ),
+        cpu("CPU plant_node (cores)", "plant_node"),
+        cpu("CPU allocator_node (cores)", "allocator_node"),
+        cpu("CPU stabilizer_node (cores)", "stabilizer_node"),
+        (
+            "CPU three nodes (cores)",
+            Box::new(|r: &RunResult| r.nodes_cpu()),
+            "cores",
+        ),
+        cpu("CPU bag record (cores)", "bag"),
+        cpu("CPU observer (cores)", "observer"),
+    ]
+}
+
+fn fmt(x: f64, unit: &str) -> String {
+    match unit {
+        "cores" => format!("{x:.2}"),
+        "us" => format!("{x:.0}"),
+        _ => format!("{x:.0}"),
+    }
+}
+
+/// The table: best run of each configuration, [min–max] over the runs, and
+/// the ratio one process / three processes of the best runs.
+pub fn table(a: &BenchArgs, results: &[RunResult]) -> String {
+    let by = |c: Config| Summary {
+        runs: results.iter().filter(|r| r.config == c).collect(),
+    };
+    let (sep, one) = (by(Config::Separate), by(Config::OneProcess));
+    let cell = |s: &Summary, f: &dyn Fn(&RunResult) -> Option<f64>, unit: &str| -> String {
+        match (s.best().and_then(f), s.spread(f)) {
+            (Some(v), Some((lo, hi))) if s.runs.len() > 1 => {
+                format!("{} [{}–{}]", fmt(v, unit), fmt(lo, unit), fmt(hi, unit))
+            }
+            (Some(v), _) => fmt(v, unit),
+            _ => "–".to_string(),
+        }
+    };
+    let mut out = format!(
+        "loop_bench: {} lockstep, {} control steps measured after {} warm-up steps, recorder {}, \
+         {} run(s) per configuration (best run by steps/s, [min–max] over runs)\n",
+        a.frame.name(),
+        a.steps,
+        a.warmup,
+        if a.no_record { "off" } else { "on" },
+        a.repeat
+    );
+    out += &format!(
+        "{:30} | {:>24} | {:>24} | {:>9}\n",
+        "", "(a) three processes", "(b) one process", "(b)/(a)"
+    );
+    out += &format!("{}\n", "-".repeat(30 + 3 + 24 + 3 + 24 + 3 + 9));
+    for (name, f, unit) in figures() {
+        let (a_best, b_best) = (sep.best().and_then(&f), one.best().and_then(&f));
+        if a_best.is_none() && b_best.is_none() {
+            continue;
+        }
+        let ratio = match (a_best, b_best) {
+            (Some(x), Some(y)) if x != 0.0 => format!("{:.2}", y / x),
+            _ => "–".to_string(),
+        };
+        out += &format!(
+            "{:30} | {:>24} | {:>24} | {:>9}\n",
+            name,
+            cell(&sep, &f, unit),
+            cell(&one, &f, unit),
+            ratio
+        );
+    }
+    for (label, s) in [("(a)", &sep), ("(b)", &one)] {
+        if let Some(b) = s.best() {
+            if let Some(r) = &b.recorder {
+                if let Some([rec, wr, dr, gaps]) = r.counts {
+                    out += &format!(
+                        "{label} recorder over the whole run: received {rec}, written {wr}, dropped {dr}, sequence gaps {gaps}\n"
+                    );
+                }
+            }
+            if b.unpaired > 0 {
+                out += &format!(
+                    "{label} {} steps without a motor_command seen\n",
+                    b.unpaired
+                );
+            }
+            if b.config == Config::OneProcess {
+                if let Some(c) = b.cpu.iter().find(|c| c.name == "nodes") {
+                    let threads: Vec<String> = c
+                        .threads
+                        .iter()
+                        .filter(|(_, f)| *f >= 0.005)
+                        .map(|(n, f)| format!("{n} {f:.2}"))
+                        .collect();
+                    out += &format!(
+                        "(b) threads of the one process (cores): {}\n",
+                        threads.join(", ")
+                    );
+                }
+            }
+        }
+    }
+    for (label, s) in [("(a) three processes", &sep), ("(b) one process", &one)] {
+        if let Some(b) = s.best() {
+            let p99 = b.latency.map(|p| p.p99);
+            out += &format!(
+                "{label}: {:.0} steps/s ({} ≥ {TARGET_STEPS_PER_S:.0}), state→command p99 {} µs ({} ≤ {TARGET_P99_US:.0})\n",
+                b.steps_per_s,
+                if b.steps_per_s >= TARGET_STEPS_PER_S { "meets" } else { "MISSES" },
+                p99.map(|p| format!("{p:.0}")).unwrap_or("–".into()),
+                if p99.is_some_and(|p| p <= TARGET_P99_US) { "meets" } else { "MISSES" },
+            );
+        }
+    }
+    out
+}
+
+pub fn to_json(a: &BenchArgs, results: &[RunResult]) -> Value {
+    let best = |c: Config| {
+        results
+            .iter()
+            .filter(|r| r.config == c)
+            .max_by(|x, y| x.steps_per_s.total_cmp(&y.steps_per_s))
+    };
+    let ratio = match (best(Config::Separate), best(Config::OneProcess)) {
+        (Some(x), Some(y)) => {
+            let mut m = serde_json::Map::new();
+            for (name, f, _) in figures() {
+                if let (Some(p), Some(q)) = (f(x), f(y)) {
+                    if p != 0.0 {
+                        m.insert(name.to_string(), json!(q / p));
+                    }
+                }
+            }
+            Some(Value::Object(m))
+        }
+        _ => None,
+    };
+    json!({
+        "frame": a.frame.name(),
+        "steps": a.steps,
+        "warmup": a.warmup,
+        "repeat": a.repeat,
+        "recorder": !a.no_record,
+        "workers_one_process": a.workers,
+        "targets": {"steps_per_s": TARGET_STEPS_PER_S, "state_to_command_p99_us": TARGET_P99_US},
+        "runs": results.iter().map(RunResult::to_json).collect::<Vec<_>>(),
+        "best": {
+            "separate": best(Config::Separate).map(RunResult::to_json),
+            "one_process": best(Config::OneProcess).map(RunResult::to_json),
+        },
+        "ratio_one_process_over_separate": ratio,
+    })
+}

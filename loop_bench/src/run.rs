@@ -1,0 +1,217 @@
+//! The runs: for each configuration, start the recorder and the nodes,
+//! measure, stop them, read the recorder's figures.
+
+use std::{path::Path, time::Duration};
+
+use multirotor_msgs::msg;
+use multirotor_procs::{
+    nodes::{NodeConfig, NODES},
+    spawn, stop,
+};
+use multirotor_ros::{qos, topics, BoxError, NodeBuilder, RosArgs, RosEnv};
+use ros2_client::qos::History;
+use serde_json::Value;
+
+use crate::config::{BenchArgs, Config};
+use crate::measure::measure;
+use crate::report::{table, to_json, RecorderFigures, RunResult};
+
+/// One run: start the recorder and the nodes, measure, stop them.
+async fn run_once(
+    a: &BenchArgs,
+    config: Config,
+    domain: u16,
+    bin_dir: &Path,
+    log_dir: &Path,
+) -> Result<RunResult, BoxError> {
+    let log_dir = multirotor_procs::log_dir(Some(log_dir), "loop_bench")?;
+    let env = RosEnv {
+        domain_id: domain,
+        ..RosEnv::from_env()?
+    };
+    let (mut node, _) = NodeBuilder::new("loop_bench_observer")
+        .args(RosArgs::default())
+        .env(env)
+        .without_logger()
+        .build::<()>()?;
+    // a deep reader history: the observer must not lose samples when it lags
+    let deep = qos::default().history(History::KeepLast { depth: 4096 });
+    let mut states = node.subscription::<msg::MultirotorState>(topics::STATE.name, deep.clone())?;
+    let mut commands = node.subscription::<msg::MotorSpeeds>(topics::MOTOR_COMMAND.name, deep)?;
+
+    let bag_path = log_dir.join("bag.mcap");
+    let stats_path = log_dir.join("record_stats.json");
+    let _ = std::fs::remove_file(&bag_path);
+    let _ = std::fs::remove_file(&stats_path);
+    let env = [("ROS_DOMAIN_ID", domain.to_string())];
+    let mut recorder = Vec::new();
+    let mut nodes = Vec::new();
+    let started = (|| -> Result<(), BoxError> {
+        if !a.no_record {
+            let args = [
+                "record".to_string(),
+                "-o".to_string(),
+                bag_path.to_string_lossy().to_string(),
+                "--stats".to_string(),
+                stats_path.to_string_lossy().to_string(),
+            ];
+            recorder.push(spawn(&bin_dir.join("bag"), "bag", &args, &env, &log_dir)?);
+        }
+        match config {
+            Config::Separate => {
+                let c = NodeConfig::lockstep(a.frame);
+                for n in NODES {
+                    nodes.push(spawn(&bin_dir.join(n), n, &c.ros_args(n), &env, &log_dir)?);
+                }
+            }
+            Config::OneProcess => {
+                let args = [
+                    "one-process".to_string(),
+                    "--frame".to_string(),
+                    a.frame.name().to_string(),
+                    "--workers".to_string(),
+                    a.workers.to_string(),
+                ];
+                let exe = std::env::current_exe()?;
+                nodes.push(spawn(&exe, "nodes", &args, &env, &log_dir)?);
+            }
+        }
+        Ok(())
+    })();
+    let measured = match started {
+        Ok(()) => {
+            measure(
+                a,
+                (config, domain),
+                &mut states,
+                &mut commands,
+                &mut nodes,
+                &recorder,
+            )
+            .await
+        }
+        Err(e) => Err(e),
+    };
+    stop(&mut nodes, Duration::from_secs(5)).await;
+    stop(&mut recorder, Duration::from_secs(20)).await;
+    node.shutdown().await;
+    let (mut result, window_ns) = measured?;
+    if !recorder.is_empty() {
+        let counts = recorder_stats(&stats_path);
+        let bytes = std::fs::read(&bag_path)
+            .map_err(|e| format!("cannot read the bag {}: {e}", bag_path.display()))?;
+        let bag = multirotor_bag::reader::read_lenient(&bytes)?;
+        let (from, to) = window_ns;
+        let in_window = bag
+            .messages
+            .iter()
+            .filter(|m| (from..=to).contains(&(m.log_time as i64)))
+            .count() as u64;
+        result.recorder = Some(RecorderFigures {
+            in_window,
+            per_s: in_window as f64 / ((to - from) as f64 / 1e9).max(1e-9),
+            counts,
+        });
+        if !a.keep_bags {
+            let _ = std::fs::remove_file(&bag_path);
+        }
+    }
+    Ok(result)
+}
+
+/// The recorder's own counts over the whole run, from the JSON `bag record
+/// --stats` writes when it stops: received, written, dropped (received but
+/// not written), sequence gaps (lost).
+fn recorder_stats(path: &Path) -> Option<[u64; 4]> {
+    let text = std::fs::read_to_string(path).ok()?;
+    let v: Value = serde_json::from_str(&text).ok()?;
+    let n = |key: &str| v.get(key)?.as_u64();
+    let (received, written, lost) = (n("received")?, n("written")?, n("lost")?);
+    Some([received, written, received.saturating_sub(written), lost])
+}
+
+pub async fn bench(a: BenchArgs) -> Result<(), BoxError> {
+    if a.repeat == 0 || a.repeat > 50 {
+        return Err("--repeat must be 1..=50".into());
+    }
+    if a.steps == 0 || a.steps > 10_000_000 {
+        return Err("--steps must be 1..=10000000".into());
+    }
+    if a.workers == 0 || a.workers > 64 {
+        return Err("--workers must be 1..=64".into());
+    }
+    let mut needed: Vec<&str> = NODES.to_vec();
+    if !a.no_record {
+        needed.push("bag");
+    }
+    let bin_dir = multirotor_procs::bin_dir(
+        &needed,
+        "cargo build --release -p plant_node -p allocator_node -p stabilizer_node \
+         -p multirotor_bag -p loop_bench, or scripts/bench_loop.sh",
+    )?;
+    let log_root = multirotor_procs::log_dir(a.log_dir.as_deref(), "loop_bench")?;
+    let configs: Vec<Config> = match a.only {
+        Some(c) => vec![c],
+        None => vec![Config::Separate, Config::OneProcess],
+    };
+    let total = configs.len() * a.repeat;
+    if usize::from(a.domain_base) + total > 232 {
+        return Err("--domain-base + runs must stay within ROS_DOMAIN_ID 232".into());
+    }
+    let mut results = Vec::new();
+    for i in 0..total {
+        let config = configs[i % configs.len()];
+        let domain = a.domain_base + i as u16;
+        let dir = log_root.join(format!("run{}_{}", i + 1, config.key()));
+        eprintln!(
+            "loop_bench: run {}/{total}: {} (ROS_DOMAIN_ID {domain}, logs in {})",
+            i + 1,
+            config.label(),
+            dir.display()
+        );
+        let r = run_once(&a, config, domain, &bin_dir, &dir).await?;
+        eprintln!(
+            "loop_bench:   {} steps in {:.2} s: {:.0} steps/s, state→command p50 {} µs, p99 {} µs",
+            r.steps,
+            r.wall,
+            r.steps_per_s,
+            r.latency
+                .map(|p| format!("{:.0}", p.p50))
+                .unwrap_or("–".into()),
+            r.latency
+                .map(|p| format!("{:.0}", p.p99))
+                .unwrap_or("–".into()),
+        );
+        results.push(r);
+    }
+    let t = table(&a, &results);
+    if a.json {
+        eprint!("{t}");
+        println!("{}", to_json(&a, &results));
+    } else {
+        print!("{t}");
+    }
+    Ok(())
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn recorder_stats_from_the_json() {
+        let path =
+            std::env::temp_dir().join(format!("loop_bench_stats_{}.json", std::process::id()));
+        std::fs::write(
+            &path,
+            r#"{"received": 61234, "lost": 0, "duplicates": 1, "before_match": 2, "written": 61230,
+               "topics": {"/state": {"received": 20000, "lost": 0, "written": 20000}}, "output": "x.mcap"}"#,
+        )
+        .unwrap();
+        assert_eq!(recorder_stats(&path), Some([61234, 61230, 4, 0]));
+        std::fs::write(&path, "{}").unwrap();
+        assert_eq!(recorder_stats(&path), None);
+        let _ = std::fs::remove_file(&path);
+        assert_eq!(recorder_stats(&path), None);
+    }
+}

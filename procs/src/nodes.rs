@@ -1,0 +1,110 @@
+//! The ROS arguments the launcher and the loop benchmark give the three
+//! nodes, built in one place so that both fly the same configuration.
+
+use multirotor_model::FrameKind;
+
+/// The three node binaries, in the order they are started.
+pub const NODES: [&str; 3] = ["plant_node", "allocator_node", "stabilizer_node"];
+
+/// Wall seconds without a command before a lockstep plant publishes its
+/// state again (its `lockstep_timeout`): short, so that a command lost
+/// while a node starts or redesigns stalls the loop for 50 ms at most.
+pub const LOCKSTEP_TIMEOUT: f64 = 0.05;
+
+/// How the three nodes are configured.
+#[derive(Debug, Clone, PartialEq)]
+pub struct NodeConfig {
+    pub frame: FrameKind,
+    /// Lockstep (one control period per command), else realtime.
+    pub lockstep: bool,
+    /// The stabilizer feeds back (false: the feed-forward alone, chapter 5).
+    pub active: bool,
+    /// The topic the stabilizer reads states from instead of `state`
+    /// (the launcher relays them to hold the fault at a fixed step).
+    pub stabilizer_state: Option<String>,
+}
+
+impl NodeConfig {
+    /// Lockstep, stabilizer active, states straight from the plant.
+    pub fn lockstep(frame: FrameKind) -> NodeConfig {
+        NodeConfig {
+            frame,
+            lockstep: true,
+            active: true,
+            stabilizer_state: None,
+        }
+    }
+
+    /// `--ros-args ...` of `node` (one of [`NODES`]).
+    pub fn ros_args(&self, node: &str) -> Vec<String> {
+        let frame = format!("frame:={}", self.frame.name());
+        let mut v: Vec<String> = vec!["--ros-args".into()];
+        let mut param = |p: String| {
+            v.push("-p".into());
+            v.push(p);
+        };
+        match node {
+            "plant_node" => {
+                param(frame);
+                let mode = if self.lockstep {
+                    "lockstep"
+                } else {
+                    "realtime"
+                };
+                param(format!("mode:={mode}"));
+                param(format!("lockstep_timeout:={LOCKSTEP_TIMEOUT}"));
+            }
+            "allocator_node" => param(frame),
+            "stabilizer_node" => {
+                param(format!("active:={}", self.active));
+                if let Some(topic) = &self.stabilizer_state {
+                    v.push("-r".into());
+                    v.push(format!("state:={topic}"));
+                }
+            }
+            _ => {}
+        }
+        v
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use multirotor_ros::RosArgs;
+
+    fn parsed(c: &NodeConfig, node: &str) -> RosArgs {
+        let argv = std::iter::once(node.to_string()).chain(c.ros_args(node));
+        RosArgs::split(argv).unwrap().1
+    }
+
+    #[test]
+    fn node_arguments() {
+        let c = NodeConfig::lockstep(FrameKind::Quad);
+        let p = c.ros_args("plant_node");
+        assert!(p.contains(&"mode:=lockstep".to_string()));
+        assert!(p.contains(&"frame:=quad".to_string()));
+        assert!(p.contains(&"lockstep_timeout:=0.05".to_string()));
+        assert_eq!(parsed(&c, "plant_node").params.len(), 3);
+        assert_eq!(parsed(&c, "allocator_node").params.len(), 1);
+        assert_eq!(
+            c.ros_args("stabilizer_node"),
+            ["--ros-args", "-p", "active:=true"]
+        );
+        let realtime = NodeConfig {
+            lockstep: false,
+            active: false,
+            stabilizer_state: Some("state_gated".into()),
+            ..c
+        };
+        assert!(realtime
+            .ros_args("plant_node")
+            .contains(&"mode:=realtime".to_string()));
+        let s = parsed(&realtime, "stabilizer_node");
+        assert_eq!(s.params.len(), 1);
+        assert_eq!(
+            realtime.ros_args("stabilizer_node")[3..],
+            ["-r", "state:=state_gated"]
+        );
+    }
+}
