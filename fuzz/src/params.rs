@@ -6,9 +6,10 @@
 //!   hostile values, node-scoped `-p node:name:=v`, `-r` remaps of `__node`,
 //!   `__ns` and topics, `--log-level`, `--params-file` with a generated
 //!   YAML file — the node's parameters under `/**`, `node`, `/ns/node` keys
-//!   with hostile values, then often mangled as text), resolved exactly
-//!   the way `NodeBuilder::build` does (node name, namespace, files then
-//!   `-p`, coercion to the declared types, `Parameters::from_values`), then,
+//!   with hostile values, then often mangled as text), resolved by the
+//!   function `NodeBuilder::build` calls ([`multirotor_ros::resolve`]: node
+//!   name, namespace, files then `-p`, coercion to the declared types,
+//!   `Parameters::from_values`), then,
 //!   when accepted, the node's state built from the parameters and run one
 //!   step, and the node's topics resolved with the remaps; or
 //! - a run-time change: the defaults with 1–3 parameters set to random
@@ -18,10 +19,7 @@
 use std::path::PathBuf;
 
 use multirotor_model::FlightState;
-use multirotor_ros::{
-    params::{self, ParamError, ParamInput},
-    topics, ParamValues, ParameterValue, Parameters, RosArgs,
-};
+use multirotor_ros::{topics, ParamValues, ParameterValue, Parameters, RosArgs};
 
 use crate::{mutate::mutate_text, nodes, rng::Rng, Target};
 
@@ -207,54 +205,16 @@ fn params_yaml(rng: &mut Rng, node: &str, declared: &ParamValues) -> String {
     text
 }
 
-/// What `NodeBuilder::build` does with the parameters, without DDS:
-/// defaults, then the files in order, then the `-p` that apply, coerced to
-/// the declared types; `use_sim_time` (undeclared) must be a bool.
+/// The node's name, namespace and parameters from its ROS arguments, by
+/// the very function `NodeBuilder::build` calls
+/// ([`multirotor_ros::resolve::resolve`]).
 fn resolve<P: Parameters>(
     args: &RosArgs,
     default_name: &str,
 ) -> Result<(String, String, P), String> {
-    let name = args.node_name(default_name).map_err(|e| e.to_string())?;
-    let namespace = args.namespace(default_name).map_err(|e| e.to_string())?;
-    let fqn = if namespace == "/" {
-        format!("/{name}")
-    } else {
-        format!("{namespace}/{name}")
-    };
-    let _ = args.log_level_for(&name);
-    let mut values = ParamValues::defaults::<P>();
-    let mut inputs = Vec::new();
-    for file in &args.params_files {
-        for (n, v) in params::load_params_file(file, &fqn).map_err(|e| e.to_string())? {
-            inputs.push((n, v, format!("params file {}", file.display())));
-        }
-    }
-    for o in args.params.iter().filter(|o| {
-        o.node
-            .as_deref()
-            .is_none_or(|n| n == name || n == default_name)
-    }) {
-        inputs.push((o.name.clone(), o.value.clone(), "-p".to_string()));
-    }
-    for unknown in params::apply_inputs(&mut values, &inputs).map_err(|e| e.to_string())? {
-        if unknown == "use_sim_time" {
-            let last = inputs.iter().rev().find(|(n, _, _)| *n == unknown);
-            if let Some((_, v, _)) = last {
-                if !matches!(v, ParamInput::Bool(_)) {
-                    return Err(ParamError::WrongType {
-                        name: unknown,
-                        expected: "bool",
-                        found: v.type_name(),
-                        origin: None,
-                    }
-                    .to_string());
-                }
-            }
-        }
-    }
-    let p = P::from_values(&values).map_err(|e| e.to_string())?;
-    ros2_client::NodeName::new(&namespace, &name).map_err(|e| format!("node name: {e}"))?;
-    Ok((name, namespace, p))
+    let r = multirotor_ros::resolve::resolve::<P>(args, default_name).map_err(|e| e.to_string())?;
+    let _ = args.log_level_for(&r.name);
+    Ok((r.name, r.namespace, r.params))
 }
 
 /// Resolve the node's topics as its publishers and subscriptions do.

@@ -9,6 +9,8 @@
 //! - [`node_params`]: `frame`, `u_min`, `u_max`, declared once for every node.
 //! - [`params`]: typed parameter sets, served to `ros2 param` / rclpy, with
 //!   validation and change notification.
+//! - [`resolve`]: a node's name, namespace and parameters from its ROS
+//!   arguments, without DDS (what [`NodeBuilder::build`] does first).
 //! - [`qos`], [`topics`]: the QoS profiles and the project's topics.
 //! - [`logging`]: `log::info!` & co. to stderr and `/rosout`.
 //! - [`shutdown`]: SIGINT / SIGTERM.
@@ -58,6 +60,7 @@ mod node;
 pub mod node_params;
 pub mod params;
 pub mod qos;
+pub mod resolve;
 pub mod runtime;
 pub mod shutdown;
 pub mod topics;

@@ -22,8 +22,9 @@ use crate::{
     env::RosEnv,
     error::RosError,
     logging::{self, LogConfig, StatusLog},
-    params::{self, ParamState, ParamValues, Parameters, Params},
+    params::{ParamState, Parameters, Params},
     qos,
+    resolve::{resolve, Resolved},
     topics::TopicSpec,
 };
 
@@ -82,13 +83,16 @@ impl NodeBuilder {
     pub fn build<P: Parameters>(self) -> Result<(RosNode, Params<P>), RosError> {
         let args = self.args;
         let original = self.default_name;
-        let name = args.node_name(&original)?;
-        let namespace = args.namespace(&original)?;
-        let fqn = if namespace == "/" {
-            format!("/{name}")
-        } else {
-            format!("{namespace}/{name}")
-        };
+        // name, namespace and parameters: no DDS yet
+        let Resolved {
+            name,
+            namespace,
+            fqn,
+            values,
+            params: initial,
+            use_sim_time,
+            unknown,
+        } = resolve::<P>(&args, &original)?;
 
         if self.install_logger {
             let level = args.log_level_for(&name).unwrap_or(log::LevelFilter::Info);
@@ -105,53 +109,18 @@ impl NodeBuilder {
                 stderr: args.stdout_logs,
             });
         }
-
-        // Parameters: defaults, then files in order, then -p in order.
         let specs = P::declare();
-        let mut values = ParamValues::defaults::<P>();
-        let mut inputs = Vec::new();
-        for file in &args.params_files {
-            for (n, v) in params::load_params_file(file, &fqn)? {
-                inputs.push((n, v, format!("params file {}", file.display())));
-            }
-        }
-        for o in args
-            .params
-            .iter()
-            .filter(|o| o.node.as_deref().is_none_or(|n| n == name || n == original))
-        {
-            inputs.push((o.name.clone(), o.value.clone(), "-p".to_string()));
-        }
-        let mut use_sim_time = None;
-        for name in params::apply_inputs(&mut values, &inputs)? {
-            if name == "use_sim_time" {
-                let last = inputs.iter().rev().find(|(n, _, _)| *n == name);
-                match last.map(|(_, v, _)| v) {
-                    Some(params::ParamInput::Bool(b)) => use_sim_time = Some(*b),
-                    Some(v) => {
-                        return Err(params::ParamError::WrongType {
-                            name,
-                            expected: "bool",
-                            found: v.type_name(),
-                            origin: None,
-                        }
-                        .into())
-                    }
-                    None => {}
+        for name in unknown {
+            let known: Vec<&str> = specs.iter().map(|s| s.name.as_str()).collect();
+            log::warn!(
+                "ignoring parameter `{name}`: {fqn} has no such parameter (it has: {})",
+                if known.is_empty() {
+                    "none".to_string()
+                } else {
+                    known.join(", ")
                 }
-            } else {
-                let known: Vec<&str> = specs.iter().map(|s| s.name.as_str()).collect();
-                log::warn!(
-                    "ignoring parameter `{name}`: {fqn} has no such parameter (it has: {})",
-                    if known.is_empty() {
-                        "none".to_string()
-                    } else {
-                        known.join(", ")
-                    }
-                );
-            }
+            );
         }
-        let initial = P::from_values(&values)?;
 
         let shared_values = Arc::new(Mutex::new(values.clone()));
         let (tx, rx) = watch::channel(initial);
