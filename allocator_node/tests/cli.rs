@@ -1,4 +1,5 @@
-//! MODEL.md's printed numbers through `allocator_node solve --json`, to 1e-6 relative.
+//! The thesis's printed allocations (chapter 5; the table in docs/model.md) through
+//! `allocator_node solve --json`, to 1e-6 relative.
 
 use serde_json::Value;
 use std::process::Command;

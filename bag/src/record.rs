@@ -83,7 +83,7 @@ fn known<M: RosMessage>(spec: TopicSpec<M>) -> KnownTopic {
     }
 }
 
-/// Every topic of the multirotor system (INTERFACES.md).
+/// Every topic of the multirotor system (docs/interfaces.md).
 pub fn system_topics() -> Vec<KnownTopic> {
     vec![
         known(topics::STATE),

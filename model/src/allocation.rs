@@ -235,7 +235,8 @@ pub fn q_matrix(kind: FrameKind) -> &'static [[f64; MAX_MOTORS]] {
     }
 }
 
-/// The Q rows that square the system (MODEL.md's rule): delete the failed
+/// The Q rows ((5.1), (5.2)) that square the system (the rule in docs/model.md,
+/// which reproduces every printed case): delete the failed
 /// columns, keep in index order the first rows whose non-zero entries avoid
 /// every failed motor, as many as needed; if too few are clean, append the
 /// others in index order with their failed entries deleted. None if Q has too few rows.

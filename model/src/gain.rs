@@ -1,4 +1,4 @@
-//! The state-feedback gain K of Theorem 7 (pole placement as MODEL.md
+//! The state-feedback gain K of Theorem 7 (pole placement as docs/model.md
 //! constructs it, or LQR), the closed-loop poles, and the controllability check.
 //!
 //! Pole placement: with `W` the rows of `G` of the controlled channels and

@@ -1,5 +1,9 @@
 //! The mathematics of a multirotor that loses motors in flight, after the
-//! doctoral thesis in `shared/seed` (chapters 2–6): Euler-angle state
+//! doctoral thesis of K. Isogai, *State-variable modelling of multirotors and
+//! its application to flight states and motor failures* (マルチロータの状態変数
+//! モデリングと飛行状態、モータ故障への応用), Shonan Institute of Technology,
+//! March 2020, chapters 2–6 (equation numbers are the thesis's; docs/model.md
+//! gives them in our words): Euler-angle state
 //! equations (Theorems 1, 2), feed-forward allocation for a flight state and a
 //! fault set (Theorems 4, 5, 6), the sensitivity of the attitude to the motor
 //! inputs (Theorem 3), and the linearization and state-feedback gain that

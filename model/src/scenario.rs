@@ -91,7 +91,8 @@ pub struct Scenario {
 }
 
 impl Scenario {
-    /// Defaults of INTERFACES.md: at rest at r = (0, 0, 3) m, step 0.1 ms.
+    /// The defaults of `plant_node simulate` (docs/interfaces.md): at rest at
+    /// r = (0, 0, 3) m, step 0.1 ms.
     pub fn new(frame: Frame, fault_set: FaultSet) -> Self {
         Scenario {
             frame,

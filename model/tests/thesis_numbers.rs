@@ -1,4 +1,5 @@
-//! Every printed number of MODEL.md's table, through the public API, to 1e-6 relative.
+//! Every number the thesis prints for chapters 4–6 (the table in docs/model.md),
+//! through the public API, to 1e-6 relative.
 
 use multirotor_model::{Allocator, FaultSet, FaultType, FlightState, Frame, FrameKind};
 
