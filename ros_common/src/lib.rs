@@ -6,11 +6,17 @@
 //!   participant (ros2-client's `Context::new()` always uses domain 0).
 //! - [`args`]: `--ros-args -p name:=value --params-file F -r __ns:=/ns
 //!   -r __node:=name -r from:=to --log-level L`.
+//! - [`node_params`]: `frame`, `u_min`, `u_max`, declared once for every node.
 //! - [`params`]: typed parameter sets, served to `ros2 param` / rclpy, with
 //!   validation and change notification.
+//! - [`resolve`]: a node's name, namespace and parameters from its ROS
+//!   arguments, without DDS (what [`NodeBuilder::build`] does first).
 //! - [`qos`], [`topics`]: the QoS profiles and the project's topics.
 //! - [`logging`]: `log::info!` & co. to stderr and `/rosout`.
 //! - [`shutdown`]: SIGINT / SIGTERM.
+//! - [`runtime`]: what every `main` does (arguments, the tokio runtime,
+//!   exit codes), and [`runtime::secs`] for durations from parameters.
+//! - [`dropped`]: reporting the malformed messages the subscriptions drop.
 //! - [`RosNode`]: the node, with publishers, subscriptions (async streams),
 //!   waiting for matches, and clean shutdown.
 //!
@@ -46,19 +52,23 @@
 
 pub mod args;
 pub mod convert;
+pub mod dropped;
 pub mod env;
 mod error;
 pub mod logging;
 mod node;
+pub mod node_params;
 pub mod params;
 pub mod qos;
+pub mod resolve;
 pub mod runtime;
 pub mod shutdown;
 pub mod topics;
 
 pub use args::RosArgs;
+pub use dropped::DroppedWatch;
 pub use env::RosEnv;
-pub use error::{Result, RosError};
+pub use error::{BoxError, Result, RosError};
 pub use logging::StatusLog;
 pub use node::{NodeBuilder, Publisher, RosNode, Subscription};
 pub use params::{ParamError, ParamSpec, ParamValues, Parameters, Params};

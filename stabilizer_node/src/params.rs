@@ -1,0 +1,109 @@
+//! The stabilizer's parameters (`ros2 param` names), validated.
+
+use multirotor_model::{GainDesign, Poles, Saturation, StabilizerConfig};
+use multirotor_ros::{
+    node_params::{model_error, motor_limit_specs, motor_limits},
+    ParamError, ParamSpec, ParamValues, Parameters,
+};
+
+/// The stabilizer's parameters.
+#[derive(Debug, Clone, PartialEq)]
+pub struct StabilizerParams {
+    /// Design, altitude hold, saturation handling, one-sided yaw.
+    pub config: StabilizerConfig,
+    /// false: feed-forward only (chapter 5).
+    pub active: bool,
+    pub u_min: f64,
+    pub u_max: f64,
+    /// Wall seconds between periodic status messages.
+    pub status_period: f64,
+}
+
+/// The default `poles`: yaw −4, −2; pitch −20, −10; roll −20, −10
+/// ([`Poles::default_poles`]).
+pub fn default_poles() -> Vec<f64> {
+    Poles::default_poles().attitude_list()
+}
+
+impl Parameters for StabilizerParams {
+    fn declare() -> Vec<ParamSpec> {
+        let alt = multirotor_model::gain::DEFAULT_ALTITUDE_POLES;
+        let [u_min, u_max] = motor_limit_specs();
+        vec![
+            ParamSpec::bool("active", true)
+                .description("false: command the feed-forward alone (chapter 5)"),
+            ParamSpec::string("design", "poles").description("poles (pole placement) or lqr"),
+            ParamSpec::double_array("poles", default_poles()).description(
+                "closed-loop poles: 2 values (every attitude axis) or 6 (yaw, pitch, roll pairs)",
+            ),
+            ParamSpec::double_array("altitude_poles", vec![alt.0, alt.1])
+                .description("closed-loop poles of the altitude channel (2 values)"),
+            ParamSpec::double_array("lqr_q", vec![10.0, 100.0, 100.0, 1.0, 1.0, 1.0, 10.0, 1.0])
+                .description(
+                    "LQR state weights (psi theta phi psi_dot theta_dot phi_dot r3 r3_dot)",
+                ),
+            ParamSpec::double("lqr_r", 100.0).description("LQR input weight on du/u_max"),
+            ParamSpec::bool("altitude_hold", true)
+                .description("also feed back altitude and vertical speed"),
+            ParamSpec::string("saturation", "prioritized")
+                .description("prioritized (thrust, pitch, roll before yaw) or clamp"),
+            ParamSpec::bool("hold_one_sided_yaw", true).description(
+                "hold yaw instead of feeding it back when it can be accelerated one way only",
+            ),
+            u_min,
+            u_max,
+            ParamSpec::double("status_period", 1.0)
+                .description("wall seconds between periodic stabilizer/status messages"),
+        ]
+    }
+
+    fn from_values(v: &ParamValues) -> Result<Self, ParamError> {
+        // the poles are validated also for LQR (a later switch to poles works)
+        let lqr = match v.str("design")? {
+            "poles" => None,
+            "lqr" => Some((v.f64_array("lqr_q")?, v.f64("lqr_r")?)),
+            other => {
+                return Err(ParamError::invalid(
+                    "design",
+                    format!("unknown design `{other}` (expected poles or lqr)"),
+                ))
+            }
+        };
+        let design = GainDesign::parse(
+            &v.f64_array("poles")?,
+            &v.f64_array("altitude_poles")?,
+            lqr.as_ref().map(|(q, r)| (q.as_slice(), *r)),
+        )
+        .map_err(|e| model_error("poles", e))?;
+        let saturation = match v.str("saturation")? {
+            "prioritized" => Saturation::Prioritized,
+            "clamp" => Saturation::Clamp,
+            other => {
+                return Err(ParamError::invalid(
+                    "saturation",
+                    format!("unknown `{other}` (expected prioritized or clamp)"),
+                ))
+            }
+        };
+        let (u_min, u_max) = motor_limits(v)?;
+        let status_period = v.f64("status_period")?;
+        if !(status_period.is_finite() && status_period > 0.0) {
+            return Err(ParamError::invalid(
+                "status_period",
+                format!("must be positive, got {status_period}"),
+            ));
+        }
+        Ok(StabilizerParams {
+            config: StabilizerConfig {
+                design,
+                altitude_hold: v.bool("altitude_hold")?,
+                saturation,
+                hold_one_sided_yaw: v.bool("hold_one_sided_yaw")?,
+            },
+            active: v.bool("active")?,
+            u_min,
+            u_max,
+            status_period,
+        })
+    }
+}
