@@ -23,12 +23,12 @@ waits for nobody but the stabilizer, would fly many simulated milliseconds
 on the old law in that time (the quad does not survive 0.1 s of it). The
 launcher's lockstep relay (test_nodes_launch.py) is the reproducible way.
 
-`topic_pub.py --once` stays 4 s after publishing (`--keep-alive 4`): the
-RustDDS reader may learn of a newly started rclpy writer later than the
-writer learns of it, and a volatile sample sent before is lost when the
-writer process is gone before its next heartbeat (3 s with Fast DDS)
-repairs it. For the same reason the fault tests first make sure both
-readers have matched (prime_fault_set).
+`topic_pub.py --once` is a one-shot publisher with the default keep-alive:
+the RustDDS reader may learn of a newly started rclpy writer later than the
+writer learns of it; the vendored RustDDS keeps such early DATA until the
+match (docs/transport.md). The fault tests still make sure both readers
+have matched before the fault (prime_fault_set), so that the fault's time
+is known.
 """
 
 from __future__ import annotations
@@ -115,9 +115,9 @@ def ready(ros, track, allocations, faults_pub=None, flight_pub=None):
 def prime_fault_set(ros, pub, procs):
     """Publish the empty fault set (a no-op at start) until the plant and the
     allocator both log it: then both RustDDS readers have matched this
-    writer. (A sample sent when the writer has matched a reader but the
-    reader not yet the writer is dropped and repaired only at the writer's
-    next heartbeat, 3 s later with Fast DDS: the fault would come late.)"""
+    writer, and the fault that follows reaches both at once. (The test's
+    publisher may have matched one node's reader before the other's: a
+    volatile sample published in between never reaches the later one.)"""
     from multirotor_msgs.msg import FaultSet
 
     def both_heard():
@@ -252,7 +252,7 @@ def test_flight_state_pitch_accelerates_along_r1(ros, launch, bins):
     start_nodes(launch, bins, mode="realtime")
     ready(ros, track, allocations)
     t_cmd = track.t()
-    p = launch([sys.executable, TOPIC_PUB, "--once", "-w", "1", "--keep-alive", "4", "flight_state",
+    p = launch([sys.executable, TOPIC_PUB, "--once", "-w", "1", "flight_state",
                 "multirotor_msgs/msg/FlightState", "{theta: 0.0873}"], name="topic_pub")
     a = ros.wait_for(lambda: latest(allocations, lambda m: m.flight_state.theta == 0.0873), 30,
                      what="an allocation for theta = 0.0873")

@@ -252,6 +252,9 @@ def main(argv=None) -> int:
     p.add_argument("--qos-reliability", choices=["reliable", "best_effort"], default="reliable")
     p.add_argument("--qos-durability", choices=["volatile", "transient_local"], default="volatile")
     p.add_argument("-p", "--print", action="store_true", help="print each message published")
+    p.add_argument("--print-publish-time", action="store_true",
+                   help="print `published_at=UNIX_SECONDS` (taken just before) after each publish "
+                        "(for latency measurements: tests/oneshot.py)")
     args = p.parse_args(argv)
 
     try:
@@ -283,7 +286,10 @@ def main(argv=None) -> int:
         period = 1.0 / args.rate if args.rate > 0 else 0.0
         while times is None or sent < times:
             msg = make_message(cls, values, now=lambda: node.get_clock().now().to_msg())
+            t_publish = time.time()
             pub.publish(msg)
+            if args.print_publish_time:
+                print(f"published_at={t_publish:.6f}", flush=True)
             sent += 1
             if args.print:
                 print(f"publishing #{sent}: {msg}", flush=True)
