@@ -33,10 +33,11 @@ def test_short_run_of_both_configurations(bins, domain_id, tmp_path):
         assert 0 < lat["p50_us"] <= lat["p99_us"] <= lat["max_us"]
         # a control step contains the state→command latency and the way back
         assert step["p50_us"] > lat["p50_us"]
-        # state, clock and motor_command at every step reach the recorder
+        # state and motor_command at every step reach the recorder (and
+        # /clock every clock_period: every 10 steps by default)
         rec = r["recorder"]
         assert rec["dropped"] == 0 and rec["sequence_gaps"] == 0, rec
-        assert rec["messages_in_window"] >= 2.5 * STEPS, rec
+        assert rec["messages_in_window"] >= 2.05 * STEPS, rec
         processes = {c["process"]: c["cores"] for c in r["cpu"]}
         nodes = {"plant_node", "allocator_node", "stabilizer_node"} if config == "separate" else {"nodes"}
         assert nodes | {"bag", "observer"} <= set(processes), processes

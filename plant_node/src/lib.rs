@@ -5,8 +5,9 @@
 //! | topic | type | |
 //! |---|---|---|
 //! | `state` | `multirotor_msgs/MultirotorState` | published every control period (stamp = simulated time) |
-//! | `clock` | `rosgraph_msgs/Clock` | with every `state` |
-//! | `tf`, `pose`, `markers` | `TFMessage`, `PoseStamped`, `MarkerArray` | every `viz_period` of simulated time |
+//! | `/clock` | `rosgraph_msgs/Clock` | every `clock_period` of simulated time (default 0.01 s; 0 = with every `state`); absolute, whatever the namespace |
+//! | `/tf` | `TFMessage` | every `viz_period` of simulated time; absolute, `world → NS/base_link` (the namespace prefixes the vehicle's frame ids: `-r __ns:=/uav1` gives `uav1/base_link`; `world` is shared) |
+//! | `pose`, `markers` | `PoseStamped`, `MarkerArray` | every `viz_period` of simulated time (markers in `NS/base_link`) |
 //! | `motor_command` | `multirotor_msgs/MotorSpeeds` | subscribed: rpm, length 2p |
 //! | `fault_set` | `multirotor_msgs/FaultSet` | subscribed (latched): failed motors stop at once, `[]` restores |
 //! | `allocation` | `multirotor_msgs/Allocation` | subscribed (latched): the feed-forward flown when commands stop (realtime) |
@@ -15,7 +16,9 @@
 //! **Modes** (`mode` parameter):
 //! - `realtime` (default): simulated time follows the wall clock; every
 //!   `control_period` the plant advances one period (in RK4 steps of `step`)
-//!   holding the last good command (zero-order hold) and publishes `state`.
+//!   holding the last good command (zero-order hold) and publishes `state`;
+//!   a tick that comes late catches up the periods missed, each with its
+//!   own `state`.
 //!   **Command watchdog**: if no good `motor_command` arrives for
 //!   `command_timeout` simulated seconds (the stabilizer died or hangs), the
 //!   plant logs a warning (it reaches `/rosout`) and flies the feed-forward

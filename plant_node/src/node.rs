@@ -21,11 +21,15 @@ struct Outputs {
     markers: Publisher<multirotor_msgs::visualization_msgs::MarkerArray>,
     next_viz: f64,
     viz_period: f64,
+    next_clock: f64,
+    clock_period: f64,
+    /// The namespace's prefix of the vehicle's tf frame ids (`uav1/`).
+    frame_prefix: String,
     errors: StatusLog,
 }
 
 impl Outputs {
-    fn new(node: &mut RosNode, viz_period: f64) -> Result<Outputs, RosError> {
+    fn new(node: &mut RosNode, p: &PlantParams) -> Result<Outputs, RosError> {
         Ok(Outputs {
             state: node.advertise(topics::STATE)?,
             clock: node.advertise(topics::CLOCK)?,
@@ -33,12 +37,15 @@ impl Outputs {
             pose: node.advertise(topics::POSE)?,
             markers: node.advertise(topics::MARKERS)?,
             next_viz: 0.0,
-            viz_period,
+            viz_period: p.viz_period,
+            next_clock: 0.0,
+            clock_period: p.clock_period,
+            frame_prefix: convert::frame_prefix(node.namespace()),
             errors: StatusLog::new(),
         })
     }
 
-    /// Publish `state` and `clock`, and the visualization when due (or
+    /// Publish `state`, and `clock` and the visualization when due (or
     /// `force_viz`). Returns the stamp of the published state.
     fn publish(&mut self, sim: &Sim, force_viz: bool) -> Time {
         let t = sim.time();
@@ -46,14 +53,22 @@ impl Outputs {
         let stamp = m.header.stamp.clone();
         let errors = &mut self.errors;
         self.state.publish_or_report(m, errors);
-        self.clock.publish_or_report(convert::clock_msg(t), errors);
+        // /clock every clock_period of simulated time (the first at t = 0)
+        if force_viz || t >= self.next_clock - 1e-12 {
+            self.next_clock = t + self.clock_period;
+            self.clock.publish_or_report(convert::clock_msg(t), errors);
+        }
         if force_viz || t >= self.next_viz - 1e-12 {
             self.next_viz = t + self.viz_period;
             let (plant, st) = (sim.plant(), sim.plant().state());
-            self.tf.publish_or_report(convert::tf_msg(t, &st), errors);
+            let mut tf = convert::tf_msg(t, &st);
+            convert::prefix_tf_frames(&mut tf, &self.frame_prefix);
+            self.tf.publish_or_report(tf, errors);
             self.pose
                 .publish_or_report(convert::pose_msg(t, &st), errors);
-            let markers = convert::markers_msg(t, sim.frame(), &plant.motor_rpm(), sim.faults());
+            let mut markers =
+                convert::markers_msg(t, sim.frame(), &plant.motor_rpm(), sim.faults());
+            convert::prefix_marker_frames(&mut markers, &self.frame_prefix);
             self.markers.publish_or_report(markers, errors);
         }
         stamp
@@ -69,7 +84,7 @@ pub async fn run(ros: RosArgs) -> Result<(), BoxError> {
         .build::<PlantParams>()?;
     let p = params.get();
     let mut sim = Sim::new(&p)?;
-    let mut out = Outputs::new(&mut node, p.viz_period)?;
+    let mut out = Outputs::new(&mut node, &p)?;
     let mut commands = node.subscribe(topics::MOTOR_COMMAND)?;
     let mut faults = node.subscribe(topics::FAULT_SET)?;
     let mut disturbances = node.subscribe(topics::DISTURBANCE)?;
@@ -107,10 +122,12 @@ pub async fn run(ros: RosArgs) -> Result<(), BoxError> {
                 while let Some(Some(m)) = commands.recv().now_or_never() {
                     sim.set_command(&m);
                 }
-                let n = wall.catch_up(&mut sim);
+                // one state per control period, also for the periods a
+                // late tick catches up
+                let n = wall.catch_up(&mut sim, |sim| last_stamp = out.publish(sim, false));
                 // halted: the last good state goes on being published, so
                 // that everyone sees where it stopped
-                if n > 0 || sim.halted().is_some() {
+                if n == 0 && sim.halted().is_some() {
                     last_stamp = out.publish(&sim, false);
                 }
             }
@@ -151,6 +168,7 @@ pub async fn run(ros: RosArgs) -> Result<(), BoxError> {
             Some(np) = params.changed() => {
                 sim.set_disturbance_duration(np.disturbance_duration);
                 out.viz_period = np.viz_period;
+                out.clock_period = np.clock_period;
                 lockstep_timeout = secs(np.lockstep_timeout);
                 sim.set_command_timeout(np.command_timeout);
             }

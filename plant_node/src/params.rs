@@ -44,6 +44,8 @@ pub struct PlantParams {
     pub disturbance_duration: f64,
     /// Simulated seconds between `tf`/`pose`/`markers`.
     pub viz_period: f64,
+    /// Simulated seconds between `/clock` messages (0 = with every `state`).
+    pub clock_period: f64,
     /// Wall seconds before a lockstep state is published again.
     pub lockstep_timeout: f64,
     /// Simulated seconds without a good command before the realtime plant
@@ -55,6 +57,24 @@ pub struct PlantParams {
 /// enough not to trip on a late command, short enough that the vehicle has
 /// not gone far on a stale one.
 pub const DEFAULT_COMMAND_TIMEOUT: f64 = 0.1;
+
+/// Default `clock_period` (s of simulated time): `/clock` at 100 Hz of
+/// simulated time. Every reader of `/clock` (each ros2-client node opens one,
+/// `use_sim_time` or not: six in the three-node loop with a recorder) costs a
+/// DDS delivery per message, which at every 1 ms control period was a large
+/// share of the loop's transport (docs/transport.md). A `use_sim_time`
+/// node's clock then advances in 10 ms steps; `0` publishes it with every
+/// `state` again.
+pub const DEFAULT_CLOCK_PERIOD: f64 = 0.01;
+
+fn non_negative(v: &ParamValues, name: &str) -> Result<f64, ParamError> {
+    let x = v.f64(name)?;
+    if x.is_finite() && x >= 0.0 {
+        Ok(x)
+    } else {
+        Err(ParamError::invalid(name, format!("must be ≥ 0, got {x}")))
+    }
+}
 
 fn positive(v: &ParamValues, name: &str) -> Result<f64, ParamError> {
     let x = v.f64(name)?;
@@ -111,6 +131,8 @@ impl Parameters for PlantParams {
                 .description("simulated seconds each disturbance message acts (0 = until the next message)"),
             ParamSpec::double("viz_period", 0.02)
                 .description("simulated seconds between tf, pose and markers"),
+            ParamSpec::double("clock_period", DEFAULT_CLOCK_PERIOD)
+                .description("simulated seconds between /clock messages (0 = with every state)"),
             ParamSpec::double("lockstep_timeout", 1.0)
                 .description("wall seconds without a command before lockstep republishes the state"),
             ParamSpec::double("command_timeout", DEFAULT_COMMAND_TIMEOUT)
@@ -161,6 +183,7 @@ impl Parameters for PlantParams {
             initial,
             disturbance_duration,
             viz_period: positive(v, "viz_period")?,
+            clock_period: non_negative(v, "clock_period")?,
             lockstep_timeout: positive(v, "lockstep_timeout")?,
             command_timeout: positive(v, "command_timeout")?,
         })

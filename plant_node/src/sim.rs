@@ -455,14 +455,17 @@ impl WallClock {
 
     /// Advance `sim` by the control periods it is behind the wall clock (at
     /// most [`MAX_CATCH_UP`]; beyond, simulated time slips and that is
-    /// said), then run the command watchdog. Returns the periods done.
-    pub fn catch_up(&mut self, sim: &mut Sim) -> u32 {
+    /// said), calling `each` after every period (the node publishes its
+    /// `state` there: one per control period, caught-up periods included),
+    /// then run the command watchdog. Returns the periods done.
+    pub fn catch_up(&mut self, sim: &mut Sim, mut each: impl FnMut(&Sim)) -> u32 {
         let target = self.origin_t + self.origin.elapsed().as_secs_f64();
         let mut n = 0;
         while sim.time() + 0.5 * sim.period <= target && n < MAX_CATCH_UP {
             if !sim.advance() {
                 break;
             }
+            each(sim);
             n += 1;
         }
         sim.check_commands();
@@ -498,6 +501,29 @@ mod tests {
             multirotor_ros::ParameterValue::String(mode.into()),
         );
         PlantParams::from_values(&v).unwrap()
+    }
+
+    #[test]
+    fn a_late_tick_catches_up_with_one_state_per_control_period() {
+        let p = params("realtime");
+        let mut sim = Sim::new(&p).unwrap();
+        let mut wall = WallClock::new();
+        // the tick comes 7.2 control periods late
+        wall.origin -= std::time::Duration::from_secs_f64(7.2 * p.control_period);
+        let mut seen = Vec::new();
+        let n = wall.catch_up(&mut sim, |s| {
+            seen.push(s.state_msg().header.stamp.as_secs_f64())
+        });
+        // periods whose middle has passed: 7 (up to 7.2 periods of wall time,
+        // plus what the test itself took)
+        assert!(n >= 7, "{n}");
+        assert_eq!(seen.len() as u32, n, "one state per period caught up");
+        for (k, t) in seen.iter().enumerate() {
+            assert!(
+                (t - (k + 1) as f64 * p.control_period).abs() < 1e-9,
+                "{seen:?}"
+            );
+        }
     }
 
     #[test]

@@ -40,6 +40,44 @@ pub const WORLD_FRAME: &str = "world";
 /// The body frame id.
 pub const BODY_FRAME: &str = "base_link";
 
+/// The prefix of the vehicle's frame ids for a node in `namespace`: `/uav1`
+/// → `uav1/`, `/a/b` → `a/b/`, `/` → none. `/tf` is one topic for every
+/// vehicle (it is absolute), so each vehicle's frames are told apart by it,
+/// as multi-robot ROS 2 set-ups do (`uav1/base_link`); the inertial
+/// [`WORLD_FRAME`] is shared and never prefixed.
+pub fn frame_prefix(namespace: &str) -> String {
+    let ns = namespace.trim_matches('/');
+    if ns.is_empty() {
+        String::new()
+    } else {
+        format!("{ns}/")
+    }
+}
+
+/// `frame` with `prefix` ([`frame_prefix`]), except the shared [`WORLD_FRAME`].
+pub fn prefixed_frame(prefix: &str, frame: &str) -> String {
+    if prefix.is_empty() || frame == WORLD_FRAME || frame.starts_with(prefix) {
+        frame.to_string()
+    } else {
+        format!("{prefix}{frame}")
+    }
+}
+
+/// Prefix the vehicle's frame ids of a `tf` message ([`prefixed_frame`]).
+pub fn prefix_tf_frames(m: &mut TFMessage, prefix: &str) {
+    for t in &mut m.transforms {
+        t.header.frame_id = prefixed_frame(prefix, &t.header.frame_id);
+        t.child_frame_id = prefixed_frame(prefix, &t.child_frame_id);
+    }
+}
+
+/// Prefix the frame ids of `markers` ([`prefixed_frame`]).
+pub fn prefix_marker_frames(m: &mut MarkerArray, prefix: &str) {
+    for marker in &mut m.markers {
+        marker.header.frame_id = prefixed_frame(prefix, &marker.header.frame_id);
+    }
+}
+
 /// The stamp of simulated time `t` (s).
 pub fn stamp(t: f64) -> Time {
     if t.is_finite() {
@@ -631,6 +669,33 @@ mod tests {
         assert_eq!(tf.transforms[0].header.frame_id, "world");
         assert_eq!(pose_msg(0.0, &st).pose.position.z, 6.0);
         assert_eq!(clock_msg(2.5).clock.sec, 2);
+    }
+
+    #[test]
+    fn frame_ids_carry_the_namespace_world_is_shared() {
+        assert_eq!(frame_prefix("/"), "");
+        assert_eq!(frame_prefix(""), "");
+        assert_eq!(frame_prefix("/uav1"), "uav1/");
+        assert_eq!(frame_prefix("/fleet/uav2/"), "fleet/uav2/");
+        let st = State::at_rest([0.0; 3], [1.0, 2.0, 3.0]);
+        let mut tf = tf_msg(0.5, &st);
+        prefix_tf_frames(&mut tf, &frame_prefix("/uav1"));
+        assert_eq!(tf.transforms[0].header.frame_id, "world");
+        assert_eq!(tf.transforms[0].child_frame_id, "uav1/base_link");
+        // idempotent, and nothing changes without a namespace
+        prefix_tf_frames(&mut tf, "uav1/");
+        assert_eq!(tf.transforms[0].child_frame_id, "uav1/base_link");
+        let mut plain = tf_msg(0.5, &st);
+        prefix_tf_frames(&mut plain, &frame_prefix("/"));
+        assert_eq!(plain.transforms[0].child_frame_id, "base_link");
+        let frame = Frame::thesis(FrameKind::Hexa);
+        let f = FaultSet::new(FrameKind::Hexa, &[1]).unwrap();
+        let mut m = markers_msg(0.5, &frame, &[0.0; 6], &f);
+        prefix_marker_frames(&mut m, "uav1/");
+        assert!(m
+            .markers
+            .iter()
+            .all(|x| x.header.frame_id == "uav1/base_link"));
     }
 
     #[test]

@@ -98,10 +98,13 @@ pub const STATE: TopicSpec<MultirotorState> = TopicSpec::volatile("state");
 pub const STABILIZER_STATUS: TopicSpec<StabilizerStatus> = TopicSpec::volatile("stabilizer/status");
 /// External force and torque in the body frame (user → plant).
 pub const DISTURBANCE: TopicSpec<Wrench> = TopicSpec::volatile("disturbance");
-/// Simulated time (plant → all).
-pub const CLOCK: TopicSpec<Clock> = TopicSpec::volatile("clock");
-/// Transforms for Foxglove (plant →).
-pub const TF: TopicSpec<TFMessage> = TopicSpec::volatile("tf");
+/// Simulated time (plant → all). Absolute: `use_sim_time` nodes, RViz and
+/// Foxglove read `/clock` whatever the plant's namespace (`-r __ns:=/uav1`).
+pub const CLOCK: TopicSpec<Clock> = TopicSpec::volatile("/clock");
+/// Transforms for RViz and Foxglove (plant →). Absolute, as `/clock`; the
+/// vehicle's frame ids carry its namespace instead
+/// ([`crate::convert::frame_prefix`]: `uav1/base_link`).
+pub const TF: TopicSpec<TFMessage> = TopicSpec::volatile("/tf");
 /// The vehicle pose (plant →).
 pub const POSE: TopicSpec<PoseStamped> = TopicSpec::volatile("pose");
 /// Visualization markers (plant →).
