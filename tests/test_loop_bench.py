@@ -17,11 +17,19 @@ def test_short_run_of_both_configurations(bins, domain_id, tmp_path):
         pytest.fail(f"{exe} is not built (cargo build -p loop_bench)")
     out = subprocess.run(
         [str(exe), "--steps", str(STEPS), "--warmup", "100", "--domain-base", str(domain_id),
-         "--log-dir", str(tmp_path / "logs"), "--json"],
+         "--log-dir", str(tmp_path / "logs"), "--json", "--pingpong", "300"],
         capture_output=True, text=True, timeout=120)
     assert out.returncode == 0, out.stderr[-4000:]
     result = json.loads(out.stdout)
     runs = {r["config"]: r for r in result["runs"]}
+    # the transport's ceiling: a plain RustDDS ping-pong, and the loop's ratio to it
+    pp = result["pingpong"]
+    assert pp["round_trips"] == 300 and pp["round_trips_per_s"] > 0, pp
+    assert 0 < pp["p50_us"] <= pp["p99_us"] <= pp["max_us"], pp
+    assert pp["message_bytes"] > 100, pp  # a state's CDR
+    for config in ("separate", "one_process"):
+        assert pp["loop_ratio"][config] == pytest.approx(
+            runs[config]["steps_per_s"] / pp["round_trips_per_s"]), pp
     assert set(runs) == {"separate", "one_process"}
     for config, r in runs.items():
         # every state of the window seen once and answered by its command

@@ -40,6 +40,9 @@ pub struct BenchArgs {
     /// Print the results as JSON on stdout (the table goes to stderr).
     #[arg(long)]
     pub json: bool,
+    /// Round trips of the plain-RustDDS ping-pong ceiling (0 = none).
+    #[arg(long, default_value_t = 20_000)]
+    pub pingpong: u64,
 }
 
 /// How the three nodes are run.

@@ -32,6 +32,12 @@
 //!   by its wall time (1.0 = one core), per process, and per thread name
 //!   for the one-process node.
 //!
+//! - **ping-pong ceiling** (`--pingpong`, default 20,000 round trips): a
+//!   plain RustDDS ping-pong of a state-sized message with a child process
+//!   ([`pingpong`]), in the same session; the loop's steps/s are also given
+//!   as a ratio to its round trips/s (`--json`: `pingpong.round_trips_per_s`,
+//!   `pingpong.p99_us`, `pingpong.loop_ratio`).
+//!
 //! Every run uses its own `ROS_DOMAIN_ID` (`--domain-base` + run index) so
 //! that participants of one run never meet those of another. Must run
 //! inside `scripts/netns`; `scripts/bench_loop.sh` builds and runs it there.
@@ -40,6 +46,7 @@ mod config;
 mod cpu;
 mod measure;
 mod one_process;
+mod pingpong;
 mod report;
 mod run;
 mod stats;
@@ -76,6 +83,12 @@ enum Sub {
         #[arg(long, default_value_t = 2)]
         workers: usize,
     },
+    /// Answer the ping-pong (the benchmark starts it).
+    #[command(hide = true)]
+    Pong {
+        #[arg(long)]
+        domain: u16,
+    },
 }
 
 fn main() -> ExitCode {
@@ -88,6 +101,7 @@ fn main() -> ExitCode {
     }
     match cli.command {
         Some(Sub::OneProcess { frame, workers }) => one_process::one_process(frame, workers),
+        Some(Sub::Pong { domain }) => pingpong::pong(domain),
         None => multirotor_ros::runtime::block_on("loop_bench", 2, run::bench(cli.bench)),
     }
 }

@@ -184,10 +184,50 @@ pub async fn bench(a: BenchArgs) -> Result<(), BoxError> {
         );
         results.push(r);
     }
-    let t = table(&a, &results);
+    let mut t = table(&a, &results);
+    let mut j = to_json(&a, &results);
+    if a.pingpong > 0 {
+        let domain = a.domain_base + total as u16;
+        eprintln!(
+            "loop_bench: ping-pong ceiling, {} round trips (ROS_DOMAIN_ID {domain})",
+            a.pingpong
+        );
+        let pp = crate::pingpong::measure(
+            &std::env::current_exe()?,
+            domain,
+            a.pingpong / 10,
+            a.pingpong,
+            &log_root,
+        )
+        .await?;
+        let best = |c: Config| {
+            results
+                .iter()
+                .filter(|r| r.config == c)
+                .map(|r| r.steps_per_s)
+                .fold(None, |m: Option<f64>, x| Some(m.map_or(x, |m| m.max(x))))
+        };
+        let ratio = |c| best(c).map(|s| s / pp.round_trips_per_s);
+        t += &format!(
+            "ping-pong ceiling (plain RustDDS, {} B, two processes): {:.0} round trips/s, p50 {} µs, \
+             p99 {} µs; loop steps/s / round trips/s: (a) {} (b) {}\n",
+            pp.bytes,
+            pp.round_trips_per_s,
+            pp.rtt.map_or("–".into(), |p| format!("{:.0}", p.p50)),
+            pp.rtt.map_or("–".into(), |p| format!("{:.0}", p.p99)),
+            ratio(Config::Separate).map_or("–".into(), |r| format!("{r:.2}")),
+            ratio(Config::OneProcess).map_or("–".into(), |r| format!("{r:.2}")),
+        );
+        let mut pj = pp.to_json();
+        pj["loop_ratio"] = serde_json::json!({
+            "separate": ratio(Config::Separate),
+            "one_process": ratio(Config::OneProcess),
+        });
+        j["pingpong"] = pj;
+    }
     if a.json {
         eprint!("{t}");
-        println!("{}", to_json(&a, &results));
+        println!("{j}");
     } else {
         print!("{t}");
     }
