@@ -124,8 +124,15 @@ pub struct Allocation {
     pub rows: Option<RowSet>,
     /// Feed-forward inputs u (rpm²), failed motors 0; None when infeasible.
     pub u: Option<MotorVector>,
-    /// Resulting yaw acceleration (rad/s²): the command in type I, (4.40) otherwise.
+    /// Resulting yaw acceleration (rad/s²): the command in type I, (4.40) otherwise
+    /// (at ψ̇ = 0, e.g. −12.3371 for the quad with motor 2 failed).
     pub psi_ddot: f64,
+    /// The steady yaw rate ψ̇* (rad/s) at which the frame's drag balances the
+    /// yaw torque of u when yaw is not controlled (type II and case (D)),
+    /// beyond the thesis ([`crate::aero`]); `Some(0.0)` when yaw is held or
+    /// ψ̈ = 0; `Some(0.0)` too without drag (the thesis's spin never settles:
+    /// then see [`Allocation::spin_settles`]); None when the drag cannot balance it.
+    pub psi_dot_equilibrium: Option<f64>,
     pub method: Option<Method>,
     /// Smallest distance of a remaining motor's input from `u_min` or `u_max` (rpm²).
     pub margin: f64,
@@ -155,6 +162,16 @@ impl Allocation {
     }
     pub fn is_feasible(&self) -> bool {
         self.u.is_some()
+    }
+    /// Does the vehicle settle at a steady yaw rate (ψ̈ = 0, or drag balancing it)?
+    pub fn spin_settles(&self) -> bool {
+        self.psi_ddot == 0.0
+            || self.fault_type == FaultType::TypeI
+            || matches!(self.psi_dot_equilibrium, Some(r) if r != 0.0)
+    }
+    /// ψ̇* as sent on the wire: 0 when yaw is held, without drag, or when none exists.
+    pub fn psi_dot_equilibrium_or_zero(&self) -> f64 {
+        self.psi_dot_equilibrium.unwrap_or(0.0)
     }
     /// The one-line degenerate case (D).
     pub fn is_line_case(&self) -> bool {
@@ -297,6 +314,8 @@ pub struct Allocator {
     remaining: Vec<usize>,
     /// Body torque rows of the remaining motors that are identically zero.
     zero_body_row: [bool; 2],
+    /// The dynamics with drag, for ψ̇* (None without drag).
+    spin: Option<crate::dynamics::Dynamics>,
 }
 
 /// Relative tolerance of the rank tests.
@@ -311,7 +330,12 @@ impl Allocator {
             s_rot.row(0).amax() < 1e-12 * scale,
             s_rot.row(1).amax() < 1e-12 * scale,
         ];
+        let spin = match frame.params().drag {
+            Some(_) => Some(crate::dynamics::Dynamics::new(frame.clone(), fault_set)?),
+            None => None,
+        };
         Ok(Allocator {
+            spin,
             remaining: fault_set.remaining_motors(),
             frame,
             fault_set,
@@ -385,11 +409,21 @@ impl Allocator {
             rows: None,
             u: None,
             psi_ddot: 0.0,
+            psi_dot_equilibrium: Some(0.0),
             method: None,
             margin: 0.0,
             message: String::new(),
             system: None,
         };
+        if self.remaining.is_empty() {
+            out.psi_dot_equilibrium = None;
+            out.message = format!(
+                "every motor of the {} has failed {}: nothing produces thrust",
+                self.frame.name(),
+                self.fault_set.label()
+            );
+            return Ok(out);
+        }
         if fs.theta.cos() * fs.phi.cos() <= 1e-9 {
             out.message = format!(
                 "attitude θ = {}, φ = {} points the thrust sideways or down: no vertical force can hold c = {}",
@@ -485,6 +519,19 @@ impl Allocator {
         }
         if let Some(u) = &out.u {
             out.psi_ddot = phys.row(0).transpose().dot(u);
+            if rowset != RowSet::All && out.psi_ddot != 0.0 {
+                if let Some(d) = &self.spin {
+                    out.psi_dot_equilibrium = d.steady_yaw_rate(fs.theta, fs.phi, u);
+                    if out.psi_dot_equilibrium.is_none() {
+                        let m = "yaw is not controlled and the drag cannot balance the yaw torque: the spin does not settle";
+                        out.message = if out.message.is_empty() {
+                            m.to_string()
+                        } else {
+                            format!("{}; {m}", out.message)
+                        };
+                    }
+                }
+            }
             out.margin = self
                 .remaining
                 .iter()

@@ -1,12 +1,15 @@
 //! The 12-state equations of motion: Theorem 1 (rotation, (3.20)–(3.22)) and
 //! Theorem 2 (translation, (3.27)–(3.29)), with failed motors removed
-//! ((4.31)–(4.32)) and motor inputs clamped to `[u_min, u_max]`.
+//! ((4.31)–(4.32)) and motor inputs clamped to `[u_min, u_max]`; with the
+//! frame's drag model ([`crate::aero`], beyond the thesis) the rotor and body
+//! drag of the velocity relative to the air (a constant wind) are added.
 //!
 //! State order: `(ψ, θ, φ, ψ̇, θ̇, φ̇, r1, r2, r3, ṙ1, ṙ2, ṙ3)`.
 
 use nalgebra::{Matrix3, SVector, Vector3};
 use serde::{Deserialize, Serialize};
 
+use crate::aero::{AeroWrench, DragModel, RPM_TO_RAD_S};
 use crate::error::ModelError;
 use crate::fault::FaultSet;
 use crate::frame::{Frame, Mat3x8, MotorVector, MAX_MOTORS};
@@ -168,6 +171,10 @@ pub struct Dynamics {
     inv_inertia: Vector3<f64>,
     inv_mass: f64,
     g: f64,
+    /// Rotor and body drag; None = the thesis's drag-free model.
+    drag: Option<DragModel>,
+    /// Wind (m/s, inertial): the air moves at `w`, drag acts on `ṙ − w`.
+    wind: Vector3<f64>,
 }
 
 impl Dynamics {
@@ -180,7 +187,17 @@ impl Dynamics {
             .transpose()
             .into_owned();
         let inertia = frame.inertia();
+        let drag = frame.params().drag.map(|coefficients| DragModel {
+            coefficients,
+            hubs: frame
+                .motor_geometry()
+                .iter()
+                .map(|m| Vector3::from(m.position))
+                .collect(),
+        });
         Ok(Dynamics {
+            drag,
+            wind: Vector3::zeros(),
             inv_inertia: inertia.map(|i| 1.0 / i),
             inertia,
             inv_mass: 1.0 / frame.params().mass,
@@ -205,6 +222,50 @@ impl Dynamics {
     /// The E3 row of `S_tra` with the failed columns deleted.
     pub fn thrust_row(&self) -> &MotorVector {
         &self.thrust_row
+    }
+
+    /// The drag model, if any.
+    pub fn drag(&self) -> Option<&DragModel> {
+        self.drag.as_ref()
+    }
+    /// The wind (m/s, inertial).
+    pub fn wind(&self) -> [f64; 3] {
+        self.wind.into()
+    }
+    /// Set a constant wind (m/s, inertial), validated.
+    pub fn set_wind(&mut self, wind: [f64; 3]) -> Result<(), ModelError> {
+        for v in wind {
+            crate::error::finite("wind", v)?;
+        }
+        self.wind = Vector3::from(wind);
+        Ok(())
+    }
+
+    /// Rotor speeds ω_i = √u_i in rad/s (0 for u ≤ 0), the drag model's input.
+    #[inline]
+    pub fn rotor_rad_s(&self, u: &MotorVector) -> [f64; MAX_MOTORS] {
+        let mut w = [0.0; MAX_MOTORS];
+        for (j, wj) in w.iter_mut().enumerate().take(self.frame.motors()) {
+            if u[j] > 0.0 {
+                *wj = u[j].sqrt() * RPM_TO_RAD_S;
+            }
+        }
+        w
+    }
+
+    /// The body airspeed `v_b = Bᵀ (ṙ − w)` and body rates `Ω = E(η) ẋ` of a state.
+    pub fn body_airspeed_and_rates(&self, s: &StateVector) -> (Vector3<f64>, Vector3<f64>) {
+        let x = Vector3::new(s[0], s[1], s[2]);
+        let v = Vector3::new(s[9], s[10], s[11]) - self.wind;
+        let omega = body_rate_matrix(s[1], s[2]) * Vector3::new(s[3], s[4], s[5]);
+        (b_matrix(&x).transpose() * v, omega)
+    }
+
+    /// The aerodynamic wrench (body frame) at a state for motor inputs u; None without drag.
+    pub fn aero_wrench(&self, s: &StateVector, u: &MotorVector) -> Option<AeroWrench> {
+        let d = self.drag.as_ref()?;
+        let (v_b, omega) = self.body_airspeed_and_rates(s);
+        Some(d.wrench(&v_b, &omega, &self.rotor_rad_s(u)))
     }
 
     /// What the motors produce for a command: clamped to `[u_min, u_max]`,
@@ -239,11 +300,38 @@ impl Dynamics {
         let p = -st * pd + fd;
         let q = ct * sf * pd + cf * td;
         let r = ct * cf * pd - sf * td;
-        // body torque S_rot u + τ_d
+        let b00 = cp * ct;
+        let b01 = cp * st * sf - sp * cf;
+        let b02 = cp * st * cf + sp * sf;
+        let b10 = sp * ct;
+        let b11 = sp * st * sf + cp * cf;
+        let b12 = sp * st * cf - cp * sf;
+        let b20 = -st;
+        let b21 = ct * sf;
+        let b22 = ct * cf;
+        // rotor and body drag of the velocity relative to the air (beyond the thesis)
+        let aero = match &self.drag {
+            None => AeroWrench::default(),
+            Some(d) => {
+                let (vx, vy, vz) = (
+                    s[9] - self.wind[0],
+                    s[10] - self.wind[1],
+                    s[11] - self.wind[2],
+                );
+                // v_b = Bᵀ v
+                let v_b = Vector3::new(
+                    b00 * vx + b10 * vy + b20 * vz,
+                    b01 * vx + b11 * vy + b21 * vz,
+                    b02 * vx + b12 * vy + b22 * vz,
+                );
+                d.wrench(&v_b, &Vector3::new(p, q, r), &self.rotor_rad_s(u))
+            }
+        };
+        // body torque S_rot u + τ_d (+ drag)
         let tau = self.s_rot * u;
-        let tx = tau[0] + wrench.torque[0];
-        let ty = tau[1] + wrench.torque[1];
-        let tz = tau[2] + wrench.torque[2];
+        let tx = tau[0] + wrench.torque[0] + aero.torque[0];
+        let ty = tau[1] + wrench.torque[1] + aero.torque[1];
+        let tz = tau[2] + wrench.torque[2] + aero.torque[2];
         let (i1, i2, i3) = (self.inertia[0], self.inertia[1], self.inertia[2]);
         // Euler: Î Ω̇ = τ − Ω × ÎΩ
         let pdot = (tx - (q * i3 * r - r * i2 * q)) * self.inv_inertia[0];
@@ -259,16 +347,11 @@ impl Dynamics {
         let phi_dd = v1 + st * psi_dd;
         // translation: r̈ = −g e3 + B (S_tra u + f_d) / m
         let thrust = self.thrust_row.dot(u);
-        let (fx, fy, fz) = (wrench.force[0], wrench.force[1], wrench.force[2] + thrust);
-        let b00 = cp * ct;
-        let b01 = cp * st * sf - sp * cf;
-        let b02 = cp * st * cf + sp * sf;
-        let b10 = sp * ct;
-        let b11 = sp * st * sf + cp * cf;
-        let b12 = sp * st * cf - cp * sf;
-        let b20 = -st;
-        let b21 = ct * sf;
-        let b22 = ct * cf;
+        let (fx, fy, fz) = (
+            wrench.force[0] + aero.force[0],
+            wrench.force[1] + aero.force[1],
+            wrench.force[2] + thrust + aero.force[2],
+        );
         let im = self.inv_mass;
         StateVector::from([
             pd,
@@ -284,6 +367,50 @@ impl Dynamics {
             (b10 * fx + b11 * fy + b12 * fz) * im,
             (b20 * fx + b21 * fy + b22 * fz) * im - self.g,
         ])
+    }
+
+    /// The steady yaw rate ψ̇* at attitude (θ, φ) with inputs u and θ̇ = φ̇ = 0:
+    /// the root of ψ̈(ψ̇) = 0 in the full right-hand side, where the yaw torque of
+    /// the motors balances the drag. 0 without drag or when ψ̈(0) = 0; None
+    /// when the drag cannot balance it (no yaw damping, or no root within
+    /// 1000 rad/s).
+    pub fn steady_yaw_rate(&self, theta: f64, phi: f64, u: &MotorVector) -> Option<f64> {
+        let psi_ddot = |r: f64| {
+            let s = State {
+                x: [0.0, theta, phi],
+                xdot: [r, 0.0, 0.0],
+                r: [0.0; 3],
+                rdot: [0.0; 3],
+            }
+            .to_vector();
+            self.rhs(&s, u, &Wrench::default())[3]
+        };
+        let a0 = psi_ddot(0.0);
+        if a0 == 0.0 {
+            return Some(0.0);
+        }
+        self.drag.as_ref()?;
+        // secant / Newton on ψ̈(ψ̇): affine for a spin about body E3 (drag linear
+        // in the hub speeds), so this converges in one or two steps
+        let mut r: f64 = 0.0;
+        let mut a = a0;
+        for _ in 0..50 {
+            let h = 1e-3 * (1.0 + r.abs());
+            let slope = (psi_ddot(r + h) - psi_ddot(r - h)) / (2.0 * h);
+            if slope.is_nan() || slope >= 0.0 {
+                return None;
+            }
+            let next = r - a / slope;
+            if !next.is_finite() || next.abs() > 1000.0 {
+                return None;
+            }
+            r = next;
+            a = psi_ddot(r);
+            if a.abs() <= 1e-12 * a0.abs() {
+                break;
+            }
+        }
+        (a.abs() <= 1e-8 * a0.abs()).then_some(r)
     }
 
     /// The rotational right-hand side written literally with (3.21)–(3.22):

@@ -3,6 +3,12 @@
 //!
 //! A failed motor's column is deleted from `S_rot`, `S_tra` and `Q`; the plant
 //! gives it zero thrust and moment whatever it is commanded.
+//!
+//! A fault set of valid motor numbers is a fact, up to every motor of the
+//! frame: the thesis treats n ≤ 2p − 2 ([`FaultSet::within_thesis`]), but a
+//! vehicle can lose more, and then the allocation says it is infeasible and why.
+//! Only motor numbers the frame does not have, and (from outside,
+//! [`FaultSet::from_list`]) a motor listed twice, are refused.
 
 use serde::{Deserialize, Serialize};
 
@@ -61,6 +67,45 @@ impl FaultSet {
             mask |= 1 << (m - 1);
         }
         Ok(FaultSet { kind, mask })
+    }
+
+    /// From a list given from outside (a message, a command line): like
+    /// [`FaultSet::new`], but a motor listed twice is refused too (it is a
+    /// typo, not a fact). Any number of failures up to every motor is taken.
+    pub fn from_list(kind: FrameKind, failed_motors: &[u32]) -> Result<Self, ModelError> {
+        let f = Self::new(kind, failed_motors)?;
+        if f.count() != failed_motors.len() {
+            let mut twice: Vec<u32> = failed_motors
+                .iter()
+                .copied()
+                .filter(|m| failed_motors.iter().filter(|&&x| x == *m).count() > 1)
+                .collect();
+            twice.sort_unstable();
+            twice.dedup();
+            let list: Vec<String> = twice.iter().map(|m| m.to_string()).collect();
+            return Err(ModelError::InvalidParameter {
+                name: "failed_motors".into(),
+                reason: format!(
+                    "motor {} listed more than once in {:?}",
+                    list.join(", "),
+                    failed_motors
+                ),
+            });
+        }
+        Ok(f)
+    }
+
+    /// Every fault set of the frame, from none to every motor failed (2^2p).
+    pub fn all(kind: FrameKind) -> Vec<FaultSet> {
+        let n = kind.motors();
+        let mut sets: Vec<FaultSet> = (0..(1u16 << n))
+            .map(|m| FaultSet {
+                kind,
+                mask: m as u8,
+            })
+            .collect();
+        sets.sort_by_key(|f| (f.count(), f.failed_motors()));
+        sets
     }
 
     /// From a bit mask (bit i = motor i+1), used to enumerate fault sets.
@@ -187,6 +232,21 @@ mod tests {
         ));
         assert!(FaultSet::new(FrameKind::Quad, &[0]).is_err());
         assert!(FaultSet::from_mask(FrameKind::Quad, 0b1_0000).is_err());
+    }
+
+    #[test]
+    fn a_list_from_outside_refuses_duplicates_and_takes_every_motor() {
+        assert!(matches!(
+            FaultSet::from_list(FrameKind::Hexa, &[2, 2]),
+            Err(ModelError::InvalidParameter { ref reason, .. }) if reason.contains("motor 2 listed more than once")
+        ));
+        let all = FaultSet::from_list(FrameKind::Hexa, &[1, 2, 3, 4, 5, 6]).unwrap();
+        assert_eq!(all.count(), 6);
+        assert!(all.remaining_motors().is_empty());
+        assert!(!all.within_thesis());
+        assert!(FaultSet::from_list(FrameKind::Quad, &[5]).is_err());
+        assert_eq!(FaultSet::all(FrameKind::Quad).len(), 16);
+        assert_eq!(FaultSet::all(FrameKind::Octo).len(), 256);
     }
 
     #[test]

@@ -8,6 +8,7 @@
 use nalgebra::{SMatrix, SVector, Vector3};
 use serde::{Deserialize, Serialize};
 
+use crate::aero::RotorDrag;
 use crate::error::ModelError;
 
 /// The largest motor count a frame has (octo, p = 4).
@@ -109,6 +110,10 @@ pub struct FrameParams {
     /// First-order motor lag time constant (s); 0 = instantaneous, as in the thesis.
     #[serde(default)]
     pub motor_time_constant: f64,
+    /// Rotor and body drag (beyond the thesis, [`crate::aero`]); None = the
+    /// thesis's drag-free model.
+    #[serde(default)]
+    pub drag: Option<RotorDrag>,
 }
 
 fn default_g() -> f64 {
@@ -128,6 +133,13 @@ pub const K_F: f64 = 1.79e-7;
 pub const K_M: f64 = 4.38e-9;
 /// ℓ of Tables 5.1–5.3 (m).
 pub const ARM: f64 = 0.365;
+/// Motor time constant of the physical model (s): the first-order lag of the
+/// rotor speed. PX4's and RotorS's Gazebo models (Furrer, Burri, Achtelik,
+/// Siegwart, "RotorS — a modular Gazebo MAV simulator framework", in *Robot
+/// Operating System (ROS)*, Springer 2016; the 1.5 kg iris) use 12.5 ms up and
+/// 25 ms down; the thesis's rotors are larger (R ≈ 0.13 m, docs/physics.md),
+/// so 30 ms. 0 = instantaneous, as in the thesis.
+pub const PHYSICAL_MOTOR_TIME_CONSTANT: f64 = 0.03;
 
 impl FrameParams {
     /// The printed parameters of Table 5.1 (quad), 5.2 (hexa) or 5.3 (octo).
@@ -147,6 +159,18 @@ impl FrameParams {
             u_min: 0.0,
             u_max: DEFAULT_U_MAX,
             motor_time_constant: 0.0,
+            drag: None,
+        }
+    }
+
+    /// The physical model of the thesis's vehicle: Tables 5.1–5.3 with rotor
+    /// and body drag ([`RotorDrag::thesis_scaled`]) and a 30 ms motor lag
+    /// ([`PHYSICAL_MOTOR_TIME_CONSTANT`]).
+    pub fn physical(kind: FrameKind) -> Self {
+        FrameParams {
+            motor_time_constant: PHYSICAL_MOTOR_TIME_CONSTANT,
+            drag: Some(RotorDrag::thesis_scaled()),
+            ..Self::thesis(kind)
         }
     }
 
@@ -189,6 +213,9 @@ impl FrameParams {
                     self.u_min, self.u_max
                 ),
             });
+        }
+        if let Some(d) = &self.drag {
+            d.validate()?;
         }
         if self.u_max <= 0.0 {
             return Err(ModelError::InvalidParameter {
@@ -252,6 +279,18 @@ impl Frame {
     pub fn with_limits(mut self, u_min: f64, u_max: f64) -> Result<Self, ModelError> {
         self.params.u_min = u_min;
         self.params.u_max = u_max;
+        self.params.validate()?;
+        Ok(self)
+    }
+
+    /// The physical model of the thesis's vehicle ([`FrameParams::physical`]).
+    pub fn physical(kind: FrameKind) -> Self {
+        Self::with_params(kind, FrameParams::physical(kind)).expect("physical parameters are valid")
+    }
+
+    /// Replace the drag model (None = drag-free, as the thesis), validated.
+    pub fn with_drag(mut self, drag: Option<RotorDrag>) -> Result<Self, ModelError> {
+        self.params.drag = drag;
         self.params.validate()?;
         Ok(self)
     }

@@ -13,7 +13,9 @@ use serde::{Deserialize, Serialize};
 use crate::allocation::RowSet;
 use crate::error::ModelError;
 use crate::frame::MAX_MOTORS;
-use crate::linearize::{controllability_rank, controlled_states, Linearization, NX, NX_ROT};
+use crate::linearize::{
+    controllability_rank, controllability_rank_with, controlled_states, Linearization, NX, NX_ROT,
+};
 
 /// K: one row per motor (failed motors' rows zero), one column per linearized state.
 pub type GainMatrix = SMatrix<f64, MAX_MOTORS, NX>;
@@ -134,6 +136,15 @@ pub struct LqrWeights {
 }
 
 impl LqrWeights {
+    /// Weights for the spinning operating point (Bryson's rule): 0.01 rad of
+    /// tilt, 0.1 rad/s of tilt rate, 0.1 m and 0.3 m/s of altitude error cost as
+    /// much as δu = 0.1 u_max (R = 100 on δu/u_max).
+    pub fn spinning() -> Self {
+        LqrWeights {
+            q: [0.0, 1e4, 1e4, 0.0, 1e2, 1e2, 1e2, 1e1],
+            r: 100.0,
+        }
+    }
     pub fn validate(&self) -> Result<(), ModelError> {
         if self.q.iter().any(|v| !(v.is_finite() && *v >= 0.0)) {
             return Err(ModelError::InvalidParameter {
@@ -255,6 +266,9 @@ pub fn design(
     design: &GainDesign,
     altitude_hold: bool,
 ) -> Result<Gain, ModelError> {
+    if lin.op.is_spinning() {
+        return design_spinning(lin, design, altitude_hold);
+    }
     let states = controlled_states(rows, altitude_hold);
     let rank = controllability_rank(lin, &states);
     if rank < states.len() {
@@ -278,6 +292,67 @@ pub fn design(
             lqr(lin, &states, w, &k0)?
         }
     };
+    let loop_states: Vec<usize> = if altitude_hold {
+        (0..NX).collect()
+    } else {
+        (0..NX_ROT).collect()
+    };
+    let poles = closed_loop_poles(lin, &k, &loop_states);
+    Ok(Gain {
+        k,
+        states,
+        remaining: lin.remaining.clone(),
+        rank,
+        poles,
+        altitude_hold,
+    })
+}
+
+/// The states a spinning operating point controls: pitch and roll (both:
+/// the gyroscopic coupling of the spin reaches the tilt axis the motors do not
+/// torque directly, case (D)), and altitude when held. Yaw is left to the drag.
+pub fn spinning_states(altitude_hold: bool) -> Vec<usize> {
+    let mut s = vec![1, 2, 4, 5];
+    if altitude_hold {
+        s.extend([6, 7]);
+    }
+    s
+}
+
+/// K at a spinning operating point (ψ̇* ≠ 0, the steady type II spin with drag):
+/// Theorem 7 over θ, φ (and altitude) with only the motors that can move both
+/// ways ([`Linearization::two_sided_motors`]; a motor the operating point puts
+/// at u_min stays there), then LQR ([`LqrWeights::spinning`] unless LQR
+/// weights are given: with fewer inputs than channels the per-axis pole
+/// placement has no solution).
+fn design_spinning(
+    lin: &Linearization,
+    design: &GainDesign,
+    altitude_hold: bool,
+) -> Result<Gain, ModelError> {
+    let states = spinning_states(altitude_hold);
+    let inputs = lin.two_sided_motors();
+    let rank = controllability_rank_with(lin, &states, &inputs);
+    if rank < states.len() {
+        return Err(ModelError::Uncontrollable {
+            rank,
+            required: states.len(),
+            reason: format!(
+                "at the spin ψ̇* = {:.4} rad/s the motors {:?} that can move both ways cannot move every controlled state",
+                lin.op.xdot[0],
+                inputs.iter().map(|j| j + 1).collect::<Vec<_>>()
+            ),
+        });
+    }
+    let w = match design {
+        GainDesign::Lqr(w) => *w,
+        GainDesign::Poles(p) => {
+            p.validate()?;
+            LqrWeights::spinning()
+        }
+    };
+    w.validate()?;
+    let k = lqr_inputs(lin, &states, &w, &inputs, None)?;
     let loop_states: Vec<usize> = if altitude_hold {
         (0..NX).collect()
     } else {
@@ -383,14 +458,60 @@ fn lqr(
     w: &LqrWeights,
     k0: &GainMatrix,
 ) -> Result<GainMatrix, ModelError> {
+    lqr_inputs(lin, states, w, &lin.remaining, Some(k0))
+}
+
+/// Solve `A P + P Aᵀ = C` by Kronecker products (n ≤ 8).
+fn lyapunov(a: &DMatrix<f64>, c: &DMatrix<f64>) -> Option<DMatrix<f64>> {
+    let n = a.nrows();
+    let eye = DMatrix::<f64>::identity(n, n);
+    let kron = eye.kronecker(a) + a.kronecker(&eye);
+    let vc = DMatrix::from_column_slice(n * n, 1, c.as_slice());
+    let vp = kron.lu().solve(&vc)?;
+    let p = DMatrix::from_column_slice(n, n, vp.as_slice());
+    Some((&p + p.transpose()) * 0.5)
+}
+
+/// LQR over `states` with the motors `inputs` by Kleinman's iteration, from
+/// `k0` or, without one, from Bass's stabilizing gain `K0 = Gᵀ P⁻¹` with
+/// `(F + βI) P + P (F + βI)ᵀ = 2 G Gᵀ`, β above every eigenvalue's real part
+/// (Armstrong, "An extension of Bass' algorithm for stabilizing linear
+/// continuous constant systems", IEEE TAC 20(1), 1975).
+fn lqr_inputs(
+    lin: &Linearization,
+    states: &[usize],
+    w: &LqrWeights,
+    inputs: &[usize],
+    k0: Option<&GainMatrix>,
+) -> Result<GainMatrix, ModelError> {
     let n = states.len();
-    let m = lin.remaining.len();
+    let m = inputs.len();
+    if n == 0 || m == 0 {
+        return Err(ModelError::Uncontrollable {
+            rank: 0,
+            required: n,
+            reason: "no motor can move both ways".into(),
+        });
+    }
     let u_ref = lin.op.u.amax().max(1.0);
     let f = DMatrix::from_fn(n, n, |i, j| lin.f[(states[i], states[j])]);
-    let g = DMatrix::from_fn(n, m, |i, j| lin.g[(states[i], lin.remaining[j])] * u_ref);
+    let g = DMatrix::from_fn(n, m, |i, j| lin.g[(states[i], inputs[j])] * u_ref);
     let q = DMatrix::from_fn(n, n, |i, j| if i == j { w.q[states[i]] } else { 0.0 });
     let r_inv = 1.0 / w.r;
-    let mut k = DMatrix::from_fn(m, n, |i, j| k0[(lin.remaining[i], states[j])] / u_ref);
+    let mut k = match k0 {
+        Some(k0) => DMatrix::from_fn(m, n, |i, j| k0[(inputs[i], states[j])] / u_ref),
+        None => {
+            let beta = 1.0 + f.norm();
+            let a = &f + DMatrix::<f64>::identity(n, n) * beta;
+            let c = &g * g.transpose() * 2.0;
+            let p = lyapunov(&a, &c)
+                .ok_or_else(|| ModelError::Singular("Bass's Lyapunov equation".into()))?;
+            let p_inv = p
+                .try_inverse()
+                .ok_or_else(|| ModelError::Singular("Bass's P is singular".into()))?;
+            g.transpose() * p_inv
+        }
+    };
     let eye = DMatrix::<f64>::identity(n, n);
     for _ in 0..60 {
         let a = &f - &g * &k;
@@ -413,10 +534,16 @@ fn lqr(
         }
     }
     let mut out = GainMatrix::zeros();
-    for (r, &j) in lin.remaining.iter().enumerate() {
+    for (r, &j) in inputs.iter().enumerate() {
         for (c, &s) in states.iter().enumerate() {
-            out[(j, s)] = k[(r, c)] / u_ref;
+            // v = δu / u_ref = −k δX, so δu = −(u_ref k) δX
+            out[(j, s)] = k[(r, c)] * u_ref;
         }
+    }
+    if out.iter().any(|v| !v.is_finite()) {
+        return Err(ModelError::Singular(
+            "the LQR iteration did not converge".into(),
+        ));
     }
     Ok(out)
 }

@@ -1,5 +1,15 @@
 //! Fixed-step RK4 over all 12 states together, with the motors as a
-//! zero-order hold and an optional first-order motor lag.
+//! zero-order hold and an optional first-order motor lag, and the ground.
+//!
+//! The ground (beyond the thesis, which flies in free space) is the plane
+//! r3 = 0 of the inertial frame, e3 up: a unilateral contact. A step that
+//! would take the vehicle below it ends on it instead: the vertical speed at
+//! the crossing is the impact speed (no bounce), the vertical velocity is
+//! zeroed. While resting, the vehicle stays at r3 = 0 with its tilt held by the
+//! legs (no tipping-over model), horizontal motion and yaw are braked by
+//! Coulomb friction `μ N` (N the normal force, the weight less the thrust's
+//! vertical part), and it is released as soon as the free vertical
+//! acceleration is positive (thrust exceeds weight).
 //!
 //! (The thesis integrated rotation and translation in two MATLAB ode45 runs and
 //! interpolated between them; one step over all 12 states needs no interpolation.)
@@ -23,6 +33,37 @@ where
     s + (k1 + k2 * 2.0 + k3 * 2.0 + k4) * (h / 6.0)
 }
 
+/// The ground plane r3 = 0 and its friction.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Ground {
+    /// Coulomb friction coefficient μ between the legs and the ground.
+    pub friction: f64,
+}
+
+impl Default for Ground {
+    /// μ = 0.5 (rubber-tipped legs on grass or concrete are 0.4–0.8).
+    fn default() -> Self {
+        Ground { friction: 0.5 }
+    }
+}
+
+/// A touchdown: when, how fast, at what tilt.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Touchdown {
+    /// Simulated time of the crossing (s).
+    pub time: f64,
+    /// Vertical speed at the crossing (m/s, ≥ 0).
+    pub impact_speed: f64,
+    /// Horizontal speed at the crossing (m/s).
+    pub horizontal_speed: f64,
+    /// Tilt of body E3 from the vertical, acos(cos θ cos φ) (rad).
+    pub tilt: f64,
+}
+
+/// Height (m) a vehicle must have risen after a lift-off for its next contact
+/// to count as a new touchdown (contact chatter at thrust ≈ weight does not).
+pub const HOP_HEIGHT: f64 = 0.01;
+
 /// The simulated vehicle: dynamics, state, the motors' actual inputs and time.
 #[derive(Debug, Clone)]
 pub struct Plant {
@@ -32,6 +73,13 @@ pub struct Plant {
     motor_u: MotorVector,
     wrench: Wrench,
     time: f64,
+    /// None: free space, as in the thesis.
+    ground: Option<Ground>,
+    on_ground: bool,
+    /// Highest r3 since the last lift-off (m).
+    hop: f64,
+    last_touchdown: Option<Touchdown>,
+    touchdowns: u32,
 }
 
 impl Plant {
@@ -45,7 +93,53 @@ impl Plant {
             motor_u,
             wrench: Wrench::default(),
             time: 0.0,
+            ground: None,
+            on_ground: false,
+            hop: f64::INFINITY,
+            last_touchdown: None,
+            touchdowns: 0,
         })
+    }
+
+    /// With the ground at r3 = 0 (None: free space, as in the thesis). A
+    /// start below the ground is refused.
+    pub fn with_ground(mut self, ground: Option<Ground>) -> Result<Self, ModelError> {
+        if let Some(g) = &ground {
+            if !(g.friction.is_finite() && g.friction >= 0.0) {
+                return Err(ModelError::InvalidParameter {
+                    name: "ground friction".into(),
+                    reason: format!("must be finite and ≥ 0, got {}", g.friction),
+                });
+            }
+            if self.state[8] < 0.0 {
+                return Err(ModelError::InvalidParameter {
+                    name: "initial position".into(),
+                    reason: format!("r3 = {} m is below the ground (r3 = 0)", self.state[8]),
+                });
+            }
+        }
+        self.ground = ground;
+        self.on_ground = false;
+        Ok(self)
+    }
+    pub fn ground(&self) -> Option<Ground> {
+        self.ground
+    }
+    /// Resting on the ground now.
+    pub fn on_ground(&self) -> bool {
+        self.on_ground
+    }
+    /// The last touchdown, if any.
+    pub fn last_touchdown(&self) -> Option<Touchdown> {
+        self.last_touchdown
+    }
+    /// How many touchdowns so far (a change means a new one).
+    pub fn touchdowns(&self) -> u32 {
+        self.touchdowns
+    }
+    /// Set a constant wind (m/s, inertial): drag acts on the velocity relative to it.
+    pub fn set_wind(&mut self, wind: [f64; 3]) -> Result<(), ModelError> {
+        self.dynamics.set_wind(wind)
     }
 
     pub fn dynamics(&self) -> &Dynamics {
@@ -85,7 +179,9 @@ impl Plant {
 
     /// Fail motors (or restore them with an empty set): failed motors stop at once.
     pub fn set_fault_set(&mut self, fault_set: FaultSet) -> Result<(), ModelError> {
+        let wind = self.dynamics.wind();
         self.dynamics = Dynamics::new(self.dynamics.frame().clone(), fault_set)?;
+        self.dynamics.set_wind(wind)?;
         self.motor_u = fault_set.apply(&self.motor_u);
         Ok(())
     }
@@ -93,7 +189,15 @@ impl Plant {
     /// Replace the state (e.g. a reset), validated.
     pub fn set_state(&mut self, state: State) -> Result<(), ModelError> {
         state.validate()?;
+        if self.ground.is_some() && state.r[2] < 0.0 {
+            return Err(ModelError::InvalidParameter {
+                name: "state".into(),
+                reason: format!("r3 = {} m is below the ground (r3 = 0)", state.r[2]),
+            });
+        }
         self.state = state.to_vector();
+        self.on_ground = false;
+        self.hop = f64::INFINITY;
         Ok(())
     }
 
@@ -110,11 +214,12 @@ impl Plant {
             });
         }
         check_theta(self.state[1])?;
+        let prev = self.state;
         let target = self.dynamics.motor_inputs(u_cmd);
         let tau = self.dynamics.frame().params().motor_time_constant;
         let d = &self.dynamics;
         let w = self.wrench;
-        let next = if tau > 0.0 {
+        let mut next = if tau > 0.0 {
             let u0 = self.motor_u;
             let motor_at = |c: f64| target + (u0 - target) * (-c * h / tau).exp();
             let (u_half, u_end) = (motor_at(0.5), motor_at(1.0));
@@ -146,9 +251,84 @@ impl Plant {
             return Err(ModelError::SingularAttitude { theta: next[1] });
         }
         check_theta(next[1])?;
+        if let Some(g) = self.ground {
+            self.contact(g, &prev, &mut next, h);
+        }
         self.state = next;
         self.time += h;
         Ok(())
+    }
+
+    /// The ground contact after a free step from `prev` to `next` (module docs).
+    fn contact(&mut self, g: Ground, prev: &StateVector, next: &mut StateVector, h: f64) {
+        // free vertical acceleration at the new state with the motors as they are now
+        let a = self.dynamics.rhs(next, &self.motor_u, &self.wrench);
+        if self.on_ground {
+            if a[11] > 0.0 && next[8] >= 0.0 {
+                // thrust exceeds weight: released
+                self.on_ground = false;
+                self.hop = next[8].max(0.0);
+                next[8] = next[8].max(0.0);
+                return;
+            }
+            self.rest(g, prev, next, h, a[11]);
+            return;
+        }
+        self.hop = self.hop.max(next[8]);
+        if next[8] >= 0.0 {
+            return;
+        }
+        // crossing: interpolate the speed at r3 = 0
+        let f = if prev[8] > next[8] {
+            (prev[8] / (prev[8] - next[8])).clamp(0.0, 1.0)
+        } else {
+            1.0
+        };
+        let vz = prev[11] + f * (next[11] - prev[11]);
+        let vx = prev[9] + f * (next[9] - prev[9]);
+        let vy = prev[10] + f * (next[10] - prev[10]);
+        let td = Touchdown {
+            time: self.time + f * h,
+            impact_speed: (-vz).max(0.0),
+            horizontal_speed: vx.hypot(vy),
+            tilt: (next[1].cos() * next[2].cos()).clamp(-1.0, 1.0).acos(),
+        };
+        if self.hop > HOP_HEIGHT || self.last_touchdown.is_none() {
+            self.last_touchdown = Some(td);
+            self.touchdowns += 1;
+        }
+        self.on_ground = true;
+        self.rest(g, prev, next, h, a[11].min(0.0));
+    }
+
+    /// Resting: r3 = 0, no vertical speed, tilt held, friction on the rest.
+    fn rest(&self, g: Ground, prev: &StateVector, next: &mut StateVector, h: f64, a_z: f64) {
+        next[8] = 0.0;
+        next[11] = 0.0;
+        // the legs hold the tilt
+        next[1] = prev[1];
+        next[2] = prev[2];
+        next[4] = 0.0;
+        next[5] = 0.0;
+        // Coulomb friction μ N with N = m (−a_z)
+        let brake = g.friction * (-a_z).max(0.0) * h;
+        let (vx, vy) = (next[9], next[10]);
+        let v = vx.hypot(vy);
+        if v <= brake {
+            next[9] = 0.0;
+            next[10] = 0.0;
+        } else {
+            next[9] -= brake * vx / v;
+            next[10] -= brake * vy / v;
+        }
+        // yaw: friction torque μ N ℓ about the vertical
+        let p = self.dynamics.frame().params();
+        let yaw_brake = brake * p.mass * p.arm / p.inertia[2];
+        if next[3].abs() <= yaw_brake {
+            next[3] = 0.0;
+        } else {
+            next[3] -= yaw_brake * next[3].signum();
+        }
     }
 }
 

@@ -6,10 +6,11 @@
 //! stabilize an operating point (Theorems 7, 8).
 //!
 //! Knows nothing of ROS or DDS. One file per concept:
-//! [`frame`], [`kinematics`], [`dynamics`], [`fault`], [`allocation`],
+//! [`frame`], [`kinematics`], [`dynamics`] (+ [`aero`], drag beyond the thesis), [`fault`], [`allocation`],
 //! [`linearize`], [`gain`], [`feedback`], [`integrate`], [`sensitivity`], and
 //! [`scenario`], which wires them into one closed loop.
 
+pub mod aero;
 pub mod allocation;
 pub mod dynamics;
 pub mod error;
@@ -23,6 +24,7 @@ pub mod linearize;
 pub mod scenario;
 pub mod sensitivity;
 
+pub use aero::RotorDrag;
 pub use allocation::{Allocation, Allocator, FaultType, FlightState, Method, RowSet};
 pub use dynamics::{Dynamics, State, StateVector, Wrench};
 pub use error::ModelError;
@@ -30,6 +32,6 @@ pub use fault::FaultSet;
 pub use feedback::{FeedbackLaw, Saturation, TiltDirection};
 pub use frame::{Frame, FrameKind, FrameParams, MotorVector, MAX_MOTORS};
 pub use gain::{Gain, GainDesign, LqrWeights, PolePair, Poles};
-pub use integrate::Plant;
+pub use integrate::{Ground, Plant, Touchdown};
 pub use linearize::{Linearization, OperatingPoint};
 pub use scenario::{Report, Scenario, StabilizerConfig};

@@ -35,14 +35,22 @@ pub struct OperatingPoint {
 }
 
 impl OperatingPoint {
-    /// The operating point an allocation defines: level rates zero, attitude of
-    /// its flight state, its u. None if the allocation is infeasible.
+    /// The operating point an allocation defines: the attitude of its flight
+    /// state, its u, θ̇ = φ̇ = 0 and ψ̇ = ψ̇* (the steady spin with drag when yaw
+    /// is not controlled, else 0). None if the allocation is infeasible.
+    /// Z and Y do not depend on ψ, so the linearization at a constant ψ̇* is
+    /// time-invariant.
     pub fn from_allocation(a: &Allocation) -> Option<Self> {
         a.u.map(|u| OperatingPoint {
             x: [0.0, a.flight_state.theta, a.flight_state.phi],
-            xdot: [0.0; 3],
+            xdot: [a.psi_dot_equilibrium_or_zero(), 0.0, 0.0],
             u,
         })
+    }
+
+    /// Is this a spinning operating point (ψ̇* ≠ 0)?
+    pub fn is_spinning(&self) -> bool {
+        self.xdot[0] != 0.0
     }
 
     /// The linearized state of a plant state relative to this point.
@@ -82,9 +90,23 @@ pub struct Linearization {
     /// Remaining motors, 0-based.
     pub remaining: Vec<usize>,
     pub op: OperatingPoint,
+    /// The motor limits `[u_min, u_max]` (rpm²) of the frame.
+    pub u_limits: (f64, f64),
 }
 
 impl Linearization {
+    /// The remaining motors whose operating input is inside the limits with a
+    /// margin of at least 1e-3 of the span both ways: the ones a feedback can
+    /// move up and down.
+    pub fn two_sided_motors(&self) -> Vec<usize> {
+        let (lo, hi) = self.u_limits;
+        let tol = 1e-3 * (hi - lo).abs().min(1e12);
+        self.remaining
+            .iter()
+            .copied()
+            .filter(|&j| self.op.u[j] - lo > tol && hi - self.op.u[j] > tol)
+            .collect()
+    }
     /// The thesis's `F_rot` (6 × 6).
     pub fn f_rot(&self) -> SMatrix<f64, NX_ROT, NX_ROT> {
         self.f.fixed_view::<NX_ROT, NX_ROT>(0, 0).into_owned()
@@ -160,6 +182,10 @@ pub fn linearize(dynamics: &Dynamics, op: &OperatingPoint) -> Result<Linearizati
         g,
         remaining: dynamics.fault_set().remaining_motors(),
         op: *op,
+        u_limits: (
+            dynamics.frame().params().u_min,
+            dynamics.frame().params().u_max,
+        ),
     })
 }
 
@@ -167,13 +193,18 @@ pub fn linearize(dynamics: &Dynamics, op: &OperatingPoint) -> Result<Linearizati
 /// chosen states, with every column scaled to unit norm before the SVD
 /// (entries are ~1e−7 per rpm²).
 pub fn controllability_rank(lin: &Linearization, states: &[usize]) -> usize {
+    controllability_rank_with(lin, states, &lin.remaining)
+}
+
+/// [`controllability_rank`] with only the motors `inputs` (0-based) moving.
+pub fn controllability_rank_with(lin: &Linearization, states: &[usize], inputs: &[usize]) -> usize {
     let n = states.len();
-    let m = lin.remaining.len();
+    let m = inputs.len();
     if n == 0 || m == 0 {
         return 0;
     }
     let f = DMatrix::from_fn(n, n, |i, j| lin.f[(states[i], states[j])]);
-    let g = DMatrix::from_fn(n, m, |i, j| lin.g[(states[i], lin.remaining[j])]);
+    let g = DMatrix::from_fn(n, m, |i, j| lin.g[(states[i], inputs[j])]);
     let mut blocks = Vec::with_capacity(n);
     let mut cur = g;
     for _ in 0..n {

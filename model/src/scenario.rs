@@ -11,7 +11,7 @@ use crate::fault::FaultSet;
 use crate::feedback::{FeedbackLaw, Saturation};
 use crate::frame::{Frame, MotorVector};
 use crate::gain::{design, Gain, GainDesign, Poles};
-use crate::integrate::Plant;
+use crate::integrate::{Ground, Plant, Touchdown};
 use crate::linearize::{linearize, OperatingPoint};
 
 /// How the stabilizer is set up.
@@ -88,6 +88,10 @@ pub struct Scenario {
     pub initial_position: [f64; 3],
     /// None: feed-forward alone, as chapter 5.
     pub stabilizer: Option<StabilizerConfig>,
+    /// The ground at r3 = 0 (beyond the thesis); None: free space.
+    pub ground: Option<Ground>,
+    /// Constant wind (m/s, inertial); acts only through the frame's drag.
+    pub wind: [f64; 3],
 }
 
 impl Scenario {
@@ -103,6 +107,8 @@ impl Scenario {
             initial_offset: [0.0; 3],
             initial_position: [0.0, 0.0, 3.0],
             stabilizer: None,
+            ground: Some(Ground::default()),
+            wind: [0.0; 3],
         }
     }
 }
@@ -138,6 +144,10 @@ pub struct Report {
     pub gain: Option<Gain>,
     /// Why the stabilizer could not be built for the current allocation, if so.
     pub stabilizer_error: Option<String>,
+    /// The last touchdown on the ground, if any.
+    pub touchdown: Option<Touchdown>,
+    /// Resting on the ground at the end.
+    pub on_ground: bool,
 }
 
 struct Controller {
@@ -221,7 +231,9 @@ pub fn run(sc: &Scenario, mut observe: impl FnMut(&Sample)) -> Result<Report, Mo
         Dynamics::new(sc.frame.clone(), initial_faults)?,
         state0,
         ctl.u_ff,
-    )?;
+    )?
+    .with_ground(sc.ground)?;
+    plant.set_wind(sc.wind)?;
     let steps = (sc.duration / sc.step).round() as usize;
     let r3_0 = sc.initial_position[2];
     let mut max_att: f64 = 0.0;
@@ -283,5 +295,7 @@ pub fn run(sc: &Scenario, mut observe: impl FnMut(&Sample)) -> Result<Report, Mo
         gain: ctl.law.as_ref().map(|l| l.gain.clone()),
         allocation: ctl.allocation,
         stabilizer_error: ctl.error,
+        touchdown: plant.last_touchdown(),
+        on_ground: plant.on_ground(),
     })
 }
