@@ -519,6 +519,11 @@ impl Allocator {
         }
         if let Some(u) = &out.u {
             out.psi_ddot = phys.row(0).transpose().dot(u);
+            // ψ̈ that is rounding (the survivors' yaw torques cancel) is no spin
+            let yaw_scale = phys.row(0).amax() * p.u_max.abs().min(1e12);
+            if out.psi_ddot.abs() <= 1e-12 * yaw_scale {
+                out.psi_ddot = 0.0;
+            }
             if rowset != RowSet::All && out.psi_ddot != 0.0 {
                 if let Some(d) = &self.spin {
                     out.psi_dot_equilibrium = d.steady_yaw_rate(fs.theta, fs.phi, u);
