@@ -258,6 +258,9 @@ fn lqr_gain_stabilizes_and_is_controllable() {
     let g = design(&lin, RowSet::All, &GainDesign::Lqr(w), true).unwrap();
     assert_eq!(g.rank, 8);
     assert!(g.is_stable(), "{:?}", g.poles);
+    // really closed: a gain scaled wrongly leaves the open loop's double
+    // integrators, whose eigenvalues round to ±1e-15
+    assert!(g.poles.iter().all(|p| p.re < -0.1), "{:?}", g.poles);
     let bad = Poles::attitude(PolePair(1.0, -2.0), PolePair(-1.0, -1.0));
     assert!(design(&lin, RowSet::All, &GainDesign::Poles(bad), true).is_err());
 }
