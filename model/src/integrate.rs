@@ -80,6 +80,9 @@ pub struct Plant {
     hop: f64,
     last_touchdown: Option<Touchdown>,
     touchdowns: u32,
+    /// The mean wind (m/s, inertial) and its turbulence, if any.
+    mean_wind: [f64; 3],
+    turbulence: Option<crate::wind::Dryden>,
 }
 
 impl Plant {
@@ -98,6 +101,8 @@ impl Plant {
             hop: f64::INFINITY,
             last_touchdown: None,
             touchdowns: 0,
+            mean_wind: [0.0; 3],
+            turbulence: None,
         })
     }
 
@@ -139,7 +144,23 @@ impl Plant {
     }
     /// Set a constant wind (m/s, inertial): drag acts on the velocity relative to it.
     pub fn set_wind(&mut self, wind: [f64; 3]) -> Result<(), ModelError> {
-        self.dynamics.set_wind(wind)
+        self.dynamics.set_wind(wind)?;
+        self.mean_wind = wind;
+        self.turbulence = None;
+        Ok(())
+    }
+    /// A mean wind with seeded Dryden turbulence at the vehicle's altitude
+    /// ([`crate::wind::Dryden`]); a new gust is drawn every step.
+    pub fn set_turbulent_wind(&mut self, mean: [f64; 3], seed: u64) -> Result<(), ModelError> {
+        let d = crate::wind::Dryden::new(mean, self.state[8], seed)?;
+        self.dynamics.set_wind(mean)?;
+        self.mean_wind = mean;
+        self.turbulence = Some(d);
+        Ok(())
+    }
+    /// The air's velocity now (m/s, inertial): mean wind plus the current gust.
+    pub fn wind(&self) -> [f64; 3] {
+        self.dynamics.wind()
     }
 
     pub fn dynamics(&self) -> &Dynamics {
@@ -214,6 +235,12 @@ impl Plant {
             });
         }
         check_theta(self.state[1])?;
+        if let Some(t) = &mut self.turbulence {
+            let g = t.step(h);
+            let m = self.mean_wind;
+            self.dynamics
+                .set_wind([m[0] + g[0], m[1] + g[1], m[2] + g[2]])?;
+        }
         let prev = self.state;
         let target = self.dynamics.motor_inputs(u_cmd);
         let tau = self.dynamics.frame().params().motor_time_constant;

@@ -23,6 +23,7 @@ pub mod kinematics;
 pub mod linearize;
 pub mod scenario;
 pub mod sensitivity;
+pub mod wind;
 
 pub use aero::RotorDrag;
 pub use allocation::{Allocation, Allocator, FaultType, FlightState, Method, RowSet};

@@ -92,6 +92,8 @@ pub struct Scenario {
     pub ground: Option<Ground>,
     /// Constant wind (m/s, inertial); acts only through the frame's drag.
     pub wind: [f64; 3],
+    /// Seed of Dryden turbulence about `wind` (None: steady wind).
+    pub turbulence_seed: Option<u64>,
 }
 
 impl Scenario {
@@ -109,6 +111,7 @@ impl Scenario {
             stabilizer: None,
             ground: Some(Ground::default()),
             wind: [0.0; 3],
+            turbulence_seed: None,
         }
     }
 }
@@ -233,7 +236,10 @@ pub fn run(sc: &Scenario, mut observe: impl FnMut(&Sample)) -> Result<Report, Mo
         ctl.u_ff,
     )?
     .with_ground(sc.ground)?;
-    plant.set_wind(sc.wind)?;
+    match sc.turbulence_seed {
+        Some(seed) => plant.set_turbulent_wind(sc.wind, seed)?,
+        None => plant.set_wind(sc.wind)?,
+    }
     let steps = (sc.duration / sc.step).round() as usize;
     let r3_0 = sc.initial_position[2];
     let mut max_att: f64 = 0.0;

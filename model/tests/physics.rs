@@ -305,3 +305,33 @@ fn wind_pushes_through_the_same_drag() {
         "{total} vs {lin} + {parasitic}"
     );
 }
+
+/// Dryden turbulence about a 5 m/s wind: the stabilized hexa with motor 1
+/// failed keeps its attitude, drifts downwind through the drag, and the same
+/// seed gives the same flight.
+#[test]
+fn turbulent_wind_is_reproducible_and_held() {
+    let fly = |seed: u64| {
+        let kind = FrameKind::Hexa;
+        let mut sc = Scenario::new(Frame::physical(kind), FaultSet::new(kind, &[1]).unwrap());
+        sc.duration = 5.0;
+        sc.step = 1e-3;
+        sc.wind = [5.0, 0.0, 0.0];
+        sc.turbulence_seed = Some(seed);
+        sc.stabilizer = Some(StabilizerConfig::default());
+        let mut worst: f64 = 0.0;
+        let r = run(&sc, |s| {
+            let st = s.plant.state();
+            worst = worst.max(st.x[1].abs().max(st.x[2].abs()));
+        })
+        .unwrap();
+        (r.final_state, worst)
+    };
+    let (a, worst) = fly(3);
+    let (b, _) = fly(3);
+    let (c, _) = fly(4);
+    assert_eq!(a, b);
+    assert_ne!(a, c);
+    assert!(worst < 0.05, "tilt {worst}");
+    assert!(a.r[0] > 0.5, "pushed downwind: {:?}", a.r);
+}
