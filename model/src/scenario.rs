@@ -10,7 +10,7 @@ use crate::error::ModelError;
 use crate::fault::FaultSet;
 use crate::feedback::{FeedbackLaw, Saturation};
 use crate::frame::{Frame, MotorVector};
-use crate::gain::{design, Gain, GainDesign, Poles};
+use crate::gain::{design, Gain, GainDesign, PolePair, Poles};
 use crate::integrate::{Ground, Plant, Touchdown};
 use crate::linearize::{linearize, OperatingPoint};
 
@@ -47,6 +47,36 @@ impl StabilizerConfig {
             hold_one_sided_yaw: false,
         }
     }
+}
+
+/// What to do when the stabilizer cannot hold the operating point (a tilt
+/// direction out of reach within the limits and no spin to take it back,
+/// e.g. the hexa adjacent pairs, docs/physics.md): land where it is.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+pub struct Landing {
+    /// Descent speed (m/s) of the altitude reference.
+    pub speed: f64,
+    /// Pitch and roll poles while landing: slow and real, so that a tilt
+    /// correction never overshoots into the side that cannot be taken back.
+    pub tilt_poles: PolePair,
+}
+
+impl Default for Landing {
+    /// 0.3 m/s (touchdown ≤ 0.5 m/s); tilt poles −1, −0.5.
+    fn default() -> Self {
+        Landing {
+            speed: 0.3,
+            tilt_poles: PolePair(-1.0, -0.5),
+        }
+    }
+}
+
+/// Can this law hold its operating point? Not when a tilt direction is out
+/// of reach within the limits ([`FeedbackLaw::unreachable_tilt_directions`])
+/// and the operating point does not spin (a spin takes it back through the
+/// gyroscopic coupling).
+pub fn cannot_hold(law: &FeedbackLaw) -> bool {
+    !law.op.is_spinning() && !law.unreachable_tilt_directions().is_empty()
 }
 
 /// A stabilizer for one allocation: linearize, check, design K.
@@ -94,6 +124,9 @@ pub struct Scenario {
     pub wind: [f64; 3],
     /// Seed of Dryden turbulence about `wind` (None: steady wind).
     pub turbulence_seed: Option<u64>,
+    /// Land when the stabilizer cannot hold ([`cannot_hold`]); None: keep
+    /// trying, as the thesis's loop does.
+    pub landing: Option<Landing>,
 }
 
 impl Scenario {
@@ -112,6 +145,7 @@ impl Scenario {
             ground: Some(Ground::default()),
             wind: [0.0; 3],
             turbulence_seed: None,
+            landing: Some(Landing::default()),
         }
     }
 }
@@ -151,6 +185,10 @@ pub struct Report {
     pub touchdown: Option<Touchdown>,
     /// Resting on the ground at the end.
     pub on_ground: bool,
+    /// The stabilizer could not hold the operating point ([`cannot_hold`]).
+    pub cannot_hold: bool,
+    /// When the landing began (s), if it did.
+    pub landing_started: Option<f64>,
 }
 
 struct Controller {
@@ -158,6 +196,7 @@ struct Controller {
     law: Option<FeedbackLaw>,
     error: Option<String>,
     u_ff: MotorVector,
+    cannot_hold: bool,
 }
 
 fn controller(
@@ -169,9 +208,10 @@ fn controller(
     let allocation = Allocator::new(frame.clone(), faults)?.solve(&sc.flight_state)?;
     // an infeasible allocation keeps the last good feed-forward
     let u_ff = allocation.u.unwrap_or(last_u);
-    let (law, error) = match &sc.stabilizer {
+    let dynamics = Dynamics::new(frame.clone(), faults)?;
+    let (mut law, error) = match &sc.stabilizer {
         Some(cfg) if allocation.is_feasible() => {
-            match stabilizer_for(&Dynamics::new(frame.clone(), faults)?, &allocation, cfg) {
+            match stabilizer_for(&dynamics, &allocation, cfg) {
                 Ok(l) => (Some(l), None),
                 Err(e) => (None, Some(e.to_string())),
             }
@@ -179,11 +219,27 @@ fn controller(
         Some(_) => (None, Some(format!("no stabilizer: {}", allocation.message))),
         None => (None, None),
     };
+    let hold = law.as_ref().is_some_and(cannot_hold);
+    if let (true, Some(landing), Some(cfg)) = (hold, &sc.landing, &sc.stabilizer) {
+        // land with slow real tilt poles (pole placement designs only)
+        if let GainDesign::Poles(mut p) = cfg.design {
+            p.pitch = landing.tilt_poles;
+            p.roll = landing.tilt_poles;
+            let slow = StabilizerConfig {
+                design: GainDesign::Poles(p),
+                ..*cfg
+            };
+            if let Ok(l) = stabilizer_for(&dynamics, &allocation, &slow) {
+                law = Some(l);
+            }
+        }
+    }
     Ok(Controller {
         allocation,
         law,
         error,
         u_ff,
+        cannot_hold: hold,
     })
 }
 
@@ -247,15 +303,27 @@ pub fn run(sc: &Scenario, mut observe: impl FnMut(&Sample)) -> Result<Report, Mo
     let mut saturated_steps = 0;
     let mut degraded_steps = 0;
     let yaw_counts = |a: &Allocation| a.fault_type == FaultType::TypeI;
+    let mut cannot = ctl.cannot_hold;
+    // (start time, start altitude) of a landing
+    let mut landing: Option<(f64, f64)> = None;
     for n in 0..=steps {
         let t = n as f64 * sc.step;
         if !faults_active && sc.fail_at.is_some_and(|tf| t >= tf) {
             faults_active = true;
             plant.set_fault_set(sc.fault_set)?;
             ctl = controller(&sc.frame, sc.fault_set, sc, ctl.u_ff)?;
+            cannot |= ctl.cannot_hold;
+        }
+        if ctl.cannot_hold && landing.is_none() && sc.landing.is_some() {
+            landing = Some((t, plant.state_vector()[8]));
         }
         let s = *plant.state_vector();
-        let r3_ref = r3_0 + 0.5 * fs.c * t * t;
+        let (mut r3_ref, mut r3dot_ref) = (r3_0 + 0.5 * fs.c * t * t, fs.c * t);
+        if let (Some((t0, z0)), Some(l)) = (landing, &sc.landing) {
+            // descend at l.speed to 0.2 m below the ground, so that it touches down
+            r3_ref = (z0 - l.speed * (t - t0)).max(-0.2);
+            r3dot_ref = if r3_ref > -0.2 { -l.speed } else { 0.0 };
+        }
         let mut dev = (s[1] - fs.theta).abs().max((s[2] - fs.phi).abs());
         if yaw_counts(&ctl.allocation) {
             dev = dev.max(crate::linearize::wrap_angle(s[0]).abs());
@@ -263,7 +331,13 @@ pub fn run(sc: &Scenario, mut observe: impl FnMut(&Sample)) -> Result<Report, Mo
         max_att = max_att.max(dev);
         max_alt = max_alt.max((s[8] - r3_ref).abs());
         let cmd = match &ctl.law {
-            Some(law) => law.command(&s, r3_ref, fs.c * t),
+            // landed: motors off
+            _ if landing.is_some() && plant.on_ground() => crate::feedback::Command {
+                u: MotorVector::zeros(),
+                saturated: false,
+                degraded: false,
+            },
+            Some(law) => law.command(&s, r3_ref, r3dot_ref),
             None => crate::feedback::Command {
                 u: ctl.u_ff,
                 saturated: false,
@@ -303,5 +377,7 @@ pub fn run(sc: &Scenario, mut observe: impl FnMut(&Sample)) -> Result<Report, Mo
         stabilizer_error: ctl.error,
         touchdown: plant.last_touchdown(),
         on_ground: plant.on_ground(),
+        cannot_hold: cannot,
+        landing_started: landing.map(|(t, _)| t),
     })
 }

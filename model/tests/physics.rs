@@ -335,3 +335,44 @@ fn turbulent_wind_is_reproducible_and_held() {
     assert!(worst < 0.05, "tilt {worst}");
     assert!(a.r[0] > 0.5, "pushed downwind: {:?}", a.r);
 }
+
+/// The hexa's adjacent pairs cannot hold (no static operating point leaves
+/// the two motors beside the gap above u_min, and no relaxed hover exists at
+/// this drag: docs/physics.md): a 0.01 rad tilt of either sign, pitch and
+/// roll, must end either held (below 1e-3 rad) or on the ground after a gentle
+/// landing: touchdown at ≤ 0.5 m/s with a tilt below 0.1 rad.
+#[test]
+fn hexa_adjacent_pairs_hold_or_land_gently() {
+    let kind = FrameKind::Hexa;
+    for failed in [[1u32, 2], [2, 3], [3, 4], [4, 5], [5, 6], [1, 6]] {
+        for offset in [
+            [0.0, 0.01, 0.0],
+            [0.0, -0.01, 0.0],
+            [0.0, 0.0, 0.01],
+            [0.0, 0.0, -0.01],
+        ] {
+            let mut sc =
+                Scenario::new(Frame::physical(kind), FaultSet::new(kind, &failed).unwrap());
+            sc.duration = 15.0;
+            sc.step = 1e-3;
+            sc.initial_offset = offset;
+            sc.stabilizer = Some(StabilizerConfig::default());
+            let r = run(&sc, |_| {}).unwrap();
+            assert!(
+                r.cannot_hold,
+                "{failed:?}: the stabilizer should say it cannot hold"
+            );
+            let s = r.final_state;
+            let tilt = (s.x[1].cos() * s.x[2].cos()).clamp(-1.0, 1.0).acos();
+            let held = !r.on_ground && tilt < 1e-3;
+            let landed = r.on_ground
+                && r.touchdown
+                    .is_some_and(|t| t.impact_speed <= 0.5 && t.tilt < 0.1);
+            assert!(
+                held || landed,
+                "{failed:?} {offset:?}: tilt {tilt}, {:?}",
+                r.touchdown
+            );
+        }
+    }
+}
