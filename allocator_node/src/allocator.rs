@@ -232,13 +232,9 @@ mod tests {
             "{}",
             kept.message
         );
-        // repeated motors, too many failures, φ at π/2, huge c, a tilt the
+        // repeated motors, unknown motors, φ at π/2, huge c, a tilt the
         // motors cannot hold: refused, each with its reason
-        for (failed, why) in [
-            (vec![2, 2], "more than once"),
-            (vec![1, 2, 3, 4], "at most 3"),
-            (vec![0], "does not exist"),
-        ] {
+        for (failed, why) in [(vec![2, 2], "more than once"), (vec![0], "does not exist")] {
             assert!(!st.on_fault_set(&msg::FaultSet {
                 failed_motors: failed.clone()
             }));
@@ -315,5 +311,14 @@ mod tests {
         assert!(!st.allocation().message.is_empty());
         assert!(st.allocation().condition_number.is_finite());
         assert!(st.allocation().u.iter().all(|u| u.is_finite()));
+        // beyond the thesis's n ≤ 3, up to every motor: still a fact
+        for failed in [vec![1, 2, 3, 4], vec![1, 2, 3, 4, 5, 6]] {
+            assert!(st.on_fault_set(&msg::FaultSet {
+                failed_motors: failed.clone()
+            }));
+            assert_eq!(st.allocation().failed_motors, failed);
+            assert_eq!(st.allocation().fault_type, msg::Allocation::INFEASIBLE);
+            assert!(!st.allocation().message.is_empty());
+        }
     }
 }

@@ -65,6 +65,7 @@ pub fn allocation_json(a: &Allocation) -> Value {
         "rpm": a.rpm(),
         "u": a.u_vec(),
         "psi_ddot": a.psi_ddot,
+        "psi_dot_equilibrium": a.psi_dot_equilibrium_or_zero(),
         "method": a.method.map(|m| match m {
             Method::ThesisQ => "thesis_q",
             Method::LargestMargin => "largest_margin",

@@ -85,6 +85,15 @@ fn printed_cases() {
         (c["psi_ddot"].as_f64().unwrap() + 12.3371).abs() <= 0.5e-4,
         "{c}"
     );
+    // with drag (the default) the spin settles at ψ̇* (docs/physics.md);
+    // the thesis's drag-free model has none
+    assert!(
+        (c["psi_dot_equilibrium"].as_f64().unwrap() + 7.9333).abs() < 1e-3,
+        "{c}"
+    );
+    let thesis = solve(&["--frame", "quad", "--failed", "2", "--no-drag"]);
+    assert_eq!(thesis["psi_dot_equilibrium"], 0.0);
+    assert_eq!(thesis["psi_ddot"], c["psi_ddot"]);
     let dd = solve(&[
         "--frame",
         "quad",

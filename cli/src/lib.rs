@@ -23,9 +23,14 @@ pub struct FrameArgs {
     /// Largest motor input (rpm²); default 10000² = 1e8.
     #[arg(long, allow_hyphen_values = true)]
     pub u_max: Option<f64>,
-    /// First-order motor lag time constant (s); 0 as in the thesis.
+    /// First-order motor lag time constant (s); default 0.03 (the physical
+    /// model, docs/physics.md), 0 = instantaneous motors as in the thesis.
     #[arg(long)]
     pub motor_time_constant: Option<f64>,
+    /// The thesis's drag-free model: no rotor or body drag (docs/physics.md).
+    /// With `--motor-time-constant 0` too, exactly the thesis's equations.
+    #[arg(long)]
+    pub no_drag: bool,
     /// Failed motors, 1-based, comma separated (e.g. 1,3).
     #[arg(long, value_delimiter = ',', value_name = "MOTORS")]
     pub failed: Vec<u32>,
@@ -42,8 +47,11 @@ impl FrameArgs {
                     })?;
                 Frame::from_json(&text)?
             }
-            None => Frame::thesis(self.frame),
+            None => Frame::physical(self.frame),
         };
+        if self.no_drag {
+            frame = frame.with_drag(None)?;
+        }
         if self.u_min.is_some() || self.u_max.is_some() {
             let p = *frame.params();
             frame =
@@ -55,7 +63,7 @@ impl FrameArgs {
         Ok(frame)
     }
     pub fn fault_set(&self, frame: &Frame) -> Result<FaultSet, ModelError> {
-        FaultSet::new(frame.kind(), &self.failed)
+        FaultSet::from_list(frame.kind(), &self.failed)
     }
 }
 

@@ -75,6 +75,10 @@ struct Args {
     /// Stabilizer off: the feed-forward alone (chapter 5).
     #[arg(long)]
     passive: bool,
+    /// The thesis's model on every node: no rotor or body drag, instantaneous
+    /// motors (default: the physical model, docs/physics.md).
+    #[arg(long)]
+    no_drag: bool,
     /// Record every topic into this MCAP bag with `bag record` (if that binary is built).
     #[arg(long, value_name = "PATH")]
     record: Option<PathBuf>,
@@ -201,7 +205,7 @@ struct Gate {
 
 async fn run(args: Args) -> Result<bool, BoxError> {
     let lockstep = !args.realtime;
-    let faults = FaultSet::new(args.frame, &args.failed)?;
+    let faults = FaultSet::from_list(args.frame, &args.failed)?;
     if !(args.fail_at.is_finite() && args.duration.is_finite() && args.duration > 0.0) {
         return Err("--fail-at and --duration must be finite, --duration positive".into());
     }
@@ -238,6 +242,19 @@ async fn run(args: Args) -> Result<bool, BoxError> {
     let mut statuses = node.subscribe(topics::STABILIZER_STATUS)?;
 
     let frame = format!("frame:={}", args.frame.name());
+    let drag = if args.no_drag {
+        "drag:=false"
+    } else {
+        "drag:=true"
+    };
+    let motor_lag = if args.no_drag {
+        "motor_time_constant:=0.0".to_string()
+    } else {
+        format!(
+            "motor_time_constant:={}",
+            multirotor_model::frame::PHYSICAL_MOTOR_TIME_CONSTANT
+        )
+    };
     let mode = format!("mode:={}", if lockstep { "lockstep" } else { "realtime" });
     let p = |v: &[&str]| v.iter().map(|s| s.to_string()).collect::<Vec<_>>();
     let mut nodes = Vec::new();
@@ -253,17 +270,23 @@ async fn run(args: Args) -> Result<bool, BoxError> {
                 &mode,
                 "-p",
                 "lockstep_timeout:=0.2",
+                "-p",
+                drag,
+                "-p",
+                &motor_lag,
             ]),
             &log_dir,
         )?);
         nodes.push(spawn(
             &bin_dir,
             "allocator_node",
-            &p(&["--ros-args", "-p", &frame]),
+            &p(&["--ros-args", "-p", &frame, "-p", drag]),
             &log_dir,
         )?);
         let mut stab = p(&[
             "--ros-args",
+            "-p",
+            drag,
             "-p",
             if args.passive {
                 "active:=false"

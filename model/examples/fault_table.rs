@@ -16,7 +16,10 @@ fn main() {
         let (mut infeasible, mut robust, mut spinning, mut landing, mut other) = (0, 0, 0, 0, 0);
         for faults in FaultSet::all_in_thesis(kind) {
             let frame = Frame::physical(kind);
-            let a = Allocator::new(frame.clone(), faults).unwrap().solve(&FlightState::hover()).unwrap();
+            let a = Allocator::new(frame.clone(), faults)
+                .unwrap()
+                .solve(&FlightState::hover())
+                .unwrap();
             if a.fault_type == FaultType::Infeasible {
                 infeasible += 1;
                 continue;
@@ -49,17 +52,29 @@ fn main() {
             let s = r.final_state;
             let tilt = (s.x[1].cos() * s.x[2].cos()).clamp(-1.0, 1.0).acos();
             let ok = match verdict {
-                "land" => r.on_ground && r.touchdown.is_some_and(|t| t.impact_speed <= 0.5 && t.tilt < 0.1),
+                "land" => {
+                    r.on_ground
+                        && r.touchdown
+                            .is_some_and(|t| t.impact_speed <= 0.5 && t.tilt < 0.1)
+                }
                 _ => !r.on_ground && tilt < 1e-3,
             };
             if !ok {
-                bad.push(format!("{kind} {} ({verdict}): tilt {tilt:.3e}, on ground {}, {:?}", faults.label(), r.on_ground, r.touchdown));
+                bad.push(format!(
+                    "{kind} {} ({verdict}): tilt {tilt:.3e}, on ground {}, {:?}",
+                    faults.label(),
+                    r.on_ground,
+                    r.touchdown
+                ));
             }
         }
         println!("| {kind} | {robust} | {spinning} | {landing} | {infeasible} | {other} |");
         rows.push((kind.to_string(), robust, landing));
     }
-    println!("\nflights that did not do what their verdict says: {}", bad.len());
+    println!(
+        "\nflights that did not do what their verdict says: {}",
+        bad.len()
+    );
     for b in bad {
         println!("  {b}");
     }

@@ -73,10 +73,12 @@ impl Default for Landing {
 
 /// Can this law hold its operating point? Not when a tilt direction is out
 /// of reach within the limits ([`FeedbackLaw::unreachable_tilt_directions`])
-/// and the operating point does not spin (a spin takes it back through the
-/// gyroscopic coupling).
+/// and the vehicle does not spin: a type II spin (at ψ̇* with drag, or the
+/// thesis's accelerating one without) takes it back through the gyroscopic
+/// coupling.
 pub fn cannot_hold(law: &FeedbackLaw) -> bool {
-    !law.op.is_spinning() && !law.unreachable_tilt_directions().is_empty()
+    let spins = law.op.is_spinning() || law.yaw_acceleration_at_operating_point().abs() > 1e-6;
+    !spins && !law.unreachable_tilt_directions().is_empty()
 }
 
 /// A stabilizer for one allocation: linearize, check, design K.

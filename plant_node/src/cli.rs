@@ -95,6 +95,23 @@ pub struct SimulateArgs {
     /// What to do when the feedback leaves the motor limits.
     #[arg(long, value_enum, default_value = "prioritized")]
     pub saturation: SaturationArg,
+    /// Free space, as in the thesis: no ground at r3 = 0.
+    #[arg(long)]
+    pub no_ground: bool,
+    /// Constant wind (m/s, inertial x,y,z); acts through the drag.
+    #[arg(
+        long,
+        value_delimiter = ',',
+        allow_hyphen_values = true,
+        value_name = "X,Y,Z"
+    )]
+    pub wind: Vec<f64>,
+    /// Seed of Dryden turbulence about the wind (none: steady wind).
+    #[arg(long)]
+    pub turbulence_seed: Option<u64>,
+    /// Keep trying when the stabilizer cannot hold (no landing).
+    #[arg(long)]
+    pub no_landing: bool,
 }
 
 #[derive(Debug, Clone, Copy, clap::ValueEnum)]
@@ -120,6 +137,23 @@ pub fn simulate(
     sc.duration = sim.duration;
     sc.step = sim.step;
     sc.initial_offset = [sim.dpsi0, sim.dtheta0, sim.dphi0];
+    if sim.no_ground {
+        sc.ground = None;
+    }
+    if sim.no_landing {
+        sc.landing = None;
+    }
+    sc.wind = match sim.wind.as_slice() {
+        [] => [0.0; 3],
+        [x, y, z] => [*x, *y, *z],
+        other => {
+            return Err(ModelError::InvalidParameter {
+                name: "wind".into(),
+                reason: format!("give 3 components x,y,z, got {}", other.len()),
+            })
+        }
+    };
+    sc.turbulence_seed = sim.turbulence_seed;
     if sim.stabilize {
         sc.stabilizer = Some(StabilizerConfig {
             design: gain.design()?,
@@ -174,6 +208,15 @@ pub fn simulate(
         "steps": r.steps,
         "saturated_steps": r.saturated_steps,
         "degraded_steps": r.degraded_steps,
+        "psi_dot_equilibrium": r.allocation.psi_dot_equilibrium_or_zero(),
+        "on_ground": r.on_ground,
+        "impact_speed": r.touchdown.map(|t| t.impact_speed),
+        "touchdown": r.touchdown.map(|t| json!({
+            "t": t.time, "impact_speed": t.impact_speed,
+            "horizontal_speed": t.horizontal_speed, "tilt": t.tilt,
+        })),
+        "cannot_hold": r.cannot_hold,
+        "landing_started": r.landing_started,
     }))
 }
 

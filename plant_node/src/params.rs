@@ -1,8 +1,8 @@
 //! The plant's parameters (`ros2 param` names), validated.
 
-use multirotor_model::{Frame, ModelError, State};
+use multirotor_model::{frame::PHYSICAL_MOTOR_TIME_CONSTANT, Frame, Ground, ModelError, State};
 use multirotor_ros::{
-    node_params::{frame_spec, frame_with_limits, model_error, motor_limit_specs},
+    node_params::{drag_spec, frame_spec, frame_with_limits, model_error, motor_limit_specs},
     ParamError, ParamSpec, ParamValues, Parameters,
 };
 
@@ -49,6 +49,12 @@ pub struct PlantParams {
     /// Simulated seconds without a good command before the realtime plant
     /// falls back to the allocation's feed-forward.
     pub command_timeout: f64,
+    /// The ground at z = 0; None = free space, as in the thesis.
+    pub ground: Option<Ground>,
+    /// Constant wind (m/s, world), acting through the drag.
+    pub wind: [f64; 3],
+    /// Seed of Dryden turbulence about the wind; None = steady.
+    pub turbulence_seed: Option<u64>,
 }
 
 /// Default `command_timeout` (s of simulated time): 100 control periods, long
@@ -104,9 +110,19 @@ impl Parameters for PlantParams {
                 .description("(psi, theta, phi)(0) (rad)"),
             u_min.read_only(),
             u_max.read_only(),
-            ParamSpec::double("motor_time_constant", 0.0)
+            ParamSpec::double("motor_time_constant", PHYSICAL_MOTOR_TIME_CONSTANT)
                 .read_only()
-                .description("first-order motor lag (s), 0 = instantaneous"),
+                .description("first-order motor lag (s), default 0.03 (docs/physics.md); 0 = instantaneous, as in the thesis"),
+            drag_spec(),
+            ParamSpec::bool("ground", true)
+                .read_only()
+                .description("the ground at z = 0 (unilateral contact with friction, touchdown reported); false = free space, as in the thesis"),
+            ParamSpec::double_array("wind", vec![0.0, 0.0, 0.0])
+                .read_only()
+                .description("constant wind (m/s, world x, y, z); acts through the drag"),
+            ParamSpec::integer("turbulence_seed", -1)
+                .read_only()
+                .description("seed of Dryden turbulence about the wind; -1 = steady wind"),
             ParamSpec::double("disturbance_duration", 0.0)
                 .description("simulated seconds each disturbance message acts (0 = until the next message)"),
             ParamSpec::double("viz_period", 0.02)
@@ -139,6 +155,19 @@ impl Parameters for PlantParams {
         let frame = frame_with_limits(v)?
             .with_motor_time_constant(v.f64("motor_time_constant")?)
             .map_err(|e| model_err("motor_time_constant", e))?;
+        let ground = v.bool("ground")?.then(Ground::default);
+        let wind = triple(v, "wind")?;
+        let seed = v.i64("turbulence_seed")?;
+        let turbulence_seed = match seed {
+            -1 => None,
+            s if s >= 0 => Some(s as u64),
+            s => {
+                return Err(ParamError::invalid(
+                    "turbulence_seed",
+                    format!("must be ≥ 0 or -1 (steady wind), got {s}"),
+                ))
+            }
+        };
         let initial = State::at_rest(
             triple(v, "initial_attitude")?,
             triple(v, "initial_position")?,
@@ -163,6 +192,9 @@ impl Parameters for PlantParams {
             viz_period: positive(v, "viz_period")?,
             lockstep_timeout: positive(v, "lockstep_timeout")?,
             command_timeout: positive(v, "command_timeout")?,
+            ground,
+            wind,
+            turbulence_seed,
         })
     }
 }

@@ -87,7 +87,12 @@ impl Sim {
                 }
             })
         });
-        let plant = Plant::new(Dynamics::new(p.frame.clone(), faults)?, p.initial, u0)?;
+        let mut plant = Plant::new(Dynamics::new(p.frame.clone(), faults)?, p.initial, u0)?
+            .with_ground(p.ground)?;
+        match p.turbulence_seed {
+            Some(seed) => plant.set_turbulent_wind(p.wind, seed)?,
+            None => plant.set_wind(p.wind)?,
+        }
         let substeps = ((p.control_period / p.step).round() as usize).max(1);
         Ok(Sim {
             plant,
@@ -411,6 +416,7 @@ impl Sim {
                     log::info!("t = {:.4} s: disturbance ended", self.plant.time());
                 }
             }
+            let touchdowns = self.plant.touchdowns();
             if let Err(e) = self.plant.step(self.h, &self.command) {
                 let why = format!(
                     "integration stopped at t = {:.4} s: {e}; publishing the last good state",
@@ -420,6 +426,17 @@ impl Sim {
                 self.halted = Some(why);
                 return false;
             }
+            if self.plant.touchdowns() != touchdowns {
+                if let Some(td) = self.plant.last_touchdown() {
+                    log::warn!(
+                        "t = {:.4} s: touchdown on the ground at {:.3} m/s vertical, {:.3} m/s horizontal, tilt {:.4} rad",
+                        td.time,
+                        td.impact_speed,
+                        td.horizontal_speed,
+                        td.tilt
+                    );
+                }
+            }
         }
         self.periods += 1;
         true
@@ -427,7 +444,10 @@ impl Sim {
 
     /// The state message at the current time.
     pub fn state_msg(&self) -> msg::MultirotorState {
-        convert::state_msg(self.time(), &self.plant.state(), &self.plant.motor_rpm())
+        let mut m = convert::state_msg(self.time(), &self.plant.state(), &self.plant.motor_rpm());
+        m.on_ground = self.plant.on_ground();
+        m.impact_speed = self.plant.last_touchdown().map_or(0.0, |t| t.impact_speed);
+        m
     }
 }
 

@@ -36,6 +36,10 @@ fn chapter_6_unconstrained_converges_in_a_tenth_of_a_second() {
         "0.1",
         "--step",
         "1e-5",
+        // the thesis's model: no drag, instantaneous motors
+        "--no-drag",
+        "--motor-time-constant",
+        "0",
     ]);
     let f = &v["final"];
     assert!(f["psi"].as_f64().unwrap().abs() < 1e-6, "{v}");
@@ -58,10 +62,108 @@ fn default_scenario_holds_hover_after_motor_1_fails() {
         "--stabilize",
     ]);
     assert_eq!(v["fault_type"], "I");
-    assert!(v["max_attitude_deviation"].as_f64().unwrap() < 0.05, "{v}");
+    // physical model (drag, 30 ms motor lag): the lagging motors leave a yaw
+    // rate the one-sided yaw cannot brake; the rotor drag stops it at about
+    // 0.11 rad (0.47 without drag); pitch and roll are held exactly
+    assert!(v["max_attitude_deviation"].as_f64().unwrap() < 0.2, "{v}");
+    for k in ["theta", "phi"] {
+        assert!(v["final"][k].as_f64().unwrap().abs() < 1e-6, "{v}");
+    }
     assert!(v["max_altitude_deviation"].as_f64().unwrap() < 0.2, "{v}");
     let p = v["final"]["position"].as_array().unwrap();
     assert!((p[2].as_f64().unwrap() - 3.0).abs() < 0.2);
+    assert_eq!(v["on_ground"], false);
+    // with instantaneous motors the fault leaves no transient at all
+    let v = simulate(&[
+        "--frame",
+        "hexa",
+        "--failed",
+        "1",
+        "--fail-at",
+        "0.5",
+        "--duration",
+        "3",
+        "--stabilize",
+        "--motor-time-constant",
+        "0",
+    ]);
+    assert!(v["max_attitude_deviation"].as_f64().unwrap() < 1e-9, "{v}");
+}
+
+#[test]
+fn quad_motor_2_spin_settles_at_psi_dot_equilibrium() {
+    // issue 9's first case: the type II spin settles where drag balances it,
+    // and the stabilizer linearized there takes a 0.02 rad pitch back
+    let v = simulate(&[
+        "--frame",
+        "quad",
+        "--failed",
+        "2",
+        "--stabilize",
+        "--dtheta0",
+        "0.02",
+        "--duration",
+        "30",
+        "--step",
+        "1e-3",
+    ]);
+    let star = v["psi_dot_equilibrium"].as_f64().unwrap();
+    assert!((star + 7.9333).abs() < 1e-3, "{v}");
+    let f = &v["final"];
+    let psi_dot = f["psi_dot"].as_f64().unwrap();
+    assert!((psi_dot - star).abs() < 0.02 * star.abs(), "{v}");
+    for k in ["theta", "phi"] {
+        assert!(f[k].as_f64().unwrap().abs() < 1e-3, "{v}");
+    }
+    // without drag the thesis's spin accelerates for ever: ψ̇ = ψ̈ t
+    let v = simulate(&[
+        "--frame",
+        "quad",
+        "--failed",
+        "2",
+        "--stabilize",
+        "--duration",
+        "10",
+        "--step",
+        "1e-3",
+        "--no-drag",
+        "--motor-time-constant",
+        "0",
+    ]);
+    assert!(
+        (v["final"]["psi_dot"].as_f64().unwrap() + 123.37).abs() < 0.1,
+        "{v}"
+    );
+    assert_eq!(v["psi_dot_equilibrium"], 0.0);
+}
+
+#[test]
+fn infeasible_and_beyond_the_thesis_fault_sets_end_on_the_ground() {
+    for failed in ["1,2", "1,2,3,4"] {
+        let v = simulate(&[
+            "--frame",
+            "quad",
+            "--failed",
+            failed,
+            "--duration",
+            "5",
+            "--step",
+            "1e-3",
+        ]);
+        assert_eq!(v["fault_type"], "infeasible", "{v}");
+        assert_eq!(v["on_ground"], true, "{v}");
+        let z = v["final"]["position"][2].as_f64().unwrap();
+        assert_eq!(z, 0.0, "{v}");
+        let impact = v["impact_speed"].as_f64().unwrap();
+        assert!(impact > 7.0 && impact < 7.7, "{v}");
+    }
+    // a motor listed twice is refused, with the reason
+    let out = Command::new(env!("CARGO_BIN_EXE_plant_node"))
+        .args(["simulate", "--frame", "quad", "--failed", "2,2", "--json"])
+        .output()
+        .expect("run plant_node");
+    assert!(!out.status.success());
+    assert!(String::from_utf8_lossy(&out.stderr).contains("more than once"));
 }
 
 #[test]

@@ -92,15 +92,19 @@ pub fn state_msg(t: f64, state: &State, rpm: &[f64]) -> msg::MultirotorState {
             let [p, q, r] = kinematics::body_rates(&state.x, &state.xdot);
             Vector3::new(p, q, r)
         },
-        // ground contact is not modelled yet: in the air, no touchdown
+        // in the air, no touchdown: `plant_state_msg` fills the ground contact
         on_ground: false,
         impact_speed: 0.0,
     }
 }
 
-/// [`state_msg`] of a plant at its own time.
+/// [`state_msg`] of a plant at its own time, with its ground contact: on
+/// the ground now, and the vertical speed of the last touchdown (0 before any).
 pub fn plant_state_msg(plant: &Plant) -> msg::MultirotorState {
-    state_msg(plant.time(), &plant.state(), &plant.motor_rpm())
+    let mut m = state_msg(plant.time(), &plant.state(), &plant.motor_rpm());
+    m.on_ground = plant.on_ground();
+    m.impact_speed = plant.last_touchdown().map_or(0.0, |t| t.impact_speed);
+    m
 }
 
 /// The simulated time (s, from the header stamp) and the 12-state vector
@@ -232,42 +236,13 @@ pub fn fault_set_msg(f: &FaultSet) -> msg::FaultSet {
     }
 }
 
-/// A validated fault set of a `kind` frame. Refused: a motor 0 or above 2p
-/// ([`ModelError::UnknownMotor`]), a motor listed twice, and more failures
-/// than the frame is treated with (the thesis's n ≤ 2p − 2, hexa n ≤ 3:
-/// [`FrameKind::max_failures_in_thesis`]). Empty = no fault.
+/// A validated fault set of a `kind` frame: a fact, taken up to every motor
+/// failed (the allocation then says whether anything can hold the vehicle).
+/// Refused: a motor 0 or above 2p ([`ModelError::UnknownMotor`]) and a motor
+/// listed twice ([`FaultSet::from_list`]). Empty = no fault.
 pub fn fault_set_from_msg(kind: FrameKind, m: &msg::FaultSet) -> Result<FaultSet, ModelError> {
     let motors: Vec<u32> = m.failed_motors.iter().map(|&x| u32::from(x)).collect();
-    let f = FaultSet::new(kind, &motors)?;
-    if f.count() != motors.len() {
-        let twice: Vec<String> = f
-            .failed_motors()
-            .iter()
-            .filter(|&&j| motors.iter().filter(|&&x| x == u32::from(j)).count() > 1)
-            .map(|j| j.to_string())
-            .collect();
-        return Err(ModelError::InvalidParameter {
-            name: "failed_motors".into(),
-            reason: format!(
-                "motor {} listed more than once in {:?}",
-                twice.join(", "),
-                m.failed_motors
-            ),
-        });
-    }
-    let most = kind.max_failures_in_thesis();
-    if f.count() > most {
-        return Err(ModelError::InvalidParameter {
-            name: "failed_motors".into(),
-            reason: format!(
-                "{} failed motors {}: a {} is treated with at most {most} (n ≤ 2p − 2, hexa n ≤ 3)",
-                f.count(),
-                f.label(),
-                kind.name()
-            ),
-        });
-    }
-    Ok(f)
+    FaultSet::from_list(kind, &motors)
 }
 
 // ---------------------------------------------------------------- flight state
@@ -462,8 +437,8 @@ pub fn allocation_msg(t: f64, a: &Allocation) -> msg::Allocation {
             .filter(|c| c.is_finite())
             .unwrap_or(0.0),
         message: a.message.clone(),
-        // rotor drag is not modelled yet: no steady spin rate
-        psi_dot_equilibrium: 0.0,
+        // the steady spin with drag (0 when yaw is held, without drag, or none)
+        psi_dot_equilibrium: a.psi_dot_equilibrium_or_zero(),
         operating_point: operating_point_code(a),
         ..msg::Allocation::default()
     }
@@ -670,8 +645,9 @@ mod tests {
         let e = hexa(vec![1, 1, 4]).unwrap_err().to_string();
         assert!(e.contains("motor 1 listed more than once"), "{e}");
         assert!(hexa(vec![1, 2, 3]).is_ok());
-        let e = hexa(vec![1, 2, 3, 4]).unwrap_err().to_string();
-        assert!(e.contains("at most 3"), "{e}");
+        // a fact beyond the thesis's n ≤ 3, up to every motor
+        assert_eq!(hexa(vec![1, 2, 3, 4]).unwrap().count(), 4);
+        assert_eq!(hexa(vec![1, 2, 3, 4, 5, 6]).unwrap().count(), 6);
         assert!(hexa(vec![0]).is_err());
         for (phi, c, ok) in [
             (1.5, 0.0, true),

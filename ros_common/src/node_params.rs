@@ -1,8 +1,9 @@
-//! The parameters several nodes declare, declared here once: `frame` and the
-//! motor limits `u_min`, `u_max` (rpm²), and how a model error becomes a
+//! The parameters several nodes declare, declared here once: `frame`, the
+//! motor limits `u_min`, `u_max` (rpm²) and `drag` (the physical model's
+//! rotor and body drag, docs/physics.md), and how a model error becomes a
 //! parameter error.
 
-use multirotor_model::{frame::DEFAULT_U_MAX, Frame, FrameKind, ModelError};
+use multirotor_model::{frame::DEFAULT_U_MAX, Frame, FrameKind, ModelError, RotorDrag};
 
 use crate::params::{ParamError, ParamSpec, ParamValues};
 
@@ -25,6 +26,21 @@ pub fn motor_limit_specs() -> [ParamSpec; 2] {
     ]
 }
 
+/// `drag` (read-only, default true): rotor and body drag (docs/physics.md);
+/// false = the thesis's drag-free model. The same on every node (the plant
+/// flies it, the allocator's ψ̇* and the stabilizer's spinning operating point
+/// depend on it).
+pub fn drag_spec() -> ParamSpec {
+    ParamSpec::bool("drag", true)
+        .read_only()
+        .description("rotor and body drag (docs/physics.md); false = the thesis's drag-free model; the same on every node")
+}
+
+/// The drag model the `drag` parameter selects.
+pub fn drag(v: &ParamValues) -> Result<Option<RotorDrag>, ParamError> {
+    Ok(v.bool("drag")?.then(RotorDrag::thesis_scaled))
+}
+
 /// `u_min`, `u_max`, validated (finite, `u_min < u_max`).
 pub fn motor_limits(v: &ParamValues) -> Result<(f64, f64), ParamError> {
     let (u_min, u_max) = (v.f64("u_min")?, v.f64("u_max")?);
@@ -34,13 +50,16 @@ pub fn motor_limits(v: &ParamValues) -> Result<(f64, f64), ParamError> {
     Ok((u_min, u_max))
 }
 
-/// The thesis's frame `frame` with the limits `u_min`, `u_max`.
+/// The thesis's frame `frame` with the limits `u_min`, `u_max` and the drag
+/// `drag` selects.
 pub fn frame_with_limits(v: &ParamValues) -> Result<Frame, ParamError> {
     let kind: FrameKind = v.parse("frame")?;
     let (u_min, u_max) = motor_limits(v)?;
     Frame::thesis(kind)
         .with_limits(u_min, u_max)
-        .map_err(|e| model_error("u_min/u_max", e))
+        .map_err(|e| model_error("u_min/u_max", e))?
+        .with_drag(drag(v)?)
+        .map_err(|e| model_error("drag", e))
 }
 
 /// A model error as a parameter error: an invalid parameter keeps the name
@@ -61,7 +80,7 @@ mod tests {
     struct Limits;
     impl Parameters for Limits {
         fn declare() -> Vec<ParamSpec> {
-            let mut v = vec![frame_spec()];
+            let mut v = vec![frame_spec(), drag_spec()];
             v.extend(motor_limit_specs());
             v
         }

@@ -97,6 +97,8 @@ pub fn gain_json(
                 "gain_cols_states": STATE_NAMES.iter().take(6).chain(["r3", "r3_dot"].iter()).take(c).collect::<Vec<_>>(),
                 "poles": g.poles.iter().map(|p| [p.re, p.im]).collect::<Vec<_>>(),
                 "u_op": a.u_vec(),
+                "psi_dot_equilibrium": a.psi_dot_equilibrium_or_zero(),
+                "spinning": op.is_spinning(),
             }))
         }
         Err(ModelError::Uncontrollable {

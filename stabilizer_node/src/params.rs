@@ -1,8 +1,8 @@
 //! The stabilizer's parameters (`ros2 param` names), validated.
 
-use multirotor_model::{GainDesign, Poles, Saturation, StabilizerConfig};
+use multirotor_model::{GainDesign, Poles, RotorDrag, Saturation, StabilizerConfig};
 use multirotor_ros::{
-    node_params::{model_error, motor_limit_specs, motor_limits},
+    node_params::{drag, drag_spec, model_error, motor_limit_specs, motor_limits},
     ParamError, ParamSpec, ParamValues, Parameters,
 };
 
@@ -15,6 +15,9 @@ pub struct StabilizerParams {
     pub active: bool,
     pub u_min: f64,
     pub u_max: f64,
+    /// The drag the linearization includes (the plant's `drag`): with it a
+    /// type II operating point spins at ψ̇* and is linearized there.
+    pub drag: Option<RotorDrag>,
     /// Wall seconds between periodic status messages.
     pub status_period: f64,
 }
@@ -30,6 +33,7 @@ impl Parameters for StabilizerParams {
         let alt = multirotor_model::gain::DEFAULT_ALTITUDE_POLES;
         let [u_min, u_max] = motor_limit_specs();
         vec![
+            drag_spec(),
             ParamSpec::bool("active", true)
                 .description("false: command the feed-forward alone (chapter 5)"),
             ParamSpec::string("design", "poles").description("poles (pole placement) or lqr"),
@@ -103,6 +107,7 @@ impl Parameters for StabilizerParams {
             active: v.bool("active")?,
             u_min,
             u_max,
+            drag: drag(v)?,
             status_period,
         })
     }

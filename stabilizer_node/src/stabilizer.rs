@@ -86,7 +86,9 @@ impl Stabilizer {
     }
 
     fn frame(&self, kind: FrameKind) -> Result<Frame, ModelError> {
-        Frame::thesis(kind).with_limits(self.params.u_min, self.params.u_max)
+        Frame::thesis(kind)
+            .with_limits(self.params.u_min, self.params.u_max)?
+            .with_drag(self.params.drag)
     }
 
     fn design(

@@ -20,7 +20,15 @@ fn gain(args: &[&str]) -> Value {
 
 #[test]
 fn chapter_6_gain_places_minus_300_and_minus_150() {
-    let v = gain(&["--frame", "hexa", "--failed", "1", "--poles=-300,-150"]);
+    // the thesis's model: no drag (drag adds its rate damping to f_ẋ and so to K)
+    let v = gain(&[
+        "--frame",
+        "hexa",
+        "--failed",
+        "1",
+        "--poles=-300,-150",
+        "--no-drag",
+    ]);
     assert_eq!(v["controllable"], true);
     assert_eq!(v["rank"], 6);
     let k = v["gain"].as_array().unwrap();
