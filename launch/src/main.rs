@@ -75,6 +75,10 @@ pub struct Args {
     /// Stabilizer off: the feed-forward alone (chapter 5).
     #[arg(long)]
     pub passive: bool,
+    /// The thesis's model on every node: no rotor or body drag, instantaneous
+    /// motors (default: the physical model, docs/physics.md).
+    #[arg(long)]
+    pub no_drag: bool,
     /// Record every topic into this MCAP bag with `bag record` (if that binary is built).
     #[arg(long, value_name = "PATH")]
     pub record: Option<PathBuf>,
@@ -106,6 +110,7 @@ fn start_children(
         lockstep: args.is_lockstep(),
         active: !args.passive,
         stabilizer_state: args.is_lockstep().then(|| GATED_STATE.to_string()),
+        drag: !args.no_drag,
     };
     let mut children = Vec::new();
     for (n, exe) in NODES.iter().zip(exes) {
@@ -130,7 +135,7 @@ fn start_children(
 
 /// Fly, stop everything, print the summary; whether the vehicle held.
 async fn run(args: Args) -> Result<bool, BoxError> {
-    let faults = FaultSet::new(args.frame, &args.failed)?;
+    let faults = FaultSet::from_list(args.frame, &args.failed)?;
     if !(args.fail_at.is_finite() && args.duration.is_finite() && args.duration > 0.0) {
         return Err("--fail-at and --duration must be finite, --duration positive".into());
     }

@@ -22,6 +22,9 @@ pub struct NodeConfig {
     /// The topic the stabilizer reads states from instead of `state`
     /// (the launcher relays them to hold the fault at a fixed step).
     pub stabilizer_state: Option<String>,
+    /// The physical model (rotor and body drag, motor lag; docs/physics.md)
+    /// on every node; false: the thesis's (no drag, instantaneous motors).
+    pub drag: bool,
 }
 
 impl NodeConfig {
@@ -32,6 +35,7 @@ impl NodeConfig {
             lockstep: true,
             active: true,
             stabilizer_state: None,
+            drag: true,
         }
     }
 
@@ -43,6 +47,7 @@ impl NodeConfig {
             v.push("-p".into());
             v.push(p);
         };
+        let drag = format!("drag:={}", self.drag);
         match node {
             "plant_node" => {
                 param(frame);
@@ -53,10 +58,21 @@ impl NodeConfig {
                 };
                 param(format!("mode:={mode}"));
                 param(format!("lockstep_timeout:={LOCKSTEP_TIMEOUT}"));
+                param(drag);
+                let tau = if self.drag {
+                    multirotor_model::frame::PHYSICAL_MOTOR_TIME_CONSTANT
+                } else {
+                    0.0
+                };
+                param(format!("motor_time_constant:={tau:?}"));
             }
-            "allocator_node" => param(frame),
+            "allocator_node" => {
+                param(frame);
+                param(drag);
+            }
             "stabilizer_node" => {
                 param(format!("active:={}", self.active));
+                param(drag);
                 if let Some(topic) = &self.stabilizer_state {
                     v.push("-r".into());
                     v.push(format!("state:={topic}"));
@@ -85,12 +101,25 @@ mod tests {
         assert!(p.contains(&"mode:=lockstep".to_string()));
         assert!(p.contains(&"frame:=quad".to_string()));
         assert!(p.contains(&"lockstep_timeout:=0.05".to_string()));
-        assert_eq!(parsed(&c, "plant_node").params.len(), 3);
-        assert_eq!(parsed(&c, "allocator_node").params.len(), 1);
+        assert!(p.contains(&"drag:=true".to_string()));
+        assert!(p.contains(&"motor_time_constant:=0.03".to_string()));
+        assert_eq!(parsed(&c, "plant_node").params.len(), 5);
+        assert_eq!(parsed(&c, "allocator_node").params.len(), 2);
         assert_eq!(
             c.ros_args("stabilizer_node"),
-            ["--ros-args", "-p", "active:=true"]
+            ["--ros-args", "-p", "active:=true", "-p", "drag:=true"]
         );
+        // the thesis's model: no drag, instantaneous motors, on every node
+        let thesis = NodeConfig {
+            drag: false,
+            ..c.clone()
+        };
+        let p = thesis.ros_args("plant_node");
+        assert!(p.contains(&"drag:=false".to_string()));
+        assert!(p.contains(&"motor_time_constant:=0.0".to_string()));
+        for n in ["allocator_node", "stabilizer_node"] {
+            assert!(thesis.ros_args(n).contains(&"drag:=false".to_string()));
+        }
         let realtime = NodeConfig {
             lockstep: false,
             active: false,
@@ -101,9 +130,9 @@ mod tests {
             .ros_args("plant_node")
             .contains(&"mode:=realtime".to_string()));
         let s = parsed(&realtime, "stabilizer_node");
-        assert_eq!(s.params.len(), 1);
+        assert_eq!(s.params.len(), 2);
         assert_eq!(
-            realtime.ros_args("stabilizer_node")[3..],
+            realtime.ros_args("stabilizer_node")[5..],
             ["-r", "state:=state_gated"]
         );
     }
