@@ -4,7 +4,10 @@
 use log::Level;
 use multirotor_model::{Allocator, FaultSet, FlightState, Frame};
 use multirotor_msgs::msg;
-use multirotor_ros::{convert, BoxError};
+use multirotor_ros::{
+    convert::{self, Rejection},
+    BoxError,
+};
 
 /// The allocator's state, without DDS: the inputs, the last good
 /// allocation message and the note on the last rejected input.
@@ -21,16 +24,6 @@ pub struct AllocatorState {
     /// `solved` with the rejection in its `rejected_*` fields and appended
     /// to its message: what is published.
     last: msg::Allocation,
-}
-
-/// A refused input: what it was, why it was refused, when (simulated time),
-/// and the sentence said about it (`/rosout`, the allocation's message).
-#[derive(Debug, Clone)]
-struct Rejection {
-    input: String,
-    reason: String,
-    time: f64,
-    text: String,
 }
 
 impl AllocatorState {
@@ -81,9 +74,11 @@ impl AllocatorState {
             } else {
                 format!("{} | {}", self.last.message, r.text)
             };
-            self.last.rejected_input = r.input.clone();
-            self.last.rejected_reason = r.reason.clone();
-            self.last.rejected_stamp = convert::stamp(r.time);
+            (
+                self.last.rejected_input,
+                self.last.rejected_reason,
+                self.last.rejected_stamp,
+            ) = r.fields();
         }
     }
 

@@ -3,22 +3,13 @@
 
 use std::process::ExitCode;
 
-use clap::{Parser, Subcommand};
-use multirotor_cli::{report, FlightArgs, FrameArgs};
+use clap::Subcommand;
+use multirotor_cli::{Calculator, FlightArgs, FrameArgs, NodeCli};
 use multirotor_model::{Allocation, Allocator, Method, ModelError};
 use serde_json::{json, Value};
 
-/// `allocator_node [solve ...] [--ros-args ...]`.
-#[derive(Debug, Parser)]
-#[command(
-    name = "allocator_node",
-    version,
-    about = "Feed-forward allocation for a flight state and a fault set (Theorems 4-6)"
-)]
-pub struct Cli {
-    #[command(subcommand)]
-    pub command: Option<Command>,
-}
+/// The command line of `allocator_node` (`Cli::parse_args`, `Cli::clap_command`).
+pub type Cli = NodeCli<Command>;
 
 /// The one-shot calculators.
 #[derive(Debug, Subcommand)]
@@ -35,18 +26,24 @@ pub enum Command {
     },
 }
 
-impl Command {
-    /// Compute the report (no DDS, no output).
-    pub fn run(&self) -> Result<Value, ModelError> {
+impl Calculator for Command {
+    const BINARY: &'static str = "allocator_node";
+    const ABOUT: &'static str =
+        "Feed-forward allocation for a flight state and a fault set (Theorems 4-6)";
+
+    fn label(&self) -> &'static str {
+        "allocator_node solve"
+    }
+
+    fn json(&self) -> bool {
         match self {
-            Command::Solve { frame, flight, .. } => solve(frame, flight),
+            Command::Solve { json, .. } => *json,
         }
     }
 
-    /// Compute and print the report; the exit code.
-    pub fn report(&self) -> ExitCode {
+    fn run(&self) -> Result<Value, ModelError> {
         match self {
-            Command::Solve { json, .. } => report(self.run(), *json, "allocator_node solve"),
+            Command::Solve { frame, flight, .. } => solve(frame, flight),
         }
     }
 }
@@ -89,13 +86,5 @@ pub fn solve(frame: &FrameArgs, flight: &FlightArgs) -> Result<Value, ModelError
 
 /// The `allocator_node` binary.
 pub fn main() -> ExitCode {
-    let (own, ros) = match multirotor_ros::runtime::split_args("allocator_node") {
-        Ok(x) => x,
-        Err(code) => return code,
-    };
-    match Cli::try_parse_from(own) {
-        Ok(Cli { command: Some(c) }) => c.report(),
-        Ok(Cli { command: None }) => crate::node::main(ros),
-        Err(e) => e.exit(),
-    }
+    multirotor_cli::main::<Command>(crate::node::main)
 }

@@ -4,9 +4,71 @@
 //! live in each node crate's `cli` module (`allocator_node solve`,
 //! `stabilizer_node gain`, `plant_node simulate`). No DDS.
 
-use clap::Args;
+use std::process::ExitCode;
+
+use clap::{Args, CommandFactory, FromArgMatches, Parser, Subcommand};
 use multirotor_model::{FaultSet, FlightState, Frame, FrameKind, GainDesign, ModelError, Poles};
+use multirotor_ros::RosArgs;
 use serde_json::Value;
+
+/// A node binary's command line: one of its calculators `C`, or none (then
+/// the binary runs the ROS 2 node with the `--ros-args` part).
+#[derive(Debug, Parser)]
+#[command(version)]
+pub struct NodeCli<C: Subcommand> {
+    #[command(subcommand)]
+    pub command: Option<C>,
+}
+
+impl<C: Subcommand + Calculator> NodeCli<C> {
+    /// The clap command of the binary, with its name and `about` line.
+    pub fn clap_command() -> clap::Command {
+        Self::command()
+            .name(C::BINARY)
+            .bin_name(C::BINARY)
+            .about(C::ABOUT)
+    }
+
+    /// Parse the binary's own arguments (the ROS ones split off), as `main`
+    /// does.
+    pub fn parse_args(args: impl IntoIterator<Item = String>) -> Result<Self, clap::Error> {
+        let m = Self::clap_command().try_get_matches_from(args)?;
+        Self::from_arg_matches(&m)
+    }
+}
+
+/// The one-shot calculators of a node binary (no DDS).
+pub trait Calculator {
+    /// The binary (`allocator_node` ...).
+    const BINARY: &'static str;
+    /// The `about` line of its `--help`.
+    const ABOUT: &'static str;
+    /// `allocator_node solve` etc., for error messages.
+    fn label(&self) -> &'static str;
+    /// `--json` was given.
+    fn json(&self) -> bool;
+    /// Compute the report (prints nothing).
+    fn run(&self) -> Result<Value, ModelError>;
+    /// Compute and print the report ([`report`]); the exit code.
+    fn report(&self) -> ExitCode {
+        report(self.run(), self.json(), self.label())
+    }
+}
+
+/// What the `main` of a node binary does: split off the ROS arguments,
+/// parse the rest; a calculator runs and prints, else `node` runs the ROS 2
+/// node until SIGINT/SIGTERM.
+pub fn main<C: Subcommand + Calculator>(node: fn(RosArgs) -> ExitCode) -> ExitCode {
+    let (own, ros) = match multirotor_ros::runtime::split_args(C::BINARY) {
+        Ok(x) => x,
+        Err(code) => return code,
+    };
+    match NodeCli::<C>::parse_args(own) {
+        Ok(NodeCli { command: Some(c) }) => c.report(),
+        Ok(NodeCli { command: None }) => node(ros),
+        Err(e) => e.exit(),
+    }
+}
 
 /// `--frame`, a parameter file, motor limits and lag.
 #[derive(Debug, Clone, Args)]

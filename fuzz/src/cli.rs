@@ -8,17 +8,15 @@
 //! values that are often hostile (NaN, ∞, huge, negative, empty, unicode,
 //! lists of the wrong length, a `--frame-file` with mangled JSON) and
 //! random tokens, sometimes with a `--ros-args` part. It goes through what
-//! `main` does: [`multirotor_ros::RosArgs::split`], then `try_parse_from`;
+//! `main` does: [`multirotor_ros::RosArgs::split`], then the node's `Cli::parse_args`;
 //! a parsed `solve` and `gain` always run (`Command::run`, the calculator
 //! without printing), `simulate` when it is short (at most 2,000 RK4 steps).
 
 use std::path::PathBuf;
 
-use allocator_node::cli::Cli as AllocatorCli;
-use clap::{CommandFactory, Parser};
+use multirotor_cli::Calculator;
 use multirotor_ros::RosArgs;
-use plant_node::cli::{Cli as PlantCli, Command as PlantCommand};
-use stabilizer_node::cli::Cli as StabilizerCli;
+use plant_node::cli::Command as PlantCommand;
 
 use crate::{mutate::mutate_text, rng::Rng, Target};
 
@@ -84,17 +82,17 @@ impl CliTarget {
                 Binary {
                     name: "allocator_node",
                     sub: "solve",
-                    flags: flags_of(AllocatorCli::command(), "solve"),
+                    flags: flags_of(allocator_node::cli::Cli::clap_command(), "solve"),
                 },
                 Binary {
                     name: "stabilizer_node",
                     sub: "gain",
-                    flags: flags_of(StabilizerCli::command(), "gain"),
+                    flags: flags_of(stabilizer_node::cli::Cli::clap_command(), "gain"),
                 },
                 Binary {
                     name: "plant_node",
                     sub: "simulate",
-                    flags: flags_of(PlantCli::command(), "simulate"),
+                    flags: flags_of(plant_node::cli::Cli::clap_command(), "simulate"),
                 },
             ],
             frame_file: std::env::temp_dir()
@@ -284,21 +282,21 @@ impl Target for CliTarget {
         let _ = ros.node_name(name);
         let _ = ros.namespace(name);
         let result = match input.binary {
-            0 => match AllocatorCli::try_parse_from(own)
+            0 => match allocator_node::cli::Cli::parse_args(own)
                 .map_err(|e| e.to_string())?
                 .command
             {
                 Some(c) => c.run(),
                 None => return Ok(()),
             },
-            1 => match StabilizerCli::try_parse_from(own)
+            1 => match stabilizer_node::cli::Cli::parse_args(own)
                 .map_err(|e| e.to_string())?
                 .command
             {
                 Some(c) => c.run(),
                 None => return Ok(()),
             },
-            _ => match PlantCli::try_parse_from(own)
+            _ => match plant_node::cli::Cli::parse_args(own)
                 .map_err(|e| e.to_string())?
                 .command
             {

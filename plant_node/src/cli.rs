@@ -4,25 +4,16 @@
 
 use std::process::ExitCode;
 
-use clap::{Args, Parser, Subcommand};
-use multirotor_cli::{report, FlightArgs, FrameArgs, GainArgs};
+use clap::{Args, Subcommand};
+use multirotor_cli::{Calculator, FlightArgs, FrameArgs, GainArgs, NodeCli};
 use multirotor_model::{
     scenario::{run, Scenario, StabilizerConfig},
     FaultType, ModelError, Saturation,
 };
 use serde_json::{json, Value};
 
-/// `plant_node [simulate ...] [--ros-args ...]`.
-#[derive(Debug, Parser)]
-#[command(
-    name = "plant_node",
-    version,
-    about = "Multirotor plant: Euler-angle state equations (Theorems 1, 2)"
-)]
-pub struct Cli {
-    #[command(subcommand)]
-    pub command: Option<Command>,
-}
+/// The command line of `plant_node` (`Cli::parse_args`, `Cli::clap_command`).
+pub type Cli = NodeCli<Command>;
 
 /// The one-shot calculators.
 #[derive(Debug, Subcommand)]
@@ -43,9 +34,21 @@ pub enum Command {
     },
 }
 
-impl Command {
-    /// Compute the report (no DDS, no output).
-    pub fn run(&self) -> Result<Value, ModelError> {
+impl Calculator for Command {
+    const BINARY: &'static str = "plant_node";
+    const ABOUT: &'static str = "Multirotor plant: Euler-angle state equations (Theorems 1, 2)";
+
+    fn label(&self) -> &'static str {
+        "plant_node simulate"
+    }
+
+    fn json(&self) -> bool {
+        match self {
+            Command::Simulate { json, .. } => *json,
+        }
+    }
+
+    fn run(&self) -> Result<Value, ModelError> {
         match self {
             Command::Simulate {
                 frame,
@@ -54,13 +57,6 @@ impl Command {
                 sim,
                 ..
             } => simulate(frame, flight, gain, sim),
-        }
-    }
-
-    /// Compute and print the report; the exit code.
-    pub fn report(&self) -> ExitCode {
-        match self {
-            Command::Simulate { json, .. } => report(self.run(), *json, "plant_node simulate"),
         }
     }
 }
@@ -179,13 +175,5 @@ pub fn simulate(
 
 /// The `plant_node` binary.
 pub fn main() -> ExitCode {
-    let (own, ros) = match multirotor_ros::runtime::split_args("plant_node") {
-        Ok(x) => x,
-        Err(code) => return code,
-    };
-    match Cli::try_parse_from(own) {
-        Ok(Cli { command: Some(c) }) => c.report(),
-        Ok(Cli { command: None }) => crate::node::main(ros),
-        Err(e) => e.exit(),
-    }
+    multirotor_cli::main::<Command>(crate::node::main)
 }

@@ -497,6 +497,27 @@ pub fn allocation_inputs_from_msg(
     Ok((kind, faults, fs))
 }
 
+// ---------------------------------------------------------------- refusals
+
+/// A refused input, as `Allocation` and `StabilizerStatus` carry it: what it
+/// was (`input`, e.g. `flight_state {theta: 1.4, ...}`), why (`reason`),
+/// when (`time`, simulated s), and the sentence said about it to people
+/// (`text`: `/rosout` and the status `message`).
+#[derive(Debug, Clone, PartialEq)]
+pub struct Rejection {
+    pub input: String,
+    pub reason: String,
+    pub time: f64,
+    pub text: String,
+}
+
+impl Rejection {
+    /// The `rejected_input`, `rejected_reason` and `rejected_stamp` fields.
+    pub fn fields(&self) -> (String, String, Time) {
+        (self.input.clone(), self.reason.clone(), stamp(self.time))
+    }
+}
+
 // ---------------------------------------------------------------- stabilizer
 
 /// `StabilizerStatus` of a designed gain (Theorem 7) at simulated time `t`:

@@ -3,8 +3,8 @@
 
 use std::process::ExitCode;
 
-use clap::{Parser, Subcommand};
-use multirotor_cli::{report, FlightArgs, FrameArgs, GainArgs};
+use clap::Subcommand;
+use multirotor_cli::{Calculator, FlightArgs, FrameArgs, GainArgs, NodeCli};
 use multirotor_model::{
     dynamics::STATE_NAMES,
     gain::design,
@@ -13,17 +13,8 @@ use multirotor_model::{
 };
 use serde_json::{json, Value};
 
-/// `stabilizer_node [gain ...] [--ros-args ...]`.
-#[derive(Debug, Parser)]
-#[command(
-    name = "stabilizer_node",
-    version,
-    about = "State-feedback stabilizer at the operating point (Theorems 7, 8)"
-)]
-pub struct Cli {
-    #[command(subcommand)]
-    pub command: Option<Command>,
-}
+/// The command line of `stabilizer_node` (`Cli::parse_args`, `Cli::clap_command`).
+pub type Cli = NodeCli<Command>;
 
 /// The one-shot calculators.
 #[derive(Debug, Subcommand)]
@@ -45,9 +36,21 @@ pub enum Command {
     },
 }
 
-impl Command {
-    /// Compute the report (no DDS, no output).
-    pub fn run(&self) -> Result<Value, ModelError> {
+impl Calculator for Command {
+    const BINARY: &'static str = "stabilizer_node";
+    const ABOUT: &'static str = "State-feedback stabilizer at the operating point (Theorems 7, 8)";
+
+    fn label(&self) -> &'static str {
+        "stabilizer_node gain"
+    }
+
+    fn json(&self) -> bool {
+        match self {
+            Command::Gain { json, .. } => *json,
+        }
+    }
+
+    fn run(&self) -> Result<Value, ModelError> {
         match self {
             Command::Gain {
                 frame,
@@ -56,13 +59,6 @@ impl Command {
                 altitude_hold,
                 ..
             } => gain_json(frame, flight, gain, *altitude_hold),
-        }
-    }
-
-    /// Compute and print the report; the exit code.
-    pub fn report(&self) -> ExitCode {
-        match self {
-            Command::Gain { json, .. } => report(self.run(), *json, "stabilizer_node gain"),
         }
     }
 }
@@ -118,13 +114,5 @@ pub fn gain_json(
 
 /// The `stabilizer_node` binary.
 pub fn main() -> ExitCode {
-    let (own, ros) = match multirotor_ros::runtime::split_args("stabilizer_node") {
-        Ok(x) => x,
-        Err(code) => return code,
-    };
-    match Cli::try_parse_from(own) {
-        Ok(Cli { command: Some(c) }) => c.report(),
-        Ok(Cli { command: None }) => crate::node::main(ros),
-        Err(e) => e.exit(),
-    }
+    multirotor_cli::main::<Command>(crate::node::main)
 }

@@ -8,7 +8,10 @@ use multirotor_model::{
     ModelError, MotorVector, OperatingPoint, RowSet,
 };
 use multirotor_msgs::msg;
-use multirotor_ros::{convert, StatusLog};
+use multirotor_ros::{
+    convert::{self, Rejection},
+    StatusLog,
+};
 
 use crate::params::StabilizerParams;
 use crate::tilt::TiltVerdict;
@@ -28,16 +31,6 @@ struct Current {
     law: Result<FeedbackLaw, NoLaw>,
     /// Which tilt directions the law can take back (with a law only).
     tilt: Option<TiltVerdict>,
-}
-
-/// A refused input: what, why, when (simulated time), and the sentence for
-/// people.
-#[derive(Debug, Clone)]
-struct Rejection {
-    input: String,
-    reason: String,
-    time: f64,
-    text: String,
 }
 
 /// The altitude reference of the current flight state.
@@ -346,9 +339,7 @@ impl Stabilizer {
                 "{} | last rejected at t = {:.3} s: {}",
                 m.message, r.time, r.text
             );
-            m.rejected_input = r.input.clone();
-            m.rejected_reason = r.reason.clone();
-            m.rejected_stamp = convert::stamp(r.time);
+            (m.rejected_input, m.rejected_reason, m.rejected_stamp) = r.fields();
         }
         m
     }
