@@ -261,10 +261,31 @@ def test_unknown_or_repeated_motor_numbers_are_rejected(ros, launch, bins):
         ([2, 2], "motor 2 listed more than once")])
 
 
-def test_more_failures_than_the_frame_allows_are_rejected(ros, launch, bins):
-    """A hexa is treated with at most 3 failed motors (the thesis): four are
-    refused by the plant and the allocator alike."""
-    refuse_fault_sets(ros, launch, bins, [([1, 2, 3, 5], "4 failed motors .*at most 3")])
+def test_more_failures_than_the_thesis_treats_are_a_fact(ros, launch, bins):
+    """Hexa {1,2,3,4}: the thesis treats at most 3 failed motors, but a fault
+    is a fact: plant and allocator take it (no refusal), the allocation says
+    INFEASIBLE and why, the four motors stop, and the vehicle falls onto the
+    ground (z = 0), never below it, with its touchdown reported in the state
+    and on /rosout (docs/physics.md). (Before, it was refused and the plant
+    kept flying on all six motors.)"""
+    from multirotor_msgs.msg import Allocation, FaultSet
+
+    w, procs = start(ros, launch, bins)
+    pub = publisher(ros, FaultSet, "fault_set", 2)
+    n = len(w.allocations)
+    pub.publish(FaultSet(failed_motors=[1, 2, 3, 4]))
+    a = ros.wait_for(lambda: latest(w.allocations[n:], lambda a: a.fault_type == Allocation.INFEASIBLE),
+                     15, what="an INFEASIBLE allocation for {1,2,3,4}")
+    assert list(a.failed_motors) == [1, 2, 3, 4]
+    assert a.message and not a.rejected_input, a
+    ros.wait_for(lambda: latest(w.states, lambda s: list(s.rpm[:4]) == [0.0] * 4), 15,
+                 what="motors 1-4 stopped")
+    landed = ros.wait_for(lambda: latest(w.states, lambda s: s.on_ground), 30,
+                          what="the vehicle on the ground")
+    assert landed.position.z == 0.0 and landed.impact_speed > 5.0, landed
+    assert min(s[3] for s in w.samples) >= 0.0, "below the ground"
+    w.wait_logged("plant_node", r"touchdown on the ground at \d+\.\d+ m/s")
+    w.assert_clean(procs)
 
 
 def test_fault_set_with_nothing_realizable_falls_and_is_reported(ros, launch, bins):

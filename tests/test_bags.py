@@ -158,6 +158,17 @@ def test_example_contents_match_the_thesis():
     assert alloc[-1].fault_type == 3  # INFEASIBLE
     z = [d.position.z for t, _, d in fall if t == "/state"]
     assert z[-1] < z[0] - 1.0
+    # onto the ground, never through it (docs/physics.md)
+    assert min(z) >= 0.0
+    last = [d for t, _, d in fall if t == "/state"][-1]
+    assert last.on_ground and last.impact_speed > 5.0, last
+    # the physical model's quad {2}: the spin settles at ψ̇*
+    spin = read_all(ROOT / "bags/quad_motor2_spin_equilibrium.mcap")[2]
+    alloc = [d for t, _, d in spin if t == "/allocation"]
+    assert abs(alloc[-1].psi_dot_equilibrium + 7.933) < 1e-3
+    states = [d for t, _, d in spin if t == "/state"]
+    assert abs(states[-1].psi_dot - alloc[-1].psi_dot_equilibrium) < 0.02 * 7.933
+    assert max(abs(states[-1].theta), abs(states[-1].phi)) < 1e-3
 
 
 def test_plot_writes_pngs(tmp_path):

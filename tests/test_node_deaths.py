@@ -125,8 +125,11 @@ def test_stabilizer_killed_in_flight_plant_falls_back_then_recovers(ros, launch,
     rosout = Rosout(ros, "plant_node")
     procs, _, _, track, a = fly_with_fault(ros, launch, bins)
     t_fault = track.t()
-    wait_sim(ros, track, t_fault + 0.5)
-    before = tilt(track.since(t_fault + 0.3))
+    # the physical model (30 ms motor lag, drag) leaves a larger switching
+    # transient than the thesis's instantaneous motors (0.14 rad seen 0.3-0.5 s
+    # after the fault over DDS): measure the held hover from 1 s after it
+    wait_sim(ros, track, t_fault + 1.5)
+    before = tilt(track.since(t_fault + 1.0))
     assert before < 0.005, f"tilt {before} rad before the kill"
 
     t_kill = track.t()
@@ -348,20 +351,25 @@ def test_px4_motors_lost_one_after_another(ros, launch, bins, frame, steps):
                  what="the stabilizer to say {1,2,3} is infeasible")
 
 
-@pytest.mark.xfail(strict=True, reason="known defect: hexa {1,2} is type I but its operating "
-                   "point has motors 4 and 5 at u_min = 0, so the saturated law cannot "
-                   "take a tilt back ({1,6} likewise)")
-def test_hexa_adjacent_pair_takes_a_tilt_back(bins):
-    """hexa {1,2} is type I (allocator_node solve), so the stabilized loop
-    should take a 0.01 rad pitch back to 0. It does not (θ ends at −0.037 rad);
-    over DDS the switch from {1} sometimes leaves 0.16 rad, sometimes nothing,
-    which is why this is checked here with the deterministic one-process
-    simulation rather than in the flight above."""
+@pytest.mark.parametrize("failed", ["1,2", "1,6"])
+@pytest.mark.parametrize("offset", ["--dtheta0=0.01", "--dtheta0=-0.01", "--dphi0=0.01", "--dphi0=-0.01"])
+def test_hexa_adjacent_pair_cannot_hold_and_lands_gently(bins, failed, offset):
+    """hexa {1,2} (and {1,6}) is type I, but hover puts the two motors beside
+    the gap at u_min = 0, so a tilt one way can never be taken back, and at
+    this drag no relaxed hover exists either (docs/physics.md). So the loop
+    says it cannot hold and lands where it is: touchdown at <= 0.5 m/s with a
+    tilt below 0.1 rad, from a 0.01 rad tilt of either sign in pitch or roll.
+    (This was a strict xfail: the loop tried to take the tilt back and
+    drifted to θ = -0.037 rad, -0.75 rad with drag and motor lag.)"""
     import json
     import subprocess
 
-    out = subprocess.run([bins / "plant_node", "simulate", "--frame", "hexa", "--failed", "1,2",
-                          "--stabilize", "--dtheta0", "0.01", "--duration", "2", "--json"],
-                         capture_output=True, text=True, timeout=60, check=True)
-    final = json.loads(out.stdout)["final"]
-    assert abs(final["theta"]) < 1e-3, final
+    out = subprocess.run([bins / "plant_node", "simulate", "--frame", "hexa", "--failed", failed,
+                          "--stabilize", offset, "--duration", "12", "--step", "5e-4", "--json"],
+                         capture_output=True, text=True, timeout=120, check=True)
+    v = json.loads(out.stdout)
+    assert v["fault_type"] == "I" and v["cannot_hold"], v
+    assert v["on_ground"] and v["final"]["position"][2] == 0.0, v
+    td = v["touchdown"]
+    assert td["impact_speed"] <= 0.5 and td["tilt"] < 0.1, td
+    assert v["impact_speed"] == td["impact_speed"]

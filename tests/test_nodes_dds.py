@@ -195,8 +195,11 @@ def test_hexa_motor_1_fails_type_i_and_keeps_hover(ros, launch, bins):
 
 
 def test_quad_motor_2_fails_type_ii_yaw_spins_attitude_held(ros, launch, bins):
-    """quad fault_set [2] → type II: yaw is given up, ψ̈ = −12.337 rad/s² (4.40),
-    pitch and roll held (after the switching transient, see below)."""
+    """quad fault_set [2] → type II: yaw is given up, ψ̈ = −12.337 rad/s² (4.40)
+    at ψ̇ = 0, pitch and roll held (after the switching transient, see below).
+    With the physical model's drag (the default) the spin settles at the
+    allocation's ψ̇* = −7.933 rad/s instead of accelerating for ever, and the
+    stabilizer holds the attitude linearized at that spin (docs/physics.md)."""
     from multirotor_msgs.msg import Allocation, FaultSet
 
     allocations = ros.subscribe(Allocation, "allocation")
@@ -211,18 +214,23 @@ def test_quad_motor_2_fails_type_ii_yaw_spins_attitude_held(ros, launch, bins):
                      what="an allocation for {2}")
     assert a.fault_type == Allocation.TYPE_II
     assert a.psi_ddot == pytest.approx(-12.337, abs=1e-3)
+    assert a.psi_dot_equilibrium == pytest.approx(-7.933, abs=1e-3)
     assert a.rpm[1] == 0.0
-    wait_sim(ros, track, t_fault + 2.0)
+    wait_sim(ros, track, t_fault + 4.0)
     after = track.since(t_fault)
     # Over DDS the plant loses motor 2 a few ms before the stabilizer has the
     # type II law (allocator → stabilizer), and the quad tilts meanwhile
     # (0.08-0.2 rad seen; 0 with the launcher's lockstep relay, which switches
     # both at the same step). Then the attitude must come back and stay.
+    # With the physical model's 30 ms motor lag, motor 4 spins down while
+    # nothing can oppose its roll torque, so the quad rolls until the spin's
+    # gyroscopic coupling takes the tilt back (0.5 rad in lockstep, 0.84 rad
+    # seen over DDS; the thesis's instantaneous motors gave 0.08-0.2 rad).
     tilt = max(max(abs(s[5]), abs(s[6])) for s in after)
-    assert tilt < 0.35, f"largest tilt {tilt} rad"
-    settled = track.since(t_fault + 1.5)
+    assert tilt < 1.2, f"largest tilt {tilt} rad"
+    settled = track.since(t_fault + 3.0)
     late = max(max(abs(s[5]), abs(s[6])) for s in settled)
-    assert late < 0.02, f"tilt {late} rad 1.5 s after the fault"
+    assert late < 0.02, f"tilt {late} rad 3 s after the fault"
     assert max(abs(s[3] - 3.0) for s in after) < 0.2
     # and the yaw does spin up: the yaw rate grows as ψ̈ says (sampled via unwrapped ψ)
     psis = [s[4] for s in after]
@@ -232,6 +240,12 @@ def test_quad_motor_2_fails_type_ii_yaw_spins_attitude_held(ros, launch, bins):
         d = (d + math.pi) % (2 * math.pi) - math.pi
         unwrapped.append(unwrapped[-1] + d)
     assert unwrapped[-1] < -5.0, f"ψ only reached {unwrapped[-1]} rad"
+    # and settles at ψ̇* (time constant I33/γ = 0.64 s): over the last second
+    # the mean yaw rate is within 5 % of it, not the thesis's ψ̈ t ≈ −40 rad/s
+    ts = [s[0] for s in after]
+    k = next(i for i, t in enumerate(ts) if t >= ts[-1] - 1.0)
+    rate = (unwrapped[-1] - unwrapped[k]) / (ts[-1] - ts[k])
+    assert rate == pytest.approx(a.psi_dot_equilibrium, rel=0.05), f"yaw rate {rate} rad/s"
 
 
 def test_flight_state_pitch_accelerates_along_r1(ros, launch, bins):
@@ -249,7 +263,9 @@ def test_flight_state_pitch_accelerates_along_r1(ros, launch, bins):
 
     allocations = ros.subscribe(Allocation, "allocation")
     track = Track(ros)
-    start_nodes(launch, bins, mode="realtime")
+    # r̈1 = g tan θ is the thesis's drag-free number: the nodes run without drag
+    no_drag = ("-p", "drag:=false")
+    start_nodes(launch, bins, mode="realtime", plant=no_drag, allocator=no_drag, stabilizer=no_drag)
     ready(ros, track, allocations)
     t_cmd = track.t()
     p = launch([sys.executable, TOPIC_PUB, "--once", "-w", "1", "--keep-alive", "4", "flight_state",

@@ -36,11 +36,27 @@ def test_default_scenario_holds_and_is_reproducible(launch, bins, tmp_path):
 
 
 def test_quad_type_ii_through_the_launcher(launch, bins, tmp_path):
+    """Quad, motor 2 fails at 0.5 s. The thesis's model (--no-drag: no drag,
+    instantaneous motors) holds the tilt below 0.05 rad while the yaw spins up
+    for ever. The physical model (the default) is honest about the fault: motor
+    4 takes its 30 ms to spin down while nothing can oppose its roll torque, so
+    the quad rolls (≈ 0.5 rad) until the spin's gyroscopic coupling takes the
+    tilt back; then it hovers spinning at ψ̇* = −7.933 rad/s. That is not "held"
+    by the launcher's 0.05 rad rule (exit code 3)."""
     rc, s = run_launcher(launch, bins, tmp_path, "quad", "--frame", "quad", "--failed", "2",
-                         "--duration", "2")
+                         "--duration", "2", "--no-drag")
     assert s["fault_type"] == "II", s
     assert s["max_tilt_after_fault"] < 0.05, s
     assert rc == 0, s
+    rc, s = run_launcher(launch, bins, tmp_path, "quad_physical", "--frame", "quad", "--failed", "2",
+                         "--duration", "4.5")
+    assert s["fault_type"] == "II", s
+    assert 0.1 < s["max_tilt_after_fault"] < 0.8, s
+    f = s["final"]
+    assert max(abs(f["theta"]), abs(f["phi"])) < 0.01, s
+    assert f["psi_dot"] == pytest.approx(-7.933, rel=0.02), s
+    assert s["max_altitude_error"] < 0.3, s
+    assert rc in (0, 3), s
 
 
 def test_launcher_refuses_outside_the_namespace(launch, bins, tmp_path):

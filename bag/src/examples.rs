@@ -105,8 +105,21 @@ pub fn all() -> Result<Vec<Example>, BagError> {
     fall.stabilizer = Some(StabilizerConfig::default());
     out.push(Example {
         file: "infeasible_quad_1_2_falls.mcap",
-        shows: "quad, motors 1 and 2 fail at t = 0.5 s: no flight state exists (allocation INFEASIBLE, stabilizer inactive); the vehicle tumbles and falls",
+        shows: "quad, motors 1 and 2 fail at t = 0.5 s: no flight state exists (allocation INFEASIBLE, stabilizer inactive); the vehicle tumbles and falls onto the ground (z = 0), impact speed in the state",
         scenario: fall,
+    });
+    // beyond the thesis: the physical model (drag, 30 ms motor lag)
+    let mut spin = Scenario::new(
+        Frame::physical(FrameKind::Quad),
+        faults(FrameKind::Quad, &[2])?,
+    );
+    spin.initial_offset = [0.0, 0.02, 0.0];
+    spin.duration = 5.0;
+    spin.stabilizer = Some(StabilizerConfig::default());
+    out.push(Example {
+        file: "quad_motor2_spin_equilibrium.mcap",
+        shows: "physical model (rotor drag, 30 ms motor lag, docs/physics.md): quad, motor 2 failed, stabilized from a 0.02 rad pitch; the type II spin settles at ψ̇* = −7.933 rad/s (allocation psi_dot_equilibrium) with time constant 0.64 s, the stabilizer linearized at that spin takes the tilt back",
+        scenario: spin,
     });
     Ok(out)
 }
@@ -277,7 +290,10 @@ fn observe<W: std::io::Write + std::io::Seek>(
         let state = s.plant.state();
         let rpm = s.plant.motor_rpm();
         w.write(ch.clock, ns, ns, &convert::clock_msg(t))?;
-        w.write(ch.state, ns, ns, &convert::state_msg(t, &state, &rpm))?;
+        let mut m = convert::state_msg(t, &state, &rpm);
+        m.on_ground = s.plant.on_ground();
+        m.impact_speed = s.plant.last_touchdown().map_or(0.0, |t| t.impact_speed);
+        w.write(ch.state, ns, ns, &m)?;
         w.write(
             ch.motor_command,
             ns,
