@@ -83,9 +83,9 @@ fn scenario_bag_reads_back_plots_and_recovers() {
 #[test]
 fn every_example_is_defined() {
     let all = examples::all().unwrap();
-    assert_eq!(all.len(), 7);
+    assert_eq!(all.len(), 8);
     let mut names: Vec<_> = all.iter().map(|e| e.file).collect();
     names.sort();
     names.dedup();
-    assert_eq!(names.len(), 7);
+    assert_eq!(names.len(), 8);
 }
