@@ -12,6 +12,7 @@ use multirotor_model::{Allocator, Dynamics, FaultSet, FaultType, FlightState, Fr
 fn main() {
     let mut rows: Vec<(String, usize, usize)> = Vec::new();
     let mut bad = Vec::new();
+    let mut lands = Vec::new();
     for kind in FrameKind::ALL {
         let (mut infeasible, mut robust, mut spinning, mut landing, mut other) = (0, 0, 0, 0, 0);
         for faults in FaultSet::all_in_thesis(kind) {
@@ -38,6 +39,7 @@ fn main() {
                 "spin"
             } else if cannot_hold(&law) {
                 landing += 1;
+                lands.push(format!("{kind} {}", faults.label()));
                 "land"
             } else {
                 robust += 1;
@@ -71,8 +73,9 @@ fn main() {
         println!("| {kind} | {robust} | {spinning} | {landing} | {infeasible} | {other} |");
         rows.push((kind.to_string(), robust, landing));
     }
+    println!("\ncannot hold, land: {}", lands.join(", "));
     println!(
-        "\nflights that did not do what their verdict says: {}",
+        "flights that did not do what their verdict says: {}",
         bad.len()
     );
     for b in bad {

@@ -81,6 +81,35 @@ pub fn cannot_hold(law: &FeedbackLaw) -> bool {
     !spins && !law.unreachable_tilt_directions().is_empty()
 }
 
+/// The law to land with when [`cannot_hold`]: the same design with the
+/// landing's slow real tilt poles (pole placement designs only; None for LQR
+/// or when it cannot be designed).
+pub fn landing_law(
+    dynamics: &Dynamics,
+    allocation: &Allocation,
+    cfg: &StabilizerConfig,
+    landing: &Landing,
+) -> Option<FeedbackLaw> {
+    let GainDesign::Poles(mut p) = cfg.design else {
+        return None;
+    };
+    p.pitch = landing.tilt_poles;
+    p.roll = landing.tilt_poles;
+    let slow = StabilizerConfig {
+        design: GainDesign::Poles(p),
+        ..*cfg
+    };
+    stabilizer_for(dynamics, allocation, &slow).ok()
+}
+
+/// The altitude reference of a landing that began at `t0` from `z0`:
+/// descending at `speed` to 0.2 m below the ground (so that it touches down),
+/// `(r3_ref, ṙ3_ref)` at time `t`.
+pub fn landing_reference(landing: &Landing, t0: f64, z0: f64, t: f64) -> (f64, f64) {
+    let r3 = (z0 - landing.speed * (t - t0)).max(-0.2);
+    (r3, if r3 > -0.2 { -landing.speed } else { 0.0 })
+}
+
 /// A stabilizer for one allocation: linearize, check, design K.
 pub fn stabilizer_for(
     dynamics: &Dynamics,
@@ -223,17 +252,8 @@ fn controller(
     };
     let hold = law.as_ref().is_some_and(cannot_hold);
     if let (true, Some(landing), Some(cfg)) = (hold, &sc.landing, &sc.stabilizer) {
-        // land with slow real tilt poles (pole placement designs only)
-        if let GainDesign::Poles(mut p) = cfg.design {
-            p.pitch = landing.tilt_poles;
-            p.roll = landing.tilt_poles;
-            let slow = StabilizerConfig {
-                design: GainDesign::Poles(p),
-                ..*cfg
-            };
-            if let Ok(l) = stabilizer_for(&dynamics, &allocation, &slow) {
-                law = Some(l);
-            }
+        if let Some(l) = landing_law(&dynamics, &allocation, cfg, landing) {
+            law = Some(l);
         }
     }
     Ok(Controller {
@@ -322,9 +342,7 @@ pub fn run(sc: &Scenario, mut observe: impl FnMut(&Sample)) -> Result<Report, Mo
         let s = *plant.state_vector();
         let (mut r3_ref, mut r3dot_ref) = (r3_0 + 0.5 * fs.c * t * t, fs.c * t);
         if let (Some((t0, z0)), Some(l)) = (landing, &sc.landing) {
-            // descend at l.speed to 0.2 m below the ground, so that it touches down
-            r3_ref = (z0 - l.speed * (t - t0)).max(-0.2);
-            r3dot_ref = if r3_ref > -0.2 { -l.speed } else { 0.0 };
+            (r3_ref, r3dot_ref) = landing_reference(l, t0, z0, t);
         }
         let mut dev = (s[1] - fs.theta).abs().max((s[2] - fs.phi).abs());
         if yaw_counts(&ctl.allocation) {

@@ -18,6 +18,9 @@ pub struct StabilizerParams {
     /// The drag the linearization includes (the plant's `drag`): with it a
     /// type II operating point spins at ψ̇* and is linearized there.
     pub drag: Option<RotorDrag>,
+    /// Land where it is when the operating point cannot be held (a tilt out
+    /// of reach, no spin: the hexa adjacent pairs).
+    pub land: bool,
     /// Wall seconds between periodic status messages.
     pub status_period: f64,
 }
@@ -34,6 +37,9 @@ impl Parameters for StabilizerParams {
         let [u_min, u_max] = motor_limit_specs();
         vec![
             drag_spec(),
+            ParamSpec::bool("land_when_cannot_hold", true).description(
+                "land where it is (0.3 m/s, motors off on the ground) when a tilt direction is out of reach and nothing spins",
+            ),
             ParamSpec::bool("active", true)
                 .description("false: command the feed-forward alone (chapter 5)"),
             ParamSpec::string("design", "poles").description("poles (pole placement) or lqr"),
@@ -108,6 +114,7 @@ impl Parameters for StabilizerParams {
             u_min,
             u_max,
             drag: drag(v)?,
+            land: v.bool("land_when_cannot_hold")?,
             status_period,
         })
     }

@@ -3,7 +3,7 @@
 use log::Level;
 use multirotor_model::{
     linearize::{controllability_rank, controlled_states, linearize},
-    scenario::stabilizer_for,
+    scenario::{cannot_hold, landing_law, landing_reference, stabilizer_for, Landing},
     Allocation, Allocator, Dynamics, FaultSet, FeedbackLaw, FlightState, Frame, FrameKind,
     ModelError, MotorVector, OperatingPoint, RowSet,
 };
@@ -28,6 +28,8 @@ struct Current {
     law: Result<FeedbackLaw, NoLaw>,
     /// Which tilt directions the law can take back (with a law only).
     tilt: Option<TiltVerdict>,
+    /// The law cannot hold its operating point and lands ([`cannot_hold`]).
+    landing: bool,
 }
 
 /// A refused input: what, why, when (simulated time), and the sentence for
@@ -46,6 +48,8 @@ struct Reference {
     r3_0: f64,
     t0: f64,
     c: f64,
+    /// Descending to land (the law cannot hold).
+    landing: bool,
 }
 
 /// The stabilizer without DDS: allocation in, status and commands out.
@@ -122,13 +126,20 @@ impl Stabilizer {
             rank: None,
             reason: e.to_string(),
         })?;
-        stabilizer_for(&d, a, &self.params.config).map_err(|e| NoLaw {
+        let law = stabilizer_for(&d, a, &self.params.config).map_err(|e| NoLaw {
             rank: match &e {
                 ModelError::Uncontrollable { rank, .. } => Some(*rank),
                 _ => None,
             },
             reason: e.to_string(),
-        })
+        })?;
+        // cannot hold: land with the slow tilt poles (docs/physics.md)
+        if self.params.land && cannot_hold(&law) {
+            if let Some(l) = landing_law(&d, a, &self.params.config, &Landing::default()) {
+                return Ok(l);
+            }
+        }
+        Ok(law)
     }
 
     /// Theorem 7's rank (and the rank required) of the linearization at the
@@ -205,6 +216,12 @@ impl Stabilizer {
         }
         let law = self.design(kind, faults, &a);
         let tilt = self.tilt_of(&law);
+        let landing = self.params.land && law.as_ref().is_ok_and(cannot_hold);
+        if landing || self.reference.is_some_and(|r| r.landing) {
+            // a new reference: descending from where the vehicle is, or
+            // (a law that holds again) holding where it is
+            self.reference_pending = true;
+        }
         match &law {
             Ok(_) => {
                 let summary = self.summary_of(&law, tilt.as_ref());
@@ -237,6 +254,7 @@ impl Stabilizer {
             allocation: a,
             law,
             tilt,
+            landing,
         });
         Ok(true)
     }
@@ -287,11 +305,16 @@ impl Stabilizer {
                     })
                     .collect();
                 format!(
-                    "controllable (rank {}), K {rows}×{cols} by {design}, closed-loop poles [{}]{}{}{}",
+                    "controllable (rank {}), K {rows}×{cols} by {design}, closed-loop poles [{}]{}{}{}{}",
                     l.gain.rank,
                     poles.join(", "),
                     if l.yaw_controlled() { "" } else { ", yaw not fed back" },
                     tilt.map(TiltVerdict::text).unwrap_or_default(),
+                    if self.params.land && cannot_hold(l) {
+                        "; cannot hold: landing where it is (0.3 m/s, slow tilt poles), motors off on the ground"
+                    } else {
+                        ""
+                    },
                     if self.params.active {
                         ""
                     } else {
@@ -425,6 +448,7 @@ impl Stabilizer {
                 r3_0: s[8],
                 t0: t,
                 c: c.flight_state.c,
+                landing: c.landing,
             });
             self.reference_pending = false;
         }
@@ -432,11 +456,17 @@ impl Stabilizer {
             r3_0: s[8],
             t0: t,
             c: 0.0,
+            landing: false,
         });
         let tau = t - r.t0;
-        let r3_ref = r.r3_0 + 0.5 * r.c * tau * tau;
-        let r3dot_ref = r.c * tau;
+        let (r3_ref, r3dot_ref) = if r.landing {
+            landing_reference(&Landing::default(), r.t0, r.r3_0, t)
+        } else {
+            (r.r3_0 + 0.5 * r.c * tau * tau, r.c * tau)
+        };
         let (u, saturated) = match (&c.law, self.params.active) {
+            // landed: motors off
+            (Ok(_), true) if r.landing && m.on_ground => (MotorVector::zeros(), false),
             (Ok(law), true) => {
                 let cmd = law.command(&s, r3_ref, r3dot_ref);
                 (cmd.u, cmd.saturated)
@@ -634,6 +664,46 @@ mod tests {
         let status = s.status();
         assert_eq!(status.dropped_messages, 2);
         assert_eq!(status.rejected_input, "malformed messages");
+    }
+
+    #[test]
+    fn a_vehicle_that_cannot_hold_lands_and_stops_its_motors_on_the_ground() {
+        let mut s = Stabilizer::new(defaults());
+        s.on_allocation(&allocation(FrameKind::Hexa, &[1, 2]))
+            .unwrap();
+        assert!(
+            s.status().message.contains("cannot hold: landing"),
+            "{}",
+            s.status().message
+        );
+        let air = convert::state_msg(0.0, &State::at_rest([0.0; 3], [0.0, 0.0, 3.0]), &[]);
+        let (cmd, _) = s.on_state(&air).unwrap();
+        assert!(cmd.rpm[2] > 1000.0, "{:?}", cmd.rpm);
+        // one second later at 3 m the reference is 0.3 m lower: less thrust
+        let later = convert::state_msg(1.0, &State::at_rest([0.0; 3], [0.0, 0.0, 3.0]), &[]);
+        let (lower, _) = s.on_state(&later).unwrap();
+        assert!(
+            lower.rpm[2] < cmd.rpm[2],
+            "{:?} vs {:?}",
+            lower.rpm,
+            cmd.rpm
+        );
+        let mut ground = convert::state_msg(12.0, &State::at_rest([0.0; 3], [0.0; 3]), &[]);
+        ground.on_ground = true;
+        let (off, _) = s.on_state(&ground).unwrap();
+        assert!(off.rpm.iter().all(|&w| w == 0.0), "{:?}", off.rpm);
+        // a vehicle that can hold does not land
+        s.on_allocation(&allocation(FrameKind::Hexa, &[1])).unwrap();
+        assert!(!s.status().message.contains("landing"));
+        let (on, _) = s.on_state(&ground).unwrap();
+        assert!(on.rpm[1] > 1000.0);
+        // and with land_when_cannot_hold false the pair keeps trying
+        let mut p = defaults();
+        p.land = false;
+        let mut s = Stabilizer::new(p);
+        s.on_allocation(&allocation(FrameKind::Hexa, &[1, 2]))
+            .unwrap();
+        assert!(!s.status().message.contains("landing"));
     }
 
     #[test]
