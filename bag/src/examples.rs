@@ -141,7 +141,12 @@ fn add<M: RosMessage, W: std::io::Write + std::io::Seek>(
     w: &mut BagWriter<W>,
     spec: TopicSpec<M>,
 ) -> Result<ChannelId, BagError> {
-    w.add_typed_topic::<M>(&format!("/{}", spec.name), &[spec.publisher_qos().into()])
+    // relative names are recorded as the root namespace resolves them;
+    // `/clock` and `/tf` are absolute already
+    w.add_typed_topic::<M>(
+        &crate::reader::absolute(spec.name),
+        &[spec.publisher_qos().into()],
+    )
 }
 
 /// What a written example holds.
