@@ -31,7 +31,10 @@ from pathlib import Path
 ROOT = Path(__file__).resolve().parent.parent
 MSGS = "multirotor_msgs"
 # Workspace members that are no ROS 2 package: libraries and development tools.
-NOT_ROS = {"multirotor_model", "multirotor_ros", "loop_bench", "multirotor_fuzz"}
+NOT_ROS = {
+    "multirotor_model", "multirotor_ros", "multirotor_cli", "multirotor_procs",
+    "loop_bench", "multirotor_fuzz",
+}
 
 passed: list[str] = []
 
