@@ -16,8 +16,21 @@ ROOT = Path(__file__).resolve().parent.parent
 PAGES = [ROOT / "README.md", ROOT / "bags" / "README.md", ROOT / "scripts" / "README.md",
          *sorted((ROOT / "docs").glob("*.md"))]
 LINK = re.compile(r"!?\[[^\]]*\]\(([^)\s]+)\)")
-# names of files that live outside the repository and must not be cited as files
-OUTSIDE = re.compile(r"shared/|MODEL\.md|INTERFACES\.md|ARCHITECTURE\.md|000_5b7734ba8d7cd0ab")
+# a relative path that climbs folders ("../" once or more): it must stay inside the repository
+CLIMB = re.compile(r"(?<![\w./])((?:\.\./)+[\w.-][\w./-]*)")
+
+
+def outside(path: Path, lines) -> list:
+    """`file:line: ...` for each relative path in `lines` that, read from the
+    folder of `path`, leads out of the repository."""
+    found = []
+    for lineno, line in enumerate(lines, 1):
+        for m in CLIMB.finditer(line):
+            dest = (path.parent / m.group(1)).resolve()
+            if ROOT not in dest.parents and dest != ROOT:
+                found.append(f"{path.relative_to(ROOT)}:{lineno}: names a file outside the "
+                             f"repository: {m.group(1)}")
+    return found
 
 
 def slug(heading: str) -> str:
@@ -47,9 +60,7 @@ def main() -> int:
             continue
         text = page.read_text(encoding="utf-8")
         rel = page.relative_to(ROOT)
-        for lineno, line in enumerate(text.splitlines(), 1):
-            if OUTSIDE.search(line):
-                bad.append(f"{rel}:{lineno}: names a file outside the repository: {line.strip()[:80]}")
+        bad += outside(page, text.splitlines())
         for m in LINK.finditer(text):
             target = m.group(1)
             lineno = text.count("\n", 0, m.start()) + 1
@@ -69,15 +80,13 @@ def main() -> int:
                                text=True, check=True).stdout.split()
         for name in files:
             path = ROOT / name
-            if name == "scripts/check_links.py" or path in PAGES or not path.is_file():
+            if path in PAGES or not path.is_file():
                 continue
             try:
                 lines = path.read_text(encoding="utf-8").splitlines()
             except UnicodeDecodeError:
                 continue  # binary (bags, plots)
-            for lineno, line in enumerate(lines, 1):
-                if OUTSIDE.search(line):
-                    bad.append(f"{name}:{lineno}: names a file outside the repository: {line.strip()[:80]}")
+            bad += outside(path, lines)
     for b in bad:
         print(b)
     print(f"{count} links checked, {len(bad)} bad")
