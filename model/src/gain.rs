@@ -292,20 +292,7 @@ pub fn design(
             lqr(lin, &states, w, &k0)?
         }
     };
-    let loop_states: Vec<usize> = if altitude_hold {
-        (0..NX).collect()
-    } else {
-        (0..NX_ROT).collect()
-    };
-    let poles = closed_loop_poles(lin, &k, &loop_states);
-    Ok(Gain {
-        k,
-        states,
-        remaining: lin.remaining.clone(),
-        rank,
-        poles,
-        altitude_hold,
-    })
+    Ok(gain(lin, k, states, rank, altitude_hold))
 }
 
 /// The states a spinning operating point controls: pitch and roll (both:
@@ -353,23 +340,35 @@ fn design_spinning(
     };
     w.validate()?;
     let k = lqr_inputs(lin, &states, &w, &inputs, None)?;
+    Ok(gain(lin, k, states, rank, altitude_hold))
+}
+
+/// `K = pinv(W) (J + T)` over the controlled channels.
+/// The [`Gain`] of `k` over `states`, with the closed-loop poles of the
+/// rotation (and altitude, with `altitude_hold`) states.
+fn gain(
+    lin: &Linearization,
+    k: GainMatrix,
+    states: Vec<usize>,
+    rank: usize,
+    altitude_hold: bool,
+) -> Gain {
     let loop_states: Vec<usize> = if altitude_hold {
         (0..NX).collect()
     } else {
         (0..NX_ROT).collect()
     };
     let poles = closed_loop_poles(lin, &k, &loop_states);
-    Ok(Gain {
+    Gain {
         k,
         states,
         remaining: lin.remaining.clone(),
         rank,
         poles,
         altitude_hold,
-    })
+    }
 }
 
-/// `K = pinv(W) (J + T)` over the controlled channels.
 fn pole_placement(
     lin: &Linearization,
     states: &[usize],
