@@ -32,3 +32,8 @@ uint8 operating_point
 string rejected_input
 string rejected_reason
 builtin_interfaces/Time rejected_stamp
+# The largest-tilt-margin operating point among those the remaining motors allow (docs/physics.md).
+uint8 OPERATING_POINT_TILT_MARGIN=2
+# Smallest tilt acceleration (rad/s^2) reachable within [u_min, u_max] from the published
+# operating point in each of the four directions +theta, -theta, +phi, -phi (0 = one is out of reach).
+float64 tilt_margin

@@ -19,3 +19,8 @@ geometry_msgs/Vector3 body_rates
 # at the last touchdown, 0 before any.
 bool on_ground
 float64 impact_speed
+# Which chart the plant integrates the attitude in: the thesis's Euler angles, or the unit
+# quaternion within a margin of theta = +-pi/2 (docs/model.md); the Euler fields stay finite.
+uint8 ATTITUDE_CHART_EULER=0
+uint8 ATTITUDE_CHART_QUATERNION=1
+uint8 attitude_chart

@@ -27,3 +27,18 @@ uint32 dropped_messages
 string rejected_input
 string rejected_reason
 builtin_interfaces/Time rejected_stamp
+# The operating point the gain is designed at (Allocation.OPERATING_POINT_*) and its tilt margin (rad/s^2).
+uint8 operating_point
+float64 tilt_margin
+# No operating point holds every tilt direction: the vehicle lands where it is.
+bool cannot_hold
+# Descending to land (land service, or cannot_hold); landed: on the ground with u = u_min.
+bool landing
+bool landed
+# Position hold: on or off, the position held (world frame, m) and the distance to it (m).
+bool position_hold
+geometry_msgs/Point hold_position
+float64 distance_to_go
+# Upset recovery: the nonlinear attitude law is flying, and why it engaged (empty when not).
+bool recovering
+string recovery_reason

@@ -64,6 +64,7 @@ fn every_message_of_ours_round_trips() {
         body_rates: Vector3::new(0.25, -0.5, 1.5),
         on_ground: true,
         impact_speed: 1.75,
+        attitude_chart: MultirotorState::ATTITUDE_CHART_QUATERNION,
     });
     round_trip(Allocation {
         header: header(),
@@ -87,6 +88,7 @@ fn every_message_of_ours_round_trips() {
             sec: 3,
             nanosec: 250_000_000,
         },
+        tilt_margin: 0.75,
     });
     round_trip(StabilizerStatus {
         header: header(),
@@ -108,6 +110,16 @@ fn every_message_of_ours_round_trips() {
         rejected_input: "state".into(),
         rejected_reason: "theta must be a finite number".into(),
         rejected_stamp: Time { sec: 1, nanosec: 5 },
+        operating_point: Allocation::OPERATING_POINT_TILT_MARGIN,
+        tilt_margin: 1.5,
+        cannot_hold: true,
+        landing: true,
+        landed: false,
+        position_hold: true,
+        hold_position: Point::new(2.0, -1.0, 4.0),
+        distance_to_go: 0.125,
+        recovering: true,
+        recovery_reason: "tilt 2.10 rad beyond 1.00".into(),
     });
 }
 

@@ -50,6 +50,7 @@ fn our_field_lists() {
             ("body_rates", "geometry_msgs/Vector3"),
             ("on_ground", "bool"),
             ("impact_speed", "float64"),
+            ("attitude_chart", "uint8"),
         ]
     );
     assert_eq!(
@@ -70,6 +71,7 @@ fn our_field_lists() {
             ("rejected_input", "string"),
             ("rejected_reason", "string"),
             ("rejected_stamp", "builtin_interfaces/Time"),
+            ("tilt_margin", "float64"),
         ]
     );
     assert_eq!(
@@ -93,6 +95,16 @@ fn our_field_lists() {
             ("rejected_input", "string"),
             ("rejected_reason", "string"),
             ("rejected_stamp", "builtin_interfaces/Time"),
+            ("operating_point", "uint8"),
+            ("tilt_margin", "float64"),
+            ("cannot_hold", "bool"),
+            ("landing", "bool"),
+            ("landed", "bool"),
+            ("position_hold", "bool"),
+            ("hold_position", "geometry_msgs/Point"),
+            ("distance_to_go", "float64"),
+            ("recovering", "bool"),
+            ("recovery_reason", "string"),
         ]
     );
 }
@@ -111,9 +123,10 @@ fn constants_and_defaults() {
     assert_eq!(
         (
             Allocation::OPERATING_POINT_THESIS,
-            Allocation::OPERATING_POINT_MARGIN
+            Allocation::OPERATING_POINT_MARGIN,
+            Allocation::OPERATING_POINT_TILT_MARGIN
         ),
-        (0u8, 1u8)
+        (0u8, 1u8, 2u8)
     );
     assert_eq!(
         (
@@ -123,6 +136,13 @@ fn constants_and_defaults() {
             StabilizerStatus::TILT_PHI_NEGATIVE
         ),
         (1u8, 2u8, 4u8, 8u8)
+    );
+    assert_eq!(
+        (
+            MultirotorState::ATTITUDE_CHART_EULER,
+            MultirotorState::ATTITUDE_CHART_QUATERNION
+        ),
+        (0u8, 1u8)
     );
     // `float64 w 1` in Quaternion.msg.
     assert_eq!(

@@ -105,6 +105,7 @@ fn rust_and_rclpy_agree() {
             body_rates: Vector3::new(0.25, -0.5, 1.5),
             on_ground: true,
             impact_speed: 1.75,
+            attitude_chart: MultirotorState::ATTITUDE_CHART_QUATERNION,
         },
         false,
     );
@@ -132,6 +133,7 @@ fn rust_and_rclpy_agree() {
                 sec: 3,
                 nanosec: 250_000_000,
             },
+            tilt_margin: 0.75,
         },
         false,
     );
@@ -157,6 +159,16 @@ fn rust_and_rclpy_agree() {
             rejected_input: "state".into(),
             rejected_reason: "theta must be a finite number".into(),
             rejected_stamp: Time { sec: 1, nanosec: 5 },
+            operating_point: Allocation::OPERATING_POINT_TILT_MARGIN,
+            tilt_margin: 1.5,
+            cannot_hold: true,
+            landing: true,
+            landed: false,
+            position_hold: true,
+            hold_position: Point::new(2.0, -1.0, 4.0),
+            distance_to_go: 0.125,
+            recovering: true,
+            recovery_reason: "tilt 2.10 rad beyond 1.00".into(),
         },
         false,
     );

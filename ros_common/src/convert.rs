@@ -133,6 +133,8 @@ pub fn state_msg(t: f64, state: &State, rpm: &[f64]) -> msg::MultirotorState {
         // in the air, no touchdown: `plant_state_msg` fills the ground contact
         on_ground: false,
         impact_speed: 0.0,
+        // the thesis's chart; a plant in its quaternion chart says so
+        attitude_chart: msg::MultirotorState::ATTITUDE_CHART_EULER,
     }
 }
 
