@@ -16,6 +16,8 @@
 
 pub mod aero;
 pub mod allocation;
+pub mod detect;
+pub mod detect_flight;
 pub mod dynamics;
 pub mod error;
 pub mod fault;
@@ -27,6 +29,7 @@ pub mod kinematics;
 pub mod linearize;
 pub mod scenario;
 pub mod sensitivity;
+pub mod sensors;
 pub mod wind;
 
 pub use aero::RotorDrag;

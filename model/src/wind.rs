@@ -22,13 +22,13 @@ const FT: f64 = 0.3048;
 
 /// A small seeded generator of standard normal numbers (xorshift64*, Box–Muller).
 #[derive(Debug, Clone)]
-struct Normal {
+pub(crate) struct Normal {
     state: u64,
     spare: Option<f64>,
 }
 
 impl Normal {
-    fn new(seed: u64) -> Self {
+    pub(crate) fn new(seed: u64) -> Self {
         Normal {
             state: seed ^ 0x9E37_79B9_7F4A_7C15 | 1,
             spare: None,
@@ -43,7 +43,7 @@ impl Normal {
         // 53 random bits in (0, 1)
         ((x.wrapping_mul(0x2545_F491_4F6C_DD1D) >> 11) as f64 + 0.5) / (1u64 << 53) as f64
     }
-    fn sample(&mut self) -> f64 {
+    pub(crate) fn sample(&mut self) -> f64 {
         if let Some(s) = self.spare.take() {
             return s;
         }

@@ -1,0 +1,445 @@
+//! Detecting and isolating failed motors from the flight itself (beyond the
+//! thesis, whose controller is told the fault set): a model-based residual on
+//! what a flight controller measures (the gyro and accelerometer of
+//! [`crate::sensors`]) against what the commanded motor inputs should produce
+//! by the thesis's model, and the columns of `S_rot`, `S_tra` (3.40)–(3.41)
+//! to tell which motor's loss explains it.
+//!
+//! Every sample (period h) the detector
+//! 1. runs the motors' first-order lag on the commands in effect (the plant's
+//!    motor model, `docs/physics.md`), with the motors it believes failed at 0:
+//!    the predicted inputs `û`;
+//! 2. predicts the body angular acceleration `Î⁻¹(S_rot û + τ_drag − Ω × ÎΩ)`
+//!    (Euler's equations behind (3.44), Ω from the gyro) and the specific force
+//!    along body E3 `(k_F Σ û + f_drag,3)/m` (3.45);
+//! 3. forms the residual over a window of N samples: the measured mean angular
+//!    acceleration `(Ω_k − Ω_{k−N})/(N h)` and mean specific force, less the
+//!    predicted means; each component is weighted by its noise (the gyro's
+//!    white noise differenced, the accelerometer's averaged) plus a model floor;
+//! 4. when the weighted residual exceeds the threshold, fits it by each
+//!    motor's signature: the loss of motor j changes the residual by
+//!    `−a_j c_j`, `c_j = (Î⁻¹ S_rot,j, k_F/m) ū_j` with `ū_j` its mean
+//!    predicted input and `a_j` the fraction lost (1 = stopped); a motor
+//!    believed failed that turns again gives `+a_j c_j` with its mean command.
+//!    The best single motor with `a_j ≥ min_fraction` that leaves at most
+//!    `max_unexplained` of the residual is the candidate; if none, pairs of
+//!    motors are fitted the same way (both failing at once);
+//! 5. declares a candidate that stayed the best for `confirm` consecutive
+//!    samples, adds it to (or removes it from) the detected set and restarts
+//!    the window.
+//!
+//! What leaves no trace cannot be found: a motor that fails while its
+//! predicted input is 0 (c_j = 0; e.g. the motor hover holds at u = 0), a
+//! motor that comes back while commanded 0, and two motors whose signatures
+//! sum to the same wrench as another pair's (opposite motors of opposite spin
+//! failing at the same instant: a pure thrust loss). The last is reported as
+//! ambiguous and not declared (docs/detection.md).
+
+use crate::dynamics::{Dynamics, StateVector};
+use crate::error::ModelError;
+use crate::fault::FaultSet;
+use crate::frame::{Frame, MotorVector};
+use crate::sensors::{ImuSample, ImuSpec};
+use nalgebra::{Matrix2, Vector2, Vector3, Vector4};
+use std::collections::VecDeque;
+
+/// Thresholds and window of the detector, validated by [`DetectorConfig::validate`].
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct DetectorConfig {
+    /// Samples in the residual window, N ≥ 2.
+    pub window: usize,
+    /// Weighted residual norm above which a fault is suspected.
+    pub threshold: f64,
+    /// Consecutive samples a candidate must stay the best before it is declared.
+    pub confirm: usize,
+    /// Smallest fitted fraction of a motor's effect that counts as lost (or back).
+    pub min_fraction: f64,
+    /// Largest share of the residual norm a candidate may leave unexplained.
+    pub max_unexplained: f64,
+    /// Model floor added to the angular-acceleration noise (rad/s²).
+    pub floor_angular: f64,
+    /// Model floor added to the specific-force noise (m/s²).
+    pub floor_force: f64,
+}
+
+impl Default for DetectorConfig {
+    fn default() -> Self {
+        DetectorConfig {
+            window: 10,
+            threshold: 8.0,
+            confirm: 4,
+            min_fraction: 0.5,
+            max_unexplained: 0.4,
+            floor_angular: 0.5,
+            floor_force: 0.15,
+        }
+    }
+}
+
+impl DetectorConfig {
+    pub fn validate(&self) -> Result<(), ModelError> {
+        let bad = |name: &str, reason: String| {
+            Err(ModelError::InvalidParameter {
+                name: name.into(),
+                reason,
+            })
+        };
+        if self.window < 2 || self.window > 10_000 {
+            return bad(
+                "window",
+                format!("must be 2..=10000 samples, got {}", self.window),
+            );
+        }
+        if self.confirm < 1 || self.confirm > 10_000 {
+            return bad(
+                "confirm",
+                format!("must be 1..=10000 samples, got {}", self.confirm),
+            );
+        }
+        for (name, v) in [
+            ("threshold", self.threshold),
+            ("min_fraction", self.min_fraction),
+            ("floor_angular", self.floor_angular),
+            ("floor_force", self.floor_force),
+        ] {
+            if !(v.is_finite() && v > 0.0) {
+                return bad(name, format!("must be positive and finite, got {v}"));
+            }
+        }
+        if !(self.max_unexplained > 0.0 && self.max_unexplained < 1.0) {
+            return bad(
+                "max_unexplained",
+                format!("must be in (0, 1), got {}", self.max_unexplained),
+            );
+        }
+        Ok(())
+    }
+}
+
+/// A change of the detected set.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Event {
+    /// Motor (1-based) found failed.
+    Failed(u8),
+    /// Motor (1-based) found turning again.
+    Restored(u8),
+}
+
+/// One motor (or pair) that could explain the residual.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Candidate {
+    /// 1-based motor numbers.
+    pub motors: Vec<u8>,
+    /// Fitted fraction lost (or regained) per motor.
+    pub fractions: Vec<f64>,
+    /// Share of the residual norm left unexplained, in [0, 1].
+    pub unexplained: f64,
+}
+
+/// What one [`Detector::update`] found.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Detection {
+    /// Weighted residual (dimensionless): angular accelerations about body
+    /// E1, E2, E3 and the specific force along E3.
+    pub residual: [f64; 4],
+    /// Its norm.
+    pub residual_norm: f64,
+    /// The best candidates, best first (empty below the threshold).
+    pub candidates: Vec<Candidate>,
+    /// 1 − the best candidate's unexplained share, 0 when none.
+    pub confidence: f64,
+    /// No single motor fits and two pairs fit equally well.
+    pub ambiguous: bool,
+    /// The detected fault set after this sample.
+    pub detected: FaultSet,
+    /// The change declared at this sample, if any.
+    pub event: Option<Event>,
+}
+
+#[derive(Debug, Clone, Copy)]
+struct Entry {
+    gyro: Vector3<f64>,
+    accel_z: f64,
+    alpha_pred: Vector3<f64>,
+    force_pred: f64,
+    u: MotorVector,
+    u_cmd: MotorVector,
+}
+
+/// The detector (module docs).
+#[derive(Debug, Clone)]
+pub struct Detector {
+    cfg: DetectorConfig,
+    /// The healthy vehicle's model: signatures and predictions.
+    healthy: Dynamics,
+    detected: FaultSet,
+    h: f64,
+    u_model: MotorVector,
+    window: VecDeque<Entry>,
+    streak: Option<(Vec<u8>, usize)>,
+    /// The IMU's per-sample white noise (gyro rad/s, accel m/s²).
+    noise: (f64, f64),
+}
+
+impl Detector {
+    /// A detector for `frame` with an IMU of `imu`'s noise sampled every `h` s,
+    /// starting from the motor inputs `u0`.
+    pub fn new(
+        frame: Frame,
+        cfg: DetectorConfig,
+        imu: &ImuSpec,
+        h: f64,
+        u0: MotorVector,
+    ) -> Result<Self, ModelError> {
+        cfg.validate()?;
+        if !(h.is_finite() && h > 0.0) {
+            return Err(ModelError::InvalidParameter {
+                name: "sample period".into(),
+                reason: format!("must be a positive finite time, got {h}"),
+            });
+        }
+        let kind = frame.kind();
+        Ok(Detector {
+            cfg,
+            healthy: Dynamics::new(frame, FaultSet::none(kind))?,
+            detected: FaultSet::none(kind),
+            h,
+            u_model: u0,
+            window: VecDeque::with_capacity(cfg.window + 1),
+            streak: None,
+            noise: (
+                imu.gyro_noise_density / h.sqrt(),
+                imu.accel_noise_density / h.sqrt(),
+            ),
+        })
+    }
+
+    pub fn detected(&self) -> FaultSet {
+        self.detected
+    }
+
+    /// Process one sample: the IMU, the state estimate (for the drag's
+    /// airspeed) and the motor command in effect during the period that led to it.
+    pub fn update(
+        &mut self,
+        imu: &ImuSample,
+        estimate: &StateVector,
+        u_cmd: &MotorVector,
+    ) -> Result<Detection, ModelError> {
+        for v in imu.gyro.iter().chain(&imu.accel).chain(estimate.iter()) {
+            crate::error::finite("detector input", *v)?;
+        }
+        let frame = self.healthy.frame().clone();
+        let p = frame.params();
+        let n = frame.motors();
+        // 1. the motors' lag on the commands in effect
+        let mut target = MotorVector::zeros();
+        let mut cmd = MotorVector::zeros();
+        for j in 0..n {
+            let c = if u_cmd[j].is_finite() {
+                u_cmd[j]
+            } else {
+                p.u_min
+            };
+            cmd[j] = c.clamp(p.u_min, p.u_max);
+            if !self.detected.is_failed(j) {
+                target[j] = cmd[j];
+            }
+        }
+        let tau = p.motor_time_constant;
+        let u_start = self.u_model;
+        self.u_model = if tau > 0.0 {
+            target + (u_start - target) * (-self.h / tau).exp()
+        } else {
+            target
+        };
+        let u_mid = if tau > 0.0 {
+            target + (u_start - target) * (-0.5 * self.h / tau).exp()
+        } else {
+            target
+        };
+        // 2. the prediction at this sample
+        let omega = Vector3::from(imu.gyro);
+        let inertia = frame.inertia();
+        let mut s = *estimate;
+        // the drag sees the estimated airspeed and the gyro's rates
+        let rates = crate::kinematics::body_rate_matrix(s[1], s[2])
+            .try_inverse()
+            .map(|inv| inv * omega);
+        if let Some(r) = rates.filter(|r| r.iter().all(|v| v.is_finite())) {
+            s[3] = r[0];
+            s[4] = r[1];
+            s[5] = r[2];
+        }
+        let aero = self.healthy.aero_wrench(&s, &u_mid).unwrap_or_default();
+        let tau_b = self.healthy.s_rot() * u_mid + aero.torque;
+        let gyro_term = omega.cross(&inertia.component_mul(&omega));
+        let alpha_pred = (tau_b - gyro_term).component_div(&inertia);
+        let force_pred = (self.healthy.thrust_row().dot(&u_mid) + aero.force[2]) / p.mass;
+        if self.window.len() > self.cfg.window {
+            self.window.pop_front();
+        }
+        self.window.push_back(Entry {
+            gyro: omega,
+            accel_z: imu.accel[2],
+            alpha_pred,
+            force_pred,
+            u: u_mid,
+            u_cmd: cmd,
+        });
+        let mut out = Detection {
+            residual: [0.0; 4],
+            residual_norm: 0.0,
+            candidates: Vec::new(),
+            confidence: 0.0,
+            ambiguous: false,
+            detected: self.detected,
+            event: None,
+        };
+        if self.window.len() <= self.cfg.window {
+            return Ok(out);
+        }
+        // 3. the windowed residual (the first entry only gives Ω_{k−N})
+        let nw = self.cfg.window as f64;
+        let first = self.window[0];
+        let last = self.window[self.cfg.window];
+        let recent = || self.window.iter().skip(1);
+        let alpha_meas = (last.gyro - first.gyro) / (nw * self.h);
+        let alpha_mean = recent().map(|e| e.alpha_pred).sum::<Vector3<f64>>() / nw;
+        let force_meas = recent().map(|e| e.accel_z).sum::<f64>() / nw;
+        let force_mean = recent().map(|e| e.force_pred).sum::<f64>() / nw;
+        let u_mean = recent().map(|e| e.u).sum::<MotorVector>() / nw;
+        let cmd_mean = recent().map(|e| e.u_cmd).sum::<MotorVector>() / nw;
+        let raw = Vector4::new(
+            alpha_meas[0] - alpha_mean[0],
+            alpha_meas[1] - alpha_mean[1],
+            alpha_meas[2] - alpha_mean[2],
+            force_meas - force_mean,
+        );
+        let w = self.weights();
+        let r = raw.component_mul(&w);
+        out.residual = r.into();
+        out.residual_norm = r.norm();
+        if out.residual_norm < self.cfg.threshold {
+            self.streak = None;
+            return Ok(out);
+        }
+        // 4. which motors explain it
+        let signature = |j: usize| -> Vector4<f64> {
+            let failed = self.detected.is_failed(j);
+            let ubar = if failed { cmd_mean[j] } else { u_mean[j] };
+            let col = self.healthy.frame().s_rot().column(j);
+            let c = Vector4::new(
+                col[0] / inertia[0],
+                col[1] / inertia[1],
+                col[2] / inertia[2],
+                self.healthy.frame().s_tra()[(2, j)] / p.mass,
+            ) * ubar;
+            // a loss lowers what the motor gave; a return adds what it is commanded
+            let s = if failed { c } else { -c };
+            s.component_mul(&w)
+        };
+        let sigs: Vec<Vector4<f64>> = (0..n).map(signature).collect();
+        let rn = out.residual_norm;
+        let mut cands = Vec::new();
+        for (j, sj) in sigs.iter().enumerate() {
+            let ss = sj.norm_squared();
+            if ss < 1e-12 * rn * rn {
+                continue; // no trace: the motor gave (or is asked for) nothing
+            }
+            let a = sj.dot(&r) / ss;
+            if a < self.cfg.min_fraction {
+                continue;
+            }
+            let e = (r - sj * a).norm() / rn;
+            cands.push(Candidate {
+                motors: vec![j as u8 + 1],
+                fractions: vec![a],
+                unexplained: e,
+            });
+        }
+        let single_ok = cands
+            .iter()
+            .any(|c| c.unexplained <= self.cfg.max_unexplained);
+        if !single_ok {
+            for j in 0..n {
+                for k in j + 1..n {
+                    let (a, b) = (sigs[j], sigs[k]);
+                    let m = Matrix2::new(a.dot(&a), a.dot(&b), a.dot(&b), b.dot(&b));
+                    let Some(inv) = m.try_inverse() else { continue };
+                    let f = inv * Vector2::new(a.dot(&r), b.dot(&r));
+                    if f[0] < self.cfg.min_fraction || f[1] < self.cfg.min_fraction {
+                        continue;
+                    }
+                    let e = (r - a * f[0] - b * f[1]).norm() / rn;
+                    cands.push(Candidate {
+                        motors: vec![j as u8 + 1, k as u8 + 1],
+                        fractions: vec![f[0], f[1]],
+                        unexplained: e,
+                    });
+                }
+            }
+        }
+        cands.sort_by(|a, b| a.unexplained.total_cmp(&b.unexplained));
+        cands.truncate(4);
+        let best = cands
+            .first()
+            .filter(|c| c.unexplained <= self.cfg.max_unexplained)
+            .cloned();
+        if let (Some(b), Some(second)) = (&best, cands.get(1)) {
+            out.ambiguous = b.motors.len() > 1
+                && second.unexplained <= self.cfg.max_unexplained
+                && second.unexplained - b.unexplained < 0.05;
+        }
+        out.confidence = best.as_ref().map_or(0.0, |b| 1.0 - b.unexplained);
+        out.candidates = cands;
+        // 5. confirm
+        let Some(best) = best.filter(|_| !out.ambiguous) else {
+            self.streak = None;
+            return Ok(out);
+        };
+        let count = match &self.streak {
+            Some((m, c)) if *m == best.motors => c + 1,
+            _ => 1,
+        };
+        self.streak = Some((best.motors.clone(), count));
+        if count >= self.cfg.confirm {
+            let j = best.motors[0] as usize - 1;
+            let mut list: Vec<u32> = self
+                .detected
+                .failed_motors()
+                .iter()
+                .map(|&m| u32::from(m))
+                .collect();
+            if self.detected.is_failed(j) {
+                list.retain(|&m| m as usize != j + 1);
+                out.event = Some(Event::Restored(j as u8 + 1));
+                // it turns from where the command leaves it
+                self.u_model[j] = 0.0;
+            } else {
+                list.extend(best.motors.iter().map(|&m| u32::from(m)));
+                out.event = Some(Event::Failed(j as u8 + 1));
+                for &m in &best.motors {
+                    self.u_model[m as usize - 1] = 0.0;
+                }
+            }
+            self.detected = FaultSet::from_list(frame.kind(), &list)?;
+            out.detected = self.detected;
+            self.window.clear();
+            self.streak = None;
+        }
+        Ok(out)
+    }
+
+    /// Per-component weights 1/σ: the gyro's white noise differenced over the
+    /// window, the accelerometer's averaged over it, each with its model floor.
+    fn weights(&self) -> Vector4<f64> {
+        let (sg, sa) = self.noise;
+        let nw = self.cfg.window as f64;
+        let s_alpha = (2.0f64).sqrt() * sg / (nw * self.h);
+        let s_force = sa / nw.sqrt();
+        let wa = 1.0 / (s_alpha.hypot(self.cfg.floor_angular));
+        let wf = 1.0 / (s_force.hypot(self.cfg.floor_force));
+        Vector4::new(wa, wa, wa, wf)
+    }
+}
