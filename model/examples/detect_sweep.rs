@@ -9,7 +9,7 @@
 //! false alarms, and the distribution of the first detection delay.
 
 use multirotor_model::detect::DetectorConfig;
-use multirotor_model::detect_flight::{fly, MotorEvent};
+use multirotor_model::detect_flight::{fly, fly_with, MotorEvent};
 use multirotor_model::{Allocator, FaultSet, FlightState, Frame, FrameKind};
 
 fn main() {
@@ -17,14 +17,22 @@ fn main() {
         .nth(1)
         .and_then(|s| s.parse().ok())
         .unwrap_or(1);
-    println!("| frame | fault sets held | runs | detected = true | silent event (apart) | wrong, with a trace | false alarms | first delay p50 / p95 / max (ms) |");
-    println!("|---|---|---|---|---|---|---|---|");
+    println!("| frame | fault sets held | runs | detected = true | silent event (apart) | wrong, with a trace | false alarms | lost also when told the truth | first delay p50 / p95 / max (ms) |");
+    println!("|---|---|---|---|---|---|---|---|---|");
     for kind in [FrameKind::Quad, FrameKind::Hexa, FrameKind::Octo] {
         let frame = Frame::physical(kind);
-        let (mut sets, mut runs, mut ok, mut silent, mut wrong, mut alarms) = (0, 0, 0, 0, 0, 0);
+        let (mut sets, mut runs, mut ok, mut silent, mut wrong, mut alarms, mut lost) =
+            (0, 0, 0, 0, 0, 0, 0);
         let mut delays = Vec::new();
+        let only = std::env::var("DETECT_ONLY").ok();
         for fs in FaultSet::all_in_thesis(kind) {
             if fs.is_empty() {
+                continue;
+            }
+            if only
+                .as_ref()
+                .is_some_and(|o| *o != format!("{kind} {}", fs.label()))
+            {
                 continue;
             }
             let held = Allocator::new(frame.clone(), fs)
@@ -47,16 +55,34 @@ fn main() {
             let duration = 1.0 + events.len() as f64;
             for seed in 0..seeds {
                 runs += 1;
-                let Ok(run) = fly(
+                let run = match fly(
                     &frame,
                     &events,
                     DetectorConfig::default(),
                     1e-3,
                     duration,
                     seed,
-                ) else {
-                    wrong += 1;
-                    continue;
+                ) {
+                    Ok(r) => r,
+                    Err(e) => {
+                        // does the controller told the truth fly it?
+                        let oracle = fly_with(
+                            &frame,
+                            &events,
+                            DetectorConfig::default(),
+                            1e-3,
+                            duration,
+                            seed,
+                            true,
+                        );
+                        if oracle.is_err() {
+                            lost += 1;
+                        } else {
+                            wrong += 1;
+                            eprintln!("{kind} {}: {e}", fs.label());
+                        }
+                        continue;
+                    }
                 };
                 alarms += run.false_alarms;
                 if let Some((t, _)) = run.declared.first() {
@@ -68,12 +94,7 @@ fn main() {
                     silent += 1;
                 } else {
                     wrong += 1;
-                    eprintln!(
-                        "{} {}: detected {:?}",
-                        kind,
-                        fs.label(),
-                        run.detected.failed_motors()
-                    );
+                    eprintln!("{} {}: {:?}", kind, fs.label(), run.declared);
                 }
             }
         }
@@ -85,7 +106,7 @@ fn main() {
                 .unwrap_or(f64::NAN)
         };
         println!(
-            "| {kind} | {sets} | {runs} | {ok} | {silent} | {wrong} | {alarms} | {:.0} / {:.0} / {:.0} |",
+            "| {kind} | {sets} | {runs} | {ok} | {silent} | {wrong} | {alarms} | {lost} | {:.0} / {:.0} / {:.0} |",
             q(0.5), q(0.95), q(1.0)
         );
     }

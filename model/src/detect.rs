@@ -21,7 +21,7 @@
 //!    `−a_j c_j`, `c_j = (Î⁻¹ S_rot,j, k_F/m) ū_j` with `ū_j` its mean
 //!    predicted input and `a_j` the fraction lost (1 = stopped); a motor
 //!    believed failed that turns again gives `+a_j c_j` with its mean command.
-//!    The best single motor with `a_j ≥ min_fraction` that leaves at most
+//!    The best single motor with `a_j` in `[min_fraction, max_fraction]` that leaves at most
 //!    `max_unexplained` of the residual is the candidate; if none, pairs of
 //!    motors are fitted the same way (both failing at once);
 //! 5. declares a candidate that stayed the best for `confirm` consecutive
@@ -54,6 +54,8 @@ pub struct DetectorConfig {
     pub confirm: usize,
     /// Smallest fitted fraction of a motor's effect that counts as lost (or back).
     pub min_fraction: f64,
+    /// Largest plausible fitted fraction: a motor cannot lose much more than it gave.
+    pub max_fraction: f64,
     /// Largest share of the residual norm a candidate may leave unexplained.
     pub max_unexplained: f64,
     /// Model floor added to the angular-acceleration noise (rad/s²).
@@ -69,6 +71,7 @@ impl Default for DetectorConfig {
             threshold: 8.0,
             confirm: 4,
             min_fraction: 0.5,
+            max_fraction: 1.5,
             max_unexplained: 0.4,
             floor_angular: 0.5,
             floor_force: 0.15,
@@ -105,6 +108,15 @@ impl DetectorConfig {
             if !(v.is_finite() && v > 0.0) {
                 return bad(name, format!("must be positive and finite, got {v}"));
             }
+        }
+        if !(self.max_fraction.is_finite() && self.max_fraction > self.min_fraction) {
+            return bad(
+                "max_fraction",
+                format!(
+                    "must be finite and above min_fraction, got {}",
+                    self.max_fraction
+                ),
+            );
         }
         if !(self.max_unexplained > 0.0 && self.max_unexplained < 1.0) {
             return bad(
@@ -348,7 +360,7 @@ impl Detector {
                 continue; // no trace: the motor gave (or is asked for) nothing
             }
             let a = sj.dot(&r) / ss;
-            if a < self.cfg.min_fraction {
+            if !(self.cfg.min_fraction..=self.cfg.max_fraction).contains(&a) {
                 continue;
             }
             let e = (r - sj * a).norm() / rn;
@@ -362,13 +374,16 @@ impl Detector {
             .iter()
             .any(|c| c.unexplained <= self.cfg.max_unexplained);
         if !single_ok {
-            for j in 0..n {
-                for k in j + 1..n {
+            // pairs fail at once; a pair is never a return
+            let healthy: Vec<usize> = (0..n).filter(|&j| !self.detected.is_failed(j)).collect();
+            for (x, &j) in healthy.iter().enumerate() {
+                for &k in &healthy[x + 1..] {
                     let (a, b) = (sigs[j], sigs[k]);
                     let m = Matrix2::new(a.dot(&a), a.dot(&b), a.dot(&b), b.dot(&b));
                     let Some(inv) = m.try_inverse() else { continue };
                     let f = inv * Vector2::new(a.dot(&r), b.dot(&r));
-                    if f[0] < self.cfg.min_fraction || f[1] < self.cfg.min_fraction {
+                    let range = self.cfg.min_fraction..=self.cfg.max_fraction;
+                    if !(range.contains(&f[0]) && range.contains(&f[1])) {
                         continue;
                     }
                     let e = (r - a * f[0] - b * f[1]).norm() / rn;
@@ -429,6 +444,25 @@ impl Detector {
             self.streak = None;
         }
         Ok(out)
+    }
+
+    /// How visible the loss of motor `j` (0-based) would be now: the weighted
+    /// norm of its signature at the predicted input, over the threshold; below
+    /// 1 its loss leaves no trace the detector can see.
+    pub fn visibility(&self, j: usize) -> f64 {
+        let frame = self.healthy.frame();
+        if j >= frame.motors() {
+            return 0.0;
+        }
+        let inertia = frame.inertia();
+        let col = frame.s_rot().column(j);
+        let c = Vector4::new(
+            col[0] / inertia[0],
+            col[1] / inertia[1],
+            col[2] / inertia[2],
+            frame.s_tra()[(2, j)] / frame.params().mass,
+        ) * self.u_model[j];
+        c.component_mul(&self.weights()).norm() / self.cfg.threshold
     }
 
     /// Per-component weights 1/σ: the gyro's white noise differenced over the

@@ -37,8 +37,9 @@ pub struct DetectionRun {
     pub max_tilt: f64,
     /// Declarations that did not match a true change (false alarms).
     pub false_alarms: usize,
-    /// True events that left no trace: the motor was commanded at u_min when
-    /// it failed or came back (module docs of [`crate::detect`]).
+    /// True failures that left no trace: the motor's loss was below what the
+    /// detector can see ([`Detector::visibility`] < 1, e.g. commanded near
+    /// u_min), and returns while commanded at u_min (module docs of [`crate::detect`]).
     pub silent_events: usize,
 }
 
@@ -74,6 +75,20 @@ pub fn fly(
     duration: f64,
     seed: u64,
 ) -> Result<DetectionRun, ModelError> {
+    fly_with(frame, events, cfg, h, duration, seed, false)
+}
+
+/// [`fly`], or with `oracle` the controller told the true set at once (the
+/// thesis's setting, for comparison; the detector still runs).
+pub fn fly_with(
+    frame: &Frame,
+    events: &[MotorEvent],
+    cfg: DetectorConfig,
+    h: f64,
+    duration: f64,
+    seed: u64,
+    oracle: bool,
+) -> Result<DetectionRun, ModelError> {
     let kind = frame.kind();
     let imu = ImuSpec::bmi088();
     let mut ctl = control_for(frame, FaultSet::none(kind), MotorVector::zeros());
@@ -108,12 +123,21 @@ pub fn fly(
             }
             list.sort_unstable();
             list.dedup();
-            if u_cmd[e.motor as usize - 1] <= silent_below {
+            let j = e.motor as usize - 1;
+            let silent = if e.fails {
+                detector.visibility(j) < 1.0
+            } else {
+                u_cmd[j] <= silent_below
+            };
+            if silent {
                 silent_events += 1;
             }
             truth = FaultSet::from_list(kind, &list)?;
             plant.set_fault_set(truth)?;
             started = true;
+            if oracle {
+                ctl = control_for(frame, truth, ctl.u_ff);
+            }
         }
         plant.step(h, &u_cmd)?;
         let s = *plant.state_vector();
@@ -133,7 +157,9 @@ pub fn fly(
             if !right {
                 false_alarms += 1;
             }
-            ctl = control_for(frame, d.detected, ctl.u_ff);
+            if !oracle {
+                ctl = control_for(frame, d.detected, ctl.u_ff);
+            }
         }
         u_cmd = match &ctl.law {
             Some(law) => law.command(&estimate, 3.0, 0.0).u,
