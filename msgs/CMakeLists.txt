@@ -33,6 +33,7 @@ set(msg_files
   "msg/MotorSpeeds.msg"
   "msg/MultirotorState.msg"
   "msg/StabilizerStatus.msg"
+  "msg/DetectorStatus.msg"
 )
 
 rosidl_generate_interfaces(${PROJECT_NAME}

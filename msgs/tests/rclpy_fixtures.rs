@@ -9,8 +9,12 @@ use multirotor_msgs::{
     builtin_interfaces::Time,
     from_cdr_bytes,
     geometry_msgs::{Point, Quaternion, TransformStamped, Vector3, Wrench},
-    msg::{Allocation, FaultSet, FlightState, MotorSpeeds, MultirotorState, StabilizerStatus},
+    msg::{
+        Allocation, DetectorStatus, FaultSet, FlightState, MotorSpeeds, MultirotorState,
+        StabilizerStatus,
+    },
     rosgraph_msgs::Clock,
+    sensor_msgs::Imu,
     std_msgs::Header,
     tf2_msgs::TFMessage,
     to_cdr_bytes,
@@ -179,6 +183,50 @@ fn rust_and_rclpy_agree() {
             torque: Vector3::new(-1.0, -2.0, -3.0),
         },
         true,
+    );
+    check(
+        &f,
+        DetectorStatus {
+            header: header(),
+            residual: vec![1.5, -2.0, 0.25, 9.0],
+            residual_norm: 9.35,
+            threshold: 8.0,
+            candidate_motors: vec![1, 2, 5],
+            candidate_sizes: vec![1, 2],
+            candidate_unexplained: vec![0.125, 0.5],
+            confidence: 0.875,
+            ambiguous: false,
+            detected_motors: vec![1],
+            last_event_motor: 1,
+            last_event_failed: true,
+            last_event_stamp: Time {
+                sec: 2,
+                nanosec: 8_000_000,
+            },
+            dropped_messages: 3,
+            message: "motor 1 failed".into(),
+        },
+        false,
+    );
+    let mut cov = [0.0; 9];
+    cov[0] = -1.0;
+    let diag = |v: f64| {
+        let mut c = [0.0; 9];
+        (c[0], c[4], c[8]) = (v, v, v);
+        c
+    };
+    check(
+        &f,
+        Imu {
+            header: header(),
+            orientation: Quaternion::default(),
+            orientation_covariance: cov,
+            angular_velocity: Vector3::new(0.01, -0.02, 0.5),
+            angular_velocity_covariance: diag(1e-4),
+            linear_acceleration: Vector3::new(0.1, 0.0, 9.8),
+            linear_acceleration_covariance: diag(3e-3),
+        },
+        false,
     );
     check(
         &f,
