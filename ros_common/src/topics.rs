@@ -7,8 +7,12 @@ use std::marker::PhantomData;
 
 use multirotor_msgs::{
     geometry_msgs::{PoseStamped, Wrench},
-    msg::{Allocation, FaultSet, FlightState, MotorSpeeds, MultirotorState, StabilizerStatus},
+    msg::{
+        Allocation, DetectorStatus, FaultSet, FlightState, MotorSpeeds, MultirotorState,
+        StabilizerStatus,
+    },
     rosgraph_msgs::Clock,
+    sensor_msgs::Imu,
     tf2_msgs::TFMessage,
     visualization_msgs::MarkerArray,
     RosMessage,
@@ -109,3 +113,12 @@ pub const TF: TopicSpec<TFMessage> = TopicSpec::volatile("/tf");
 pub const POSE: TopicSpec<PoseStamped> = TopicSpec::volatile("pose");
 /// Visualization markers (plant →).
 pub const MARKERS: TopicSpec<MarkerArray> = TopicSpec::volatile("markers");
+/// Gyro and accelerometer (plant → detector), with `sensor_noise`.
+pub const IMU: TopicSpec<Imu> = TopicSpec::volatile("imu");
+/// The exact state with the true rpm (plant → tests and bags), with `sensor_noise`.
+pub const STATE_TRUTH: TopicSpec<MultirotorState> = TopicSpec::volatile("state_truth");
+/// The motors the detector found failed (detector → allocator, stabilizer
+/// when remapped `-r fault_set:=detected_fault_set`). Latched.
+pub const DETECTED_FAULT_SET: TopicSpec<FaultSet> = TopicSpec::latched("detected_fault_set");
+/// The detector's residual, candidates and detected set (detector → anyone).
+pub const DETECTOR_STATUS: TopicSpec<DetectorStatus> = TopicSpec::volatile("detector/status");

@@ -1,0 +1,277 @@
+//! The node's state between the subscriptions and its two topics, without
+//! DDS: the last command and estimate, the model's [`Detector`] fed one IMU
+//! sample at a time, and the messages it answers with.
+
+use multirotor_model::detect::{Detection, Detector, Event};
+use multirotor_model::sensors::{ImuSample, ImuSpec};
+use multirotor_model::{FaultSet, ModelError, MotorVector, StateVector};
+use multirotor_msgs::{
+    builtin_interfaces::Time, msg, sensor_msgs::Imu, std_msgs::Header, RosMessage,
+};
+use multirotor_ros::convert::{fault_set_msg, state_from_msg};
+
+use crate::params::DetectorParams;
+
+/// What the node knows.
+#[derive(Debug, Clone)]
+pub struct DetectorState {
+    params: DetectorParams,
+    detector: Detector,
+    /// The command in effect (u = rpm²), none before the first.
+    command: Option<MotorVector>,
+    /// The last good estimate.
+    estimate: Option<StateVector>,
+    last: Option<Detection>,
+    last_event: Option<(Event, Time)>,
+    stamp: Time,
+    dropped: u32,
+    message: String,
+}
+
+/// `rpm` of a `MotorSpeeds` as motor inputs u = rpm², validated for the frame.
+fn inputs(m: &msg::MotorSpeeds, motors: usize) -> Result<MotorVector, String> {
+    if m.rpm.len() != motors {
+        return Err(format!("{} speeds for {motors} motors", m.rpm.len()));
+    }
+    let mut u = MotorVector::zeros();
+    for (j, r) in m.rpm.iter().enumerate() {
+        if !r.is_finite() {
+            return Err(format!("motor {} speed is not finite", j + 1));
+        }
+        u[j] = r * r;
+    }
+    Ok(u)
+}
+
+impl DetectorState {
+    pub fn new(params: DetectorParams) -> Result<Self, ModelError> {
+        let detector = Detector::new(
+            params.frame.clone(),
+            params.config,
+            &ImuSpec::bmi088(),
+            params.sample_period,
+            MotorVector::zeros(),
+        )?;
+        Ok(DetectorState {
+            params,
+            detector,
+            command: None,
+            estimate: None,
+            last: None,
+            last_event: None,
+            stamp: Time::default(),
+            dropped: 0,
+            message: "waiting for motor_command, state and imu".into(),
+        })
+    }
+
+    pub fn params(&self) -> &DetectorParams {
+        &self.params
+    }
+
+    /// The detected set as a message.
+    pub fn detected(&self) -> msg::FaultSet {
+        fault_set_msg(&self.detector.detected())
+    }
+
+    pub fn detected_set(&self) -> FaultSet {
+        self.detector.detected()
+    }
+
+    /// A command: the one in effect from now on. Refused (and said so) when
+    /// it does not fit the frame; the last good one stays.
+    pub fn on_command(&mut self, m: &msg::MotorSpeeds) {
+        match inputs(m, self.params.frame.motors()) {
+            Ok(u) => {
+                // the first command: the motors were at it already (hover)
+                if self.command.is_none() {
+                    self.detector = Detector::new(
+                        self.params.frame.clone(),
+                        self.params.config,
+                        &ImuSpec::bmi088(),
+                        self.params.sample_period,
+                        u,
+                    )
+                    .unwrap_or_else(|_| self.detector.clone());
+                }
+                self.command = Some(u);
+            }
+            Err(e) => self.refuse("motor_command", e),
+        }
+    }
+
+    /// A state estimate.
+    pub fn on_state(&mut self, m: &msg::MultirotorState) {
+        match state_from_msg(m) {
+            Ok((_, s)) => self.estimate = Some(s),
+            Err(e) => self.refuse("state", e.to_string()),
+        }
+    }
+
+    /// An IMU sample: one detector step. The new detected set when it changed.
+    pub fn on_imu(&mut self, m: &Imu) -> Option<msg::FaultSet> {
+        let (Some(u), Some(s)) = (self.command, self.estimate) else {
+            return None;
+        };
+        let v = |x: &multirotor_msgs::geometry_msgs::Vector3| [x.x, x.y, x.z];
+        let sample = ImuSample {
+            gyro: v(&m.angular_velocity),
+            accel: v(&m.linear_acceleration),
+        };
+        match self.detector.update(&sample, &s, &u) {
+            Ok(d) => {
+                self.stamp = m.header.stamp.clone();
+                let changed = d.event.map(|e| {
+                    self.last_event = Some((e, m.header.stamp.clone()));
+                    self.message = match e {
+                        Event::Failed(j) => format!("motor {j} failed"),
+                        Event::Restored(j) => format!("motor {j} turns again"),
+                    };
+                    log::warn!(
+                        "{}: detected {}",
+                        self.message,
+                        self.detector.detected().label()
+                    );
+                });
+                if changed.is_none() && self.last.is_none() {
+                    self.message = "watching".into();
+                }
+                self.last = Some(d);
+                changed.map(|_| self.detected())
+            }
+            Err(e) => {
+                self.refuse("imu", e.to_string());
+                None
+            }
+        }
+    }
+
+    fn refuse(&mut self, what: &str, why: String) {
+        self.message = format!("ignoring a {what} message: {why}; keeping the last good state");
+        log::warn!("{}", self.message);
+    }
+
+    /// Malformed messages dropped so far on the subscriptions.
+    pub fn set_dropped(&mut self, total: u64, text: String) {
+        self.dropped = u32::try_from(total).unwrap_or(u32::MAX);
+        self.message = text;
+    }
+
+    /// The status message.
+    pub fn status(&self) -> msg::DetectorStatus {
+        let mut st = msg::DetectorStatus {
+            header: Header::new(self.stamp.clone(), ""),
+            threshold: self.params.config.threshold,
+            detected_motors: self.detector.detected().failed_motors(),
+            dropped_messages: self.dropped,
+            message: self.message.clone(),
+            ..Default::default()
+        };
+        if let Some(d) = &self.last {
+            st.residual = d.residual.to_vec();
+            st.residual_norm = d.residual_norm;
+            st.confidence = d.confidence;
+            st.ambiguous = d.ambiguous;
+            for c in &d.candidates {
+                st.candidate_sizes.push(c.motors.len() as u8);
+                st.candidate_motors.extend(&c.motors);
+                st.candidate_unexplained.push(c.unexplained);
+            }
+        }
+        if let Some((e, t)) = &self.last_event {
+            (st.last_event_motor, st.last_event_failed) = match *e {
+                Event::Failed(j) => (j, true),
+                Event::Restored(j) => (j, false),
+            };
+            st.last_event_stamp = t.clone();
+        }
+        st
+    }
+}
+
+/// The type names the node speaks, for its log line.
+pub fn input_types() -> [&'static str; 3] {
+    [
+        msg::MultirotorState::TYPE_NAME,
+        Imu::TYPE_NAME,
+        msg::MotorSpeeds::TYPE_NAME,
+    ]
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use multirotor_model::sensors::ideal_imu;
+    use multirotor_model::{Allocator, Dynamics, FlightState, Frame, FrameKind, Plant, State};
+    use multirotor_msgs::geometry_msgs::Vector3;
+    use multirotor_ros::convert::state_msg;
+
+    fn params() -> DetectorParams {
+        DetectorParams {
+            frame: Frame::physical(FrameKind::Hexa),
+            config: Default::default(),
+            sample_period: 1e-3,
+            status_period: 0.05,
+        }
+    }
+
+    /// Hover on the healthy allocation with motor 1 stopped at 0.2 s: the
+    /// detector, fed exact messages, names it; a command of the wrong length
+    /// is refused and the detection goes on.
+    #[test]
+    fn finds_motor_1_from_messages_and_refuses_bad_ones() {
+        let frame = Frame::physical(FrameKind::Hexa);
+        let kind = frame.kind();
+        let a = Allocator::new(frame.clone(), FaultSet::none(kind))
+            .and_then(|a| a.solve(&FlightState::hover()))
+            .unwrap();
+        let u = a.u.unwrap();
+        let mut plant = Plant::new(
+            Dynamics::new(frame.clone(), FaultSet::none(kind)).unwrap(),
+            State::at_rest([0.0; 3], [0.0, 0.0, 3.0]),
+            u,
+        )
+        .unwrap();
+        let mut st = DetectorState::new(params()).unwrap();
+        let rpm: Vec<f64> = (0..6).map(|j| u[j].sqrt()).collect();
+        let cmd = msg::MotorSpeeds {
+            header: Header::default(),
+            rpm: rpm.clone(),
+        };
+        st.on_command(&cmd);
+        st.on_command(&msg::MotorSpeeds {
+            header: Header::default(),
+            rpm: vec![1.0; 4],
+        });
+        assert!(st.status().message.contains("4 speeds for 6 motors"));
+        let mut found = None;
+        for n in 0..400 {
+            if n == 200 {
+                plant
+                    .set_fault_set(FaultSet::new(kind, &[1]).unwrap())
+                    .unwrap();
+            }
+            plant.step(1e-3, &u).unwrap();
+            let s = *plant.state_vector();
+            let sdot = plant.dynamics().rhs(&s, plant.motor_u(), plant.wrench());
+            let imu = ideal_imu(&s, &sdot, frame.params().g);
+            st.on_state(&state_msg(plant.time(), &plant.state(), &rpm));
+            let m = Imu {
+                header: Header::new(Time::from_secs_f64(plant.time()), "base_link"),
+                angular_velocity: Vector3::new(imu.gyro[0], imu.gyro[1], imu.gyro[2]),
+                linear_acceleration: Vector3::new(imu.accel[0], imu.accel[1], imu.accel[2]),
+                ..Default::default()
+            };
+            if let Some(f) = st.on_imu(&m) {
+                found = Some((n, f));
+                break;
+            }
+        }
+        let (n, f) = found.expect("motor 1 not found");
+        assert_eq!(f.failed_motors, vec![1]);
+        assert!((200..250).contains(&n), "found at step {n}");
+        let status = st.status();
+        assert_eq!(status.detected_motors, vec![1]);
+        assert!(status.last_event_failed && status.last_event_motor == 1);
+    }
+}
