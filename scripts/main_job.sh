@@ -11,7 +11,7 @@
 set -euo pipefail
 ROOT=$(cd "$(dirname "${BASH_SOURCE[0]}")/.." && pwd)
 cd "$ROOT"
-cargo build --release -q -p plant_node -p allocator_node -p stabilizer_node -p multirotor_launch -p multirotor_bag
+cargo build --release -q -p plant_node -p allocator_node -p stabilizer_node -p detector_node -p multirotor_launch -p multirotor_bag
 # every run leaves a bag: bags/main_job.mcap unless --record says otherwise
 record=()
 case " $* " in

@@ -267,7 +267,10 @@ impl Flight {
             self.failed = true;
             io.fault_set.publish(convert::fault_set_msg(faults))?;
             log::info!("t = {:.4} s: failing motors {}", t - t0, faults.label());
-            if lockstep {
+            // with --detect nothing acknowledges the fault on the controller
+            // side (it is not told) and the state's rpm are the commanded
+            // ones: the fault strikes when the plant receives it
+            if lockstep && !args.detect {
                 self.gate = Some(Gate {
                     held: m,
                     plant: false,

@@ -37,7 +37,7 @@ use std::{
 use clap::Parser;
 use multirotor_model::{FaultSet, FrameKind};
 use multirotor_procs::{
-    nodes::{NodeConfig, NODES},
+    nodes::{NodeConfig, DETECTOR, NODES},
     Child,
 };
 use multirotor_ros::{BoxError, NodeBuilder, RosArgs, Shutdown};
@@ -79,6 +79,13 @@ pub struct Args {
     /// motors (default: the physical model, docs/physics.md).
     #[arg(long)]
     pub no_drag: bool,
+    /// The controller side is not told the fault set: the plant publishes what
+    /// a flight controller measures (`sensor_noise`), `detector_node` finds the
+    /// failed motors, and the allocator and stabilizer read `detected_fault_set`
+    /// (docs/detection.md). The launcher still injects on `fault_set`, which
+    /// only the plant then obeys.
+    #[arg(long)]
+    pub detect: bool,
     /// Record every topic into this MCAP bag with `bag record` (if that binary is built).
     #[arg(long, value_name = "PATH")]
     pub record: Option<PathBuf>,
@@ -111,9 +118,11 @@ fn start_children(
         active: !args.passive,
         stabilizer_state: args.is_lockstep().then(|| GATED_STATE.to_string()),
         drag: !args.no_drag,
+        detect: args.detect,
     };
     let mut children = Vec::new();
-    for (n, exe) in NODES.iter().zip(exes) {
+    let names = NODES.iter().chain(args.detect.then_some(&DETECTOR));
+    for (n, exe) in names.zip(exes) {
         match multirotor_procs::spawn(exe, n, &config.ros_args(n), &[], log_dir) {
             Ok(c) => children.push(c),
             Err(e) => return Err((children, e)),
@@ -140,8 +149,12 @@ async fn run(args: Args) -> Result<bool, BoxError> {
         return Err("--fail-at and --duration must be finite, --duration positive".into());
     }
     // the node packages are named after their one executable
+    let mut wanted: Vec<(&str, &str)> = NODES.iter().map(|n| (*n, *n)).collect();
+    if args.detect {
+        wanted.push((DETECTOR, DETECTOR));
+    }
     let exes = multirotor_procs::locate::executables(
-        &NODES.map(|n| (n, n)),
+        &wanted,
         "cargo build --release -p plant_node -p allocator_node -p stabilizer_node \
          -p multirotor_launch, or scripts/main_job.sh",
     )?;
@@ -181,7 +194,7 @@ async fn run(args: Args) -> Result<bool, BoxError> {
         eprintln!("multirotor_launch: {e}");
         return Err(e.into());
     }
-    Ok(summary::held(&flight))
+    Ok(summary::held(&flight, &args))
 }
 
 fn main() -> ExitCode {

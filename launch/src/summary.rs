@@ -11,11 +11,25 @@ use crate::Args;
 
 /// What "held" means: largest tilt after the fault (rad) and altitude error (m).
 pub const TILT_LIMIT: f64 = 0.05;
+/// With `--detect` the controller reacts only once the detector has found the
+/// fault (docs/detection.md): the tilt it may reach meanwhile.
+pub const DETECT_TILT_LIMIT: f64 = 0.1;
 pub const ALTITUDE_LIMIT: f64 = 0.2;
 
+/// The tilt limit of a flight.
+pub fn tilt_limit(args: &Args) -> f64 {
+    if args.detect {
+        DETECT_TILT_LIMIT
+    } else {
+        TILT_LIMIT
+    }
+}
+
 /// Whether the vehicle held: no error, tilt and altitude within the limits.
-pub fn held(f: &Flight) -> bool {
-    f.error.is_none() && f.track.max_tilt_after < TILT_LIMIT && f.track.max_alt_err < ALTITUDE_LIMIT
+pub fn held(f: &Flight, args: &Args) -> bool {
+    f.error.is_none()
+        && f.track.max_tilt_after < tilt_limit(args)
+        && f.track.max_alt_err < ALTITUDE_LIMIT
 }
 
 /// Print the summary on stdout.
@@ -35,7 +49,8 @@ pub fn print(
         .as_ref()
         .map(|a| convert::fault_type_label(a.fault_type))
         .unwrap_or("unknown");
-    let held = held(f);
+    let held = held(f, args);
+    let tilt_limit = tilt_limit(args);
     let mode = if args.is_lockstep() {
         "lockstep"
     } else {
@@ -124,7 +139,7 @@ pub fn print(
         println!("  stabilizer      {}", s.message);
     }
     println!(
-        "  held            {} (tilt after the fault < {TILT_LIMIT} rad, altitude error < {ALTITUDE_LIMIT} m)",
+        "  held            {} (tilt after the fault < {tilt_limit} rad, altitude error < {ALTITUDE_LIMIT} m)",
         if held { "yes" } else { "NO" }
     );
     println!("  nodes           {}", nodes.join("; "));

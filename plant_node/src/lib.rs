@@ -60,6 +60,7 @@
 pub mod cli;
 pub mod node;
 pub mod params;
+pub mod sensing;
 pub mod sim;
 
 pub use params::{Mode, PlantParams, DEFAULT_COMMAND_TIMEOUT};

@@ -4,13 +4,14 @@
 use std::process::ExitCode;
 
 use futures::FutureExt;
-use multirotor_msgs::{builtin_interfaces::Time, geometry_msgs, msg};
+use multirotor_msgs::{builtin_interfaces::Time, geometry_msgs, msg, sensor_msgs::Imu};
 use multirotor_ros::{
-    convert, runtime::secs, topics, BoxError, NodeBuilder, Publisher, RosArgs, RosError, RosNode,
+    convert, runtime::secs, topics, BoxError, NodeBuilder, Publisher, RosArgs, RosNode,
     Shutdown, StatusLog,
 };
 
 use crate::params::{Mode, PlantParams};
+use crate::sensing::Sensing;
 use crate::sim::{Sim, WallClock};
 
 struct Outputs {
@@ -26,10 +27,12 @@ struct Outputs {
     /// The namespace's prefix of the vehicle's tf frame ids (`uav1/`).
     frame_prefix: String,
     errors: StatusLog,
+    /// With `sensor_noise`: the sensors, `imu` and `state_truth`.
+    sensing: Option<(Sensing, Publisher<Imu>, Publisher<multirotor_msgs::msg::MultirotorState>)>,
 }
 
 impl Outputs {
-    fn new(node: &mut RosNode, p: &PlantParams) -> Result<Outputs, RosError> {
+    fn new(node: &mut RosNode, p: &PlantParams) -> Result<Outputs, BoxError> {
         Ok(Outputs {
             state: node.advertise(topics::STATE)?,
             clock: node.advertise(topics::CLOCK)?,
@@ -42,6 +45,14 @@ impl Outputs {
             clock_period: p.clock_period,
             frame_prefix: convert::frame_prefix(node.namespace()),
             errors: StatusLog::new(),
+            sensing: match p.sensor_noise {
+                Some(seed) => Some((
+                    Sensing::new(p.control_period, seed)?,
+                    node.advertise(topics::IMU)?,
+                    node.advertise(topics::STATE_TRUTH)?,
+                )),
+                None => None,
+            },
         })
     }
 
@@ -52,7 +63,18 @@ impl Outputs {
         let m = sim.state_msg();
         let stamp = m.header.stamp.clone();
         let errors = &mut self.errors;
-        self.state.publish_or_report(m, errors);
+        match &mut self.sensing {
+            Some((sensing, imu, truth)) => {
+                let body = format!("{}{}", self.frame_prefix, convert::BODY_FRAME);
+                let (measured, sample) = sensing.measure(sim, &body);
+                imu.publish_or_report(sample, errors);
+                self.state.publish_or_report(measured, errors);
+                truth.publish_or_report(m, errors);
+            }
+            None => {
+                self.state.publish_or_report(m, errors);
+            }
+        }
         // /clock every clock_period of simulated time (the first at t = 0)
         if force_viz || t >= self.next_clock - 1e-12 {
             self.next_clock = t + self.clock_period;

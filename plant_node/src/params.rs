@@ -57,6 +57,10 @@ pub struct PlantParams {
     pub wind: [f64; 3],
     /// Seed of Dryden turbulence about the wind; None = steady.
     pub turbulence_seed: Option<u64>,
+    /// Measured outputs (docs/detection.md): `state` carries a noisy estimate
+    /// and the commanded speeds, `imu` the noisy IMU, `state_truth` the exact
+    /// state; the seed of their noise. None = the exact state on `state`.
+    pub sensor_noise: Option<u64>,
 }
 
 /// Default `command_timeout` (s of simulated time): 100 control periods, long
@@ -143,6 +147,12 @@ impl Parameters for PlantParams {
             ParamSpec::integer("turbulence_seed", -1)
                 .read_only()
                 .description("seed of Dryden turbulence about the wind; -1 = steady wind"),
+            ParamSpec::bool("sensor_noise", false)
+                .read_only()
+                .description("publish what a flight controller measures: a noisy estimate and the commanded speeds on state, a BMI088-like imu, the exact state on state_truth (docs/detection.md)"),
+            ParamSpec::integer("sensor_seed", 0)
+                .read_only()
+                .description("seed of the sensor noise (≥ 0): the same seed gives the same noise"),
             ParamSpec::double("disturbance_duration", 0.0)
                 .description("simulated seconds each disturbance message acts (0 = until the next message)"),
             ParamSpec::double("viz_period", 0.02)
@@ -204,7 +214,13 @@ impl Parameters for PlantParams {
                 format!("must be ≥ 0, got {disturbance_duration}"),
             ));
         }
+        let sensor_seed = v.i64("sensor_seed")?;
+        let sensor_seed = u64::try_from(sensor_seed).map_err(|_| {
+            ParamError::invalid("sensor_seed", format!("must be ≥ 0, got {sensor_seed}"))
+        })?;
+        let sensor_noise = v.bool("sensor_noise")?.then_some(sensor_seed);
         Ok(PlantParams {
+            sensor_noise,
             frame,
             mode,
             step,

@@ -153,7 +153,6 @@ impl Sim {
     }
 
     /// The command held now (rpm²).
-    #[cfg(test)]
     pub fn command(&self) -> &MotorVector {
         &self.command
     }

@@ -25,7 +25,14 @@ pub struct NodeConfig {
     /// The physical model (rotor and body drag, motor lag; docs/physics.md)
     /// on every node; false: the thesis's (no drag, instantaneous motors).
     pub drag: bool,
+    /// The controller side is not told the fault set: the plant publishes
+    /// measured outputs (`sensor_noise`), [`DETECTOR`] runs, and the
+    /// allocator and stabilizer read `detected_fault_set` as their `fault_set`.
+    pub detect: bool,
 }
+
+/// The detector, started beside [`NODES`] when [`NodeConfig::detect`].
+pub const DETECTOR: &str = "detector_node";
 
 impl NodeConfig {
     /// Lockstep, stabilizer active, states straight from the plant.
@@ -36,6 +43,7 @@ impl NodeConfig {
             active: true,
             stabilizer_state: None,
             drag: true,
+            detect: false,
         }
     }
 
@@ -48,6 +56,12 @@ impl NodeConfig {
             v.push(p);
         };
         let drag = format!("drag:={}", self.drag);
+        let tau = if self.drag {
+            multirotor_model::frame::PHYSICAL_MOTOR_TIME_CONSTANT
+        } else {
+            0.0
+        };
+        let detected = self.detect.then(|| ["-r".to_string(), "fault_set:=detected_fault_set".to_string()]);
         match node {
             "plant_node" => {
                 param(frame);
@@ -59,16 +73,20 @@ impl NodeConfig {
                 param(format!("mode:={mode}"));
                 param(format!("lockstep_timeout:={LOCKSTEP_TIMEOUT}"));
                 param(drag);
-                let tau = if self.drag {
-                    multirotor_model::frame::PHYSICAL_MOTOR_TIME_CONSTANT
-                } else {
-                    0.0
-                };
                 param(format!("motor_time_constant:={tau:?}"));
+                if self.detect {
+                    param("sensor_noise:=true".into());
+                }
             }
             "allocator_node" => {
                 param(frame);
                 param(drag);
+                v.extend(detected.into_iter().flatten());
+            }
+            DETECTOR => {
+                param(frame);
+                param(drag);
+                param(format!("motor_time_constant:={tau:?}"));
             }
             "stabilizer_node" => {
                 param(format!("active:={}", self.active));
@@ -77,6 +95,7 @@ impl NodeConfig {
                     v.push("-r".into());
                     v.push(format!("state:={topic}"));
                 }
+                v.extend(detected.into_iter().flatten());
             }
             _ => {}
         }
@@ -129,6 +148,28 @@ mod tests {
         assert!(realtime
             .ros_args("plant_node")
             .contains(&"mode:=realtime".to_string()));
+        // detection: measured outputs, the controller side on detected_fault_set
+        let detect = NodeConfig {
+            detect: true,
+            ..c.clone()
+        };
+        assert!(detect
+            .ros_args("plant_node")
+            .contains(&"sensor_noise:=true".to_string()));
+        for n in ["allocator_node", "stabilizer_node"] {
+            let r = parsed(&detect, n);
+            let remaps: Vec<(&str, &str)> = r
+                .remaps
+                .iter()
+                .map(|m| (m.from.as_str(), m.to.as_str()))
+                .collect();
+            assert!(
+                remaps.contains(&("fault_set", "detected_fault_set")),
+                "{n}: {remaps:?}"
+            );
+            assert!(!c.ros_args(n).contains(&"-r".to_string()), "{n}");
+        }
+        assert_eq!(parsed(&detect, DETECTOR).params.len(), 3);
         let s = parsed(&realtime, "stabilizer_node");
         assert_eq!(s.params.len(), 2);
         assert_eq!(
