@@ -87,6 +87,11 @@ pub struct Flight {
     /// The last allocation.
     pub allocation: Option<msg::Allocation>,
     pub last_status: Option<msg::StabilizerStatus>,
+    /// With `--detect`: the detector's last status, and the simulated times
+    /// (from the start) of the fault's publication and of each detected change.
+    pub detection: Option<msg::DetectorStatus>,
+    pub fault_t: Option<f64>,
+    pub detected_at: Vec<(f64, u8, bool)>,
     /// Why the flight ended early, if it did.
     pub error: Option<String>,
     ready: bool,
@@ -104,6 +109,7 @@ pub struct Topics {
     states: Subscription<msg::MultirotorState>,
     allocations: Subscription<msg::Allocation>,
     statuses: Subscription<msg::StabilizerStatus>,
+    detections: Subscription<msg::DetectorStatus>,
 }
 
 impl Topics {
@@ -114,6 +120,7 @@ impl Topics {
             states: node.subscribe(topics::STATE)?,
             allocations: node.subscribe(topics::ALLOCATION)?,
             statuses: node.subscribe(topics::STABILIZER_STATUS)?,
+            detections: node.subscribe(topics::DETECTOR_STATUS)?,
         })
     }
 }
@@ -155,6 +162,7 @@ impl Flight {
                 _ = check.tick() => f.check_progress(),
                 Some(a) = io.allocations.recv() => f.on_allocation(a, faults),
                 Some(s) = io.statuses.recv() => f.on_status(s, faults),
+                Some(d) = io.detections.recv() => f.on_detection(d),
                 Some(m) = io.states.recv() => f.on_state(m, args, faults, io)?,
             };
             if let Next::Done = next {
@@ -205,6 +213,18 @@ impl Flight {
                 self.log_dir.display()
             ));
         }
+        Next::Continue
+    }
+
+    fn on_detection(&mut self, d: msg::DetectorStatus) -> Next {
+        if d.last_event_motor != 0 {
+            let t = d.last_event_stamp.as_secs_f64() - self.track.t0.unwrap_or(0.0);
+            let ev = (t, d.last_event_motor, d.last_event_failed);
+            if !self.detected_at.iter().any(|e| (e.0 - t).abs() < 1e-9 && e.1 == ev.1) {
+                self.detected_at.push(ev);
+            }
+        }
+        self.detection = Some(d);
         Next::Continue
     }
 
@@ -265,6 +285,7 @@ impl Flight {
         let lockstep = args.is_lockstep();
         if !self.failed && t - t0 >= args.fail_at - 1e-9 {
             self.failed = true;
+            self.fault_t = Some(t - t0);
             io.fault_set.publish(convert::fault_set_msg(faults))?;
             log::info!("t = {:.4} s: failing motors {}", t - t0, faults.label());
             // with --detect nothing acknowledges the fault on the controller

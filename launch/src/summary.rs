@@ -81,6 +81,13 @@ pub fn print(
                 "rpm": last.rpm,
             },
             "stabilizer": f.last_status.as_ref().map(|s| s.message.clone()),
+            "detection": args.detect.then(|| json!({
+                "detected_motors": f.detection.as_ref().map(|d| d.detected_motors.clone()),
+                "fault_published_t": f.fault_t,
+                "events": f.detected_at.iter().map(|(t, m, failed)| json!({
+                    "t": t, "motor": m, "failed": failed,
+                })).collect::<Vec<_>>(),
+            })),
             "error": f.error,
             "logs": log_dir.display().to_string(),
         });
