@@ -147,7 +147,7 @@ def cmd_index(ws: str, spec_path: str) -> None:
     content, _ = get_resource("rosidl_interfaces", MSGS)
     interfaces = set(content.split())
     for t in ("FaultSet", "FlightState", "Allocation", "MotorSpeeds", "MultirotorState",
-              "StabilizerStatus"):
+              "StabilizerStatus", "DetectorStatus"):
         if f"msg/{t}.msg" not in interfaces:
             fail(f"rosidl_interfaces of {MSGS} lacks msg/{t}.msg: {sorted(interfaces)}")
     for name in spec:
