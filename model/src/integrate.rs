@@ -11,9 +11,14 @@
 //! vertical part), and it is released as soon as the free vertical
 //! acceleration is positive (thrust exceeds weight).
 //!
+//! The attitude is integrated in the thesis's Euler-angle chart wherever it is
+//! regular and in a unit quaternion within a margin of θ = ±π/2
+//! ([`crate::chart`]); `state` is then the chart's Euler view.
+//!
 //! (The thesis integrated rotation and translation in two MATLAB ode45 runs and
 //! interpolated between them; one step over all 12 states needs no interpolation.)
 
+use crate::chart::{self, AttitudeChart, BodyVector};
 use crate::dynamics::{check_theta, Dynamics, State, StateVector, Wrench};
 use crate::error::ModelError;
 use crate::fault::FaultSet;
@@ -60,6 +65,14 @@ pub struct Touchdown {
     pub tilt: f64,
 }
 
+/// Every state is finite (any angles: the chart takes care of θ = ±π/2).
+fn finite_state(state: &State) -> Result<(), ModelError> {
+    for (i, v) in state.to_vector().iter().enumerate() {
+        crate::error::finite(crate::dynamics::STATE_NAMES[i], *v)?;
+    }
+    Ok(())
+}
+
 /// Height (m) a vehicle must have risen after a lift-off for its next contact
 /// to count as a new touchdown (contact chatter at thrust ≈ weight does not).
 pub const HOP_HEIGHT: f64 = 0.01;
@@ -83,14 +96,25 @@ pub struct Plant {
     /// The mean wind (m/s, inertial) and its turbulence, if any.
     mean_wind: [f64; 3],
     turbulence: Option<crate::wind::Dryden>,
+    /// The chart the attitude is integrated in ([`crate::chart`]).
+    chart: AttitudeChart,
+    /// The quaternion chart's state (valid when `chart` is `Quaternion`).
+    body: BodyVector,
+    /// Leave the Euler chart near θ = ±π/2 (false: refuse the step there, the
+    /// thesis's chart alone).
+    switching: bool,
 }
 
 impl Plant {
     /// A plant at `state`, motors at `motor_u` (clamped, failed ones zero).
+    ///
+    /// Any finite angles are taken: a state whose θ is outside (−π/2, π/2) or
+    /// within the margin of ±π/2 is the same rotation and body rates in the
+    /// chart that describes it ([`crate::chart`]).
     pub fn new(dynamics: Dynamics, state: State, motor_u: MotorVector) -> Result<Self, ModelError> {
-        state.validate()?;
+        finite_state(&state)?;
         let motor_u = dynamics.motor_inputs(&motor_u);
-        Ok(Plant {
+        let mut plant = Plant {
             dynamics,
             state: state.to_vector(),
             motor_u,
@@ -103,7 +127,115 @@ impl Plant {
             touchdowns: 0,
             mean_wind: [0.0; 3],
             turbulence: None,
-        })
+            chart: AttitudeChart::Euler,
+            body: BodyVector::zeros(),
+            switching: true,
+        };
+        plant.place(state.to_vector());
+        Ok(plant)
+    }
+
+    /// A plant at attitude `q` (unit quaternion `[w, x, y, z]`, body → inertial,
+    /// normalized here) with body rates `omega` (rad/s), position `r` and
+    /// velocity `rdot`, in the chart that describes it.
+    pub fn from_body(
+        dynamics: Dynamics,
+        q: [f64; 4],
+        omega: [f64; 3],
+        r: [f64; 3],
+        rdot: [f64; 3],
+        motor_u: MotorVector,
+    ) -> Result<Self, ModelError> {
+        let mut b = BodyVector::zeros();
+        let n = (q[0] * q[0] + q[1] * q[1] + q[2] * q[2] + q[3] * q[3]).sqrt();
+        if !(n.is_finite() && n > 1e-6) {
+            return Err(ModelError::InvalidParameter {
+                name: "attitude quaternion".into(),
+                reason: format!("must be finite and non-zero, got {q:?}"),
+            });
+        }
+        for k in 0..4 {
+            b[k] = q[k] / n;
+        }
+        for k in 0..3 {
+            b[4 + k] = omega[k];
+            b[7 + k] = r[k];
+            b[10 + k] = rdot[k];
+        }
+        let s = chart::body_to_euler(&b, (0.0, 0.0));
+        let mut plant = Plant::new(dynamics, State::from_vector(&s), motor_u)?;
+        // the exact rates (the Euler view clamps cos θ)
+        plant.place_body(b);
+        Ok(plant)
+    }
+
+    /// Refuse to leave the Euler chart (the thesis's alone: a step that
+    /// reaches θ = ±π/2 is refused), or allow it (the default).
+    pub fn with_chart_switching(mut self, on: bool) -> Self {
+        self.switching = on;
+        self
+    }
+
+    /// The chart the attitude is integrated in now.
+    pub fn attitude_chart(&self) -> AttitudeChart {
+        self.chart
+    }
+
+    /// The attitude as a unit quaternion `[w, x, y, z]` (body → inertial), `w ≥ 0`, exact in either chart.
+    pub fn orientation(&self) -> [f64; 4] {
+        let q = match self.chart {
+            AttitudeChart::Euler => {
+                crate::kinematics::attitude_quaternion(&[self.state[0], self.state[1], self.state[2]])
+            }
+            AttitudeChart::Quaternion => [self.body[0], self.body[1], self.body[2], self.body[3]],
+        };
+        if q[0] < 0.0 {
+            [-q[0], -q[1], -q[2], -q[3]]
+        } else {
+            q
+        }
+    }
+
+    /// The body rates `Ω = (p, q, r)` (rad/s), exact in either chart.
+    pub fn body_rates(&self) -> [f64; 3] {
+        match self.chart {
+            AttitudeChart::Euler => crate::kinematics::body_rates(
+                &[self.state[0], self.state[1], self.state[2]],
+                &[self.state[3], self.state[4], self.state[5]],
+            ),
+            AttitudeChart::Quaternion => [self.body[4], self.body[5], self.body[6]],
+        }
+    }
+
+    /// The rotation B (body → inertial) now.
+    pub fn rotation(&self) -> nalgebra::Matrix3<f64> {
+        chart::rotation(&self.orientation())
+    }
+
+    /// Put the vehicle at a 12-state in whichever chart describes it: the
+    /// Euler chart when θ is in (−π/2, π/2) with |cos θ| ≥ the margin (or
+    /// switching is off), else the quaternion of the same rotation and body rates.
+    fn place(&mut self, s: StateVector) {
+        let regular = s[1].abs() < std::f64::consts::FRAC_PI_2 && s[1].cos() >= chart::COS_ENTER;
+        if regular || !self.switching {
+            self.chart = AttitudeChart::Euler;
+            self.state = s;
+        } else {
+            self.place_body(chart::euler_to_body(&s));
+        }
+    }
+
+    /// Put the vehicle at a quaternion-chart state (its Euler view in `state`),
+    /// back in the Euler chart if it is regular beyond the exit margin.
+    fn place_body(&mut self, b: BodyVector) {
+        let view = chart::body_to_euler(&b, (self.state[0], self.state[2]));
+        if view[1].cos() > chart::COS_EXIT {
+            self.chart = AttitudeChart::Euler;
+        } else {
+            self.chart = AttitudeChart::Quaternion;
+            self.body = b;
+        }
+        self.state = view;
     }
 
     /// With the ground at r3 = 0 (None: free space, as in the thesis). A
@@ -209,14 +341,14 @@ impl Plant {
 
     /// Replace the state (e.g. a reset), validated.
     pub fn set_state(&mut self, state: State) -> Result<(), ModelError> {
-        state.validate()?;
+        finite_state(&state)?;
         if self.ground.is_some() && state.r[2] < 0.0 {
             return Err(ModelError::InvalidParameter {
                 name: "state".into(),
                 reason: format!("r3 = {} m is below the ground (r3 = 0)", state.r[2]),
             });
         }
-        self.state = state.to_vector();
+        self.place(state.to_vector());
         self.on_ground = false;
         self.hop = f64::INFINITY;
         Ok(())
@@ -226,7 +358,9 @@ impl Plant {
     /// clamped to `[u_min, u_max]`, failed motors give nothing, and with a motor
     /// time constant τ > 0 the motors follow `u̇ = (u_cmd − u)/τ` exactly within the step.
     ///
-    /// Refuses to step from a state with θ at ±π/2 (3.19) or a non-finite state.
+    /// Within the margin of θ = ±π/2 the step is taken in the quaternion
+    /// chart ([`crate::chart`]); with chart switching off a state with θ at
+    /// ±π/2 (3.19) is refused. A non-finite result is refused.
     pub fn step(&mut self, h: f64, u_cmd: &MotorVector) -> Result<(), ModelError> {
         if !(h.is_finite() && h > 0.0) {
             return Err(ModelError::InvalidParameter {
@@ -234,7 +368,9 @@ impl Plant {
                 reason: format!("must be a positive finite time, got {h}"),
             });
         }
-        check_theta(self.state[1])?;
+        if !self.switching {
+            check_theta(self.state[1])?;
+        }
         if let Some(t) = &mut self.turbulence {
             let g = t.step(h);
             let m = self.mean_wind;
@@ -244,46 +380,105 @@ impl Plant {
         let prev = self.state;
         let target = self.dynamics.motor_inputs(u_cmd);
         let tau = self.dynamics.frame().params().motor_time_constant;
+        let u0 = self.motor_u;
+        let motor_at = |c: f64| {
+            if tau > 0.0 {
+                target + (u0 - target) * (-c * h / tau).exp()
+            } else {
+                target
+            }
+        };
+        if self.switching
+            && self.chart == AttitudeChart::Euler
+            && prev[1].cos() < chart::COS_ENTER
+        {
+            self.body = chart::euler_to_body(&prev);
+            self.chart = AttitudeChart::Quaternion;
+        }
         let d = &self.dynamics;
         let w = self.wrench;
-        let mut next = if tau > 0.0 {
-            let u0 = self.motor_u;
-            let motor_at = |c: f64| target + (u0 - target) * (-c * h / tau).exp();
-            let (u_half, u_end) = (motor_at(0.5), motor_at(1.0));
-            let s = rk4_step(&self.state, h, |c, s| {
-                let u = if c == 0.0 {
-                    u0
-                } else if c < 1.0 {
-                    u_half
+        let mut next = match self.chart {
+            AttitudeChart::Euler => {
+                let next = if tau > 0.0 {
+                    let (u_half, u_end) = (motor_at(0.5), motor_at(1.0));
+                    rk4_step(&prev, h, |c, s| {
+                        let u = if c == 0.0 {
+                            u0
+                        } else if c < 1.0 {
+                            u_half
+                        } else {
+                            u_end
+                        };
+                        d.rhs(s, &u, &w)
+                    })
                 } else {
-                    u_end
+                    rk4_step(&prev, h, |_, s| d.rhs(s, &target, &w))
                 };
-                d.rhs(s, &u, &w)
-            });
-            self.motor_u = u_end;
-            s
-        } else {
-            self.motor_u = target;
-            rk4_step(&self.state, h, |_, s| d.rhs(s, &target, &w))
+                // θ may not cross ±π/2 within a step (3.19): past it the
+                // Euler angles no longer describe the attitude
+                let crossed = next[1].abs() >= std::f64::consts::FRAC_PI_2
+                    || next[1].cos() < crate::dynamics::MIN_COS_THETA;
+                if crossed && self.switching {
+                    // take the step again in the quaternion chart
+                    self.body = chart::euler_to_body(&prev);
+                    self.chart = AttitudeChart::Quaternion;
+                    self.quaternion_step(h, &motor_at, &prev)?
+                } else {
+                    if next.iter().any(|v| !v.is_finite()) {
+                        return Err(ModelError::NotFinite {
+                            what: "state after step",
+                            value: f64::NAN,
+                        });
+                    }
+                    if next[1].abs() >= std::f64::consts::FRAC_PI_2 {
+                        return Err(ModelError::SingularAttitude { theta: next[1] });
+                    }
+                    check_theta(next[1])?;
+                    next
+                }
+            }
+            AttitudeChart::Quaternion => self.quaternion_step(h, &motor_at, &prev)?,
         };
-        if next.iter().any(|v| !v.is_finite()) {
+        self.motor_u = motor_at(1.0);
+        if let Some(g) = self.ground {
+            self.contact(g, &prev, &mut next, h);
+            if self.chart == AttitudeChart::Quaternion {
+                if self.on_ground {
+                    // the legs hold the tilt: the contact's Euler state is the truth
+                    self.body = chart::euler_to_body(&next);
+                } else {
+                    for k in 0..6 {
+                        self.body[7 + k] = next[6 + k];
+                    }
+                }
+            }
+        }
+        self.state = next;
+        if self.chart == AttitudeChart::Quaternion && next[1].cos() > chart::COS_EXIT {
+            // regular again: back to the thesis's chart (exact rates there)
+            self.chart = AttitudeChart::Euler;
+        }
+        self.time += h;
+        Ok(())
+    }
+
+    /// One RK4 step of the quaternion chart from `self.body`; returns the
+    /// Euler view (ψ, φ on the branch nearest `prev`'s).
+    fn quaternion_step(
+        &mut self,
+        h: f64,
+        motor_at: &impl Fn(f64) -> MotorVector,
+        prev: &StateVector,
+    ) -> Result<StateVector, ModelError> {
+        let b = chart::rk4_body(&self.dynamics, &self.body, h, motor_at, &self.wrench);
+        if b.iter().any(|v| !v.is_finite()) {
             return Err(ModelError::NotFinite {
                 what: "state after step",
                 value: f64::NAN,
             });
         }
-        // θ may not cross ±π/2 within a step either (3.19): past it the
-        // Euler angles no longer describe the attitude
-        if next[1].abs() >= std::f64::consts::FRAC_PI_2 {
-            return Err(ModelError::SingularAttitude { theta: next[1] });
-        }
-        check_theta(next[1])?;
-        if let Some(g) = self.ground {
-            self.contact(g, &prev, &mut next, h);
-        }
-        self.state = next;
-        self.time += h;
-        Ok(())
+        self.body = b;
+        Ok(chart::body_to_euler(&b, (prev[0], prev[2])))
     }
 
     /// The ground contact after a free step from `prev` to `next` (module docs).
@@ -457,9 +652,23 @@ mod tests {
         assert_eq!(p.state(), before);
         assert!(Plant::new(
             p.dynamics().clone(),
-            State::at_rest([0.0, std::f64::consts::FRAC_PI_2, 0.0], [0.0; 3]),
+            State::at_rest([0.0, f64::NAN, 0.0], [0.0; 3]),
             MotorVector::zeros()
         )
         .is_err());
+        // θ = π/2 is a rotation like any other: taken in the quaternion chart
+        let side = Plant::new(
+            p.dynamics().clone(),
+            State::at_rest([0.0, std::f64::consts::FRAC_PI_2, 0.0], [0.0; 3]),
+            MotorVector::zeros(),
+        )
+        .unwrap();
+        assert_eq!(side.attitude_chart(), AttitudeChart::Quaternion);
+        // the thesis's chart alone refuses to step from it
+        let mut thesis_only = side.with_chart_switching(false);
+        assert!(matches!(
+            thesis_only.step(1e-3, &MotorVector::zeros()),
+            Err(ModelError::SingularAttitude { .. })
+        ));
     }
 }

@@ -10,12 +10,13 @@
 //! stabilize an operating point (Theorems 7, 8).
 //!
 //! Knows nothing of ROS or DDS. One file per concept:
-//! [`frame`], [`kinematics`], [`dynamics`] (+ [`aero`], drag beyond the thesis), [`fault`], [`allocation`],
+//! [`frame`], [`kinematics`], [`chart`] (the attitude through θ = ±π/2), [`dynamics`] (+ [`aero`], drag beyond the thesis), [`fault`], [`allocation`],
 //! [`linearize`], [`gain`], [`feedback`], [`integrate`], [`sensitivity`], and
 //! [`scenario`], which wires them into one closed loop.
 
 pub mod aero;
 pub mod allocation;
+pub mod chart;
 pub mod dynamics;
 pub mod error;
 pub mod fault;
@@ -30,6 +31,7 @@ pub mod sensitivity;
 pub mod wind;
 
 pub use aero::RotorDrag;
+pub use chart::AttitudeChart;
 pub use allocation::{Allocation, Allocator, FaultType, FlightState, Method, RowSet};
 pub use dynamics::{Dynamics, State, StateVector, Wrench};
 pub use error::ModelError;
