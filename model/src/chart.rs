@@ -155,7 +155,8 @@ pub fn body_rhs(d: &Dynamics, s: &BodyVector, u: &MotorVector, wrench: &Wrench) 
     let inertia = d.frame().inertia();
     let gyro = omega.cross(&inertia.component_mul(&omega));
     let omega_dot = (tau - gyro).component_div(&inertia);
-    let force = Vector3::new(0.0, 0.0, d.thrust_row().dot(u)) + Vector3::from(wrench.force) + aero.force;
+    let force =
+        Vector3::new(0.0, 0.0, d.thrust_row().dot(u)) + Vector3::from(wrench.force) + aero.force;
     let p = d.frame().params();
     let acc = b * force / p.mass - Vector3::new(0.0, 0.0, p.g);
     let (op, oq, or) = (omega[0], omega[1], omega[2]);
@@ -249,16 +250,27 @@ mod tests {
         let omega_at = |t: f64| {
             let th = s[1] + s[4] * t;
             let ph = s[2] + s[5] * t;
-            body_rate_matrix(th, ph) * Vector3::new(s[3] + fe[3] * t, s[4] + fe[4] * t, s[5] + fe[5] * t)
+            body_rate_matrix(th, ph)
+                * Vector3::new(s[3] + fe[3] * t, s[4] + fe[4] * t, s[5] + fe[5] * t)
         };
         let omega_dot = (omega_at(h) - omega_at(-h)) / (2.0 * h);
         for k in 0..3 {
-            assert!((omega_dot[k] - fb[4 + k]).abs() < 1e-6 * (1.0 + omega_dot.norm()), "{k}: {omega_dot} vs {fb}");
-            assert!((fe[9 + k] - fb[10 + k]).abs() < 1e-12 * (1.0 + fe[9 + k].abs()), "{fe} vs {fb}");
+            assert!(
+                (omega_dot[k] - fb[4 + k]).abs() < 1e-6 * (1.0 + omega_dot.norm()),
+                "{k}: {omega_dot} vs {fb}"
+            );
+            assert!(
+                (fe[9 + k] - fb[10 + k]).abs() < 1e-12 * (1.0 + fe[9 + k].abs()),
+                "{fe} vs {fb}"
+            );
         }
         // q̇ is the derivative of q(B(x)) along ẋ
         let q_at = |t: f64| {
-            crate::kinematics::attitude_quaternion(&[s[0] + s[3] * t, s[1] + s[4] * t, s[2] + s[5] * t])
+            crate::kinematics::attitude_quaternion(&[
+                s[0] + s[3] * t,
+                s[1] + s[4] * t,
+                s[2] + s[5] * t,
+            ])
         };
         let (qp, qm) = (q_at(h), q_at(-h));
         for k in 0..4 {
@@ -283,7 +295,11 @@ mod tests {
         let back = body_to_euler(&euler_to_body(&far), (far[0], far[2]));
         assert!((back[0] - far[0]).abs() < 1e-12);
         // at θ = π/2 exactly: finite, the attitude is the same rotation
-        for theta in [std::f64::consts::FRAC_PI_2, -std::f64::consts::FRAC_PI_2, 1.5707] {
+        for theta in [
+            std::f64::consts::FRAC_PI_2,
+            -std::f64::consts::FRAC_PI_2,
+            std::f64::consts::FRAC_PI_2 - 1e-4,
+        ] {
             let mut s = s;
             s[1] = theta;
             let b = euler_to_body(&s);

@@ -184,9 +184,11 @@ impl Plant {
     /// The attitude as a unit quaternion `[w, x, y, z]` (body → inertial), `w ≥ 0`, exact in either chart.
     pub fn orientation(&self) -> [f64; 4] {
         let q = match self.chart {
-            AttitudeChart::Euler => {
-                crate::kinematics::attitude_quaternion(&[self.state[0], self.state[1], self.state[2]])
-            }
+            AttitudeChart::Euler => crate::kinematics::attitude_quaternion(&[
+                self.state[0],
+                self.state[1],
+                self.state[2],
+            ]),
             AttitudeChart::Quaternion => [self.body[0], self.body[1], self.body[2], self.body[3]],
         };
         if q[0] < 0.0 {
@@ -388,9 +390,7 @@ impl Plant {
                 target
             }
         };
-        if self.switching
-            && self.chart == AttitudeChart::Euler
-            && prev[1].cos() < chart::COS_ENTER
+        if self.switching && self.chart == AttitudeChart::Euler && prev[1].cos() < chart::COS_ENTER
         {
             self.body = chart::euler_to_body(&prev);
             self.chart = AttitudeChart::Quaternion;

@@ -31,8 +31,8 @@ pub mod sensitivity;
 pub mod wind;
 
 pub use aero::RotorDrag;
-pub use chart::AttitudeChart;
 pub use allocation::{Allocation, Allocator, FaultType, FlightState, Method, RowSet};
+pub use chart::AttitudeChart;
 pub use dynamics::{Dynamics, State, StateVector, Wrench};
 pub use error::ModelError;
 pub use fault::FaultSet;

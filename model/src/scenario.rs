@@ -147,6 +147,9 @@ pub struct Scenario {
     /// δψ0, δθ0, δφ0 added to the operating point's attitude at t = 0.
     pub initial_offset: [f64; 3],
     pub initial_position: [f64; 3],
+    /// Body rates Ω = (p, q, r) (rad/s) at t = 0 (an upset); the attitude is
+    /// the operating point's plus `initial_offset`, any angles.
+    pub initial_body_rates: [f64; 3],
     /// None: feed-forward alone, as chapter 5.
     pub stabilizer: Option<StabilizerConfig>,
     /// The ground at r3 = 0 (beyond the thesis); None: free space.
@@ -173,6 +176,7 @@ impl Scenario {
             step: 1e-4,
             initial_offset: [0.0; 3],
             initial_position: [0.0, 0.0, 3.0],
+            initial_body_rates: [0.0; 3],
             stabilizer: None,
             ground: Some(Ground::default()),
             wind: [0.0; 3],
@@ -309,12 +313,23 @@ pub fn run(sc: &Scenario, mut observe: impl FnMut(&Sample)) -> Result<Report, Mo
         fs.phi + sc.initial_offset[2],
     ];
     let state0 = State::at_rest(x0, sc.initial_position);
-    let mut plant = Plant::new(
-        Dynamics::new(sc.frame.clone(), initial_faults)?,
-        state0,
-        ctl.u_ff,
-    )?
-    .with_ground(sc.ground)?;
+    let dynamics0 = Dynamics::new(sc.frame.clone(), initial_faults)?;
+    let plant0 = if sc.initial_body_rates == [0.0; 3] {
+        Plant::new(dynamics0, state0, ctl.u_ff)?
+    } else {
+        for v in sc.initial_body_rates {
+            crate::error::finite("initial body rates", v)?;
+        }
+        Plant::from_body(
+            dynamics0,
+            crate::kinematics::attitude_quaternion(&x0),
+            sc.initial_body_rates,
+            sc.initial_position,
+            [0.0; 3],
+            ctl.u_ff,
+        )?
+    };
+    let mut plant = plant0.with_ground(sc.ground)?;
     match sc.turbulence_seed {
         Some(seed) => plant.set_turbulent_wind(sc.wind, seed)?,
         None => plant.set_wind(sc.wind)?,

@@ -109,10 +109,7 @@ fn side_by_side(
             charts.push(plant.attitude_chart());
         }
         let s = plant.state();
-        assert!(
-            s.x.iter().chain(&s.xdot).all(|v| v.is_finite()),
-            "{s:?}"
-        );
+        assert!(s.x.iter().chain(&s.xdot).all(|v| v.is_finite()), "{s:?}");
         max_theta = max_theta.max(s.x[1].abs());
         dr = dr.max((plant.rotation() - body.r_mat).norm());
         // and the Euler view is the same rotation
@@ -152,7 +149,11 @@ fn a_free_tumble_through_theta_pi_2_matches_an_independent_integration() {
     let e = 0.5 * w.dot(&inertia.component_mul(&w));
     let h0 = inertia.component_mul(&w0);
     let h = plant.rotation() * inertia.component_mul(&w);
-    println!("energy drift {:.2e}, momentum drift {:.2e}", (e - e0).abs() / e0, (h - h0).norm() / h0.norm());
+    println!(
+        "energy drift {:.2e}, momentum drift {:.2e}",
+        (e - e0).abs() / e0,
+        (h - h0).norm() / h0.norm()
+    );
     assert!((e - e0).abs() < 1e-10 * e0, "{e} vs {e0}");
     assert!((h - h0).norm() < 1e-10 * h0.norm(), "{h} vs {h0}");
 }
@@ -174,7 +175,10 @@ fn a_powered_flip_with_drag_matches_an_independent_integration() {
     });
     let (dr, dw, dp, charts, max_theta, _) = side_by_side(frame, [0.0; 3], u, 2.0, 5e-4);
     println!("powered flip: ‖ΔR‖ {dr:.2e}, ΔΩ {dw:.2e}, Δr {dp:.2e}, charts {charts:?}");
-    assert!(max_theta > 1.5 && charts.contains(&AttitudeChart::Quaternion), "{charts:?}");
+    assert!(
+        max_theta > 1.5 && charts.contains(&AttitudeChart::Quaternion),
+        "{charts:?}"
+    );
     assert!(dr < 1e-8 && dw < 1e-7 && dp < 1e-7, "{dr} {dw} {dp}");
 }
 
@@ -192,7 +196,10 @@ fn away_from_the_singularity_results_are_those_of_the_euler_chart() {
         .unwrap();
     let d = Dynamics::new(frame, faults).unwrap();
     let law = stabilizer_for(&d, &a, &StabilizerConfig::default()).unwrap();
-    let s0 = State::at_rest([0.0, 1f64.to_radians(), -1f64.to_radians()], [0.0, 0.0, 3.0]);
+    let s0 = State::at_rest(
+        [0.0, 1f64.to_radians(), -1f64.to_radians()],
+        [0.0, 0.0, 3.0],
+    );
     let u0 = a.u.unwrap();
     let mut on = Plant::new(d.clone(), s0, u0).unwrap();
     let mut off = Plant::new(d, s0, u0).unwrap().with_chart_switching(false);
@@ -240,8 +247,18 @@ fn any_initial_angles_are_taken() {
         FaultSet::none(FrameKind::Hexa),
     )
     .unwrap();
-    for x in [[0.3, 2.5, -0.4], [0.0, std::f64::consts::FRAC_PI_2, 0.0], [1.0, 0.2, std::f64::consts::PI], [0.0, -3.0, 7.0]] {
-        let p = Plant::new(d.clone(), State::at_rest(x, [0.0, 0.0, 10.0]), MotorVector::zeros()).unwrap();
+    for x in [
+        [0.3, 2.5, -0.4],
+        [0.0, std::f64::consts::FRAC_PI_2, 0.0],
+        [1.0, 0.2, std::f64::consts::PI],
+        [0.0, -3.0, 7.0],
+    ] {
+        let p = Plant::new(
+            d.clone(),
+            State::at_rest(x, [0.0, 0.0, 10.0]),
+            MotorVector::zeros(),
+        )
+        .unwrap();
         let b = multirotor_model::kinematics::b_matrix(&Vector3::from(x));
         assert!((p.rotation() - b).norm() < 1e-12, "{x:?}");
         let th = p.state().x[1];

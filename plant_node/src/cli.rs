@@ -7,8 +7,9 @@ use std::process::ExitCode;
 use clap::{Args, Subcommand};
 use multirotor_cli::{Calculator, FlightArgs, FrameArgs, GainArgs, NodeCli};
 use multirotor_model::{
+    chart,
     scenario::{run, Scenario, StabilizerConfig},
-    FaultType, ModelError, Saturation,
+    AttitudeChart, FaultType, ModelError, Saturation,
 };
 use serde_json::{json, Value};
 
@@ -82,6 +83,22 @@ pub struct SimulateArgs {
     /// Initial roll offset (rad).
     #[arg(long, default_value_t = 0.0, allow_hyphen_values = true)]
     pub dphi0: f64,
+    /// Initial position (m, world x,y,z; z ≥ 0 with the ground). Default 0,0,3.
+    #[arg(
+        long,
+        value_delimiter = ',',
+        allow_hyphen_values = true,
+        value_name = "X,Y,Z"
+    )]
+    pub initial_position: Vec<f64>,
+    /// Initial body rates Ω = (p, q, r) (rad/s): an upset, with any angle offsets.
+    #[arg(
+        long,
+        value_delimiter = ',',
+        allow_hyphen_values = true,
+        value_name = "P,Q,R"
+    )]
+    pub omega0: Vec<f64>,
     /// Close the loop with the state feedback of Theorems 7, 8 (else feed-forward only, as chapter 5).
     #[arg(long)]
     pub stabilize: bool,
@@ -118,6 +135,22 @@ pub enum SaturationArg {
     Clamp,
 }
 
+/// Three finite components `x,y,z` of the argument `name`, or `default` when not given.
+fn triple(name: &str, v: &[f64], default: [f64; 3]) -> Result<[f64; 3], ModelError> {
+    match v {
+        [] => Ok(default),
+        [x, y, z] if v.iter().all(|c| c.is_finite()) => Ok([*x, *y, *z]),
+        [_, _, _] => Err(ModelError::InvalidParameter {
+            name: name.into(),
+            reason: format!("components must be finite, got {v:?}"),
+        }),
+        other => Err(ModelError::InvalidParameter {
+            name: name.into(),
+            reason: format!("give 3 components, got {}", other.len()),
+        }),
+    }
+}
+
 /// `plant_node simulate`: the whole loop in one process.
 pub fn simulate(
     frame: &FrameArgs,
@@ -139,16 +172,25 @@ pub fn simulate(
     if sim.no_landing {
         sc.landing = None;
     }
-    sc.wind = match sim.wind.as_slice() {
-        [] => [0.0; 3],
-        [x, y, z] => [*x, *y, *z],
-        other => {
-            return Err(ModelError::InvalidParameter {
-                name: "wind".into(),
-                reason: format!("give 3 components x,y,z, got {}", other.len()),
-            })
+    sc.wind = triple("wind", &sim.wind, [0.0; 3])?;
+    sc.initial_position = triple(
+        "initial-position",
+        &sim.initial_position,
+        sc.initial_position,
+    )?;
+    sc.initial_body_rates = triple("omega0", &sim.omega0, [0.0; 3])?;
+    for (name, v) in [
+        ("dpsi0", sim.dpsi0),
+        ("dtheta0", sim.dtheta0),
+        ("dphi0", sim.dphi0),
+    ] {
+        if !v.is_finite() {
+            return Err(ModelError::NotFinite {
+                what: name,
+                value: v,
+            });
         }
-    };
+    }
     sc.turbulence_seed = sim.turbulence_seed;
     if sim.stabilize {
         sc.stabilizer = Some(StabilizerConfig {
@@ -175,7 +217,16 @@ pub fn simulate(
             b
         });
     let mut n = 0u64;
-    let r = run(&sc, |_| {
+    let mut last = None;
+    let mut min_altitude = f64::INFINITY;
+    let r = run(&sc, |smp| {
+        last = Some((
+            smp.plant.orientation(),
+            smp.plant.body_rates(),
+            smp.plant.attitude_chart(),
+            chart::tilt_of(&smp.plant.rotation()),
+        ));
+        min_altitude = min_altitude.min(smp.plant.state_vector()[8]);
         n += 1;
         if let Some(b) = &bar {
             if n.is_multiple_of(10_000) {
@@ -194,7 +245,15 @@ pub fn simulate(
             "psi_dot": s.xdot[0], "theta_dot": s.xdot[1], "phi_dot": s.xdot[2],
             "position": s.r, "velocity": s.rdot,
             "rpm": r.rpm,
+            "orientation": last.map(|l| l.0),
+            "body_rates": last.map(|l| l.1),
+            "attitude_chart": last.map(|l| match l.2 {
+                AttitudeChart::Euler => "euler",
+                AttitudeChart::Quaternion => "quaternion",
+            }),
+            "tilt": last.map(|l| l.3),
         },
+        "min_altitude": min_altitude,
         "fault_type": r.allocation.fault_type.label(),
         "feasible": r.allocation.fault_type != FaultType::Infeasible,
         "allocation_message": r.allocation.message,

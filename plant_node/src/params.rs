@@ -194,9 +194,23 @@ impl Parameters for PlantParams {
             triple(v, "initial_attitude")?,
             triple(v, "initial_position")?,
         );
-        initial
-            .validate()
-            .map_err(|e| model_err("initial_attitude", e))?;
+        // any finite angles: the plant takes θ at or beyond ±π/2 in its
+        // quaternion chart (docs/model.md)
+        if let Some(x) = initial.x.iter().find(|a| !a.is_finite()) {
+            return Err(ParamError::invalid(
+                "initial_attitude",
+                format!("angles must be finite, got {x}"),
+            ));
+        }
+        if ground.is_some() && initial.r[2] < 0.0 {
+            return Err(ParamError::invalid(
+                "initial_position",
+                format!(
+                    "z = {} m is below the ground (z = 0); give z ≥ 0 or ground:=false",
+                    initial.r[2]
+                ),
+            ));
+        }
         let disturbance_duration = v.f64("disturbance_duration")?;
         if !(disturbance_duration.is_finite() && disturbance_duration >= 0.0) {
             return Err(ParamError::invalid(
@@ -243,13 +257,45 @@ mod tests {
         let mut v = ParamValues::defaults::<PlantParams>();
         v.0.insert(
             "initial_attitude".into(),
+            multirotor_ros::ParameterValue::DoubleArray(vec![0.0, f64::NAN, 0.0]),
+        );
+        assert!(PlantParams::from_values(&v).is_err());
+        // θ = π/2 is an attitude like any other (the quaternion chart)
+        let mut v = ParamValues::defaults::<PlantParams>();
+        v.0.insert(
+            "initial_attitude".into(),
             multirotor_ros::ParameterValue::DoubleArray(vec![
                 0.0,
                 std::f64::consts::FRAC_PI_2,
                 0.0,
             ]),
         );
-        assert!(PlantParams::from_values(&v).is_err());
+        assert!(PlantParams::from_values(&v).is_ok());
+        // below the ground: refused with the ground, taken without
+        let mut v = ParamValues::defaults::<PlantParams>();
+        v.0.insert(
+            "initial_position".into(),
+            multirotor_ros::ParameterValue::DoubleArray(vec![0.0, 0.0, -1.0]),
+        );
+        let e = PlantParams::from_values(&v).unwrap_err().to_string();
+        assert!(
+            e.contains("initial_position") && e.contains("below the ground"),
+            "{e}"
+        );
+        v.0.insert(
+            "ground".into(),
+            multirotor_ros::ParameterValue::Boolean(false),
+        );
+        assert!(PlantParams::from_values(&v).is_ok());
+        let mut v = ParamValues::defaults::<PlantParams>();
+        v.0.insert(
+            "initial_position".into(),
+            multirotor_ros::ParameterValue::DoubleArray(vec![0.0, 0.0, 1000.0]),
+        );
+        assert_eq!(
+            PlantParams::from_values(&v).unwrap().initial.r,
+            [0.0, 0.0, 1000.0]
+        );
         let mut v = ParamValues::defaults::<PlantParams>();
         v.0.insert(
             "control_period".into(),

@@ -447,6 +447,7 @@ impl Sim {
         let mut m = convert::state_msg(self.time(), &self.plant.state(), &self.plant.motor_rpm());
         m.on_ground = self.plant.on_ground();
         m.impact_speed = self.plant.last_touchdown().map_or(0.0, |t| t.impact_speed);
+        convert::plant_attitude(&mut m, &self.plant);
         m
     }
 }
@@ -575,12 +576,34 @@ mod tests {
     }
 
     #[test]
-    fn a_halted_integration_keeps_the_last_good_state() {
+    fn a_tumble_through_theta_pi_2_keeps_flying_and_a_halt_keeps_the_last_good_state() {
         let p = params("lockstep");
         let mut sim = Sim::new(&p).unwrap();
-        // a pitch torque no motor can answer: θ runs into π/2 (3.19)
+        // a pitch torque no motor can answer: θ runs into π/2 (3.19), and on
         assert!(sim.set_wrench(&geometry_msgs::Wrench {
-            torque: geometry_msgs::Vector3::new(0.0, 50.0, 0.0),
+            torque: geometry_msgs::Vector3::new(0.0, 5.0, 0.0),
+            ..Default::default()
+        }));
+        let mut charts = std::collections::BTreeSet::new();
+        for _ in 0..600 {
+            assert!(sim.advance(), "{:?}", sim.halted());
+            let m = sim.state_msg();
+            charts.insert(m.attitude_chart);
+            for v in [m.psi, m.theta, m.phi, m.psi_dot, m.theta_dot, m.phi_dot] {
+                assert!(v.is_finite(), "{m:?}");
+            }
+            let q = &m.orientation;
+            let n = q.w * q.w + q.x * q.x + q.y * q.y + q.z * q.z;
+            assert!((n - 1.0).abs() < 1e-9, "{m:?}");
+        }
+        assert!(
+            charts.contains(&msg::MultirotorState::ATTITUDE_CHART_QUATERNION)
+                && charts.contains(&msg::MultirotorState::ATTITUDE_CHART_EULER),
+            "{charts:?}"
+        );
+        // a torque beyond any number: the integration stops, the last good state stays
+        assert!(sim.set_wrench(&geometry_msgs::Wrench {
+            torque: geometry_msgs::Vector3::new(0.0, 1e308, 1e308),
             ..Default::default()
         }));
         let mut steps = 0;
@@ -593,10 +616,7 @@ mod tests {
         let last = sim.state_msg();
         assert!(!sim.advance());
         assert_eq!(sim.state_msg(), last);
-        assert!(
-            last.theta.is_finite() && last.theta.abs() < std::f64::consts::FRAC_PI_2,
-            "{last:?}"
-        );
+        assert!(last.theta.is_finite(), "{last:?}");
     }
 
     #[test]

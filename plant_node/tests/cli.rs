@@ -172,3 +172,56 @@ fn feed_forward_alone_loses_an_unstabilized_disturbance() {
     let v = simulate(&["--frame", "quad", "--dtheta0", "0.01745", "--duration", "1"]);
     assert!(v["final"]["theta"].as_f64().unwrap() > 0.017, "{v}");
 }
+
+/// An upset offline: any angles, body rates and a start high up; the plant
+/// flies through θ = ±π/2 in its quaternion chart and reports it.
+#[test]
+fn an_upset_from_any_angle_with_body_rates_keeps_flying() {
+    let v = simulate(&[
+        "--frame",
+        "quad",
+        "--initial-position",
+        "1,-2,50",
+        "--omega0",
+        "0.5,4,-1",
+        "--dtheta0",
+        "2.5",
+        "--dphi0=-4",
+        "--duration",
+        "1.5",
+        "--step",
+        "1e-3",
+    ]);
+    let f = &v["final"];
+    for k in ["psi", "theta", "phi", "psi_dot", "theta_dot", "phi_dot"] {
+        assert!(f[k].as_f64().unwrap().is_finite(), "{k}: {v}");
+    }
+    assert!(f["theta"].as_f64().unwrap().abs() <= std::f64::consts::FRAC_PI_2);
+    let q: Vec<f64> = serde_json::from_value(f["orientation"].clone()).unwrap();
+    assert!(
+        (q.iter().map(|c| c * c).sum::<f64>() - 1.0).abs() < 1e-9,
+        "{v}"
+    );
+    assert!(["euler", "quaternion"].contains(&f["attitude_chart"].as_str().unwrap()));
+    // it started at 50 m and, tumbling on the feed-forward, went down
+    let min = v["min_altitude"].as_f64().unwrap();
+    assert!(min < 50.0 && min > 30.0, "{v}");
+}
+
+#[test]
+fn bad_upset_arguments_are_refused() {
+    for args in [
+        &["--omega0", "1,2"][..],
+        &["--initial-position", "0,0,-1"][..],
+        &["--initial-position", "0,0,nan"][..],
+    ] {
+        let out = Command::new(env!("CARGO_BIN_EXE_plant_node"))
+            .arg("simulate")
+            .args(args)
+            .output()
+            .unwrap();
+        assert!(!out.status.success(), "{args:?}");
+        let err = String::from_utf8_lossy(&out.stderr);
+        assert_eq!(err.trim().lines().count(), 1, "{args:?}: {err}");
+    }
+}

@@ -144,7 +144,24 @@ pub fn plant_state_msg(plant: &Plant) -> msg::MultirotorState {
     let mut m = state_msg(plant.time(), &plant.state(), &plant.motor_rpm());
     m.on_ground = plant.on_ground();
     m.impact_speed = plant.last_touchdown().map_or(0.0, |t| t.impact_speed);
+    plant_attitude(&mut m, plant);
     m
+}
+
+/// The plant's exact attitude in a state message: the quaternion and body
+/// rates of its chart (in the quaternion chart the Euler rates are the
+/// chart's finite view, docs/model.md) and which chart it integrates in.
+pub fn plant_attitude(m: &mut msg::MultirotorState, plant: &Plant) {
+    let [w, x, y, z] = plant.orientation();
+    m.orientation = Quaternion { x, y, z, w };
+    let [p, q, r] = plant.body_rates();
+    m.body_rates = Vector3::new(p, q, r);
+    m.attitude_chart = match plant.attitude_chart() {
+        multirotor_model::AttitudeChart::Euler => msg::MultirotorState::ATTITUDE_CHART_EULER,
+        multirotor_model::AttitudeChart::Quaternion => {
+            msg::MultirotorState::ATTITUDE_CHART_QUATERNION
+        }
+    };
 }
 
 /// The simulated time (s, from the header stamp) and the 12-state vector
