@@ -114,6 +114,10 @@ pub struct FrameParams {
     /// thesis's drag-free model.
     #[serde(default)]
     pub drag: Option<RotorDrag>,
+    /// The motors' spin directions (beyond the thesis); None = the thesis's
+    /// alternating PNPN… ([`SpinPattern`]).
+    #[serde(default)]
+    pub spin_pattern: Option<SpinPattern>,
 }
 
 fn default_g() -> f64 {
@@ -160,6 +164,7 @@ impl FrameParams {
             u_max: DEFAULT_U_MAX,
             motor_time_constant: 0.0,
             drag: None,
+            spin_pattern: None,
         }
     }
 
@@ -227,6 +232,139 @@ impl FrameParams {
     }
 }
 
+/// The spin direction of every motor, in motor order (motor 1 first): `P`
+/// turns like the thesis's motor 1 (counter-clockwise seen from above, its drag
+/// moment on the body −k_M u: the third row of (3.32), (3.35), (3.38)), `N` the
+/// other way. The thesis's frames alternate: PNPN, PNPNPN, PNPNPNPN. Beyond the
+/// thesis, PPNNPN is the hexa that G.-X. Du, Q. Quan, B. Yang and K.-Y. Cai
+/// found to stay controllable after more failures ("Controllability analysis
+/// for multirotor helicopter rotor degradation and failure", Journal of
+/// Guidance, Control, and Dynamics 38(5), 2015; arXiv:1403.5986), which
+/// ArduPilot ships as its "fault tolerant hex" motor mix (docs/sweep.md).
+/// Written as a string of P and N (case-insensitive), one letter per motor.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, Serialize, Deserialize)]
+#[serde(try_from = "String", into = "String")]
+pub struct SpinPattern {
+    /// Bit j set: motor j+1 is a P motor.
+    p_mask: u8,
+    motors: u8,
+}
+
+impl SpinPattern {
+    /// The thesis's pattern: odd motors P, even motors N.
+    pub fn alternating(kind: FrameKind) -> Self {
+        let motors = kind.motors();
+        SpinPattern {
+            p_mask: 0x55 & (((1u16 << motors) - 1) as u8),
+            motors: motors as u8,
+        }
+    }
+
+    /// Is motor j+1 (0-based `j`) a P motor?
+    pub fn is_p(&self, j: usize) -> bool {
+        j < MAX_MOTORS && self.p_mask & (1 << j) != 0
+    }
+
+    /// Number of motors the pattern is written for.
+    pub fn motors(&self) -> usize {
+        self.motors as usize
+    }
+
+    /// Refuse a pattern written for another motor count.
+    pub fn check_frame(&self, kind: FrameKind) -> Result<(), ModelError> {
+        if self.motors() == kind.motors() {
+            Ok(())
+        } else {
+            Err(ModelError::InvalidParameter {
+                name: "spin_pattern".into(),
+                reason: format!(
+                    "{self} has {} letters, the {kind} has {} motors",
+                    self.motors(),
+                    kind.motors()
+                ),
+            })
+        }
+    }
+}
+
+impl std::str::FromStr for SpinPattern {
+    type Err = ModelError;
+    fn from_str(s: &str) -> Result<Self, Self::Err> {
+        let letters = s.trim();
+        let bad = |why: String| ModelError::InvalidParameter {
+            name: "spin_pattern".into(),
+            reason: why,
+        };
+        if !(2..=MAX_MOTORS).contains(&letters.chars().count()) {
+            return Err(bad(format!(
+                "'{letters}': give one letter P or N per motor (4, 6 or 8)"
+            )));
+        }
+        let mut p_mask = 0u8;
+        for (j, c) in letters.chars().enumerate() {
+            match c.to_ascii_uppercase() {
+                'P' => p_mask |= 1 << j,
+                'N' => {}
+                other => {
+                    return Err(bad(format!(
+                        "'{letters}': letter '{other}' is neither P nor N"
+                    )))
+                }
+            }
+        }
+        let motors = letters.chars().count() as u8;
+        if p_mask.count_ones() * 2 != u32::from(motors) {
+            // the yaw moments of a hover with equal motors must cancel
+            return Err(bad(format!(
+                "'{letters}': needs as many P as N motors, got {} P of {motors}",
+                p_mask.count_ones()
+            )));
+        }
+        Ok(SpinPattern { p_mask, motors })
+    }
+}
+
+impl std::fmt::Display for SpinPattern {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        for j in 0..self.motors() {
+            f.write_str(if self.is_p(j) { "P" } else { "N" })?;
+        }
+        Ok(())
+    }
+}
+
+impl TryFrom<String> for SpinPattern {
+    type Error = ModelError;
+    fn try_from(s: String) -> Result<Self, ModelError> {
+        s.parse()
+    }
+}
+impl From<SpinPattern> for String {
+    fn from(p: SpinPattern) -> String {
+        p.to_string()
+    }
+}
+
+/// A frame name as [`Frame::label`] writes it: `quad`, `hexa`, `octo`, or one
+/// of them with a spin pattern, `hexa-ppnnpn` (None: the thesis's alternating one).
+pub fn parse_frame_name(name: &str) -> Result<(FrameKind, Option<SpinPattern>), ModelError> {
+    let name = name.trim();
+    let (kind, pattern) = match name.split_once('-') {
+        Some((k, p)) => (k, Some(p)),
+        None => (name, None),
+    };
+    let kind: FrameKind = kind.parse()?;
+    let pattern = match pattern {
+        Some(p) => {
+            let p: SpinPattern = p.parse()?;
+            p.check_frame(kind)?;
+            Some(p)
+        }
+        None => None,
+    };
+    Ok((kind, pattern))
+}
+
 /// A multirotor frame: its kind, parameters and the matrices `S_rot`, `S_tra`.
 #[derive(Debug, Clone, PartialEq)]
 pub struct Frame {
@@ -245,12 +383,51 @@ impl Frame {
     /// A standard frame with custom parameters, validated.
     pub fn with_params(kind: FrameKind, params: FrameParams) -> Result<Self, ModelError> {
         params.validate()?;
+        let spin = match params.spin_pattern {
+            Some(p) => {
+                p.check_frame(kind)?;
+                p
+            }
+            None => SpinPattern::alternating(kind),
+        };
         Ok(Frame {
             kind,
             params,
-            s_rot: s_rot(kind, params.arm, params.k_f, params.k_m),
+            s_rot: s_rot(kind, params.arm, params.k_f, params.k_m, spin),
             s_tra: s_tra(kind, params.k_f),
         })
+    }
+
+    /// The same frame with other motor spin directions (None = the thesis's
+    /// alternating pattern); only the third row of `S_rot` changes.
+    pub fn with_spin_pattern(self, pattern: Option<SpinPattern>) -> Result<Self, ModelError> {
+        let params = FrameParams {
+            spin_pattern: pattern,
+            ..self.params
+        };
+        Self::with_params(self.kind, params)
+    }
+
+    /// The spin directions flown: the parameter, or the thesis's alternating PNPN….
+    pub fn spin_pattern(&self) -> SpinPattern {
+        self.params
+            .spin_pattern
+            .unwrap_or_else(|| SpinPattern::alternating(self.kind))
+    }
+
+    /// The frame's name with its spin pattern when that is not the thesis's:
+    /// `hexa`, `hexa-ppnnpn` ([`parse_frame_name`] reads it back).
+    pub fn label(&self) -> String {
+        let p = self.spin_pattern();
+        if p == SpinPattern::alternating(self.kind) {
+            self.kind.name().to_string()
+        } else {
+            format!(
+                "{}-{}",
+                self.kind.name(),
+                p.to_string().to_ascii_lowercase()
+            )
+        }
     }
 
     /// A frame from a JSON file: `{"frame": "hexa", "mass": 2.0, "inertia": [..], "arm": .., "k_f": .., "k_m": .., "u_max": ..}`.
@@ -335,9 +512,11 @@ impl Frame {
 
     /// Motor geometry implied by the matrices, for drawing only (never used to
     /// build them): motor i sits at angle 180° + (i−1)·360°/2p counter-clockwise
-    /// from E1, at distance ℓ; odd motors spin counter-clockwise.
+    /// from E1, at distance ℓ; a P motor of the [`SpinPattern`] (the thesis's
+    /// odd motors) spins counter-clockwise.
     pub fn motor_geometry(&self) -> Vec<MotorGeometry> {
         let n = self.motors();
+        let spin = self.spin_pattern();
         (0..n)
             .map(|i| {
                 let angle = std::f64::consts::PI + i as f64 * 2.0 * std::f64::consts::PI / n as f64;
@@ -349,7 +528,7 @@ impl Frame {
                         self.params.arm * angle.sin(),
                         0.0,
                     ],
-                    counter_clockwise: i % 2 == 0,
+                    counter_clockwise: spin.is_p(i),
                 }
             })
             .collect()
@@ -365,12 +544,13 @@ pub struct MotorGeometry {
     pub angle: f64,
     /// Position in the body frame (m).
     pub position: [f64; 3],
-    /// Odd motors (−k_M in `S_rot`) spin counter-clockwise.
+    /// P motors (−k_M in `S_rot`; the thesis's odd motors) spin counter-clockwise.
     pub counter_clockwise: bool,
 }
 
-/// `S_rot2p` exactly as printed: (3.32) quad, (3.35) hexa, (3.38) octo.
-fn s_rot(kind: FrameKind, l: f64, kf: f64, km: f64) -> Mat3x8 {
+/// `S_rot2p` exactly as printed: (3.32) quad, (3.35) hexa, (3.38) octo; the
+/// third row from the spin pattern (the thesis's: −k_M odd, +k_M even motors).
+fn s_rot(kind: FrameKind, l: f64, kf: f64, km: f64, spin: SpinPattern) -> Mat3x8 {
     let mut s = Mat3x8::zeros();
     let lk = l * kf;
     let (row1, row2): (&[f64], &[f64]) = match kind {
@@ -396,8 +576,8 @@ fn s_rot(kind: FrameKind, l: f64, kf: f64, km: f64) -> Mat3x8 {
     for j in 0..kind.motors() {
         s[(0, j)] = row1[j] * lk;
         s[(1, j)] = row2[j] * lk;
-        // third row: −k_M for odd motors, +k_M for even ones
-        s[(2, j)] = if j % 2 == 0 { -km } else { km };
+        // third row: −k_M for a P motor (the thesis's odd ones), +k_M for an N motor
+        s[(2, j)] = if spin.is_p(j) { -km } else { km };
     }
     s
 }
@@ -470,5 +650,80 @@ mod tests {
         assert!(Frame::thesis(FrameKind::Quad)
             .with_limits(5.0, 1.0)
             .is_err());
+    }
+
+    #[test]
+    fn the_thesis_frames_keep_their_alternating_spins() {
+        for kind in FrameKind::ALL {
+            let thesis = Frame::thesis(kind);
+            assert_eq!(thesis.spin_pattern(), SpinPattern::alternating(kind));
+            assert_eq!(thesis.label(), kind.name());
+            // the printed third row: −k_M for odd motors, +k_M for even ones
+            for j in 0..kind.motors() {
+                let want = if j % 2 == 0 { -K_M } else { K_M };
+                assert_eq!(thesis.s_rot()[(2, j)], want, "{kind} motor {}", j + 1);
+            }
+            // the pattern written out is the same frame, bit for bit
+            let written: SpinPattern = "PN".repeat(kind.motors() / 2).parse().unwrap();
+            let same = Frame::thesis(kind)
+                .with_spin_pattern(Some(written))
+                .unwrap();
+            assert_eq!(same.s_rot(), thesis.s_rot());
+            assert_eq!(same.s_tra(), thesis.s_tra());
+            assert_eq!(same.label(), kind.name());
+            let physical = Frame::physical(kind);
+            assert_eq!(physical.s_rot(), thesis.s_rot());
+        }
+    }
+
+    #[test]
+    fn ppnnpn_flips_only_the_yaw_moments_of_motors_2_and_3() {
+        let thesis = Frame::physical(FrameKind::Hexa);
+        let (kind, p) = parse_frame_name("hexa-ppnnpn").unwrap();
+        assert_eq!(kind, FrameKind::Hexa);
+        let f = thesis.clone().with_spin_pattern(p).unwrap();
+        assert_eq!(f.label(), "hexa-ppnnpn");
+        assert_eq!(f.spin_pattern().to_string(), "PPNNPN");
+        for j in 0..6 {
+            for i in 0..2 {
+                assert_eq!(f.s_rot()[(i, j)], thesis.s_rot()[(i, j)]);
+            }
+            let flipped = j == 1 || j == 2;
+            let sign = if flipped { -1.0 } else { 1.0 };
+            assert_eq!(
+                f.s_rot()[(2, j)],
+                sign * thesis.s_rot()[(2, j)],
+                "motor {}",
+                j + 1
+            );
+        }
+        // an intact hover with equal inputs still has no yaw moment
+        assert_eq!(f.s_rot().row(2).sum(), 0.0);
+        let geometry = f.motor_geometry();
+        assert!(geometry[0].counter_clockwise && geometry[1].counter_clockwise);
+        assert!(!geometry[2].counter_clockwise && !geometry[3].counter_clockwise);
+    }
+
+    #[test]
+    fn bad_spin_patterns_are_refused_with_the_reason() {
+        for (name, why) in [
+            ("hexa-ppnn", "letters"),
+            ("hexa-ppppnn", "as many P as N"),
+            ("quad-pxnn", "neither P nor N"),
+            ("tri-pn", "unknown frame"),
+        ] {
+            let e = parse_frame_name(name).unwrap_err().to_string();
+            assert!(e.contains(why), "{name}: {e}");
+        }
+        let pattern: SpinPattern = "PPNN".parse().unwrap();
+        assert!(Frame::thesis(FrameKind::Hexa)
+            .with_spin_pattern(Some(pattern))
+            .is_err());
+        // a frame file can carry the pattern
+        let f = Frame::from_json(
+            r#"{"frame":"hexa","mass":2.0,"inertia":[0.03,0.03,0.05],"arm":0.365,"k_f":1.79e-7,"k_m":4.38e-9,"spin_pattern":"ppnnpn"}"#,
+        )
+        .unwrap();
+        assert_eq!(f.label(), "hexa-ppnnpn");
     }
 }

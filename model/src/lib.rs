@@ -11,11 +11,13 @@
 //!
 //! Knows nothing of ROS or DDS. One file per concept:
 //! [`frame`], [`kinematics`], [`dynamics`] (+ [`aero`], drag beyond the thesis), [`fault`], [`allocation`],
-//! [`linearize`], [`gain`], [`feedback`], [`integrate`], [`sensitivity`], and
-//! [`scenario`], which wires them into one closed loop.
+//! [`linearize`], [`gain`], [`feedback`], [`integrate`], [`sensitivity`],
+//! [`scenario`], which wires them into one closed loop ([`disturbance`]: wrenches
+//! in time), and [`sweep`], which flies every fault set of a frame through it.
 
 pub mod aero;
 pub mod allocation;
+pub mod disturbance;
 pub mod dynamics;
 pub mod error;
 pub mod fault;
@@ -27,6 +29,7 @@ pub mod kinematics;
 pub mod linearize;
 pub mod scenario;
 pub mod sensitivity;
+pub mod sweep;
 pub mod wind;
 
 pub use aero::RotorDrag;
@@ -35,7 +38,7 @@ pub use dynamics::{Dynamics, State, StateVector, Wrench};
 pub use error::ModelError;
 pub use fault::FaultSet;
 pub use feedback::{FeedbackLaw, Saturation, TiltDirection};
-pub use frame::{Frame, FrameKind, FrameParams, MotorVector, MAX_MOTORS};
+pub use frame::{Frame, FrameKind, FrameParams, MotorVector, SpinPattern, MAX_MOTORS};
 pub use gain::{Gain, GainDesign, LqrWeights, PolePair, Poles};
 pub use integrate::{Ground, Plant, Touchdown};
 pub use linearize::{Linearization, OperatingPoint};

@@ -5,6 +5,7 @@
 use serde::{Deserialize, Serialize};
 
 use crate::allocation::{Allocation, Allocator, FaultType, FlightState};
+use crate::disturbance::{wrench_at, TimedWrench};
 use crate::dynamics::{Dynamics, State};
 use crate::error::ModelError;
 use crate::fault::FaultSet;
@@ -158,6 +159,8 @@ pub struct Scenario {
     /// Land when the stabilizer cannot hold ([`cannot_hold`]); None: keep
     /// trying, as the thesis's loop does.
     pub landing: Option<Landing>,
+    /// Wrenches on the `disturbance` path, in time (none by default).
+    pub disturbances: Vec<TimedWrench>,
 }
 
 impl Scenario {
@@ -178,6 +181,7 @@ impl Scenario {
             wind: [0.0; 3],
             turbulence_seed: None,
             landing: Some(Landing::default()),
+            disturbances: Vec::new(),
         }
     }
 }
@@ -294,6 +298,9 @@ pub fn run(sc: &Scenario, mut observe: impl FnMut(&Sample)) -> Result<Report, Mo
             ),
         });
     }
+    for d in &sc.disturbances {
+        d.validate()?;
+    }
     let kind = sc.frame.kind();
     let mut faults_active = sc.fail_at.is_none() || sc.fail_at.is_some_and(|t| t <= 0.0);
     let initial_faults = if faults_active {
@@ -381,6 +388,9 @@ pub fn run(sc: &Scenario, mut observe: impl FnMut(&Sample)) -> Result<Report, Mo
         }
         if cmd.degraded {
             degraded_steps += 1;
+        }
+        if !sc.disturbances.is_empty() {
+            plant.set_wrench(wrench_at(&sc.disturbances, t, &s))?;
         }
         plant.step(sc.step, &cmd.u)?;
     }
