@@ -96,6 +96,11 @@ pub struct FrameArgs {
     /// Failed motors, 1-based, comma separated (e.g. 1,3).
     #[arg(long, value_delimiter = ',', value_name = "MOTORS")]
     pub failed: Vec<u32>,
+    /// Motor spin directions, one letter a motor: P turns as the thesis's
+    /// motor 1, N the other way (default: the thesis's PNPN…; e.g. PPNNPN,
+    /// the fault-tolerant hexa of docs/sweep.md).
+    #[arg(long, value_name = "PATTERN")]
+    pub spin_pattern: Option<multirotor_model::SpinPattern>,
 }
 
 impl FrameArgs {
@@ -113,6 +118,9 @@ impl FrameArgs {
         };
         if self.no_drag {
             frame = frame.with_drag(None)?;
+        }
+        if let Some(p) = self.spin_pattern {
+            frame = frame.with_spin_pattern(Some(p))?;
         }
         if self.u_min.is_some() || self.u_max.is_some() {
             let p = *frame.params();

@@ -301,7 +301,10 @@ impl Target for CliTarget {
                 .command
             {
                 Some(c) => {
-                    let PlantCommand::Simulate { sim, .. } = &c;
+                    let PlantCommand::Simulate { sim, .. } = &c else {
+                        // only `simulate` is fuzzed (a sweep writes files)
+                        return Ok(());
+                    };
                     let steps = sim.duration / sim.step;
                     if steps.is_finite() && steps > 2000.0 {
                         // parsed; too long to run in a fuzz loop

@@ -265,13 +265,13 @@ pub struct Flight {
     pub disturbance: Disturbance,
 }
 
+/// A frame and the fault sets to fly on it (None: the thesis's).
+pub type FrameSets = (Frame, Option<Vec<FaultSet>>);
+
 /// The whole sweep's list: for each frame, its fault sets (the thesis's,
 /// [`FaultSet::all_in_thesis`], or `sets` when given), each with every
 /// disturbance, in that order.
-pub fn flights(
-    frames: &[(Frame, Option<Vec<FaultSet>>)],
-    disturbances: &[Disturbance],
-) -> Vec<Flight> {
+pub fn flights(frames: &[FrameSets], disturbances: &[Disturbance]) -> Vec<Flight> {
     let mut out = Vec::new();
     for (frame, sets) in frames {
         let sets = match sets {
@@ -678,7 +678,7 @@ mod tests {
 
     #[test]
     fn the_shards_partition_the_thesis_sweep() {
-        let frames: Vec<(Frame, Option<Vec<FaultSet>>)> = FrameKind::ALL
+        let frames: Vec<FrameSets> = FrameKind::ALL
             .iter()
             .map(|&k| (Frame::physical(k), None))
             .collect();

@@ -1,6 +1,7 @@
 //! The command line of the `plant_node` binary: with no subcommand it runs
 //! the ROS 2 node ([`crate::node`]); `simulate` runs the whole loop
-//! (allocation, feedback, plant) in one process without DDS.
+//! (allocation, feedback, plant) in one process without DDS; `sweep` flies
+//! every fault set of a frame through it ([`crate::sweep`]).
 
 use std::process::ExitCode;
 
@@ -32,6 +33,9 @@ pub enum Command {
         #[arg(long)]
         json: bool,
     },
+    /// The fault-tolerance map: fly every fault set of the frames from the
+    /// standard disturbances, in parallel; CSV, JSON summary, PNG (no DDS).
+    Sweep(crate::sweep::SweepCommand),
 }
 
 impl Calculator for Command {
@@ -39,12 +43,24 @@ impl Calculator for Command {
     const ABOUT: &'static str = "Multirotor plant: Euler-angle state equations (Theorems 1, 2)";
 
     fn label(&self) -> &'static str {
-        "plant_node simulate"
+        match self {
+            Command::Simulate { .. } => "plant_node simulate",
+            Command::Sweep(_) => "plant_node sweep",
+        }
     }
 
     fn json(&self) -> bool {
         match self {
             Command::Simulate { json, .. } => *json,
+            Command::Sweep(s) => s.json(),
+        }
+    }
+
+    /// The sweep prints its own table; simulate its JSON.
+    fn report(&self) -> ExitCode {
+        match self {
+            Command::Sweep(s) => s.report(),
+            _ => multirotor_cli::report(self.run(), self.json(), self.label()),
         }
     }
 
@@ -57,6 +73,7 @@ impl Calculator for Command {
                 sim,
                 ..
             } => simulate(frame, flight, gain, sim),
+            Command::Sweep(s) => s.run(),
         }
     }
 }

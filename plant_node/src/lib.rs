@@ -53,7 +53,8 @@
 //!
 //! The crate: [`params`] (the validated parameters), [`sim`] (the
 //! simulation, no DDS), [`node`] (the DDS loop), [`cli`] (the command line
-//! of the `plant_node` binary, `main.rs`). Several nodes can share one
+//! of the `plant_node` binary, `main.rs`), [`sweep`] (`plant_node sweep`,
+//! the fault-tolerance map, docs/sweep.md). Several nodes can share one
 //! process ([`node::run`] runs on the caller's tokio runtime, as in
 //! `loop_bench`).
 
@@ -61,6 +62,7 @@ pub mod cli;
 pub mod node;
 pub mod params;
 pub mod sim;
+pub mod sweep;
 
 pub use params::{Mode, PlantParams, DEFAULT_COMMAND_TIMEOUT};
 pub use sim::{CommandSource, Sim, WallClock};
