@@ -11,14 +11,18 @@
 //!
 //! Knows nothing of ROS or DDS. One file per concept:
 //! [`frame`], [`kinematics`], [`chart`] (the attitude through θ = ±π/2), [`dynamics`] (+ [`aero`], drag beyond the thesis), [`fault`], [`allocation`],
-//! [`linearize`], [`gain`], [`feedback`], [`integrate`], [`sensitivity`], and
-//! [`scenario`], which wires them into one closed loop.
+//! [`linearize`], [`gain`], [`feedback`], [`integrate`], [`sensitivity`],
+//! [`scenario`], which wires them into one closed loop ([`disturbance`]: wrenches
+//! in time), [`sweep`], which flies every fault set of a frame through it, and
+//! [`sensors`], [`detect`], [`detect_flight`]: measuring the flight and finding
+//! failed motors from it.
 
 pub mod aero;
 pub mod allocation;
 pub mod chart;
 pub mod detect;
 pub mod detect_flight;
+pub mod disturbance;
 pub mod dynamics;
 pub mod error;
 pub mod fault;
@@ -31,6 +35,7 @@ pub mod linearize;
 pub mod scenario;
 pub mod sensitivity;
 pub mod sensors;
+pub mod sweep;
 pub mod wind;
 
 pub use aero::RotorDrag;
@@ -40,7 +45,7 @@ pub use dynamics::{Dynamics, State, StateVector, Wrench};
 pub use error::ModelError;
 pub use fault::FaultSet;
 pub use feedback::{FeedbackLaw, Saturation, TiltDirection};
-pub use frame::{Frame, FrameKind, FrameParams, MotorVector, MAX_MOTORS};
+pub use frame::{Frame, FrameKind, FrameParams, MotorVector, SpinPattern, MAX_MOTORS};
 pub use gain::{Gain, GainDesign, LqrWeights, PolePair, Poles};
 pub use integrate::{Ground, Plant, Touchdown};
 pub use linearize::{Linearization, OperatingPoint};
