@@ -220,7 +220,11 @@ impl Flight {
         if d.last_event_motor != 0 {
             let t = d.last_event_stamp.as_secs_f64() - self.track.t0.unwrap_or(0.0);
             let ev = (t, d.last_event_motor, d.last_event_failed);
-            if !self.detected_at.iter().any(|e| (e.0 - t).abs() < 1e-9 && e.1 == ev.1) {
+            if !self
+                .detected_at
+                .iter()
+                .any(|e| (e.0 - t).abs() < 1e-9 && e.1 == ev.1)
+            {
                 self.detected_at.push(ev);
             }
         }

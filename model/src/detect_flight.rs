@@ -6,7 +6,7 @@
 
 use crate::allocation::{Allocator, FlightState};
 use crate::detect::{Detector, DetectorConfig, Event};
-use crate::dynamics::{Dynamics, State};
+use crate::dynamics::{Dynamics, State, Wrench};
 use crate::error::ModelError;
 use crate::fault::FaultSet;
 use crate::feedback::FeedbackLaw;
@@ -35,6 +35,8 @@ pub struct DetectionRun {
     pub detected: FaultSet,
     /// Largest tilt |θ|, |φ| after the first true event (rad).
     pub max_tilt: f64,
+    /// Largest altitude below the start (3 m) after the first true event (m).
+    pub max_altitude_loss: f64,
     /// Declarations that did not match a true change (false alarms).
     pub false_alarms: usize,
     /// True failures that left no trace: the motor's loss was below what the
@@ -48,10 +50,8 @@ struct Control {
     u_ff: MotorVector,
 }
 
-fn control_for(frame: &Frame, faults: FaultSet, last: MotorVector) -> Control {
-    let Ok(allocation) =
-        Allocator::new(frame.clone(), faults).and_then(|a| a.solve(&FlightState::hover()))
-    else {
+fn control_for(frame: &Frame, faults: FaultSet, fs: &FlightState, last: MotorVector) -> Control {
+    let Ok(allocation) = Allocator::new(frame.clone(), faults).and_then(|a| a.solve(fs)) else {
         return Control {
             law: None,
             u_ff: last,
@@ -63,6 +63,16 @@ fn control_for(frame: &Frame, faults: FaultSet, last: MotorVector) -> Control {
         .filter(|_| allocation.is_feasible())
         .and_then(|d| stabilizer_for(&d, &allocation, &StabilizerConfig::default()).ok());
     Control { law, u_ff }
+}
+
+/// What else happens in a detection flight, unknown to the detector: body
+/// wrench pulses on the `disturbance` path and a commanded flight state.
+#[derive(Debug, Clone, Default, PartialEq)]
+pub struct Extras {
+    /// (start, duration, wrench) of each pulse.
+    pub pulses: Vec<(f64, f64, Wrench)>,
+    /// From this time on, this flight state instead of hover (a manoeuvre).
+    pub manoeuvre: Option<(f64, FlightState)>,
 }
 
 /// Hover at 3 m for `duration` s with step `h`, the `events` applied to the
@@ -89,9 +99,34 @@ pub fn fly_with(
     seed: u64,
     oracle: bool,
 ) -> Result<DetectionRun, ModelError> {
+    fly_extras(
+        frame,
+        events,
+        cfg,
+        h,
+        duration,
+        seed,
+        oracle,
+        &Extras::default(),
+    )
+}
+
+/// [`fly_with`] with [`Extras`].
+#[allow(clippy::too_many_arguments)]
+pub fn fly_extras(
+    frame: &Frame,
+    events: &[MotorEvent],
+    cfg: DetectorConfig,
+    h: f64,
+    duration: f64,
+    seed: u64,
+    oracle: bool,
+    extras: &Extras,
+) -> Result<DetectionRun, ModelError> {
     let kind = frame.kind();
+    let mut fs = FlightState::hover();
     let imu = ImuSpec::bmi088();
-    let mut ctl = control_for(frame, FaultSet::none(kind), MotorVector::zeros());
+    let mut ctl = control_for(frame, FaultSet::none(kind), &fs, MotorVector::zeros());
     let mut plant = Plant::new(
         Dynamics::new(frame.clone(), FaultSet::none(kind))?,
         State::at_rest([0.0; 3], [0.0, 0.0, 3.0]),
@@ -106,6 +141,7 @@ pub fn fly_with(
     let mut u_cmd = ctl.u_ff;
     let mut declared = Vec::new();
     let mut max_tilt: f64 = 0.0;
+    let mut max_altitude_loss: f64 = 0.0;
     let mut started = false;
     let mut false_alarms = 0;
     let mut silent_events = 0;
@@ -136,13 +172,28 @@ pub fn fly_with(
             plant.set_fault_set(truth)?;
             started = true;
             if oracle {
-                ctl = control_for(frame, truth, ctl.u_ff);
+                ctl = control_for(frame, truth, &fs, ctl.u_ff);
             }
         }
+        if let Some((tm, m)) = extras.manoeuvre {
+            if (t - tm).abs() < 0.5 * h {
+                fs = m;
+                let set = if oracle { truth } else { detector.detected() };
+                ctl = control_for(frame, set, &fs, ctl.u_ff);
+            }
+        }
+        let mut w = Wrench::default();
+        for (t0, d, pw) in &extras.pulses {
+            if t >= *t0 && t < t0 + d {
+                w = *pw;
+            }
+        }
+        plant.set_wrench(w)?;
         plant.step(h, &u_cmd)?;
         let s = *plant.state_vector();
         if started {
             max_tilt = max_tilt.max(s[1].abs()).max(s[2].abs());
+            max_altitude_loss = max_altitude_loss.max(3.0 - s[8]);
         }
         let sdot = plant.dynamics().rhs(&s, plant.motor_u(), plant.wrench());
         let sample = sensors.imu(&ideal_imu(&s, &sdot, frame.params().g));
@@ -158,7 +209,7 @@ pub fn fly_with(
                 false_alarms += 1;
             }
             if !oracle {
-                ctl = control_for(frame, d.detected, ctl.u_ff);
+                ctl = control_for(frame, d.detected, &fs, ctl.u_ff);
             }
         }
         u_cmd = match &ctl.law {
@@ -171,6 +222,7 @@ pub fn fly_with(
         truth,
         detected: detector.detected(),
         max_tilt,
+        max_altitude_loss,
         false_alarms,
         silent_events,
     })
@@ -196,6 +248,57 @@ mod tests {
         assert_eq!(e, Event::Failed(1));
         assert!(t - 0.5 < 0.05, "declared after {} s", t - 0.5);
         assert!(run.max_tilt < 0.1, "{run:?}");
+    }
+
+    /// The documented pulses: 0.3 N m for 20 ms about each body axis in turn,
+    /// every second, and a 0.1 rad pitch manoeuvre (docs/detection.md).
+    pub fn pulses_and_a_pitch(duration: f64) -> Extras {
+        let mut pulses = Vec::new();
+        let mut t = 1.0;
+        let mut k = 0;
+        while t < duration {
+            let mut torque = [0.0; 3];
+            torque[k % 3] = if k % 2 == 0 { 0.3 } else { -0.3 };
+            pulses.push((
+                t,
+                0.02,
+                Wrench {
+                    force: [0.0; 3],
+                    torque,
+                },
+            ));
+            t += 1.0;
+            k += 1;
+        }
+        Extras {
+            pulses,
+            manoeuvre: Some((
+                duration / 2.0,
+                FlightState {
+                    theta: 0.1,
+                    ..FlightState::hover()
+                },
+            )),
+        }
+    }
+
+    #[test]
+    fn no_alarm_from_pulses_and_a_pitch_manoeuvre() {
+        for kind in [FrameKind::Hexa, FrameKind::Octo] {
+            let frame = Frame::physical(kind);
+            let run = fly_extras(
+                &frame,
+                &[],
+                DetectorConfig::default(),
+                1e-3,
+                10.0,
+                3,
+                false,
+                &pulses_and_a_pitch(10.0),
+            )
+            .unwrap();
+            assert!(run.declared.is_empty(), "{kind}: {run:?}");
+        }
     }
 
     #[test]

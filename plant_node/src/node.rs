@@ -6,8 +6,8 @@ use std::process::ExitCode;
 use futures::FutureExt;
 use multirotor_msgs::{builtin_interfaces::Time, geometry_msgs, msg, sensor_msgs::Imu};
 use multirotor_ros::{
-    convert, runtime::secs, topics, BoxError, NodeBuilder, Publisher, RosArgs, RosNode,
-    Shutdown, StatusLog,
+    convert, runtime::secs, topics, BoxError, NodeBuilder, Publisher, RosArgs, RosNode, Shutdown,
+    StatusLog,
 };
 
 use crate::params::{Mode, PlantParams};
@@ -28,7 +28,11 @@ struct Outputs {
     frame_prefix: String,
     errors: StatusLog,
     /// With `sensor_noise`: the sensors, `imu` and `state_truth`.
-    sensing: Option<(Sensing, Publisher<Imu>, Publisher<multirotor_msgs::msg::MultirotorState>)>,
+    sensing: Option<(
+        Sensing,
+        Publisher<Imu>,
+        Publisher<multirotor_msgs::msg::MultirotorState>,
+    )>,
 }
 
 impl Outputs {

@@ -61,7 +61,12 @@ impl NodeConfig {
         } else {
             0.0
         };
-        let detected = self.detect.then(|| ["-r".to_string(), "fault_set:=detected_fault_set".to_string()]);
+        let detected = self.detect.then(|| {
+            [
+                "-r".to_string(),
+                "fault_set:=detected_fault_set".to_string(),
+            ]
+        });
         match node {
             "plant_node" => {
                 param(frame);
