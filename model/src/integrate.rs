@@ -211,7 +211,14 @@ impl Plant {
 
     /// The rotation B (body → inertial) now.
     pub fn rotation(&self) -> nalgebra::Matrix3<f64> {
-        chart::rotation(&self.orientation())
+        match self.chart {
+            AttitudeChart::Euler => crate::kinematics::b_matrix(&nalgebra::Vector3::new(
+                self.state[0],
+                self.state[1],
+                self.state[2],
+            )),
+            AttitudeChart::Quaternion => chart::rotation(&self.orientation()),
+        }
     }
 
     /// Put the vehicle at a 12-state in whichever chart describes it: the

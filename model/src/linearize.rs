@@ -53,12 +53,14 @@ impl OperatingPoint {
         self.xdot[0] != 0.0
     }
 
-    /// The linearized state of a plant state relative to this point.
+    /// The linearized state of a plant state relative to this point. The
+    /// angle differences are wrapped into (−π, π] (a roll through 2π, or the
+    /// Euler view after a tumble, is the same attitude).
     pub fn delta(&self, s: &StateVector, r3_ref: f64, r3dot_ref: f64) -> VecX {
         VecX::from([
             wrap_angle(s[0] - self.x[0]),
-            s[1] - self.x[1],
-            s[2] - self.x[2],
+            wrap_angle(s[1] - self.x[1]),
+            wrap_angle(s[2] - self.x[2]),
             s[3] - self.xdot[0],
             s[4] - self.xdot[1],
             s[5] - self.xdot[2],

@@ -13,6 +13,7 @@ use crate::frame::{Frame, MotorVector};
 use crate::gain::{design, Gain, GainDesign, PolePair, Poles};
 use crate::integrate::{Ground, Plant, Touchdown};
 use crate::linearize::{linearize, OperatingPoint};
+use crate::recovery::{Recovery, RecoveryConfig, RecoveryLaw, Upset};
 
 /// How the stabilizer is set up.
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
@@ -161,6 +162,9 @@ pub struct Scenario {
     /// Land when the stabilizer cannot hold ([`cannot_hold`]); None: keep
     /// trying, as the thesis's loop does.
     pub landing: Option<Landing>,
+    /// Upset recovery outside the linear law's region ([`crate::recovery`]);
+    /// None: Theorem 8's law everywhere.
+    pub recovery: Option<RecoveryConfig>,
 }
 
 impl Scenario {
@@ -182,6 +186,7 @@ impl Scenario {
             wind: [0.0; 3],
             turbulence_seed: None,
             landing: Some(Landing::default()),
+            recovery: Some(RecoveryConfig::default()),
         }
     }
 }
@@ -196,6 +201,8 @@ pub struct Sample<'a> {
     pub saturated: bool,
     pub fault_active: bool,
     pub allocation: &'a Allocation,
+    /// The recovery law flies this step ([`crate::recovery`]).
+    pub recovering: bool,
 }
 
 /// What a run ends with.
@@ -225,6 +232,8 @@ pub struct Report {
     pub cannot_hold: bool,
     /// When the landing began (s), if it did.
     pub landing_started: Option<f64>,
+    /// Steps flown by the recovery law.
+    pub recovery_steps: usize,
 }
 
 struct Controller {
@@ -233,6 +242,7 @@ struct Controller {
     error: Option<String>,
     u_ff: MotorVector,
     cannot_hold: bool,
+    recovery: Option<Recovery>,
 }
 
 fn controller(
@@ -261,12 +271,17 @@ fn controller(
             law = Some(l);
         }
     }
+    let recovery = match (&law, &sc.recovery) {
+        (Some(l), Some(rc)) => Some(Recovery::new(RecoveryLaw::new(&dynamics, l, *rc))),
+        _ => None,
+    };
     Ok(Controller {
         allocation,
         law,
         error,
         u_ff,
         cannot_hold: hold,
+        recovery,
     })
 }
 
@@ -340,6 +355,7 @@ pub fn run(sc: &Scenario, mut observe: impl FnMut(&Sample)) -> Result<Report, Mo
     let mut max_alt: f64 = 0.0;
     let mut saturated_steps = 0;
     let mut degraded_steps = 0;
+    let mut recovery_steps = 0;
     let yaw_counts = |a: &Allocation| a.fault_type == FaultType::TypeI;
     let mut cannot = ctl.cannot_hold;
     // (start time, start altitude) of a landing
@@ -366,14 +382,22 @@ pub fn run(sc: &Scenario, mut observe: impl FnMut(&Sample)) -> Result<Report, Mo
         }
         max_att = max_att.max(dev);
         max_alt = max_alt.max((s[8] - r3_ref).abs());
-        let cmd = match &ctl.law {
+        let mut recovering = false;
+        let cmd = match ctl.law.as_mut() {
             // landed: motors off
             _ if landing.is_some() && plant.on_ground() => crate::feedback::Command {
                 u: MotorVector::zeros(),
                 saturated: false,
                 degraded: false,
             },
-            Some(law) => law.command(&s, r3_ref, r3dot_ref),
+            Some(law) => {
+                let rec = ctl.recovery.as_mut().and_then(|r| {
+                    r.command(t, &Upset::of_plant(&plant), law, r3_ref, r3dot_ref)
+                        .0
+                });
+                recovering = rec.is_some();
+                rec.unwrap_or_else(|| law.command(&s, r3_ref, r3dot_ref))
+            }
             None => crate::feedback::Command {
                 u: ctl.u_ff,
                 saturated: false,
@@ -387,6 +411,7 @@ pub fn run(sc: &Scenario, mut observe: impl FnMut(&Sample)) -> Result<Report, Mo
             saturated: cmd.saturated,
             fault_active: faults_active,
             allocation: &ctl.allocation,
+            recovering,
         });
         if n == steps {
             break;
@@ -396,6 +421,9 @@ pub fn run(sc: &Scenario, mut observe: impl FnMut(&Sample)) -> Result<Report, Mo
         }
         if cmd.degraded {
             degraded_steps += 1;
+        }
+        if recovering {
+            recovery_steps += 1;
         }
         plant.step(sc.step, &cmd.u)?;
     }
@@ -415,5 +443,6 @@ pub fn run(sc: &Scenario, mut observe: impl FnMut(&Sample)) -> Result<Report, Mo
         on_ground: plant.on_ground(),
         cannot_hold: cannot,
         landing_started: landing.map(|(t, _)| t),
+        recovery_steps,
     })
 }
