@@ -4,11 +4,13 @@
 //!
 //! `cargo run --release -p multirotor_model --example upset_table [-- --quick]`
 
-use multirotor_model::{recovery::fly_upset, FaultSet, Frame, FrameKind};
+use multirotor_model::{recovery::fly_upset, FaultSet, Frame, FrameKind, RecoveryConfig};
 use std::f64::consts::{FRAC_PI_2, PI};
 
 fn main() {
     let quick = std::env::args().any(|a| a == "--quick");
+    // --no-recovery: Theorem 8's linear law alone, for comparison
+    let rc = (!std::env::args().any(|a| a == "--no-recovery")).then(RecoveryConfig::default);
     let cases: &[(FrameKind, &[u32])] = &[
         (FrameKind::Hexa, &[]),
         (FrameKind::Hexa, &[1]),
@@ -52,7 +54,7 @@ fn main() {
         let mut missed = Vec::new();
         for (name, x0) in &attitudes {
             for w in &rates {
-                let o = fly_upset(&frame, faults, *x0, *w, 50.0, 8.0, 1e-3, 0.05).unwrap();
+                let o = fly_upset(rc, &frame, faults, *x0, *w, 50.0, 8.0, 1e-3, 0.05).unwrap();
                 n += 1;
                 loss_sum += o.altitude_loss;
                 loss_max = loss_max.max(o.altitude_loss);

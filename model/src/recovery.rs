@@ -96,14 +96,15 @@ pub struct RecoveryGains {
 }
 
 impl Default for RecoveryGains {
-    /// k_att 2.5 and k_rate 10 (a critically damped tilt, ω_n = 5 rad/s),
-    /// at most 6 rad/s towards the target; yaw rate damped at 2/s; altitude
+    /// k_att 5 and k_rate 20 (a critically damped tilt, ω_n = 10 rad/s, below
+    /// the linear law's −20/−10 and slow enough for the 30 ms motor lag),
+    /// at most 12 rad/s towards the target; yaw rate damped at 2/s; altitude
     /// 1/s², 2/s, vertical acceleration within [−0.5 g, 1 g].
     fn default() -> Self {
         RecoveryGains {
-            k_att: 2.5,
-            max_rate: 6.0,
-            k_rate: 10.0,
+            k_att: 5.0,
+            max_rate: 12.0,
+            k_rate: 20.0,
             k_yaw: 2.0,
             k_z: 1.0,
             k_vz: 2.0,
@@ -151,7 +152,11 @@ impl Upset {
     pub fn new(q: [f64; 4], body_rates: [f64; 3], psi: f64, r3: f64, r3dot: f64) -> Option<Self> {
         let n = q.iter().map(|c| c * c).sum::<f64>().sqrt();
         let rest = [psi, r3, r3dot];
-        let finite = q.iter().chain(&body_rates).chain(&rest).all(|v| v.is_finite());
+        let finite = q
+            .iter()
+            .chain(&body_rates)
+            .chain(&rest)
+            .all(|v| v.is_finite());
         if !(n > 1e-6 && finite) {
             return None;
         }
@@ -287,15 +292,25 @@ impl RecoveryLaw {
         wdot += gyro.component_div(&self.inertia);
         // thrust: the vertical acceleration, faded out beyond 60° of tilt
         let cz = x.rotation[(2, 2)];
-        let a_z = (c.k_z * (r3_ref - x.r3) + c.k_vz * (r3dot_ref - x.r3dot)).clamp(-c.a_down, c.a_up);
-        let fade = if cz > 0.0 { cz / (cz * cz).max(0.25) } else { 0.0 };
+        let a_z =
+            (c.k_z * (r3_ref - x.r3) + c.k_vz * (r3dot_ref - x.r3dot)).clamp(-c.a_down, c.a_up);
+        let fade = if cz > 0.0 {
+            cz / (cz * cz).max(0.25)
+        } else {
+            0.0
+        };
         let thrust_acc = (self.g + a_z) * fade;
         let targets = [wdot[0], wdot[1], wdot[2], thrust_acc];
         let weights = [1.0, 1.0, if self.yaw_damped { 1e-3 } else { 0.0 }, 1e-2];
         let u = self.allocate(&targets, &weights);
+        let tol = 1e-6 * (self.u_max - self.u_min).abs().min(1e12);
+        let saturated = self
+            .remaining
+            .iter()
+            .any(|&j| u[j] <= self.u_min + tol || u[j] >= self.u_max - tol);
         Command {
             u,
-            saturated: true,
+            saturated,
             degraded: false,
         }
     }
@@ -450,6 +465,14 @@ impl Recovery {
         }
     }
 
+    /// Carry on a recovery in progress under a new law (a new allocation
+    /// arrived mid-recovery): still recovering, same reason and start.
+    pub fn resume(&mut self, previous: &Recovery) {
+        self.recovering = previous.recovering;
+        self.reason = previous.reason.clone();
+        self.since = previous.since;
+    }
+
     /// Recovery flies now.
     pub fn recovering(&self) -> bool {
         self.recovering
@@ -471,9 +494,15 @@ impl Recovery {
         let (tilt, rate) = self.law.errors(x);
         if !self.recovering {
             let why = if tilt > b.tilt_enter {
-                format!("tilt of the thrust axis {tilt:.3} rad > {} rad", b.tilt_enter)
+                format!(
+                    "tilt of the thrust axis {tilt:.3} rad > {} rad",
+                    b.tilt_enter
+                )
             } else if rate > b.rate_enter {
-                format!("body rates across the thrust axis {rate:.3} rad/s > {} rad/s", b.rate_enter)
+                format!(
+                    "body rates across the thrust axis {rate:.3} rad/s > {} rad/s",
+                    b.rate_enter
+                )
             } else {
                 return None;
             };
@@ -518,7 +547,9 @@ mod tests {
     fn box_least_squares_finds_the_constrained_optimum() {
         // ½|d − c|² with c outside the box: the clamp of c is optimal
         let h = SMatrix::<f64, MAX_MOTORS, MAX_MOTORS>::identity();
-        let c = SVector::<f64, MAX_MOTORS>::from_column_slice(&[1.5, -0.3, 0.4, 0.9, 2.0, -1.0, 0.5, 0.5]);
+        let c = SVector::<f64, MAX_MOTORS>::from_column_slice(&[
+            1.5, -0.3, 0.4, 0.9, 2.0, -1.0, 0.5, 0.5,
+        ]);
         let d = box_least_squares(&h, &(-c), 8, &SVector::zeros());
         for a in 0..8 {
             assert!((d[a] - c[a].clamp(0.0, 1.0)).abs() < 1e-12, "{d}");
@@ -533,7 +564,10 @@ mod tests {
         g[0] = -6.0;
         g[1] = -6.0;
         let d = box_least_squares(&h, &g, 2, &SVector::zeros());
-        assert!((d[0] - 1.0).abs() < 1e-12 && (d[1] - 1.0).abs() < 1e-12, "{d}");
+        assert!(
+            (d[0] - 1.0).abs() < 1e-12 && (d[1] - 1.0).abs() < 1e-12,
+            "{d}"
+        );
         // (d0 − d1 − 0.5)² + 1e-6|d|², start at (1, 1): an interior line of optima, d0 − d1 = 0.5
         h[(0, 1)] = -2.0;
         h[(1, 0)] = -2.0;
@@ -571,9 +605,10 @@ pub struct UpsetOutcome {
 /// model: drag, motor lag, the ground) from `altitude` m, at the hover
 /// operating point offset by the angles `x0 = (δψ, δθ, δφ)` (any angles),
 /// with body rates `omega0`, for `duration` s in steps of `step` s; "level"
-/// is a tilt below `level` rad.
+/// is a tilt below `level` rad. `recovery`: None flies Theorem 8's law alone.
 #[allow(clippy::too_many_arguments)]
 pub fn fly_upset(
+    recovery: Option<RecoveryConfig>,
     frame: &crate::frame::Frame,
     faults: crate::fault::FaultSet,
     x0: [f64; 3],
@@ -591,6 +626,7 @@ pub fn fly_upset(
     sc.duration = duration;
     sc.step = step;
     sc.stabilizer = Some(StabilizerConfig::default());
+    sc.recovery = recovery;
     let mut level_at = Some(0.0);
     let mut min_z = altitude;
     let mut last_tilt = 0.0;

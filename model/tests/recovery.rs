@@ -52,7 +52,18 @@ fn every_held_fault_set_recovers_from_the_upset_grid_within_8_s() {
         let (mut worst_t, mut worst_loss, mut n) = (0.0f64, 0.0f64, 0);
         for (name, x0) in attitudes() {
             for w in rates() {
-                let o = fly_upset(&frame, faults, x0, w, 50.0, 8.0, 1e-3, 0.05).unwrap();
+                let o = fly_upset(
+                    Some(RecoveryConfig::default()),
+                    &frame,
+                    faults,
+                    x0,
+                    w,
+                    50.0,
+                    8.0,
+                    1e-3,
+                    0.05,
+                )
+                .unwrap();
                 n += 1;
                 worst_loss = worst_loss.max(o.altitude_loss);
                 match o.level_at {
@@ -82,7 +93,18 @@ fn the_spinning_quad_2_is_reported() {
     let mut n = 0;
     for (name, x0) in attitudes() {
         for w in rates() {
-            let o = fly_upset(&frame, faults, x0, w, 50.0, 8.0, 1e-3, 0.05).unwrap();
+            let o = fly_upset(
+                Some(RecoveryConfig::default()),
+                &frame,
+                faults,
+                x0,
+                w,
+                50.0,
+                8.0,
+                1e-3,
+                0.05,
+            )
+            .unwrap();
             n += 1;
             if o.level_at.is_some() {
                 ok += 1;
@@ -95,7 +117,19 @@ fn the_spinning_quad_2_is_reported() {
         }
     }
     println!("quad {{2}}: {ok} of {n} back to tilt < 0.05 rad within 8 s");
-    let o = fly_upset(&frame, faults, [0.0, 80f64.to_radians(), 0.0], [0.0; 3], 50.0, 8.0, 1e-3, 0.05).unwrap();
+    assert!(ok * 10 >= n * 9, "{ok} of {n}");
+    let o = fly_upset(
+        Some(RecoveryConfig::default()),
+        &frame,
+        faults,
+        [0.0, 80f64.to_radians(), 0.0],
+        [0.0; 3],
+        50.0,
+        8.0,
+        1e-3,
+        0.05,
+    )
+    .unwrap();
     assert!(o.level_at.is_some(), "{o:?}");
 }
 
@@ -159,17 +193,36 @@ fn upset(x: [f64; 3], w: [f64; 3]) -> Upset {
 fn the_mode_switches_with_hysteresis_and_gives_up_the_heading() {
     let (d, mut law) = hexa_1();
     let mut r = Recovery::new(RecoveryLaw::new(&d, &law, RecoveryConfig::default()));
-    assert_eq!(r.update(0.0, &upset([0.0, 0.5, 0.0], [0.0; 3]), &mut law), None);
-    assert_eq!(r.update(0.0, &upset([0.0, 0.0, 0.1], [0.0, 3.9, 0.0]), &mut law), None);
+    assert_eq!(
+        r.update(0.0, &upset([0.0, 0.5, 0.0], [0.0; 3]), &mut law),
+        None
+    );
+    assert_eq!(
+        r.update(0.0, &upset([0.0, 0.0, 0.1], [0.0, 3.9, 0.0]), &mut law),
+        None
+    );
     // a yaw rate alone is given up, never a reason
-    assert_eq!(r.update(0.0, &upset([0.0, 0.0, 0.0], [0.0, 0.0, 20.0]), &mut law), None);
+    assert_eq!(
+        r.update(0.0, &upset([0.0, 0.0, 0.0], [0.0, 0.0, 20.0]), &mut law),
+        None
+    );
     match r.update(1.0, &upset([0.0, 0.7, 0.0], [0.0; 3]), &mut law) {
         Some(Transition::Entered(why)) => assert!(why.contains("tilt"), "{why}"),
         other => panic!("{other:?}"),
     }
-    assert!(r.recovering() && r.reason().contains("0.700"), "{}", r.reason());
-    assert_eq!(r.update(1.1, &upset([0.0, 0.3, 0.0], [0.0; 3]), &mut law), None);
-    assert_eq!(r.update(1.2, &upset([0.0, 0.1, 0.0], [0.0, 1.5, 0.0]), &mut law), None);
+    assert!(
+        r.recovering() && r.reason().contains("0.700"),
+        "{}",
+        r.reason()
+    );
+    assert_eq!(
+        r.update(1.1, &upset([0.0, 0.3, 0.0], [0.0; 3]), &mut law),
+        None
+    );
+    assert_eq!(
+        r.update(1.2, &upset([0.0, 0.1, 0.0], [0.0, 1.5, 0.0]), &mut law),
+        None
+    );
     assert!(r.recovering());
     let heading = 2.5;
     assert_eq!(
@@ -201,7 +254,11 @@ fn the_allocation_keeps_tilt_before_thrust_within_the_limits() {
         let rem = d.fault_set().remaining_motors();
         for j in 0..6 {
             if rem.contains(&j) {
-                assert!(cmd.u[j] >= p.u_min && cmd.u[j] <= p.u_max, "{j}: {}", cmd.u[j]);
+                assert!(
+                    cmd.u[j] >= p.u_min && cmd.u[j] <= p.u_max,
+                    "{j}: {}",
+                    cmd.u[j]
+                );
             } else {
                 assert_eq!(cmd.u[j], 0.0);
             }
@@ -213,8 +270,9 @@ fn the_allocation_keeps_tilt_before_thrust_within_the_limits() {
         let wdot = (tau - omega.cross(&inertia.component_mul(&omega))).component_div(&inertia);
         let n = x_up.rotation.transpose() * Vector3::z();
         let towards = Vector3::new(-n[1], n[0], 0.0).normalize();
-        let rate_cmd = towards * (2.5 * n[2].acos()).min(6.0);
-        let wanted = (rate_cmd - omega) * 10.0;
+        let g = RecoveryConfig::default().gains;
+        let rate_cmd = towards * (g.k_att * n[2].acos()).min(g.max_rate);
+        let wanted = (rate_cmd - omega) * g.k_rate;
         let got = Vector3::new(wdot[0], wdot[1], 0.0);
         let wanted_xy = Vector3::new(wanted[0], wanted[1], 0.0);
         assert!(
@@ -222,4 +280,33 @@ fn the_allocation_keeps_tilt_before_thrust_within_the_limits() {
             "{x:?}: {got} vs {wanted_xy}"
         );
     }
+}
+
+/// Where Theorem 8's law alone fails (octo {2,5,8} upside down and pitching
+/// at 6 rad/s: it falls 50 m onto the ground), the recovery brings it back.
+#[test]
+fn recovery_succeeds_where_the_linear_law_alone_falls() {
+    let frame = Frame::physical(FrameKind::Octo);
+    let faults = FaultSet::new(FrameKind::Octo, &[2, 5, 8]).unwrap();
+    let x0 = [0.0, 0.0, PI];
+    let w = [0.0, -6.0, 0.0];
+    let alone = fly_upset(None, &frame, faults, x0, w, 50.0, 8.0, 1e-3, 0.05).unwrap();
+    assert!(
+        alone.touched_ground && alone.level_at.is_none(),
+        "{alone:?}"
+    );
+    let with = fly_upset(
+        Some(RecoveryConfig::default()),
+        &frame,
+        faults,
+        x0,
+        w,
+        50.0,
+        8.0,
+        1e-3,
+        0.05,
+    )
+    .unwrap();
+    assert!(!with.touched_ground && with.level_at.is_some(), "{with:?}");
+    println!("octo {{2,5,8}} upside down, q = −6 rad/s: linear law alone {alone:?}; with recovery {with:?}");
 }

@@ -125,6 +125,9 @@ pub struct SimulateArgs {
     /// Keep trying when the stabilizer cannot hold (no landing).
     #[arg(long)]
     pub no_landing: bool,
+    /// No upset recovery: Theorem 8's linear law at any attitude (docs/recovery.md).
+    #[arg(long)]
+    pub no_recovery: bool,
 }
 
 #[derive(Debug, Clone, Copy, clap::ValueEnum)]
@@ -171,6 +174,9 @@ pub fn simulate(
     }
     if sim.no_landing {
         sc.landing = None;
+    }
+    if sim.no_recovery {
+        sc.recovery = None;
     }
     sc.wind = triple("wind", &sim.wind, [0.0; 3])?;
     sc.initial_position = triple(
@@ -272,6 +278,7 @@ pub fn simulate(
         })),
         "cannot_hold": r.cannot_hold,
         "landing_started": r.landing_started,
+        "recovery_steps": r.recovery_steps,
     }))
 }
 

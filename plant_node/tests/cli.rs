@@ -225,3 +225,35 @@ fn bad_upset_arguments_are_refused() {
         assert_eq!(err.trim().lines().count(), 1, "{args:?}: {err}");
     }
 }
+
+/// `--stabilize` from upside down with body rates: the recovery law brings
+/// it back; `--no-recovery` leaves Theorem 8's law alone.
+#[test]
+fn stabilize_recovers_from_upside_down_and_no_recovery_switches_it_off() {
+    let args = [
+        "--frame",
+        "hexa",
+        "--failed",
+        "1",
+        "--initial-position",
+        "0,0,50",
+        "--dphi0",
+        "3.0",
+        "--omega0",
+        "2,-3,1",
+        "--stabilize",
+        "--duration",
+        "5",
+        "--step",
+        "1e-3",
+    ];
+    let v = simulate(&args);
+    assert!(v["final"]["tilt"].as_f64().unwrap() < 0.05, "{v}");
+    assert!(v["recovery_steps"].as_u64().unwrap() > 100, "{v}");
+    assert!(v["min_altitude"].as_f64().unwrap() > 40.0, "{v}");
+    let mut off = args.to_vec();
+    off.push("--no-recovery");
+    let v = simulate(&off);
+    assert_eq!(v["recovery_steps"], 0);
+    println!("without recovery: {}", v["final"]);
+}

@@ -29,7 +29,7 @@
 //!
 //! The crate: [`params`] (the validated parameters), [`stabilizer`] (the
 //! stabilizer, no DDS) with [`tilt`] (which tilt directions are within
-//! reach), [`node`] (the DDS loop), [`cli`] (the command line of the
+//! reach) and [`upset`] (the attitude for upset recovery), [`node`] (the DDS loop), [`cli`] (the command line of the
 //! `stabilizer_node` binary). [`node::run`] runs on the caller's tokio
 //! runtime, so that one process can run several nodes (`loop_bench`).
 
@@ -38,6 +38,7 @@ pub mod node;
 pub mod params;
 pub mod stabilizer;
 pub mod tilt;
+pub mod upset;
 
 pub use params::{default_poles, StabilizerParams};
 pub use stabilizer::Stabilizer;

@@ -21,6 +21,8 @@ pub struct StabilizerParams {
     /// Land where it is when the operating point cannot be held (a tilt out
     /// of reach, no spin: the hexa adjacent pairs).
     pub land: bool,
+    /// Upset recovery outside the linear law's region (docs/recovery.md).
+    pub recovery: bool,
     /// Wall seconds between periodic status messages.
     pub status_period: f64,
 }
@@ -39,6 +41,9 @@ impl Parameters for StabilizerParams {
             drag_spec(),
             ParamSpec::bool("land_when_cannot_hold", true).description(
                 "land where it is (0.3 m/s, motors off on the ground) when a tilt direction is out of reach and nothing spins",
+            ),
+            ParamSpec::bool("recovery", true).description(
+                "upset recovery: beyond 0.6 rad of tilt or 4 rad/s across the thrust axis a nonlinear reduced-attitude law flies until back within 0.15 rad and 1 rad/s (docs/recovery.md)",
             ),
             ParamSpec::bool("active", true)
                 .description("false: command the feed-forward alone (chapter 5)"),
@@ -115,6 +120,7 @@ impl Parameters for StabilizerParams {
             u_max,
             drag: drag(v)?,
             land: v.bool("land_when_cannot_hold")?,
+            recovery: v.bool("recovery")?,
             status_period,
         })
     }

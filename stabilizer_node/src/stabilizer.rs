@@ -5,7 +5,7 @@ use multirotor_model::{
     linearize::{controllability_rank, controlled_states, linearize},
     scenario::{cannot_hold, landing_law, landing_reference, stabilizer_for, Landing},
     Allocation, Allocator, Dynamics, FaultSet, FeedbackLaw, FlightState, Frame, FrameKind,
-    ModelError, MotorVector, OperatingPoint, RowSet,
+    ModelError, MotorVector, OperatingPoint, Recovery, RecoveryConfig, RecoveryLaw, RowSet,
 };
 use multirotor_msgs::msg;
 use multirotor_ros::{
@@ -33,6 +33,8 @@ struct Current {
     tilt: Option<TiltVerdict>,
     /// The law cannot hold its operating point and lands ([`cannot_hold`]).
     landing: bool,
+    /// Upset recovery for the law (with the `recovery` parameter).
+    recovery: Option<Recovery>,
 }
 
 /// The altitude reference of the current flight state.
@@ -240,6 +242,7 @@ impl Stabilizer {
                 e.reason
             ),
         }
+        let recovery = self.recovery_for(kind, faults, &law);
         self.current = Some(Current {
             kind,
             faults,
@@ -248,6 +251,7 @@ impl Stabilizer {
             law,
             tilt,
             landing,
+            recovery,
         });
         Ok(true)
     }
@@ -267,11 +271,36 @@ impl Stabilizer {
                 "parameters changed: {}",
                 self.summary_of(&law, tilt.as_ref())
             );
+            let recovery = self.recovery_for(c.kind, c.faults, &law);
             if let Some(c) = self.current.as_mut() {
                 c.law = law;
                 c.tilt = tilt;
+                c.recovery = recovery;
             }
         }
+    }
+
+    /// Upset recovery backing up a law (docs/recovery.md), carrying on a
+    /// recovery in progress; None without a law or with `recovery` off.
+    fn recovery_for(
+        &self,
+        kind: FrameKind,
+        faults: FaultSet,
+        law: &Result<FeedbackLaw, NoLaw>,
+    ) -> Option<Recovery> {
+        if !self.params.recovery {
+            return None;
+        }
+        let l = law.as_ref().ok()?;
+        let d = self
+            .frame(kind)
+            .and_then(|f| Dynamics::new(f, faults))
+            .ok()?;
+        let mut r = Recovery::new(RecoveryLaw::new(&d, l, RecoveryConfig::default()));
+        if let Some(prev) = self.current.as_ref().and_then(|c| c.recovery.as_ref()) {
+            r.resume(prev);
+        }
+        Some(r)
     }
 
     fn tilt_of(&self, law: &Result<FeedbackLaw, NoLaw>) -> Option<TiltVerdict> {
@@ -379,12 +408,16 @@ impl Stabilizer {
                 "waiting for an allocation",
             );
         };
+        let recovering = c.recovery.as_ref().filter(|r| r.recovering());
         let text = format!(
-            "{} failed {} (type {}): {}",
+            "{} failed {} (type {}): {}{}",
             c.kind,
             c.faults.label(),
             c.allocation.fault_type.label(),
-            self.summary_of(&c.law, c.tilt.as_ref())
+            self.summary_of(&c.law, c.tilt.as_ref()),
+            recovering
+                .map(|r| format!("; upset recovery flying: {}", r.reason()))
+                .unwrap_or_default()
         );
         match (&c.law, &c.tilt) {
             (Ok(l), tilt) => {
@@ -400,6 +433,10 @@ impl Stabilizer {
                     m.robustly_stabilizable = t.robustly_stabilizable();
                     m.tilt_through_spin = t.through_spin();
                 }
+                if let Some(r) = recovering {
+                    m.recovering = true;
+                    m.recovery_reason = r.reason().to_string();
+                }
                 m
             }
             (Err(e), _) => convert::stabilizer_failure_msg(self.time, active, e.rank, &text),
@@ -409,7 +446,7 @@ impl Stabilizer {
     /// The command answering a state (same stamp), and whether `saturated`
     /// changed; None when there is nothing to command yet or the state is bad.
     pub fn on_state(&mut self, m: &msg::MultirotorState) -> Option<(msg::MotorSpeeds, bool)> {
-        let (t, s) = match convert::state_from_msg(m) {
+        let (t, s, upset) = match crate::upset::state_of(m) {
             Ok(x) => x,
             Err(e) => {
                 self.reject(
@@ -455,11 +492,25 @@ impl Stabilizer {
         } else {
             (r.r3_0 + 0.5 * r.c * tau * tau, r.c * tau)
         };
-        let (u, saturated) = match (&c.law, self.params.active) {
+        let active = self.params.active;
+        let mut mode_changed = false;
+        let Some(c) = self.current.as_mut() else {
+            return None;
+        };
+        let (u, saturated) = match (&mut c.law, active) {
             // landed: motors off
             (Ok(_), true) if r.landing && m.on_ground => (MotorVector::zeros(), false),
             (Ok(law), true) => {
-                let cmd = law.command(&s, r3_ref, r3dot_ref);
+                let recovered = c.recovery.as_mut().and_then(|rec| {
+                    let (cmd, change) = rec.command(t, &upset, law, r3_ref, r3dot_ref);
+                    if let Some(change) = change {
+                        let what = format!("{} failed {}", c.kind, c.faults.label());
+                        crate::upset::log_transition(t, &change, &what);
+                        mode_changed = true;
+                    }
+                    cmd
+                });
+                let cmd = recovered.unwrap_or_else(|| law.command(&s, r3_ref, r3dot_ref));
                 (cmd.u, cmd.saturated)
             }
             _ => match self.u_ff {
@@ -474,7 +525,7 @@ impl Stabilizer {
             },
         };
         self.log.report(Level::Debug, "commanding");
-        let changed = saturated != self.saturated;
+        let changed = saturated != self.saturated || mode_changed;
         self.saturated = saturated;
         let mut cmd = convert::motor_speeds_msg(t, c.kind, &u);
         cmd.header.stamp = m.header.stamp.clone();
@@ -695,6 +746,67 @@ mod tests {
         s.on_allocation(&allocation(FrameKind::Hexa, &[1, 2]))
             .unwrap();
         assert!(!s.status().message.contains("landing"));
+    }
+
+    #[test]
+    fn an_upset_engages_recovery_in_the_status_and_a_level_state_hands_back() {
+        let mut s = Stabilizer::new(defaults());
+        s.on_allocation(&allocation(FrameKind::Hexa, &[1])).unwrap();
+        let level = convert::state_msg(0.0, &State::at_rest([0.0; 3], [0.0, 0.0, 50.0]), &[]);
+        let (_, changed) = s.on_state(&level).unwrap();
+        assert!(!changed && !s.status().recovering);
+        // upside down
+        let flipped = convert::state_msg(
+            0.1,
+            &State::at_rest([0.0, 0.0, std::f64::consts::PI], [0.0, 0.0, 50.0]),
+            &[],
+        );
+        let (cmd, changed) = s.on_state(&flipped).unwrap();
+        assert!(changed);
+        let st = s.status();
+        assert!(st.recovering, "{st:?}");
+        assert!(
+            st.recovery_reason.contains("tilt"),
+            "{}",
+            st.recovery_reason
+        );
+        assert!(
+            st.message.contains("upset recovery flying"),
+            "{}",
+            st.message
+        );
+        assert!(
+            cmd.rpm.iter().all(|w| w.is_finite() && *w >= 0.0),
+            "{:?}",
+            cmd.rpm
+        );
+        // at θ = π/2 exactly the Euler fields are refused by (3.19) but the
+        // quaternion of the plant's chart is flown
+        let mut side = convert::state_msg(
+            0.2,
+            &State::at_rest([0.0, std::f64::consts::FRAC_PI_2, 0.0], [0.0, 0.0, 50.0]),
+            &[],
+        );
+        side.attitude_chart = msg::MultirotorState::ATTITUDE_CHART_QUATERNION;
+        assert!(s.on_state(&side).is_some());
+        assert!(s.status().recovering);
+        // a new allocation mid-recovery carries on recovering
+        s.on_allocation(&allocation(FrameKind::Hexa, &[])).unwrap();
+        assert!(s.status().recovering);
+        // level and still: handed back
+        let level =
+            convert::state_msg(0.3, &State::at_rest([0.4, 0.0, 0.0], [0.0, 0.0, 50.0]), &[]);
+        let (_, changed) = s.on_state(&level).unwrap();
+        assert!(changed);
+        let st = s.status();
+        assert!(!st.recovering && st.recovery_reason.is_empty(), "{st:?}");
+        // with recovery off the linear law flies whatever the attitude
+        let mut p = defaults();
+        p.recovery = false;
+        let mut s = Stabilizer::new(p);
+        s.on_allocation(&allocation(FrameKind::Hexa, &[1])).unwrap();
+        s.on_state(&flipped).unwrap();
+        assert!(!s.status().recovering);
     }
 
     #[test]
