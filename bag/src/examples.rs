@@ -298,6 +298,7 @@ fn observe<W: std::io::Write + std::io::Seek>(
         let mut m = convert::state_msg(t, &state, &rpm);
         m.on_ground = s.plant.on_ground();
         m.impact_speed = s.plant.last_touchdown().map_or(0.0, |t| t.impact_speed);
+        convert::plant_attitude(&mut m, s.plant);
         w.write(ch.state, ns, ns, &m)?;
         w.write(
             ch.motor_command,

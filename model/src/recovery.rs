@@ -38,9 +38,9 @@
 //! attitude control", Technical report, ETH Zürich, 2013, doi:10.3929/ethz-a-009970340.
 //! [CSM11] N. A. Chaturvedi, A. K. Sanyal, N. H. McClamroch, "Rigid-body
 //! attitude control", IEEE Control Systems Magazine 31(3), 2011, pp. 30–51.
-//! [SFS20] S. Sun, M. Baert, B. Schijndel, C. de Visser, "Upset recovery
-//! control for quadrotors subjected to a complete rotor failure from large
-//! initial disturbances", IEEE ICRA 2020, pp. 4273–4279.
+//! [SFS20] S. Sun, M. Baert, B. Strack van Schijndel, C. de Visser, "Upset
+//! recovery control for quadrotors subjected to a complete rotor failure from
+//! large initial disturbances", IEEE ICRA 2020, arXiv:2002.09425.
 
 use nalgebra::{Matrix3, SMatrix, SVector, Vector3};
 use serde::{Deserialize, Serialize};

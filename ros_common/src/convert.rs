@@ -152,16 +152,16 @@ pub fn plant_state_msg(plant: &Plant) -> msg::MultirotorState {
 /// rates of its chart (in the quaternion chart the Euler rates are the
 /// chart's finite view, docs/model.md) and which chart it integrates in.
 pub fn plant_attitude(m: &mut msg::MultirotorState, plant: &Plant) {
-    let [w, x, y, z] = plant.orientation();
-    m.orientation = Quaternion { x, y, z, w };
-    let [p, q, r] = plant.body_rates();
-    m.body_rates = Vector3::new(p, q, r);
-    m.attitude_chart = match plant.attitude_chart() {
-        multirotor_model::AttitudeChart::Euler => msg::MultirotorState::ATTITUDE_CHART_EULER,
-        multirotor_model::AttitudeChart::Quaternion => {
-            msg::MultirotorState::ATTITUDE_CHART_QUATERNION
-        }
-    };
+    // in the Euler chart `state_msg` computed both from the exact Euler state
+    if plant.attitude_chart() == multirotor_model::AttitudeChart::Quaternion {
+        let [w, x, y, z] = plant.orientation();
+        m.orientation = Quaternion { x, y, z, w };
+        let [p, q, r] = plant.body_rates();
+        m.body_rates = Vector3::new(p, q, r);
+        m.attitude_chart = msg::MultirotorState::ATTITUDE_CHART_QUATERNION;
+    } else {
+        m.attitude_chart = msg::MultirotorState::ATTITUDE_CHART_EULER;
+    }
 }
 
 /// The simulated time (s, from the header stamp) and the 12-state vector

@@ -494,9 +494,7 @@ impl Stabilizer {
         };
         let active = self.params.active;
         let mut mode_changed = false;
-        let Some(c) = self.current.as_mut() else {
-            return None;
-        };
+        let c = self.current.as_mut()?;
         let (u, saturated) = match (&mut c.law, active) {
             // landed: motors off
             (Ok(_), true) if r.landing && m.on_ground => (MotorVector::zeros(), false),
