@@ -318,6 +318,10 @@ impl RecoveryLaw {
     /// Motor inputs within the limits that meet the weighted targets best
     /// (module docs), nearest the operating point's inputs among equals.
     fn allocate(&self, targets: &[f64; 4], weights: &[f64; 4]) -> MotorVector {
+        if targets.iter().any(|t| !t.is_finite()) {
+            // rates beyond any number (a bad state): the operating point's inputs
+            return self.u_op;
+        }
         let m = self.remaining.len();
         let span = (self.u_max - self.u_min).max(1e-300);
         // variables d_j = (u_j − u_min)/span ∈ [0, 1]
@@ -350,6 +354,9 @@ impl RecoveryLaw {
             g[a] -= reg * d_ref[a];
         }
         let d = box_least_squares(&h, &g, m, &d_ref);
+        if d.iter().take(m).any(|v| !v.is_finite()) {
+            return self.u_op;
+        }
         let mut u = MotorVector::zeros();
         for (a, &j) in self.remaining.iter().enumerate() {
             u[j] = (self.u_min + d[a] * span).clamp(self.u_min, self.u_max);

@@ -263,6 +263,7 @@ fn the_allocation_keeps_tilt_before_thrust_within_the_limits() {
                 assert_eq!(cmd.u[j], 0.0);
             }
         }
+        assert!(cmd.u.iter().all(|v| v.is_finite()));
         // the body angular acceleration across the thrust axis points the thrust axis up
         let inertia = d.frame().inertia();
         let omega = Vector3::from(w);
@@ -309,4 +310,25 @@ fn recovery_succeeds_where_the_linear_law_alone_falls() {
     .unwrap();
     assert!(!with.touched_ground && with.level_at.is_some(), "{with:?}");
     println!("octo {{2,5,8}} upside down, q = −6 rad/s: linear law alone {alone:?}; with recovery {with:?}");
+}
+
+/// Rates beyond any number give a finite command within the limits, never NaN.
+#[test]
+fn absurd_rates_give_a_finite_command() {
+    let (d, law) = hexa_1();
+    let rl = RecoveryLaw::new(&d, &law, RecoveryConfig::default());
+    for w in [
+        [1e200, -1e200, 1e200],
+        [f64::MAX, 0.0, 0.0],
+        [0.0, 1e150, 1e160],
+    ] {
+        let cmd = rl.command(&upset([0.0, 2.0, 1.0], w), 50.0, 0.0);
+        assert!(
+            cmd.u
+                .iter()
+                .all(|v| v.is_finite() && *v >= 0.0 && *v <= d.frame().params().u_max),
+            "{w:?}: {:?}",
+            cmd.u
+        );
+    }
 }
