@@ -5,6 +5,7 @@
 use serde::{Deserialize, Serialize};
 
 use crate::allocation::{Allocation, Allocator, FaultType, FlightState};
+use crate::disturbance::{wrench_at, TimedWrench};
 use crate::dynamics::{Dynamics, State};
 use crate::error::ModelError;
 use crate::fault::FaultSet;
@@ -165,6 +166,8 @@ pub struct Scenario {
     /// Upset recovery outside the linear law's region ([`crate::recovery`]);
     /// None: Theorem 8's law everywhere.
     pub recovery: Option<RecoveryConfig>,
+    /// Wrenches on the `disturbance` path, in time (none by default).
+    pub disturbances: Vec<TimedWrench>,
 }
 
 impl Scenario {
@@ -187,6 +190,7 @@ impl Scenario {
             turbulence_seed: None,
             landing: Some(Landing::default()),
             recovery: Some(RecoveryConfig::default()),
+            disturbances: Vec::new(),
         }
     }
 }
@@ -313,6 +317,9 @@ pub fn run(sc: &Scenario, mut observe: impl FnMut(&Sample)) -> Result<Report, Mo
             ),
         });
     }
+    for d in &sc.disturbances {
+        d.validate()?;
+    }
     let kind = sc.frame.kind();
     let mut faults_active = sc.fail_at.is_none() || sc.fail_at.is_some_and(|t| t <= 0.0);
     let initial_faults = if faults_active {
@@ -424,6 +431,9 @@ pub fn run(sc: &Scenario, mut observe: impl FnMut(&Sample)) -> Result<Report, Mo
         }
         if recovering {
             recovery_steps += 1;
+        }
+        if !sc.disturbances.is_empty() {
+            plant.set_wrench(wrench_at(&sc.disturbances, t, &s))?;
         }
         plant.step(sc.step, &cmd.u)?;
     }
