@@ -32,6 +32,7 @@ pub mod gain;
 pub mod integrate;
 pub mod kinematics;
 pub mod linearize;
+pub mod recovery;
 pub mod scenario;
 pub mod sensitivity;
 pub mod sensors;
@@ -49,4 +50,5 @@ pub use frame::{Frame, FrameKind, FrameParams, MotorVector, SpinPattern, MAX_MOT
 pub use gain::{Gain, GainDesign, LqrWeights, PolePair, Poles};
 pub use integrate::{Ground, Plant, Touchdown};
 pub use linearize::{Linearization, OperatingPoint};
+pub use recovery::{Recovery, RecoveryConfig, RecoveryLaw, Upset};
 pub use scenario::{Report, Scenario, StabilizerConfig};

@@ -14,6 +14,7 @@ use crate::frame::{Frame, MotorVector};
 use crate::gain::{design, Gain, GainDesign, PolePair, Poles};
 use crate::integrate::{Ground, Plant, Touchdown};
 use crate::linearize::{linearize, OperatingPoint};
+use crate::recovery::{Recovery, RecoveryConfig, RecoveryLaw, Upset};
 
 /// How the stabilizer is set up.
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
@@ -162,6 +163,9 @@ pub struct Scenario {
     /// Land when the stabilizer cannot hold ([`cannot_hold`]); None: keep
     /// trying, as the thesis's loop does.
     pub landing: Option<Landing>,
+    /// Upset recovery outside the linear law's region ([`crate::recovery`]);
+    /// None: Theorem 8's law everywhere.
+    pub recovery: Option<RecoveryConfig>,
     /// Wrenches on the `disturbance` path, in time (none by default).
     pub disturbances: Vec<TimedWrench>,
 }
@@ -185,6 +189,7 @@ impl Scenario {
             wind: [0.0; 3],
             turbulence_seed: None,
             landing: Some(Landing::default()),
+            recovery: Some(RecoveryConfig::default()),
             disturbances: Vec::new(),
         }
     }
@@ -200,6 +205,8 @@ pub struct Sample<'a> {
     pub saturated: bool,
     pub fault_active: bool,
     pub allocation: &'a Allocation,
+    /// The recovery law flies this step ([`crate::recovery`]).
+    pub recovering: bool,
 }
 
 /// What a run ends with.
@@ -229,6 +236,8 @@ pub struct Report {
     pub cannot_hold: bool,
     /// When the landing began (s), if it did.
     pub landing_started: Option<f64>,
+    /// Steps flown by the recovery law.
+    pub recovery_steps: usize,
 }
 
 struct Controller {
@@ -237,6 +246,7 @@ struct Controller {
     error: Option<String>,
     u_ff: MotorVector,
     cannot_hold: bool,
+    recovery: Option<Recovery>,
 }
 
 fn controller(
@@ -265,12 +275,17 @@ fn controller(
             law = Some(l);
         }
     }
+    let recovery = match (&law, &sc.recovery) {
+        (Some(l), Some(rc)) => Some(Recovery::new(RecoveryLaw::new(&dynamics, l, *rc))),
+        _ => None,
+    };
     Ok(Controller {
         allocation,
         law,
         error,
         u_ff,
         cannot_hold: hold,
+        recovery,
     })
 }
 
@@ -347,6 +362,7 @@ pub fn run(sc: &Scenario, mut observe: impl FnMut(&Sample)) -> Result<Report, Mo
     let mut max_alt: f64 = 0.0;
     let mut saturated_steps = 0;
     let mut degraded_steps = 0;
+    let mut recovery_steps = 0;
     let yaw_counts = |a: &Allocation| a.fault_type == FaultType::TypeI;
     let mut cannot = ctl.cannot_hold;
     // (start time, start altitude) of a landing
@@ -373,14 +389,22 @@ pub fn run(sc: &Scenario, mut observe: impl FnMut(&Sample)) -> Result<Report, Mo
         }
         max_att = max_att.max(dev);
         max_alt = max_alt.max((s[8] - r3_ref).abs());
-        let cmd = match &ctl.law {
+        let mut recovering = false;
+        let cmd = match ctl.law.as_mut() {
             // landed: motors off
             _ if landing.is_some() && plant.on_ground() => crate::feedback::Command {
                 u: MotorVector::zeros(),
                 saturated: false,
                 degraded: false,
             },
-            Some(law) => law.command(&s, r3_ref, r3dot_ref),
+            Some(law) => {
+                let rec = ctl.recovery.as_mut().and_then(|r| {
+                    r.command(t, &Upset::of_plant(&plant), law, r3_ref, r3dot_ref)
+                        .0
+                });
+                recovering = rec.is_some();
+                rec.unwrap_or_else(|| law.command(&s, r3_ref, r3dot_ref))
+            }
             None => crate::feedback::Command {
                 u: ctl.u_ff,
                 saturated: false,
@@ -394,6 +418,7 @@ pub fn run(sc: &Scenario, mut observe: impl FnMut(&Sample)) -> Result<Report, Mo
             saturated: cmd.saturated,
             fault_active: faults_active,
             allocation: &ctl.allocation,
+            recovering,
         });
         if n == steps {
             break;
@@ -403,6 +428,9 @@ pub fn run(sc: &Scenario, mut observe: impl FnMut(&Sample)) -> Result<Report, Mo
         }
         if cmd.degraded {
             degraded_steps += 1;
+        }
+        if recovering {
+            recovery_steps += 1;
         }
         if !sc.disturbances.is_empty() {
             plant.set_wrench(wrench_at(&sc.disturbances, t, &s))?;
@@ -425,5 +453,6 @@ pub fn run(sc: &Scenario, mut observe: impl FnMut(&Sample)) -> Result<Report, Mo
         on_ground: plant.on_ground(),
         cannot_hold: cannot,
         landing_started: landing.map(|(t, _)| t),
+        recovery_steps,
     })
 }
