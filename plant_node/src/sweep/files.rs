@@ -184,25 +184,28 @@ pub fn table(v: &Value) -> String {
     let s = &v["speed"];
     if s.is_object() {
         out.push_str(&format!(
-            "\n{} flights, {} steps in {:.2} s on {} threads: {:.0} steps/s (load average {} before)\n",
+            "\n{} flights, {} steps in {:.2} s on {} threads ({:.2} cores used: {:.2} s of CPU): {:.0} steps/s (load average {} before, {} after)\n",
             v["flights"],
             s["steps"],
             s["wall_s"].as_f64().unwrap_or(0.0),
             s["threads"],
+            s["cores_used"].as_f64().unwrap_or(f64::NAN),
+            s["cpu_s"].as_f64().unwrap_or(f64::NAN),
             s["steps_per_s"].as_f64().unwrap_or(0.0),
             s["load_average_before"],
+            s["load_average_after"],
         ));
         let r = &s["simulate_reference"];
         if r.is_object() {
             out.push_str(&format!(
-                "single-threaded `{}`: {:.0} steps/s; sweep / simulate = {:.2}\n",
+                "single-threaded `{}` (faster of before and after the sweep): {:.0} steps/s; sweep / simulate = {:.2}\n",
                 r["command"].as_str().unwrap_or(""),
                 r["steps_per_s"].as_f64().unwrap_or(0.0),
                 r["ratio"].as_f64().unwrap_or(0.0),
             ));
             let q = &s["sample_reference"];
             out.push_str(&format!(
-                "single-threaded sample of the sweep's own flights ({}): {:.0} steps/s; sweep / sample = {:.2}\n",
+                "single-threaded, every 20th of the sweep's own flights ({}, faster of before and after): {:.0} steps/s; sweep / sample = {:.2}\n",
                 q["flights"],
                 q["steps_per_s"].as_f64().unwrap_or(0.0),
                 q["ratio"].as_f64().unwrap_or(0.0),

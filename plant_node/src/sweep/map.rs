@@ -122,8 +122,11 @@ pub fn draw(path: &Path, rows: &[Row]) -> Result<(), ModelError> {
     .map_err(err)?;
     let mut y = 40;
     for p in &panels {
-        let n = p.sets.len().max(1) as i32;
-        let cell_w = ((WIDTH as i32 - LEFT - RIGHT) / n).max(1);
+        let n = p.sets.len().max(1) as f64;
+        // column i spans [col(i), col(i + 1)): the panel fills the width
+        let span = f64::from(WIDTH as i32 - LEFT - RIGHT);
+        let col = |i: usize| LEFT + (i as f64 * span / n).round() as i32;
+        let cell_w = (span / n) as i32;
         let held = p
             .sets
             .iter()
@@ -146,14 +149,14 @@ pub fn draw(path: &Path, rows: &[Row]) -> Result<(), ModelError> {
             root.draw(&Text::new(d.name(), (8, yk + 2), small.clone()))
                 .map_err(err)?;
             for (i, set) in p.sets.iter().enumerate() {
-                let x = LEFT + i as i32 * cell_w;
+                let (x, x_next) = (col(i), col(i + 1));
                 let c = p
                     .rows
                     .iter()
                     .find(|r| r.failed == *set && r.disturbance == *d)
                     .map_or(MISSING, |r| cell_colour(r));
                 root.draw(&Rectangle::new(
-                    [(x, yk), (x + cell_w - 1, yk + ROW_H - 2)],
+                    [(x, yk), (x_next.max(x + 2) - 1, yk + ROW_H - 2)],
                     c.filled(),
                 ))
                 .map_err(err)?;
@@ -169,8 +172,7 @@ pub fn draw(path: &Path, rows: &[Row]) -> Result<(), ModelError> {
             let end = (start..p.sets.len())
                 .find(|&i| count(p.sets[i]) != nf)
                 .unwrap_or(p.sets.len());
-            let x0 = LEFT + start as i32 * cell_w;
-            let x1 = LEFT + end as i32 * cell_w;
+            let (x0, x1) = (col(start), col(end));
             root.draw(&PathElement::new(
                 vec![(x0, bottom + 2), (x0, bottom + 8)],
                 BLACK.stroke_width(1),
@@ -193,7 +195,7 @@ pub fn draw(path: &Path, rows: &[Row]) -> Result<(), ModelError> {
                     let s = if s.is_empty() { "–".to_string() } else { s };
                     root.draw(&Text::new(
                         s,
-                        (LEFT + i as i32 * cell_w + 1, bottom + 22),
+                        (col(i) + 1, bottom + 22),
                         ("sans-serif", 9).into_font(),
                     ))
                     .map_err(err)?;

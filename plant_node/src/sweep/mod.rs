@@ -263,6 +263,18 @@ fn machine() -> Value {
     json!({"cpus": cpus, "cpu_model": model, "load_average": load_average()})
 }
 
+/// CPU time (user + system) this process has used so far (s), from
+/// /proc/self/stat in USER_HZ = 100 ticks (Linux), if known.
+fn cpu_seconds() -> Option<f64> {
+    let stat = std::fs::read_to_string("/proc/self/stat").ok()?;
+    // the fields after the command name, which is in parentheses
+    let rest = stat.rsplit_once(')')?.1;
+    let f: Vec<&str> = rest.split_whitespace().collect();
+    let utime: f64 = f.get(11)?.parse().ok()?;
+    let stime: f64 = f.get(12)?.parse().ok()?;
+    Some((utime + stime) / 100.0)
+}
+
 /// The 1-minute load average (Linux), if known.
 fn load_average() -> Option<f64> {
     std::fs::read_to_string("/proc/loadavg")
@@ -317,14 +329,13 @@ fn simulate_reference(a: &SweepArgs) -> Result<(f64, String), ModelError> {
     Ok((best, command))
 }
 
-/// The sweep's own mix, single-threaded: every k-th of its flights (about
-/// 40), steps/s.
+/// The sweep's own mix, single-threaded: every 20th of its flights (5 % of
+/// the work, every frame and class in proportion), steps/s.
 fn sample_reference(flights: &[Flight], total: usize, cfg: &SweepConfig) -> (f64, usize) {
-    let k = (flights.len() / 40).max(1);
     let t = Instant::now();
     let mut steps = 0usize;
     let mut n = 0;
-    for f in flights.iter().step_by(k) {
+    for f in flights.iter().skip(10.min(flights.len() / 2)).step_by(20) {
         steps += sweep::fly(f, total, cfg).steps;
         n += 1;
     }
@@ -355,14 +366,17 @@ pub fn run_sweep(a: &SweepArgs) -> Result<Value, ModelError> {
         return Err(bad("threads", "must be at least 1".into()));
     }
     let load_before = load_average();
-    // the single-threaded references first, on an otherwise idle process
-    let reference = if a.no_baseline {
-        None
-    } else {
+    // the single-threaded references, before the sweep and again after it
+    // (the machine is shared: the faster of the two is the one core)
+    let references = || -> Result<Option<(f64, String, f64, usize)>, ModelError> {
+        if a.no_baseline {
+            return Ok(None);
+        }
         let (simulate, command) = simulate_reference(a)?;
         let (sample, n) = sample_reference(&mine, total, &cfg);
-        Some((simulate, command, sample, n))
+        Ok(Some((simulate, command, sample, n)))
     };
+    let before = references()?;
     let pool = rayon::ThreadPoolBuilder::new()
         .num_threads(threads)
         .build()
@@ -378,6 +392,7 @@ pub fn run_sweep(a: &SweepArgs) -> Result<Value, ModelError> {
         );
         b
     });
+    let cpu_before = cpu_seconds();
     let t = Instant::now();
     let rows: Vec<Row> = pool.install(|| {
         mine.par_iter()
@@ -392,11 +407,19 @@ pub fn run_sweep(a: &SweepArgs) -> Result<Value, ModelError> {
             .collect()
     });
     let wall = t.elapsed().as_secs_f64();
+    // how many cores the workers had between them (the machine may be shared)
+    let cpu = cpu_before.zip(cpu_seconds()).map(|(a, b)| b - a);
     if let Some(b) = bar {
         b.finish_and_clear();
     }
     let steps: usize = rows.iter().map(|r| r.steps).sum();
     let rate = steps as f64 / wall.max(1e-9);
+    let load_after = load_average();
+    let after = references()?;
+    let reference = match (before, after) {
+        (Some(b), Some(a)) => Some((b.0.max(a.0), b.1, b.2.max(a.2), b.3)),
+        _ => None,
+    };
     write_rows(&a.output, &rows)?;
     let png = (!a.no_png).then(|| beside(&a.output, &a.png, "png"));
     if let Some(p) = &png {
@@ -416,10 +439,13 @@ pub fn run_sweep(a: &SweepArgs) -> Result<Value, ModelError> {
     let mut speed = json!({
         "threads": threads,
         "wall_s": wall,
+        "cpu_s": cpu,
+        "cores_used": cpu.map(|c| c / wall.max(1e-9)),
         "steps": steps,
         "steps_per_s": rate,
         "machine": machine(),
         "load_average_before": load_before,
+        "load_average_after": load_after,
     });
     if let Some((simulate, command, sample, n)) = reference {
         speed["simulate_reference"] = json!({
