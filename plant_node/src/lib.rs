@@ -61,6 +61,7 @@
 pub mod cli;
 pub mod node;
 pub mod params;
+pub mod sensing;
 pub mod sim;
 pub mod sweep;
 
