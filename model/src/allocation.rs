@@ -11,6 +11,13 @@
 //! `[u_min, u_max]`, but a realizable input exists in the null space of the
 //! physical rows, the one with the largest margin from both limits is returned
 //! and the result says so.
+//!
+//! Beyond the thesis, in the physical model (drag on): when the point found
+//! leaves a tilt direction out of reach (tilt margin 0, [`crate::tilt_margin`]),
+//! or none is found with yaw kept, the other static operating points of the
+//! remaining motors are searched, keeping yaw first and then giving it up
+//! (a spin about body E3 at ψ̇*), and the one with the largest tilt margin is
+//! flown if it has a margin ([`Method::TiltMargin`]; docs/physics.md).
 
 use nalgebra::{DMatrix, SMatrix, Vector3};
 use serde::{Deserialize, Serialize};
@@ -19,6 +26,7 @@ use crate::dynamics::{check_theta, z_matrix};
 use crate::error::{finite, ModelError};
 use crate::fault::FaultSet;
 use crate::frame::{Frame, FrameKind, Mat3x8, MotorVector, MAX_MOTORS};
+use crate::tilt_margin::{OperatingPoints, TiltMargin};
 
 type Mat8 = SMatrix<f64, MAX_MOTORS, MAX_MOTORS>;
 
@@ -111,6 +119,11 @@ pub enum Method {
     /// The realizable input with the largest margin from `u_min` and `u_max`
     /// in the null space of the physical rows.
     LargestMargin,
+    /// The static operating point with the largest tilt margin
+    /// ([`crate::tilt_margin`]), flown because the thesis's point leaves a
+    /// tilt direction out of reach or does not exist with yaw kept; with
+    /// `rows = NoYaw` it gives yaw up and spins at ψ̇* (beyond the thesis).
+    TiltMargin,
 }
 
 /// The result of an allocation.
@@ -136,6 +149,11 @@ pub struct Allocation {
     pub method: Option<Method>,
     /// Smallest distance of a remaining motor's input from `u_min` or `u_max` (rpm²).
     pub margin: f64,
+    /// The tilt margin of u (rad/s²): the smallest of the largest tilt
+    /// accelerations ±θ̈, ±φ̈ reachable within the limits with thrust and the
+    /// other tilt row held ([`crate::tilt_margin`]); 0 when a direction is
+    /// out of reach or there is no u.
+    pub tilt_margin: f64,
     /// Why infeasible, or what was done instead of the thesis's rule.
     pub message: String,
     /// The system that was solved, kept for the condition number (computed on demand).
@@ -317,6 +335,9 @@ pub struct Allocator {
     zero_body_row: [bool; 2],
     /// The dynamics with drag, for ψ̇* (None without drag).
     spin: Option<crate::dynamics::Dynamics>,
+    /// Search the other static operating points for tilt margin
+    /// ([`Allocator::with_tilt_margin_search`]); on with drag.
+    tilt_margin_search: bool,
 }
 
 /// Relative tolerance of the rank tests.
@@ -336,6 +357,7 @@ impl Allocator {
             None => None,
         };
         Ok(Allocator {
+            tilt_margin_search: spin.is_some(),
             spin,
             remaining: fault_set.remaining_motors(),
             frame,
@@ -350,6 +372,32 @@ impl Allocator {
     }
     pub fn fault_set(&self) -> &FaultSet {
         &self.fault_set
+    }
+
+    /// Search the other static operating points when the thesis's leaves a
+    /// tilt direction out of reach (or none exists with yaw kept), and fly
+    /// the one with the largest tilt margin ([`Method::TiltMargin`]). On by
+    /// default in the physical model (the frame has drag: a spin given up for
+    /// it settles at ψ̇*), off in the thesis's (its operating points stay).
+    pub fn with_tilt_margin_search(mut self, on: bool) -> Self {
+        self.tilt_margin_search = on;
+        self
+    }
+
+    /// The static operating points of a flight state ([`crate::tilt_margin`]).
+    pub fn operating_points<'a>(
+        &'a self,
+        phys: &'a SMatrix<f64, 4, MAX_MOTORS>,
+        b: [f64; 4],
+    ) -> OperatingPoints<'a> {
+        let p = self.frame.params();
+        OperatingPoints {
+            rows: phys,
+            b,
+            remaining: &self.remaining,
+            u_min: p.u_min,
+            u_max: p.u_max,
+        }
     }
 
     /// The physical rows at attitude (θ, φ): `Z(η) S_rot` (ψ̈, θ̈, φ̈) and
@@ -413,6 +461,7 @@ impl Allocator {
             psi_dot_equilibrium: Some(0.0),
             method: None,
             margin: 0.0,
+            tilt_margin: 0.0,
             message: String::new(),
             system: None,
         };
@@ -440,6 +489,7 @@ impl Allocator {
             );
             return Ok(out);
         };
+        let mut rowset = rowset;
         out.rows = Some(rowset);
         out.fault_type = match rowset {
             RowSet::All => FaultType::TypeI,
@@ -498,6 +548,7 @@ impl Allocator {
             );
         }
         // --- otherwise: the realizable input with the largest margin
+        let mut infeasible = None;
         if out.u.is_none() {
             match largest_margin(&phys, &b, keep, &self.remaining, p.u_min, p.u_max) {
                 Ok(u) => {
@@ -511,12 +562,48 @@ impl Allocator {
                         "{thesis_problem}; used the realizable input with the largest margin from u_min and u_max instead"
                     );
                 }
-                Err(why) => {
-                    out.fault_type = FaultType::Infeasible;
-                    out.message = format!("{thesis_problem}; {why}");
-                    return Ok(out);
-                }
+                Err(why) => infeasible = Some(format!("{thesis_problem}; {why}")),
             }
+        }
+        // --- beyond the thesis: the static operating point with the largest tilt margin
+        let ops = self.operating_points(&phys, b);
+        let eps = ops.tolerance();
+        let tilt_margin = |u: &MotorVector| ops.margin_at(u).filter(|&m| m > eps).unwrap_or(0.0);
+        out.tilt_margin = out.u.as_ref().map_or(0.0, tilt_margin);
+        if self.tilt_margin_search && out.tilt_margin == 0.0 {
+            if let Some(m) = self.tilt_margin_point(&ops, rowset, out.u.is_none()) {
+                let why = match &infeasible {
+                    Some(why) => format!("type I: {why}"),
+                    None => "the thesis's operating point leaves a tilt direction out of reach within [u_min, u_max]".into(),
+                };
+                let yaw = if m.keeps_yaw {
+                    "keeping yaw"
+                } else {
+                    "giving up yaw (a spin about body E3 at ψ̇*)"
+                };
+                out.message = format!(
+                    "{why}; flying the static operating point with the largest tilt margin, {:.4} rad/s², {yaw}",
+                    m.margin
+                );
+                if !m.keeps_yaw {
+                    rowset = RowSet::NoYaw;
+                    out.rows = Some(rowset);
+                    out.fault_type = FaultType::TypeII;
+                }
+                out.u = Some(m.u);
+                out.method = Some(Method::TiltMargin);
+                out.system = Some(SolvedSystem::Physical {
+                    p: phys,
+                    rows: rowset,
+                });
+                out.tilt_margin = if m.margin > eps { m.margin } else { 0.0 };
+                infeasible = None;
+            }
+        }
+        if let Some(why) = infeasible {
+            out.fault_type = FaultType::Infeasible;
+            out.message = why;
+            return Ok(out);
         }
         if let Some(u) = &out.u {
             out.psi_ddot = phys.row(0).transpose().dot(u);
@@ -528,6 +615,11 @@ impl Allocator {
             if rowset != RowSet::All && out.psi_ddot != 0.0 {
                 if let Some(d) = &self.spin {
                     out.psi_dot_equilibrium = d.steady_yaw_rate(fs.theta, fs.phi, u);
+                    if let (Some(Method::TiltMargin), Some(r)) =
+                        (out.method, out.psi_dot_equilibrium)
+                    {
+                        out.message = format!("{} = {r:.4} rad/s", out.message);
+                    }
                     if out.psi_dot_equilibrium.is_none() {
                         let m = "yaw is not controlled and the drag cannot balance the yaw torque: the spin does not settle";
                         out.message = if out.message.is_empty() {
@@ -557,6 +649,29 @@ impl Allocator {
             }
         }
         Ok(out)
+    }
+
+    /// The static operating point with the largest tilt margin
+    /// ([`crate::tilt_margin`]): keeping yaw first (type I rows), then giving
+    /// it up; one with a margin, or with `any` (no point with the thesis's
+    /// rows) the best even at margin 0. None in case (D), where a tilt row is
+    /// identically zero and no point has a margin.
+    fn tilt_margin_point(
+        &self,
+        ops: &OperatingPoints,
+        rowset: RowSet,
+        any: bool,
+    ) -> Option<TiltMargin> {
+        if matches!(rowset, RowSet::Line { .. }) {
+            return None;
+        }
+        let eps = ops.tolerance();
+        if rowset == RowSet::All {
+            if let Some(m) = ops.best(true).filter(|m| m.margin > eps) {
+                return Some(m);
+            }
+        }
+        ops.best(false).filter(|m| m.margin > eps || any)
     }
 
     /// Accept u if every remaining input is within the limits (tiny rounding

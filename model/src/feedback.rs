@@ -243,6 +243,26 @@ impl FeedbackLaw {
         out
     }
 
+    /// The largest tilt acceleration (rad/s²) reachable within the limits at
+    /// the operating point in each direction +θ̈, −θ̈, +φ̈, −φ̈, with thrust
+    /// and the other tilt row held and yaw free: the LPs of
+    /// [`FeedbackLaw::unreachable_tilt_directions`], one per direction, on the
+    /// rows of G (0 where a direction is out of reach or an LP fails). Their
+    /// smallest is the operating point's tilt margin ([`crate::tilt_margin`]).
+    pub fn tilt_reach(&self) -> [f64; 4] {
+        use microlp::OptimizationDirection::{Maximize, Minimize};
+        let reach = |row: usize, dir, sign: f64| {
+            self.extreme_acceleration(row, &[3 - row, 3], dir)
+                .map_or(0.0, |a| (sign * a).max(0.0))
+        };
+        [
+            reach(1, Maximize, 1.0),
+            reach(1, Minimize, -1.0),
+            reach(2, Maximize, 1.0),
+            reach(2, Minimize, -1.0),
+        ]
+    }
+
     /// `δu = −K δX` (Theorem 8) for a linearized state error.
     pub fn delta_u(&self, dx: &SMatrix<f64, NX, 1>) -> MotorVector {
         -(self.gain.k * dx)

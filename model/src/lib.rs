@@ -11,7 +11,7 @@
 //!
 //! Knows nothing of ROS or DDS. One file per concept:
 //! [`frame`], [`kinematics`], [`dynamics`] (+ [`aero`], drag beyond the thesis), [`fault`], [`allocation`],
-//! [`linearize`], [`gain`], [`feedback`], [`integrate`], [`sensitivity`], and
+//! [`linearize`], [`gain`], [`feedback`] (+ [`tilt_margin`]), [`integrate`], [`sensitivity`], and
 //! [`scenario`], which wires them into one closed loop.
 
 pub mod aero;
@@ -27,6 +27,7 @@ pub mod kinematics;
 pub mod linearize;
 pub mod scenario;
 pub mod sensitivity;
+pub mod tilt_margin;
 pub mod wind;
 
 pub use aero::RotorDrag;
