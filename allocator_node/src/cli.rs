@@ -66,8 +66,10 @@ pub fn allocation_json(a: &Allocation) -> Value {
         "method": a.method.map(|m| match m {
             Method::ThesisQ => "thesis_q",
             Method::LargestMargin => "largest_margin",
+            Method::TiltMargin => "tilt_margin",
         }),
         "margin": if a.is_feasible() { Some(a.margin) } else { None },
+        "tilt_margin": a.tilt_margin,
         "condition_number": finite_or_null(a.condition_number()),
         "message": a.message,
     })

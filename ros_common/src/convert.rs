@@ -480,16 +480,21 @@ pub fn allocation_msg(t: f64, a: &Allocation) -> msg::Allocation {
         // the steady spin with drag (0 when yaw is held, without drag, or none)
         psi_dot_equilibrium: a.psi_dot_equilibrium_or_zero(),
         operating_point: operating_point_code(a),
+        // finite: 0 when a tilt direction is out of reach or infeasible
+        tilt_margin: a.tilt_margin,
         ..msg::Allocation::default()
     }
 }
 
 /// The `operating_point` constant of an allocation: `OPERATING_POINT_MARGIN`
-/// when the largest-margin null-space fallback gave `u`, else
-/// `OPERATING_POINT_THESIS` (the thesis's Q rule, (5.1), or nothing feasible).
+/// when the largest-margin null-space fallback gave `u`,
+/// `OPERATING_POINT_TILT_MARGIN` when the static point with the largest tilt
+/// margin did (docs/physics.md), else `OPERATING_POINT_THESIS` (the thesis's
+/// Q rule, (5.1), or nothing feasible).
 pub fn operating_point_code(a: &Allocation) -> u8 {
     match a.method {
         Some(Method::LargestMargin) => msg::Allocation::OPERATING_POINT_MARGIN,
+        Some(Method::TiltMargin) => msg::Allocation::OPERATING_POINT_TILT_MARGIN,
         Some(Method::ThesisQ) | None => msg::Allocation::OPERATING_POINT_THESIS,
     }
 }

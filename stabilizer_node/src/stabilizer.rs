@@ -31,7 +31,9 @@ struct Current {
     law: Result<FeedbackLaw, NoLaw>,
     /// Which tilt directions the law can take back (with a law only).
     tilt: Option<TiltVerdict>,
-    /// The law cannot hold its operating point and lands ([`cannot_hold`]).
+    /// No operating point holds every tilt direction ([`cannot_hold`]).
+    cannot_hold: bool,
+    /// The law cannot hold its operating point and lands (`land_when_cannot_hold`).
     landing: bool,
 }
 
@@ -54,6 +56,8 @@ pub struct Stabilizer {
     reference: Option<Reference>,
     reference_pending: bool,
     saturated: bool,
+    /// On the ground after the cannot-hold landing, the motors at u_min.
+    landed: bool,
     /// Simulated time of the last state (s).
     time: f64,
     /// The last input refused (kept in the status until the next one).
@@ -74,6 +78,7 @@ impl Stabilizer {
             reference: None,
             reference_pending: false,
             saturated: false,
+            landed: false,
             time: 0.0,
             rejection: None,
             note_changed: false,
@@ -209,7 +214,8 @@ impl Stabilizer {
         }
         let law = self.design(kind, faults, &a);
         let tilt = self.tilt_of(&law);
-        let landing = self.params.land && law.as_ref().is_ok_and(cannot_hold);
+        let cannot = law.as_ref().is_ok_and(cannot_hold);
+        let landing = self.params.land && cannot;
         if landing || self.reference.is_some_and(|r| r.landing) {
             // a new reference: descending from where the vehicle is, or
             // (a law that holds again) holding where it is
@@ -247,8 +253,10 @@ impl Stabilizer {
             allocation: a,
             law,
             tilt,
+            cannot_hold: cannot,
             landing,
         });
+        self.landed = false;
         Ok(true)
     }
 
@@ -268,6 +276,7 @@ impl Stabilizer {
                 self.summary_of(&law, tilt.as_ref())
             );
             if let Some(c) = self.current.as_mut() {
+                c.cannot_hold = law.as_ref().is_ok_and(cannot_hold);
                 c.law = law;
                 c.tilt = tilt;
             }
@@ -386,7 +395,7 @@ impl Stabilizer {
             c.allocation.fault_type.label(),
             self.summary_of(&c.law, c.tilt.as_ref())
         );
-        match (&c.law, &c.tilt) {
+        let mut m = match (&c.law, &c.tilt) {
             (Ok(l), tilt) => {
                 let mut m = convert::stabilizer_status_msg(
                     self.time,
@@ -403,11 +412,19 @@ impl Stabilizer {
                 m
             }
             (Err(e), _) => convert::stabilizer_failure_msg(self.time, active, e.rank, &text),
-        }
+        };
+        // the operating point the gain is designed at (the allocation's) and its tilt margin
+        m.operating_point = convert::operating_point_code(&c.allocation);
+        m.tilt_margin = c.allocation.tilt_margin;
+        m.cannot_hold = c.cannot_hold;
+        m.landing = c.landing && !self.landed;
+        m.landed = self.landed;
+        m
     }
 
     /// The command answering a state (same stamp), and whether `saturated`
-    /// changed; None when there is nothing to command yet or the state is bad.
+    /// or `landed` changed (publish the status); None when there is nothing
+    /// to command yet or the state is bad.
     pub fn on_state(&mut self, m: &msg::MultirotorState) -> Option<(msg::MotorSpeeds, bool)> {
         let (t, s) = match convert::state_from_msg(m) {
             Ok(x) => x,
@@ -455,9 +472,16 @@ impl Stabilizer {
         } else {
             (r.r3_0 + 0.5 * r.c * tau * tau, r.c * tau)
         };
+        let landed = r.landing && m.on_ground && self.params.active && c.law.is_ok();
         let (u, saturated) = match (&c.law, self.params.active) {
-            // landed: motors off
-            (Ok(_), true) if r.landing && m.on_ground => (MotorVector::zeros(), false),
+            // landed: the remaining motors at u_min (off with u_min = 0)
+            (Ok(_), true) if landed => {
+                let mut u = MotorVector::zeros();
+                for j in c.faults.remaining_motors() {
+                    u[j] = self.params.u_min;
+                }
+                (u, false)
+            }
             (Ok(law), true) => {
                 let cmd = law.command(&s, r3_ref, r3dot_ref);
                 (cmd.u, cmd.saturated)
@@ -474,8 +498,9 @@ impl Stabilizer {
             },
         };
         self.log.report(Level::Debug, "commanding");
-        let changed = saturated != self.saturated;
+        let changed = saturated != self.saturated || landed != self.landed;
         self.saturated = saturated;
+        self.landed = landed;
         let mut cmd = convert::motor_speeds_msg(t, c.kind, &u);
         cmd.header.stamp = m.header.stamp.clone();
         Some((cmd, changed))
@@ -695,6 +720,66 @@ mod tests {
         s.on_allocation(&allocation(FrameKind::Hexa, &[1, 2]))
             .unwrap();
         assert!(!s.status().message.contains("landing"));
+    }
+
+    /// The typed fields of issue 9: the operating point the gain is
+    /// designed at and its tilt margin; cannot_hold, landing and landed.
+    #[test]
+    fn the_status_says_the_operating_point_and_the_landing() {
+        let physical = |kind, failed: &[u32]| {
+            let a = Allocator::new(Frame::physical(kind), FaultSet::new(kind, failed).unwrap())
+                .unwrap()
+                .solve(&FlightState::hover())
+                .unwrap();
+            convert::allocation_msg(0.0, &a)
+        };
+        let mut s = Stabilizer::new(defaults());
+        // octo {1,3,5}: infeasible at the thesis's point, flown at the static
+        // point with the largest tilt margin (spinning)
+        let m = physical(FrameKind::Octo, &[1, 3, 5]);
+        assert_eq!(
+            m.operating_point,
+            msg::Allocation::OPERATING_POINT_TILT_MARGIN
+        );
+        s.on_allocation(&m).unwrap();
+        let st = s.status();
+        assert!(st.controllable, "{}", st.message);
+        assert_eq!(
+            st.operating_point,
+            msg::Allocation::OPERATING_POINT_TILT_MARGIN
+        );
+        assert!((st.tilt_margin - m.tilt_margin).abs() < 1e-6 && st.tilt_margin > 100.0);
+        assert!(!st.cannot_hold && !st.landing && !st.landed);
+        // hexa {1}: the thesis's point, with a margin
+        s.on_allocation(&physical(FrameKind::Hexa, &[1])).unwrap();
+        let st = s.status();
+        assert_eq!(st.operating_point, msg::Allocation::OPERATING_POINT_THESIS);
+        assert!(st.tilt_margin > 100.0 && !st.cannot_hold);
+        // hexa {1,2}: margin 0 at every static point: cannot hold, lands
+        s.on_allocation(&physical(FrameKind::Hexa, &[1, 2]))
+            .unwrap();
+        let st = s.status();
+        assert_eq!(st.tilt_margin, 0.0);
+        assert!(st.cannot_hold && st.landing && !st.landed, "{st:?}");
+        let air = convert::state_msg(0.0, &State::at_rest([0.0; 3], [0.0, 0.0, 3.0]), &[]);
+        let (_, changed) = s.on_state(&air).unwrap();
+        assert!(!changed && !s.status().landed);
+        let mut ground = convert::state_msg(11.0, &State::at_rest([0.0; 3], [0.0; 3]), &[]);
+        ground.on_ground = true;
+        let (off, changed) = s.on_state(&ground).unwrap();
+        assert!(changed, "landing is news for the status");
+        assert!(off.rpm.iter().all(|&w| w == 0.0), "{:?}", off.rpm);
+        let st = s.status();
+        assert!(st.cannot_hold && st.landed && !st.landing, "{st:?}");
+        // without the landing it says it cannot hold, and does not land
+        let mut p = defaults();
+        p.land = false;
+        let mut s = Stabilizer::new(p);
+        s.on_allocation(&physical(FrameKind::Hexa, &[1, 2]))
+            .unwrap();
+        let (_, _) = s.on_state(&ground).unwrap();
+        let st = s.status();
+        assert!(st.cannot_hold && !st.landing && !st.landed, "{st:?}");
     }
 
     #[test]
