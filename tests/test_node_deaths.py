@@ -330,25 +330,42 @@ def test_px4_each_motor_removed_and_restored_in_one_flight(ros, launch, bins, fr
     ("octo", [(1,), (1, 2), (1, 2, 3)]),
 ])
 def test_px4_motors_lost_one_after_another(ros, launch, bins, frame, steps):
-    """One more motor lost at each step: the first two hold (type I); {1,2,3}
-    is infeasible for both frames within u_max (allocator_node solve: the hexa
-    would need u4 = 1.10e8 rpm², the octo u5 = 1.64e8 rpm², above 1e8), and the
-    allocation says so with a message naming the limit; the stabilizer says
-    it has no operating point. The hexa loses 3 before 2: {1,2} does not hold
-    (see the next test)."""
+    """One more motor lost at each step: the first two hold (type I). {1,2,3}
+    keeping yaw is infeasible for both frames within u_max (allocator_node
+    solve: the hexa would need u4 = 1.10e8 rpm², the octo u5 = 1.64e8 rpm²,
+    above 1e8), and the allocation's message names the limit. The hexa has no
+    other static point: the allocation is infeasible and the stabilizer says
+    it has no operating point. The octo, giving up yaw, has static points
+    (motors 5, 6, 7 at u_min, tilt margin 0): the allocator flies the spinning
+    one the search found (OPERATING_POINT_TILT_MARGIN, docs/physics.md), and
+    the stabilizer designs its gain there. (Struck in flight, that point does
+    not hold: like a hexa adjacent pair, the three motors must stop from
+    hover thrust; not asserted here.) The hexa loses 3 before 2: {1,2} does
+    not hold (see the next test)."""
     from multirotor_msgs.msg import Allocation, StabilizerStatus
 
     statuses = ros.subscribe(StabilizerStatus, "stabilizer/status")
     results = fly_sequence(ros, launch, bins, frame, steps)
     assert [r[0] for r in results] == steps
-    assert [r[1].fault_type for r in results] == [
-        Allocation.TYPE_I, Allocation.TYPE_I, Allocation.INFEASIBLE]
-    check_holds(results[:2])
     last = results[2][1]
+    moved = frame == "octo"
+    assert [r[1].fault_type for r in results] == [
+        Allocation.TYPE_I, Allocation.TYPE_I,
+        Allocation.TYPE_II if moved else Allocation.INFEASIBLE]
+    check_holds(results[:2])
     assert "u_max" in last.message, last.message
-    ros.wait_for(lambda: latest(statuses, lambda s: "infeasible" in s.message
-                                and "{1,2,3}" in s.message), 15,
-                 what="the stabilizer to say {1,2,3} is infeasible")
+    if moved:
+        assert last.operating_point == Allocation.OPERATING_POINT_TILT_MARGIN, last
+        assert last.tilt_margin == 0.0 and abs(last.psi_dot_equilibrium) > 1.0, last
+        ros.wait_for(lambda: latest(statuses, lambda s: s.controllable and "{1,2,3}" in s.message
+                                    and s.operating_point
+                                    == Allocation.OPERATING_POINT_TILT_MARGIN), 15,
+                     what="the stabilizer to design at the octo's moved point")
+    else:
+        assert last.operating_point == Allocation.OPERATING_POINT_THESIS, last
+        ros.wait_for(lambda: latest(statuses, lambda s: "infeasible" in s.message
+                                    and "{1,2,3}" in s.message), 15,
+                     what="the stabilizer to say {1,2,3} is infeasible")
 
 
 @pytest.mark.parametrize("failed", ["1,2", "1,6"])
@@ -369,6 +386,8 @@ def test_hexa_adjacent_pair_cannot_hold_and_lands_gently(bins, failed, offset):
                          capture_output=True, text=True, timeout=120, check=True)
     v = json.loads(out.stdout)
     assert v["fault_type"] == "I" and v["cannot_hold"], v
+    # no static operating point has a margin: the thesis's point is kept
+    assert v["method"] == "thesis_q" and v["tilt_margin"] == 0.0, v
     assert v["on_ground"] and v["final"]["position"][2] == 0.0, v
     td = v["touchdown"]
     assert td["impact_speed"] <= 0.5 and td["tilt"] < 0.1, td

@@ -63,11 +63,7 @@ pub fn allocation_json(a: &Allocation) -> Value {
         "u": a.u_vec(),
         "psi_ddot": a.psi_ddot,
         "psi_dot_equilibrium": a.psi_dot_equilibrium_or_zero(),
-        "method": a.method.map(|m| match m {
-            Method::ThesisQ => "thesis_q",
-            Method::LargestMargin => "largest_margin",
-            Method::TiltMargin => "tilt_margin",
-        }),
+        "method": a.method.map(Method::label),
         "margin": if a.is_feasible() { Some(a.margin) } else { None },
         "tilt_margin": a.tilt_margin,
         "condition_number": finite_or_null(a.condition_number()),

@@ -126,6 +126,17 @@ pub enum Method {
     TiltMargin,
 }
 
+impl Method {
+    /// `thesis_q`, `largest_margin` or `tilt_margin`, as in the JSON of the CLIs.
+    pub fn label(self) -> &'static str {
+        match self {
+            Method::ThesisQ => "thesis_q",
+            Method::LargestMargin => "largest_margin",
+            Method::TiltMargin => "tilt_margin",
+        }
+    }
+}
+
 /// The result of an allocation.
 #[derive(Debug, Clone, PartialEq)]
 pub struct Allocation {

@@ -213,6 +213,10 @@ pub fn simulate(
         })),
         "cannot_hold": r.cannot_hold,
         "landing_started": r.landing_started,
+        // how the operating point was found (thesis_q, largest_margin,
+        // tilt_margin) and its tilt margin (rad/s², 0: a direction out of reach)
+        "method": r.allocation.method.map(|m| m.label()),
+        "tilt_margin": r.allocation.tilt_margin,
     }))
 }
 
