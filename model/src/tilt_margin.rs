@@ -38,8 +38,8 @@
 //! The best point is one linear program: the unknowns are u (in the null
 //! space of the kept rows, within the limits), one `δu_d` per direction and
 //! the common margin t, maximized; a second LP then picks, among the points
-//! with that margin, the one farthest from the limits (so that no motor sits
-//! at a limit without need). Both are solved with `microlp` in variables
+//! with that margin, the one farthest from the limits (the smallest distance
+//! first, then the sum of each motor's: no motor sits at a limit without need). Both are solved with `microlp` in variables
 //! scaled to `[u_min, u_max] → [0, 1]`.
 
 use nalgebra::SMatrix;
@@ -300,12 +300,17 @@ impl<'a> OperatingPoints<'a> {
                     lp.add_constraint(expr.as_slice(), ComparisonOp::Eq, sr.rhs);
                 }
                 if at_least.is_some() {
-                    // s ≤ v_j ≤ 1 − s, s maximized
+                    // s ≤ v_j ≤ 1 − s, s maximized; then each motor's own
+                    // distance s_j (weight 1e-3), so that motors a limit does
+                    // not pin move inwards even when another one is pinned
                     let s = lp.add_var(1.0, (0.0, 0.5));
                     for x in &v {
                         if let V::Var(x) = x {
-                            lp.add_constraint([(*x, 1.0), (s, -1.0)], ComparisonOp::Ge, 0.0);
-                            lp.add_constraint([(*x, 1.0), (s, 1.0)], ComparisonOp::Le, 1.0);
+                            let sj = lp.add_var(1e-3 / n as f64, (0.0, 0.5));
+                            for d in [s, sj] {
+                                lp.add_constraint([(*x, 1.0), (d, -1.0)], ComparisonOp::Ge, 0.0);
+                                lp.add_constraint([(*x, 1.0), (d, 1.0)], ComparisonOp::Le, 1.0);
+                            }
                         }
                     }
                 }
