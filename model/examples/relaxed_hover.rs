@@ -17,6 +17,9 @@
 use multirotor_model::{Dynamics, FaultSet, Frame, FrameKind, MotorVector, RotorDrag};
 use nalgebra::{Matrix4, Vector3, Vector4};
 
+/// A relaxed hover found: (smallest distance from a limit, α, β, Ω, u).
+type Found = (f64, f64, f64, f64, MotorVector);
+
 fn main() {
     let kind = FrameKind::Hexa;
     let faults = FaultSet::new(kind, &[1, 2]).unwrap();
@@ -25,14 +28,14 @@ fn main() {
         let frame = Frame::physical(kind)
             .with_drag(Some(RotorDrag::thesis_scaled().times(factor)))
             .unwrap();
-        let p = frame.params().clone();
+        let p = *frame.params();
         let d = Dynamics::new(frame.clone(), faults).unwrap();
         let drag = d.drag().unwrap().clone();
         let s_rot = frame.s_rot();
         let inertia = frame.inertia();
         // [every α, α ≤ 10°]: feasible points and the best one
         let mut feasible = [0usize; 2];
-        let mut best: [Option<(f64, f64, f64, f64, MotorVector)>; 2] = [None, None];
+        let mut best: [Option<Found>; 2] = [None, None];
         for ia in 1..90 {
             let alpha = (ia as f64).to_radians();
             for ib in 0..72 {
