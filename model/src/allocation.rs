@@ -585,16 +585,20 @@ impl Allocator {
             if let Some(m) = self.tilt_margin_point(&ops, rowset, out.u.is_none()) {
                 let why = match &infeasible {
                     Some(why) => format!("type I: {why}"),
-                    None => "the thesis's operating point leaves a tilt direction out of reach within [u_min, u_max]".into(),
+                    None => "the operating point found leaves a tilt direction out of reach within [u_min, u_max]".into(),
                 };
                 let yaw = if m.keeps_yaw {
                     "keeping yaw"
                 } else {
                     "giving up yaw (a spin about body E3 at ψ̇*)"
                 };
+                let margin = if m.margin > eps {
+                    format!("{:.4} rad/s²", m.margin)
+                } else {
+                    "0 (no static point reaches every tilt direction; only the spin takes a tilt back)".into()
+                };
                 out.message = format!(
-                    "{why}; flying the static operating point with the largest tilt margin, {:.4} rad/s², {yaw}",
-                    m.margin
+                    "{why}; flying the static operating point with the largest tilt margin, {margin}, {yaw}"
                 );
                 if !m.keeps_yaw {
                     rowset = RowSet::NoYaw;
