@@ -34,6 +34,15 @@ fn octo_135_is_flown_at_its_margin_point_and_takes_back_tilts() {
         "{}",
         thesis.message
     );
+    let off = Allocator::new(
+        Frame::physical(kind),
+        FaultSet::new(kind, &[1, 3, 5]).unwrap(),
+    )
+    .unwrap()
+    .with_tilt_margin_search(false)
+    .solve(&FlightState::hover())
+    .unwrap();
+    assert_eq!(off.fault_type, FaultType::Infeasible, "search off");
     let a = solve(Frame::physical(kind), kind, &[1, 3, 5]);
     assert_eq!(a.method, Some(Method::TiltMargin), "{}", a.message);
     assert_eq!(
