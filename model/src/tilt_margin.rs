@@ -135,6 +135,15 @@ impl<'a> OperatingPoints<'a> {
             .max(1e-300)
     }
 
+    /// A point row that no motor moves (all coefficients 0) but that asks
+    /// for a non-zero right-hand side can never be held.
+    fn rows_consistent(&self, keeps_yaw: bool, span: f64) -> bool {
+        Self::point_rows(keeps_yaw).iter().all(|&r| {
+            let sr = self.scaled(r, span);
+            sr.scale > 0.0 || sr.rhs == 0.0
+        })
+    }
+
     /// The rows a point holds: ψ̈ (when yaw is kept), θ̈, φ̈, vertical.
     fn point_rows(keeps_yaw: bool) -> &'static [usize] {
         if keeps_yaw {
@@ -220,6 +229,9 @@ impl<'a> OperatingPoints<'a> {
         use microlp::{ComparisonOp, OptimizationDirection, Problem};
         let span = self.span()?;
         let k = self.remaining.iter().position(|&m| m == j)?;
+        if !self.rows_consistent(keeps_yaw, span) {
+            return None;
+        }
         let extreme = |dir| {
             let solve = || {
                 let mut lp = Problem::new(dir);
@@ -260,6 +272,9 @@ impl<'a> OperatingPoints<'a> {
     ) -> Option<(MotorVector, f64)> {
         use microlp::{ComparisonOp, OptimizationDirection, Problem};
         let span = self.span()?;
+        if fixed.is_none() && !self.rows_consistent(keeps_yaw, span) {
+            return None;
+        }
         let n = self.remaining.len();
         let tscale = self.tilt_scale(span);
         let solve = || {
