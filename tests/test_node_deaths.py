@@ -260,7 +260,10 @@ def fly_sequence(ros, launch, bins, frame, steps, settle=0.5):
     """Fly `steps` (fault sets) in turn in one realtime flight, `settle` s of
     simulated time each. Returns [(fault set, allocation, largest tilt,
     largest altitude error)] up to and including the first infeasible step,
-    after which the vehicle is not expected to hold."""
+    or the first flown at a point with tilt margin 0 that the allocator's
+    search found (a spinning point that holds a fault present from the start
+    but flips when struck in flight, docs/physics.md), after which the vehicle
+    is not expected to hold."""
     from multirotor_msgs.msg import Allocation, FaultSet
 
     procs, faults, allocations, track, _ = fly_with_fault(ros, launch, bins, frame=frame,
@@ -273,7 +276,9 @@ def fly_sequence(ros, launch, bins, frame, steps, settle=0.5):
                                   == list(step) else None), 15,
                          what=f"the allocation for {step}")
         t0 = track.t()
-        if a.fault_type == Allocation.INFEASIBLE:
+        if a.fault_type == Allocation.INFEASIBLE or (
+                a.operating_point == Allocation.OPERATING_POINT_TILT_MARGIN
+                and a.tilt_margin == 0.0):
             results.append((step, a, None, None, None))
             break
         wait_sim(ros, track, t0 + settle)
@@ -340,8 +345,8 @@ def test_px4_motors_lost_one_after_another(ros, launch, bins, frame, steps):
     one the search found (OPERATING_POINT_TILT_MARGIN, docs/physics.md), and
     the stabilizer designs its gain there. (Struck in flight, that point does
     not hold: like a hexa adjacent pair, the three motors must stop from
-    hover thrust; not asserted here.) The hexa loses 3 before 2: {1,2} does
-    not hold (see the next test)."""
+    hover thrust, and the plant stops at θ = ±π/2; so the flight ends there.)
+    The hexa loses 3 before 2: {1,2} does not hold (see the next test)."""
     from multirotor_msgs.msg import Allocation, StabilizerStatus
 
     statuses = ros.subscribe(StabilizerStatus, "stabilizer/status")
