@@ -11,7 +11,7 @@
 //!
 //! Knows nothing of ROS or DDS. One file per concept:
 //! [`frame`], [`kinematics`], [`chart`] (the attitude through θ = ±π/2), [`dynamics`] (+ [`aero`], drag beyond the thesis), [`fault`], [`allocation`],
-//! [`linearize`], [`gain`], [`feedback`], [`integrate`], [`sensitivity`],
+//! [`linearize`], [`gain`], [`feedback`] (+ [`tilt_margin`]), [`integrate`], [`sensitivity`],
 //! [`scenario`], which wires them into one closed loop ([`disturbance`]: wrenches
 //! in time), [`sweep`], which flies every fault set of a frame through it, and
 //! [`sensors`], [`detect`], [`detect_flight`]: measuring the flight and finding
@@ -37,6 +37,7 @@ pub mod scenario;
 pub mod sensitivity;
 pub mod sensors;
 pub mod sweep;
+pub mod tilt_margin;
 pub mod wind;
 
 pub use aero::RotorDrag;
