@@ -18,6 +18,7 @@ use std::{
         atomic::{AtomicU64, Ordering},
         mpsc, Arc,
     },
+    task::Poll,
     time::{Duration, Instant, SystemTime, UNIX_EPOCH},
 };
 
@@ -107,14 +108,26 @@ enum Event {
         type_name: String,
         offered: Vec<OfferedQos>,
     },
-    Message {
-        index: usize,
-        log_time: u64,
-        publish_time: u64,
-        bytes: Vec<u8>,
-    },
+    /// Messages of one topic, in the order received.
+    Messages(Vec<Message>),
     Stop,
 }
+
+struct Message {
+    index: usize,
+    log_time: u64,
+    publish_time: u64,
+    bytes: Vec<u8>,
+}
+
+/// After taking what a topic's readers hold, its task waits this long before
+/// looking again: a busy topic (state, motor_command at several kHz in
+/// lockstep) wakes the task and the writer thread about once per pause for a
+/// batch of messages, instead of once per message. The readers keep up to
+/// `--depth` messages meanwhile (1000 by default, 0.2 s of a 5 kHz topic).
+const BATCH_PAUSE: Duration = Duration::from_millis(2);
+/// Most messages handed to the writer thread at once.
+const MAX_BATCH: usize = 256;
 
 #[derive(Default)]
 struct Counters {
@@ -233,53 +246,81 @@ fn spawn_readers(
         let dp = dp.clone();
         rt.spawn(async move {
             let mut stream = std::pin::pin!(r.as_async_stream());
+            let mut batch = Vec::new();
+            // the first message: no CPU while the topic is quiet ...
             while let Some(item) = stream.next().await {
-                let dcc = match item {
-                    Ok(d) => d,
-                    Err(e) => {
-                        log::warn!("read error on {}: {e}", topic.name);
-                        continue;
-                    }
-                };
-                let log_time = now_ns();
-                let (deliver, lost, before) = match topic.track.lock() {
-                    Ok(mut t) => {
-                        let r = t.accept(dcc.writer_guid, i64::from(dcc.sequence_number));
-                        if r.0 {
-                            topic.announce(&mut t, &dp, &tx);
+                take_sample(item, &topic, &dp, &tx, &counters, &mut batch);
+                // ... then whatever else has arrived (polled with this task's
+                // own waker, which the reader keeps for the next message)
+                while batch.len() < MAX_BATCH {
+                    match futures::poll!(stream.next()) {
+                        Poll::Ready(Some(item)) => {
+                            take_sample(item, &topic, &dp, &tx, &counters, &mut batch)
                         }
-                        r
-                    }
-                    Err(_) => (true, 0, 0),
-                };
-                for c in [&*counters, &topic.counters] {
-                    c.before_match.fetch_add(before, Ordering::Relaxed);
-                    if deliver {
-                        c.lost.fetch_add(lost, Ordering::Relaxed);
-                        c.received.fetch_add(1, Ordering::Relaxed);
-                    } else {
-                        c.duplicates.fetch_add(1, Ordering::Relaxed);
+                        _ => break,
                     }
                 }
-                if !deliver {
-                    continue;
-                }
-                let bytes = dcc.sample.bytes;
-                let publish_time = dds::stamp_ns(&topic.type_name, &bytes).unwrap_or(log_time);
-                if tx
-                    .send(Event::Message {
-                        index: topic.index,
-                        log_time,
-                        publish_time,
-                        bytes,
-                    })
-                    .is_err()
+                if !batch.is_empty()
+                    && tx
+                        .send(Event::Messages(std::mem::take(&mut batch)))
+                        .is_err()
                 {
                     break;
                 }
+                tokio::time::sleep(BATCH_PAUSE).await;
             }
         });
     }
+}
+
+/// Count one sample taken from a reader of `topic` (duplicate, lost before
+/// it, sent before we matched) and, unless a duplicate, add it to `batch`.
+fn take_sample(
+    item: rustdds::dds::ReadResult<rustdds::no_key::DeserializedCacheChange<dds::RawSample>>,
+    topic: &TopicState,
+    dp: &rustdds::DomainParticipant,
+    tx: &mpsc::Sender<Event>,
+    counters: &Counters,
+    batch: &mut Vec<Message>,
+) {
+    let dcc = match item {
+        Ok(d) => d,
+        Err(e) => {
+            log::warn!("read error on {}: {e}", topic.name);
+            return;
+        }
+    };
+    let log_time = now_ns();
+    let (deliver, lost, before) = match topic.track.lock() {
+        Ok(mut t) => {
+            let r = t.accept(dcc.writer_guid, i64::from(dcc.sequence_number));
+            if r.0 {
+                topic.announce(&mut t, dp, tx);
+            }
+            r
+        }
+        Err(_) => (true, 0, 0),
+    };
+    for c in [counters, &topic.counters] {
+        c.before_match.fetch_add(before, Ordering::Relaxed);
+        if deliver {
+            c.lost.fetch_add(lost, Ordering::Relaxed);
+            c.received.fetch_add(1, Ordering::Relaxed);
+        } else {
+            c.duplicates.fetch_add(1, Ordering::Relaxed);
+        }
+    }
+    if !deliver {
+        return;
+    }
+    let bytes = dcc.sample.bytes;
+    let publish_time = dds::stamp_ns(&topic.type_name, &bytes).unwrap_or(log_time);
+    batch.push(Message {
+        index: topic.index,
+        log_time,
+        publish_time,
+        bytes,
+    });
 }
 
 fn writer_thread(
@@ -307,16 +348,13 @@ fn writer_thread(
                 let c = w.add_topic(&name, &type_name, &offered)?;
                 channels.insert(index, c);
             }
-            Some(Event::Message {
-                index,
-                log_time,
-                publish_time,
-                bytes,
-            }) => {
-                if let Some(&c) = channels.get(&index) {
-                    w.write_raw(c, log_time, publish_time, &bytes)?;
-                    counters.written.fetch_add(1, Ordering::Relaxed);
-                    dirty = true;
+            Some(Event::Messages(batch)) => {
+                for m in batch {
+                    if let Some(&c) = channels.get(&m.index) {
+                        w.write_raw(c, m.log_time, m.publish_time, &m.bytes)?;
+                        counters.written.fetch_add(1, Ordering::Relaxed);
+                        dirty = true;
+                    }
                 }
             }
             Some(Event::Stop) => break,
@@ -330,16 +368,12 @@ fn writer_thread(
     }
     // drain what is still queued
     while let Ok(ev) = rx.try_recv() {
-        if let Event::Message {
-            index,
-            log_time,
-            publish_time,
-            bytes,
-        } = ev
-        {
-            if let Some(&c) = channels.get(&index) {
-                w.write_raw(c, log_time, publish_time, &bytes)?;
-                counters.written.fetch_add(1, Ordering::Relaxed);
+        if let Event::Messages(batch) = ev {
+            for m in batch {
+                if let Some(&c) = channels.get(&m.index) {
+                    w.write_raw(c, m.log_time, m.publish_time, &m.bytes)?;
+                    counters.written.fetch_add(1, Ordering::Relaxed);
+                }
             }
         }
     }

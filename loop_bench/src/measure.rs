@@ -38,6 +38,53 @@ pub fn now_ns() -> i64 {
         .unwrap_or(0)
 }
 
+/// How long the observer pauses between batches of messages (its reader
+/// histories hold 4096 messages).
+const OBSERVER_PAUSE: Duration = Duration::from_millis(2);
+
+/// What the observer has seen so far.
+struct Follow<'a> {
+    steps: i64,
+    warmup: i64,
+    pids: &'a [(String, u32)],
+    /// The first step of the window (set by the first command).
+    k0: Option<i64>,
+    window: Option<Window>,
+    state_src: HashMap<i64, i64>,
+    command_src: HashMap<i64, i64>,
+    last_progress: Instant,
+}
+
+/// The end of the window: the last step, when, and the CPU samples.
+type End = (i64, Instant, i64, Vec<(String, u32, cpu::Sample)>);
+
+impl Follow<'_> {
+    fn on_state(&mut self, m: &msg::MultirotorState, info: &MessageInfo) -> Option<End> {
+        self.last_progress = Instant::now();
+        let k = step_index(&m.header.stamp);
+        let k0 = self.k0?;
+        if k < k0 {
+            return None;
+        }
+        self.state_src.entry(k).or_insert_with(|| source_ns(info));
+        if self.window.is_none() {
+            self.window = Some(Window {
+                k_start: k,
+                at: Instant::now(),
+                at_ns: now_ns(),
+                cpu: sample_all(self.pids),
+            });
+        }
+        (k >= k0 + self.steps).then(|| (k, Instant::now(), now_ns(), sample_all(self.pids)))
+    }
+
+    fn on_command(&mut self, m: &msg::MotorSpeeds, info: &MessageInfo) {
+        let k = step_index(&m.header.stamp);
+        self.k0.get_or_insert(k + self.warmup);
+        self.command_src.entry(k).or_insert_with(|| source_ns(info));
+    }
+}
+
 /// The window being measured: where it started.
 struct Window {
     k_start: i64,
@@ -71,57 +118,64 @@ pub async fn measure(
         .collect();
     pids.push(("observer".to_string(), std::process::id()));
 
-    let mut k0: Option<i64> = None;
-    let mut window: Option<Window> = None;
-    let mut state_src: HashMap<i64, i64> = HashMap::new();
-    let mut command_src: HashMap<i64, i64> = HashMap::new();
+    let mut f = Follow {
+        steps,
+        warmup,
+        pids: &pids,
+        k0: None,
+        window: None,
+        state_src: HashMap::new(),
+        command_src: HashMap::new(),
+        last_progress: Instant::now(),
+    };
     let mut check = tokio::time::interval(Duration::from_millis(100));
-    let mut last_progress = Instant::now();
     let started = Instant::now();
-    let end = loop {
+    let end = 'run: loop {
         tokio::select! {
             Some((m, info)) = states.recv_with_info() => {
-                last_progress = Instant::now();
-                let k = step_index(&m.header.stamp);
-                let Some(k0) = k0 else { continue };
-                if k < k0 {
-                    continue;
-                }
-                state_src.entry(k).or_insert_with(|| source_ns(&info));
-                if window.is_none() {
-                    window = Some(Window {
-                        k_start: k,
-                        at: Instant::now(),
-                        at_ns: now_ns(),
-                        cpu: sample_all(&pids),
-                    });
-                }
-                if k >= k0 + steps {
-                    break (k, Instant::now(), now_ns(), sample_all(&pids));
+                if let Some(end) = f.on_state(&m, &info) {
+                    break 'run end;
                 }
             }
-            Some((m, info)) = commands.recv_with_info() => {
-                let k = step_index(&m.header.stamp);
-                k0.get_or_insert(k + warmup);
-                command_src.entry(k).or_insert_with(|| source_ns(&info));
-            }
+            Some((m, info)) = commands.recv_with_info() => f.on_command(&m, &info),
             (i, status) = multirotor_procs::first_exit(nodes) => {
                 let status = status.map_or_else(|e| e.to_string(), |s| s.to_string());
                 let p = &nodes[i];
                 return Err(format!("{} exited early ({status}); its log:\n{}", p.name(), p.tail(20)).into());
             }
             _ = check.tick() => {
-                let limit = if k0.is_some() { 10 } else { 30 };
-                if last_progress.elapsed() > Duration::from_secs(limit) || (k0.is_none() && started.elapsed() > Duration::from_secs(limit)) {
+                let limit = if f.k0.is_some() { 10 } else { 30 };
+                if f.last_progress.elapsed() > Duration::from_secs(limit) || (f.k0.is_none() && started.elapsed() > Duration::from_secs(limit)) {
                     return Err(format!(
                         "no progress for {limit} s ({}); logs: {}",
-                        if k0.is_none() { "no motor_command yet" } else { "no state" },
+                        if f.k0.is_none() { "no motor_command yet" } else { "no state" },
                         nodes.first().map(|p| p.log().display().to_string()).unwrap_or_default()
                     ).into());
                 }
+                continue;
             }
         }
+        // Take what else has arrived, then pause: the observer wakes about
+        // once per OBSERVER_PAUSE for a batch instead of once per message,
+        // and so takes less of the CPU the loop is measured on. Its figures
+        // come from the DDS source timestamps, which batching leaves as they
+        // are.
+        while let Some((m, info)) = commands.try_recv_with_info() {
+            f.on_command(&m, &info);
+        }
+        while let Some((m, info)) = states.try_recv_with_info() {
+            if let Some(end) = f.on_state(&m, &info) {
+                break 'run end;
+            }
+        }
+        tokio::time::sleep(OBSERVER_PAUSE).await;
     };
+    let Follow {
+        window,
+        state_src,
+        mut command_src,
+        ..
+    } = f;
     let (k_end, end_at, end_ns, end_cpu) = end;
     // the last commands may reach us after the last state
     let drain = tokio::time::sleep(Duration::from_millis(100));

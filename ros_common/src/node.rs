@@ -642,9 +642,14 @@ impl<M: RosMessage> Subscription<M> {
 
     /// A message if one is waiting.
     pub fn try_recv(&mut self) -> Option<M> {
+        self.try_recv_with_info().map(|(m, _)| m)
+    }
+
+    /// A message with its DDS metadata if one is waiting.
+    pub fn try_recv_with_info(&mut self) -> Option<(M, MessageInfo)> {
         let mut cx = TaskContext::from_waker(futures::task::noop_waker_ref());
         match self.poll_recv_with_info(&mut cx) {
-            Poll::Ready(Some((m, _))) => Some(m),
+            Poll::Ready(Some(m)) => Some(m),
             _ => None,
         }
     }
