@@ -57,6 +57,10 @@ pub struct PlantParams {
     pub wind: [f64; 3],
     /// Seed of Dryden turbulence about the wind; None = steady.
     pub turbulence_seed: Option<u64>,
+    /// Measured outputs (docs/detection.md): `state` carries a noisy estimate
+    /// and the commanded speeds, `imu` the noisy IMU, `state_truth` the exact
+    /// state; the seed of their noise. None = the exact state on `state`.
+    pub sensor_noise: Option<u64>,
 }
 
 /// Default `command_timeout` (s of simulated time): 100 control periods, long
@@ -143,6 +147,12 @@ impl Parameters for PlantParams {
             ParamSpec::integer("turbulence_seed", -1)
                 .read_only()
                 .description("seed of Dryden turbulence about the wind; -1 = steady wind"),
+            ParamSpec::bool("sensor_noise", false)
+                .read_only()
+                .description("publish what a flight controller measures: a noisy estimate and the commanded speeds on state, a BMI088-like imu, the exact state on state_truth (docs/detection.md)"),
+            ParamSpec::integer("sensor_seed", 0)
+                .read_only()
+                .description("seed of the sensor noise (≥ 0): the same seed gives the same noise"),
             ParamSpec::double("disturbance_duration", 0.0)
                 .description("simulated seconds each disturbance message acts (0 = until the next message)"),
             ParamSpec::double("viz_period", 0.02)
@@ -194,9 +204,23 @@ impl Parameters for PlantParams {
             triple(v, "initial_attitude")?,
             triple(v, "initial_position")?,
         );
-        initial
-            .validate()
-            .map_err(|e| model_err("initial_attitude", e))?;
+        // any finite angles: the plant takes θ at or beyond ±π/2 in its
+        // quaternion chart (docs/model.md)
+        if let Some(x) = initial.x.iter().find(|a| !a.is_finite()) {
+            return Err(ParamError::invalid(
+                "initial_attitude",
+                format!("angles must be finite, got {x}"),
+            ));
+        }
+        if ground.is_some() && initial.r[2] < 0.0 {
+            return Err(ParamError::invalid(
+                "initial_position",
+                format!(
+                    "z = {} m is below the ground (z = 0); give z ≥ 0 or ground:=false",
+                    initial.r[2]
+                ),
+            ));
+        }
         let disturbance_duration = v.f64("disturbance_duration")?;
         if !(disturbance_duration.is_finite() && disturbance_duration >= 0.0) {
             return Err(ParamError::invalid(
@@ -204,7 +228,13 @@ impl Parameters for PlantParams {
                 format!("must be ≥ 0, got {disturbance_duration}"),
             ));
         }
+        let sensor_seed = v.i64("sensor_seed")?;
+        let sensor_seed = u64::try_from(sensor_seed).map_err(|_| {
+            ParamError::invalid("sensor_seed", format!("must be ≥ 0, got {sensor_seed}"))
+        })?;
+        let sensor_noise = v.bool("sensor_noise")?.then_some(sensor_seed);
         Ok(PlantParams {
+            sensor_noise,
             frame,
             mode,
             step,
@@ -243,13 +273,45 @@ mod tests {
         let mut v = ParamValues::defaults::<PlantParams>();
         v.0.insert(
             "initial_attitude".into(),
+            multirotor_ros::ParameterValue::DoubleArray(vec![0.0, f64::NAN, 0.0]),
+        );
+        assert!(PlantParams::from_values(&v).is_err());
+        // θ = π/2 is an attitude like any other (the quaternion chart)
+        let mut v = ParamValues::defaults::<PlantParams>();
+        v.0.insert(
+            "initial_attitude".into(),
             multirotor_ros::ParameterValue::DoubleArray(vec![
                 0.0,
                 std::f64::consts::FRAC_PI_2,
                 0.0,
             ]),
         );
-        assert!(PlantParams::from_values(&v).is_err());
+        assert!(PlantParams::from_values(&v).is_ok());
+        // below the ground: refused with the ground, taken without
+        let mut v = ParamValues::defaults::<PlantParams>();
+        v.0.insert(
+            "initial_position".into(),
+            multirotor_ros::ParameterValue::DoubleArray(vec![0.0, 0.0, -1.0]),
+        );
+        let e = PlantParams::from_values(&v).unwrap_err().to_string();
+        assert!(
+            e.contains("initial_position") && e.contains("below the ground"),
+            "{e}"
+        );
+        v.0.insert(
+            "ground".into(),
+            multirotor_ros::ParameterValue::Boolean(false),
+        );
+        assert!(PlantParams::from_values(&v).is_ok());
+        let mut v = ParamValues::defaults::<PlantParams>();
+        v.0.insert(
+            "initial_position".into(),
+            multirotor_ros::ParameterValue::DoubleArray(vec![0.0, 0.0, 1000.0]),
+        );
+        assert_eq!(
+            PlantParams::from_values(&v).unwrap().initial.r,
+            [0.0, 0.0, 1000.0]
+        );
         let mut v = ParamValues::defaults::<PlantParams>();
         v.0.insert(
             "control_period".into(),
