@@ -370,6 +370,7 @@ fn operating_point_label(m: Option<Method>) -> &'static str {
     match m {
         Some(Method::ThesisQ) => "thesis",
         Some(Method::LargestMargin) => "margin",
+        Some(Method::TiltMargin) => "tilt_margin",
         None => "",
     }
 }
