@@ -345,7 +345,7 @@ def test_px4_motors_lost_one_after_another(ros, launch, bins, frame, steps):
     one the search found (OPERATING_POINT_TILT_MARGIN, docs/physics.md), and
     the stabilizer designs its gain there. (Struck in flight, that point does
     not hold: like a hexa adjacent pair, the three motors must stop from
-    hover thrust, and the plant stops at θ = ±π/2; so the flight ends there.)
+    hover thrust, and it tumbles; so the flight ends there.)
     The hexa loses 3 before 2: {1,2} does not hold (see the next test)."""
     from multirotor_msgs.msg import Allocation, StabilizerStatus
 
