@@ -59,6 +59,31 @@ impl TiltDirection {
     }
 }
 
+/// What the law steers to: the altitude reference and offsets of θ, φ (and
+/// their rates) from the operating point's attitude. Zero offsets are the
+/// thesis's loop, which holds the operating point itself.
+#[derive(Debug, Clone, Copy, PartialEq, Default)]
+pub struct Reference {
+    /// `r3_ref` (m) and `ṙ3_ref` (m/s).
+    pub r3: f64,
+    pub r3_dot: f64,
+    /// `(δθ_ref, δφ_ref)` (rad) added to `(θ_op, φ_op)`.
+    pub tilt: [f64; 2],
+    /// `(θ̇_ref, φ̇_ref)` (rad/s).
+    pub tilt_rate: [f64; 2],
+}
+
+impl Reference {
+    /// The operating point's attitude at the altitude `r3`, `ṙ3`.
+    pub fn altitude(r3: f64, r3_dot: f64) -> Self {
+        Reference {
+            r3,
+            r3_dot,
+            ..Default::default()
+        }
+    }
+}
+
 /// The feedback law around one operating point.
 #[derive(Debug, Clone)]
 pub struct FeedbackLaw {
@@ -195,6 +220,14 @@ impl FeedbackLaw {
             .flatten()
     }
 
+    /// The largest increase of the vertical acceleration r̈3 (m/s²) the
+    /// limits allow from the operating point with pitch and roll held and yaw
+    /// free (a small LP; None if it fails): the thrust the position loop may
+    /// spend on tilting ([`crate::position`]).
+    pub fn thrust_headroom(&self) -> Option<f64> {
+        self.extreme_acceleration(3, &[1, 2], microlp::OptimizationDirection::Maximize)
+    }
+
     /// The yaw acceleration ψ̈ (rad/s²) the operating point's inputs give
     /// (non-zero: the vehicle spins up, as type II does).
     pub fn yaw_acceleration_at_operating_point(&self) -> f64 {
@@ -250,7 +283,18 @@ impl FeedbackLaw {
 
     /// The command for a plant state, with the altitude reference `r3_ref`, `ṙ3_ref`.
     pub fn command(&self, s: &StateVector, r3_ref: f64, r3dot_ref: f64) -> Command {
-        let mut dx = self.op.delta(s, r3_ref, r3dot_ref);
+        self.command_to(s, &Reference::altitude(r3_ref, r3dot_ref))
+    }
+
+    /// The command for a plant state and a reference: the operating point's
+    /// attitude plus the reference's tilt offsets (the position loop's,
+    /// [`crate::position`]) and the altitude reference.
+    pub fn command_to(&self, s: &StateVector, reference: &Reference) -> Command {
+        let mut dx = self.op.delta(s, reference.r3, reference.r3_dot);
+        for i in 0..2 {
+            dx[1 + i] -= reference.tilt[i];
+            dx[4 + i] -= reference.tilt_rate[i];
+        }
         if !self.gain.altitude_hold {
             dx[6] = 0.0;
             dx[7] = 0.0;

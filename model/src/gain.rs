@@ -29,7 +29,7 @@ impl PolePair {
     pub fn gains(self) -> (f64, f64) {
         (self.0 * self.1, -(self.0 + self.1))
     }
-    fn validate(self, name: &str) -> Result<(), ModelError> {
+    pub(crate) fn validate(self, name: &str) -> Result<(), ModelError> {
         if !(self.0.is_finite() && self.1.is_finite() && self.0 < 0.0 && self.1 < 0.0) {
             return Err(ModelError::InvalidParameter {
                 name: name.into(),

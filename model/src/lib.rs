@@ -11,7 +11,8 @@
 //!
 //! Knows nothing of ROS or DDS. One file per concept:
 //! [`frame`], [`kinematics`], [`dynamics`] (+ [`aero`], drag beyond the thesis), [`fault`], [`allocation`],
-//! [`linearize`], [`gain`], [`feedback`], [`integrate`], [`sensitivity`], and
+//! [`linearize`], [`gain`], [`feedback`] (+ [`position`], the position loop beyond the thesis),
+//! [`integrate`], [`sensitivity`], and
 //! [`scenario`], which wires them into one closed loop.
 
 pub mod aero;
@@ -25,6 +26,7 @@ pub mod gain;
 pub mod integrate;
 pub mod kinematics;
 pub mod linearize;
+pub mod position;
 pub mod scenario;
 pub mod sensitivity;
 pub mod wind;
@@ -34,9 +36,10 @@ pub use allocation::{Allocation, Allocator, FaultType, FlightState, Method, RowS
 pub use dynamics::{Dynamics, State, StateVector, Wrench};
 pub use error::ModelError;
 pub use fault::FaultSet;
-pub use feedback::{FeedbackLaw, Saturation, TiltDirection};
+pub use feedback::{FeedbackLaw, Reference, Saturation, TiltDirection};
 pub use frame::{Frame, FrameKind, FrameParams, MotorVector, MAX_MOTORS};
 pub use gain::{Gain, GainDesign, LqrWeights, PolePair, Poles};
 pub use integrate::{Ground, Plant, Touchdown};
 pub use linearize::{Linearization, OperatingPoint};
+pub use position::{Mission, PositionLoop, PositionParams};
 pub use scenario::{Report, Scenario, StabilizerConfig};

@@ -13,6 +13,7 @@ use crate::frame::{Frame, MotorVector};
 use crate::gain::{design, Gain, GainDesign, PolePair, Poles};
 use crate::integrate::{Ground, Plant, Touchdown};
 use crate::linearize::{linearize, OperatingPoint};
+use crate::position::{Mission, PositionLoop, PositionParams};
 
 /// How the stabilizer is set up.
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
@@ -158,6 +159,13 @@ pub struct Scenario {
     /// Land when the stabilizer cannot hold ([`cannot_hold`]); None: keep
     /// trying, as the thesis's loop does.
     pub landing: Option<Landing>,
+    /// Hold the position too ([`crate::position`], needs the stabilizer with
+    /// altitude hold and a hover); None: attitude and altitude only.
+    pub position: Option<PositionParams>,
+    /// Goals (world, m) and when they are given (s): z > 0 the altitude, z = 0 keeps it.
+    pub goals: Vec<(f64, [f64; 3])>,
+    /// When to land where it is (s).
+    pub land_at: Option<f64>,
 }
 
 impl Scenario {
@@ -178,6 +186,9 @@ impl Scenario {
             wind: [0.0; 3],
             turbulence_seed: None,
             landing: Some(Landing::default()),
+            position: None,
+            goals: Vec::new(),
+            land_at: None,
         }
     }
 }
@@ -221,6 +232,17 @@ pub struct Report {
     pub cannot_hold: bool,
     /// When the landing began (s), if it did.
     pub landing_started: Option<f64>,
+    /// The position loop flew at the end.
+    pub position_hold: bool,
+    /// Why it could not, if it was asked for.
+    pub position_hold_error: Option<String>,
+    /// Where it held at the end and the distance to it (m), with position hold.
+    pub hold_position: Option<[f64; 3]>,
+    pub position_error: Option<f64>,
+    /// Landed by a `land_at` (on the ground, motors at u_min).
+    pub landed: bool,
+    /// Goals refused: (time, reason).
+    pub refused_goals: Vec<(f64, String)>,
 }
 
 struct Controller {
@@ -229,6 +251,8 @@ struct Controller {
     error: Option<String>,
     u_ff: MotorVector,
     cannot_hold: bool,
+    /// The position loop (None without position hold; the reason when it cannot fly).
+    position: Option<Result<PositionLoop, String>>,
 }
 
 fn controller(
@@ -257,12 +281,31 @@ fn controller(
             law = Some(l);
         }
     }
+    // a vehicle that cannot hold lands: no position hold
+    let position = match (&sc.position, &sc.stabilizer, &law) {
+        (Some(_), Some(cfg), _) if !cfg.altitude_hold => {
+            Some(Err("position hold needs altitude hold".to_string()))
+        }
+        (Some(_), Some(_), _) if sc.flight_state.c != 0.0 => Some(Err(format!(
+            "position hold needs a hover (c = 0), got c = {}",
+            sc.flight_state.c
+        ))),
+        (Some(_), Some(_), Some(_)) if hold => Some(Err(
+            "cannot hold the operating point: landing, no position hold".to_string(),
+        )),
+        (Some(p), Some(_), Some(l)) => {
+            Some(PositionLoop::new(&dynamics, l, *p).map_err(|e| e.to_string()))
+        }
+        (Some(_), _, _) => Some(Err("position hold needs the stabilizer's law".to_string())),
+        (None, _, _) => None,
+    };
     Ok(Controller {
         allocation,
         law,
         error,
         u_ff,
         cannot_hold: hold,
+        position,
     })
 }
 
@@ -329,6 +372,17 @@ pub fn run(sc: &Scenario, mut observe: impl FnMut(&Sample)) -> Result<Report, Mo
     let mut cannot = ctl.cannot_hold;
     // (start time, start altitude) of a landing
     let mut landing: Option<(f64, f64)> = None;
+    if let Some(p) = &sc.position {
+        p.validate()?;
+    }
+    let mut mission = sc
+        .position
+        .map(|p| Mission::new(p, sc.initial_position, 0.0));
+    let mut goals = sc.goals.clone();
+    goals.sort_by(|a, b| a.0.total_cmp(&b.0));
+    let mut next_goal = 0;
+    let mut land_pending = sc.land_at;
+    let mut refused_goals = Vec::new();
     for n in 0..=steps {
         let t = n as f64 * sc.step;
         if !faults_active && sc.fail_at.is_some_and(|tf| t >= tf) {
@@ -345,6 +399,29 @@ pub fn run(sc: &Scenario, mut observe: impl FnMut(&Sample)) -> Result<Report, Mo
         if let (Some((t0, z0)), Some(l)) = (landing, &sc.landing) {
             (r3_ref, r3dot_ref) = landing_reference(l, t0, z0, t);
         }
+        // goals, landing and take-off
+        let pos = [s[6], s[7], s[8]];
+        let mut position_ref = None;
+        if let Some(m) = mission.as_mut() {
+            while next_goal < goals.len() && goals[next_goal].0 <= t {
+                if let Err(e) = m.goal(t, pos, goals[next_goal].1) {
+                    refused_goals.push((t, e));
+                }
+                next_goal += 1;
+            }
+            if land_pending.is_some_and(|tl| tl <= t) {
+                m.land(t, pos);
+                land_pending = None;
+            }
+            m.update(plant.on_ground());
+            if let (Some(Ok(pl)), None) = (&ctl.position, landing) {
+                let sp = m.setpoint(t);
+                (r3_ref, r3dot_ref) = (sp.p[2], sp.v[2]);
+                position_ref = Some(pl.reference(&s, &sp, plant.on_ground()));
+            }
+        }
+        let mission_landed =
+            position_ref.is_some() && mission.as_ref().is_some_and(Mission::landed);
         let mut dev = (s[1] - fs.theta).abs().max((s[2] - fs.phi).abs());
         if yaw_counts(&ctl.allocation) {
             dev = dev.max(crate::linearize::wrap_angle(s[0]).abs());
@@ -353,12 +430,17 @@ pub fn run(sc: &Scenario, mut observe: impl FnMut(&Sample)) -> Result<Report, Mo
         max_alt = max_alt.max((s[8] - r3_ref).abs());
         let cmd = match &ctl.law {
             // landed: motors off
-            _ if landing.is_some() && plant.on_ground() => crate::feedback::Command {
-                u: MotorVector::zeros(),
-                saturated: false,
-                degraded: false,
+            _ if (landing.is_some() && plant.on_ground()) || mission_landed => {
+                crate::feedback::Command {
+                    u: MotorVector::zeros(),
+                    saturated: false,
+                    degraded: false,
+                }
+            }
+            Some(law) => match &position_ref {
+                Some(r) => law.command_to(&s, r),
+                None => law.command(&s, r3_ref, r3dot_ref),
             },
-            Some(law) => law.command(&s, r3_ref, r3dot_ref),
             None => crate::feedback::Command {
                 u: ctl.u_ff,
                 saturated: false,
@@ -384,7 +466,24 @@ pub fn run(sc: &Scenario, mut observe: impl FnMut(&Sample)) -> Result<Report, Mo
         }
         plant.step(sc.step, &cmd.u)?;
     }
+    let end = plant.state_vector();
+    let position_hold = landing.is_none() && matches!(ctl.position, Some(Ok(_)));
     Ok(Report {
+        position_hold,
+        position_hold_error: match &ctl.position {
+            Some(Err(e)) => Some(e.clone()),
+            _ => None,
+        },
+        hold_position: mission
+            .as_ref()
+            .filter(|_| position_hold)
+            .map(Mission::hold_position),
+        position_error: mission
+            .as_ref()
+            .filter(|_| position_hold)
+            .map(|m| m.distance_to_go([end[6], end[7], end[8]])),
+        landed: position_hold && mission.as_ref().is_some_and(Mission::landed),
+        refused_goals,
         final_state: plant.state(),
         t: plant.time(),
         rpm: plant.motor_rpm(),
