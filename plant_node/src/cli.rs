@@ -8,7 +8,7 @@ use clap::{Args, Subcommand};
 use multirotor_cli::{Calculator, FlightArgs, FrameArgs, GainArgs, NodeCli};
 use multirotor_model::{
     scenario::{run, Scenario, StabilizerConfig},
-    FaultType, ModelError, Saturation,
+    FaultType, ModelError, PolePair, PositionParams, Saturation,
 };
 use serde_json::{json, Value};
 
@@ -108,6 +108,31 @@ pub struct SimulateArgs {
     /// Keep trying when the stabilizer cannot hold (no landing).
     #[arg(long)]
     pub no_landing: bool,
+    /// Attitude and altitude only: no position hold (docs/position.md).
+    #[arg(long)]
+    pub no_position_hold: bool,
+    /// Closed-loop poles of the position loop (2 negative values, each horizontal axis).
+    #[arg(
+        long,
+        value_delimiter = ',',
+        allow_hyphen_values = true,
+        value_name = "P1,P2"
+    )]
+    pub position_poles: Vec<f64>,
+    /// Go to this position (world, m; z = 0 keeps the altitude) at `--goal-at`.
+    #[arg(
+        long,
+        value_delimiter = ',',
+        allow_hyphen_values = true,
+        value_name = "X,Y,Z"
+    )]
+    pub goal: Vec<f64>,
+    /// When the goal is given (s).
+    #[arg(long, default_value_t = 0.0)]
+    pub goal_at: f64,
+    /// Land where it is at this time (s): descend at 0.3 m/s, motors at u_min on the ground.
+    #[arg(long)]
+    pub land_at: Option<f64>,
 }
 
 #[derive(Debug, Clone, Copy, clap::ValueEnum)]
@@ -161,6 +186,7 @@ pub fn simulate(
             hold_one_sided_yaw: true,
         });
     }
+    position_args(&mut sc, sim)?;
     // a progress bar for long runs when a person watches stderr
     let steps = (sc.duration / sc.step).round() as u64;
     let bar =
@@ -213,7 +239,67 @@ pub fn simulate(
         })),
         "cannot_hold": r.cannot_hold,
         "landing_started": r.landing_started,
+        "position_hold": r.position_hold,
+        "position_hold_error": r.position_hold_error,
+        "hold_position": r.hold_position,
+        "position_error": r.position_error,
+        "landed": r.landed,
+        "refused_goals": r.refused_goals.iter().map(|(t, e)| json!({"t": t, "reason": e})).collect::<Vec<_>>(),
     }))
+}
+
+/// Position hold (on with `--stabilize` and altitude hold unless
+/// `--no-position-hold`), its poles, the goal and the landing.
+fn position_args(sc: &mut Scenario, sim: &SimulateArgs) -> Result<(), ModelError> {
+    let invalid = |name: &str, reason: String| ModelError::InvalidParameter {
+        name: name.into(),
+        reason,
+    };
+    let mut p = PositionParams::default();
+    match sim.position_poles.as_slice() {
+        [] => {}
+        [a, b] => p.poles = PolePair(*a, *b),
+        other => {
+            return Err(invalid(
+                "position_poles",
+                format!("needs 2 values, got {}", other.len()),
+            ))
+        }
+    }
+    p.validate()?;
+    let on = sim.stabilize && !sim.no_altitude_hold && !sim.no_position_hold;
+    if on {
+        sc.position = Some(p);
+    }
+    let goal = match sim.goal.as_slice() {
+        [] => None,
+        [x, y, z] => Some([*x, *y, *z]),
+        other => {
+            return Err(invalid(
+                "goal",
+                format!("give 3 components x,y,z, got {}", other.len()),
+            ))
+        }
+    };
+    if (goal.is_some() || sim.land_at.is_some()) && !on {
+        return Err(invalid(
+            if goal.is_some() { "goal" } else { "land_at" },
+            "needs position hold: --stabilize with altitude hold, without --no-position-hold"
+                .into(),
+        ));
+    }
+    for (name, t) in [("goal_at", Some(sim.goal_at)), ("land_at", sim.land_at)] {
+        if let Some(t) = t {
+            if !(t.is_finite() && t >= 0.0) {
+                return Err(invalid(name, format!("must be finite and ≥ 0, got {t}")));
+            }
+        }
+    }
+    if let Some(g) = goal {
+        sc.goals = vec![(sim.goal_at, g)];
+    }
+    sc.land_at = sim.land_at;
+    Ok(())
 }
 
 /// The `plant_node` binary.

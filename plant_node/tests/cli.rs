@@ -60,6 +60,8 @@ fn default_scenario_holds_hover_after_motor_1_fails() {
         "--duration",
         "3",
         "--stabilize",
+        // attitude and altitude only: position hold tilts to come back
+        "--no-position-hold",
     ]);
     assert_eq!(v["fault_type"], "I");
     // physical model (drag, 30 ms motor lag): the lagging motors leave a yaw
@@ -171,4 +173,94 @@ fn feed_forward_alone_loses_an_unstabilized_disturbance() {
     // chapter 5: without --stabilize a 1° pitch offset is never corrected
     let v = simulate(&["--frame", "quad", "--dtheta0", "0.01745", "--duration", "1"]);
     assert!(v["final"]["theta"].as_f64().unwrap() > 0.017, "{v}");
+}
+
+#[test]
+fn position_hold_goal_and_landing_from_the_command_line() {
+    // hexa {1}: back where it started after a tilt, position hold on by default
+    let v = simulate(&[
+        "--frame",
+        "hexa",
+        "--failed",
+        "1",
+        "--stabilize",
+        "--dtheta0",
+        "0.01",
+        "--duration",
+        "20",
+        "--step",
+        "1e-3",
+    ]);
+    assert_eq!(v["position_hold"], true, "{v}");
+    assert!(v["position_error"].as_f64().unwrap() < 0.01, "{v}");
+    // the same with --no-position-hold drifts (issue 11: 0.44 m in 30 s)
+    let v = simulate(&[
+        "--frame",
+        "hexa",
+        "--failed",
+        "1",
+        "--stabilize",
+        "--dtheta0",
+        "0.01",
+        "--duration",
+        "20",
+        "--step",
+        "1e-3",
+        "--no-position-hold",
+    ]);
+    assert_eq!(v["position_hold"], false, "{v}");
+    assert!(v["position_error"].is_null());
+    let p = &v["final"]["position"];
+    assert!(
+        p[0].as_f64().unwrap().hypot(p[1].as_f64().unwrap()) > 0.05,
+        "{v}"
+    );
+    // a goal, then land there
+    let v = simulate(&[
+        "--frame",
+        "hexa",
+        "--failed",
+        "1",
+        "--stabilize",
+        "--duration",
+        "36",
+        "--step",
+        "1e-3",
+        "--goal=2,-1,4",
+        "--goal-at",
+        "1",
+        "--land-at",
+        "21",
+    ]);
+    assert_eq!(v["landed"], true, "{v}");
+    assert_eq!(v["on_ground"], true, "{v}");
+    assert!(v["impact_speed"].as_f64().unwrap() <= 0.5, "{v}");
+    let p = &v["final"]["position"];
+    assert!((p[0].as_f64().unwrap() - 2.0).abs() < 0.05, "{v}");
+    assert!((p[1].as_f64().unwrap() + 1.0).abs() < 0.05, "{v}");
+    assert!(v["position_error"].as_f64().unwrap() < 0.05, "{v}");
+    // bad goals are refused with the parameter's name
+    for (args, name) in [
+        (vec!["--goal=1,2"], "goal"),
+        (vec!["--goal=1,2,3", "--no-position-hold"], "goal"),
+        (vec!["--position-poles=0.5,-1"], "position_poles"),
+    ] {
+        let out = Command::new(env!("CARGO_BIN_EXE_plant_node"))
+            .args([
+                "simulate",
+                "--frame",
+                "hexa",
+                "--failed",
+                "1",
+                "--stabilize",
+            ])
+            .args(&args)
+            .output()
+            .expect("run plant_node");
+        assert!(!out.status.success(), "{args:?}");
+        assert!(
+            String::from_utf8_lossy(&out.stderr).contains(name),
+            "{args:?}"
+        );
+    }
 }
