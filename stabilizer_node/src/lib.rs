@@ -36,6 +36,7 @@
 pub mod cli;
 pub mod node;
 pub mod params;
+pub mod position;
 pub mod stabilizer;
 pub mod tilt;
 

@@ -1,6 +1,8 @@
 //! The stabilizer's parameters (`ros2 param` names), validated.
 
-use multirotor_model::{GainDesign, Poles, RotorDrag, Saturation, StabilizerConfig};
+use multirotor_model::{
+    GainDesign, PolePair, Poles, PositionParams, RotorDrag, Saturation, StabilizerConfig,
+};
 use multirotor_ros::{
     node_params::{drag, drag_spec, model_error, motor_limit_specs, motor_limits},
     ParamError, ParamSpec, ParamValues, Parameters,
@@ -23,6 +25,10 @@ pub struct StabilizerParams {
     pub land: bool,
     /// Wall seconds between periodic status messages.
     pub status_period: f64,
+    /// Hold the position too (docs/position.md); false: attitude and altitude only.
+    pub position_hold: bool,
+    /// The position loop's poles and limits.
+    pub position: PositionParams,
 }
 
 /// The default `poles`: yaw −4, −2; pitch −20, −10; roll −20, −10
@@ -62,6 +68,16 @@ impl Parameters for StabilizerParams {
             ),
             u_min,
             u_max,
+            ParamSpec::bool("position_hold", true).description(
+                "hold the position (goal_pose, land); false: attitude and altitude only",
+            ),
+            ParamSpec::double_array(
+                "position_poles",
+                vec![PositionParams::default().poles.0, PositionParams::default().poles.1],
+            )
+            .description("closed-loop poles of each horizontal axis of the position loop (2 values)"),
+            ParamSpec::double("max_goal_distance", PositionParams::default().max_goal_distance)
+                .description("farthest goal_pose accepted (m, horizontal, from where the vehicle is)"),
             ParamSpec::double("status_period", 1.0)
                 .description("wall seconds between periodic stabilizer/status messages"),
         ]
@@ -103,6 +119,23 @@ impl Parameters for StabilizerParams {
                 format!("must be positive, got {status_period}"),
             ));
         }
+        let poles = match v.f64_array("position_poles")?.as_slice() {
+            [a, b] => PolePair(*a, *b),
+            other => {
+                return Err(ParamError::invalid(
+                    "position_poles",
+                    format!("needs 2 values, got {}", other.len()),
+                ))
+            }
+        };
+        let position = PositionParams {
+            poles,
+            max_goal_distance: v.f64("max_goal_distance")?,
+            ..PositionParams::default()
+        };
+        position
+            .validate()
+            .map_err(|e| model_error("position_poles", e))?;
         Ok(StabilizerParams {
             config: StabilizerConfig {
                 design,
@@ -116,6 +149,8 @@ impl Parameters for StabilizerParams {
             drag: drag(v)?,
             land: v.bool("land_when_cannot_hold")?,
             status_period,
+            position_hold: v.bool("position_hold")?,
+            position,
         })
     }
 }

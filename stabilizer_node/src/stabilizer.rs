@@ -14,6 +14,7 @@ use multirotor_ros::{
 };
 
 use crate::params::StabilizerParams;
+use crate::position::PositionHold;
 use crate::tilt::TiltVerdict;
 
 /// Why there is no law: the rank when known, and the reason.
@@ -63,11 +64,14 @@ pub struct Stabilizer {
     /// Malformed messages dropped so far by the node's subscriptions.
     dropped: u64,
     log: StatusLog,
+    /// Position hold, goals and landing (crate::position).
+    pub(crate) position: PositionHold,
 }
 
 impl Stabilizer {
     pub fn new(params: StabilizerParams) -> Self {
         Stabilizer {
+            position: PositionHold::new(params.position_hold, params.position),
             params,
             current: None,
             u_ff: None,
@@ -210,6 +214,7 @@ impl Stabilizer {
         let law = self.design(kind, faults, &a);
         let tilt = self.tilt_of(&law);
         let landing = self.params.land && law.as_ref().is_ok_and(cannot_hold);
+        self.position_on_law(kind, faults, &law, landing, &fs);
         if landing || self.reference.is_some_and(|r| r.landing) {
             // a new reference: descending from where the vehicle is, or
             // (a law that holds again) holding where it is
@@ -259,10 +264,13 @@ impl Stabilizer {
 
     /// New parameters: design K again.
     pub fn on_params(&mut self, p: StabilizerParams) {
+        self.position.set_params(p.position_hold, p.position);
         self.params = p;
         if let Some(c) = &self.current {
             let law = self.design(c.kind, c.faults, &c.allocation);
             let tilt = self.tilt_of(&law);
+            let (kind, faults, fs, landing) = (c.kind, c.faults, c.flight_state, c.landing);
+            self.position_on_law(kind, faults, &law, landing, &fs);
             log::info!(
                 "parameters changed: {}",
                 self.summary_of(&law, tilt.as_ref())
@@ -272,6 +280,26 @@ impl Stabilizer {
                 c.tilt = tilt;
             }
         }
+    }
+
+    /// Hook: the position loop for a new law (crate::position).
+    fn position_on_law(
+        &mut self,
+        kind: FrameKind,
+        faults: FaultSet,
+        law: &Result<FeedbackLaw, NoLaw>,
+        cannot_hold: bool,
+        fs: &FlightState,
+    ) {
+        let d = self.frame(kind).and_then(|f| Dynamics::new(f, faults)).ok();
+        let active_law = law.as_ref().ok().filter(|_| self.params.active);
+        self.position.on_law(
+            d.as_ref(),
+            active_law,
+            cannot_hold,
+            self.params.config.altitude_hold,
+            fs,
+        );
     }
 
     fn tilt_of(&self, law: &Result<FeedbackLaw, NoLaw>) -> Option<TiltVerdict> {
@@ -313,7 +341,7 @@ impl Stabilizer {
                     } else {
                         "; inactive: commanding the feed-forward alone"
                     }
-                )
+                ) + &self.position.text()
             }
             Err(e) => format!("not stabilized: {}", e.reason),
         }
@@ -400,6 +428,7 @@ impl Stabilizer {
                     m.robustly_stabilizable = t.robustly_stabilizable();
                     m.tilt_through_spin = t.through_spin();
                 }
+                self.position.fill_status(&mut m);
                 m
             }
             (Err(e), _) => convert::stabilizer_failure_msg(self.time, active, e.rank, &text),
@@ -427,6 +456,7 @@ impl Stabilizer {
                 self.time
             );
             self.reference_pending = true;
+            self.position.restart();
         }
         self.time = t;
         let Some(c) = &self.current else {
@@ -455,10 +485,17 @@ impl Stabilizer {
         } else {
             (r.r3_0 + 0.5 * r.c * tau * tau, r.c * tau)
         };
-        let (u, saturated) = match (&c.law, self.params.active) {
-            // landed: motors off
-            (Ok(_), true) if r.landing && m.on_ground => (MotorVector::zeros(), false),
-            (Ok(law), true) => {
+        // hook: position hold (crate::position) gives the law its reference
+        let position = self.position.reference(t, &s, m.on_ground);
+        let (u, saturated) = match (&c.law, self.params.active, position) {
+            // landed: motors off (u_min)
+            (Ok(_), true, _) if r.landing && m.on_ground => (MotorVector::zeros(), false),
+            (Ok(_), true, Some((_, true))) => (MotorVector::zeros(), false),
+            (Ok(law), true, Some((reference, false))) => {
+                let cmd = law.command_to(&s, &reference);
+                (cmd.u, cmd.saturated)
+            }
+            (Ok(law), true, None) => {
                 let cmd = law.command(&s, r3_ref, r3dot_ref);
                 (cmd.u, cmd.saturated)
             }
