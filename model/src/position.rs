@@ -63,8 +63,12 @@ pub struct PositionParams {
     pub max_speed: f64,
     /// Largest vertical speed (m/s) of a move.
     pub max_vertical_speed: f64,
-    /// Largest acceleration (m/s²) of a move's profile.
+    /// Largest horizontal acceleration (m/s²) of a move's profile.
     pub max_acceleration: f64,
+    /// Largest vertical acceleration (m/s²) of a move's profile; a move is
+    /// also kept within 40 % of the thrust the limits leave
+    /// ([`PositionLoop::move_limits`]).
+    pub max_vertical_acceleration: f64,
     /// Share of the thrust kept for horizontal control when the vertical is
     /// saturated (PX4's `MPC_THR_XY_MARG`), 0 ≤ margin < 1.
     pub thrust_xy_margin: f64,
@@ -77,16 +81,17 @@ pub struct PositionParams {
 }
 
 impl Default for PositionParams {
-    /// Poles −0.8, −0.4; tilt ≤ 0.15 rad; moves at ≤ 1 m/s horizontal,
+    /// Poles −1.2, −0.6; tilt ≤ 0.15 rad; moves at ≤ 1 m/s horizontal,
     /// 0.5 m/s vertical, 1 m/s²; margin 0.3 (PX4's default); goals within
     /// 50 m and up to 100 m high; landing at 0.3 m/s.
     fn default() -> Self {
         PositionParams {
-            poles: PolePair(-0.8, -0.4),
+            poles: PolePair(-1.2, -0.6),
             max_tilt: 0.15,
             max_speed: 1.0,
             max_vertical_speed: 0.5,
             max_acceleration: 1.0,
+            max_vertical_acceleration: 1.0,
             thrust_xy_margin: 0.3,
             max_goal_distance: 50.0,
             max_altitude: 100.0,
@@ -115,6 +120,7 @@ impl PositionParams {
             ("max_speed", self.max_speed),
             ("max_vertical_speed", self.max_vertical_speed),
             ("max_acceleration", self.max_acceleration),
+            ("max_vertical_acceleration", self.max_vertical_acceleration),
             ("max_goal_distance", self.max_goal_distance),
             ("max_altitude", self.max_altitude),
         ] {
@@ -192,7 +198,7 @@ impl Move {
             MIN_JERK_PEAK_SPEED * dxy / params.max_speed,
             MIN_JERK_PEAK_SPEED * dz / params.max_vertical_speed,
             (MIN_JERK_PEAK_ACCELERATION * dxy / params.max_acceleration).sqrt(),
-            (MIN_JERK_PEAK_ACCELERATION * dz / params.max_acceleration).sqrt(),
+            (MIN_JERK_PEAK_ACCELERATION * dz / params.max_vertical_acceleration).sqrt(),
         ]
         .into_iter()
         .fold(0.0f64, f64::max);
@@ -244,10 +250,18 @@ pub struct TiltReference {
     pub limited: bool,
 }
 
+/// Share of the thrust headroom a move's vertical acceleration may use: the
+/// rest is left to the altitude feedback (a spinning octo with two motors
+/// that can move has only 0.42 m/s² of it, and a climb at 1 m/s² saturates
+/// them, changes the spin and loses the attitude).
+const MOVE_HEADROOM_SHARE: f64 = 0.4;
+
 /// The horizontal loop at one operating point.
 #[derive(Debug, Clone)]
 pub struct PositionLoop {
     params: PositionParams,
+    /// The vertical acceleration left within the limits (m/s²), [`FeedbackLaw::thrust_headroom`].
+    headroom: f64,
     /// Total thrust acceleration available (m/s²) within the limits.
     a_max: f64,
     g: f64,
@@ -295,6 +309,7 @@ impl PositionLoop {
             .ok_or(ModelError::SingularAttitude { theta })?;
         Ok(PositionLoop {
             params,
+            headroom,
             a_max,
             g: fp.g,
             j_inv,
@@ -303,6 +318,20 @@ impl PositionLoop {
 
     pub fn params(&self) -> &PositionParams {
         &self.params
+    }
+
+    /// The limits a move flown by this loop keeps: the parameters, with the
+    /// vertical acceleration within 40 % of the thrust headroom and the
+    /// horizontal within 40 % of [`PositionLoop::max_horizontal_acceleration`].
+    pub fn move_limits(&self) -> PositionParams {
+        let mut p = self.params;
+        p.max_vertical_acceleration = p
+            .max_vertical_acceleration
+            .min(MOVE_HEADROOM_SHARE * self.headroom);
+        p.max_acceleration = p
+            .max_acceleration
+            .min(MOVE_HEADROOM_SHARE * self.max_horizontal_acceleration());
+        p
     }
 
     /// Largest horizontal acceleration (m/s²) the thrust allows with the
@@ -443,7 +472,14 @@ impl Mission {
     /// Landed, a goal with z > 0 takes off. Refused (the reason, nothing
     /// changed): not finite, below the ground, higher than `max_altitude`,
     /// farther than `max_goal_distance`, or z = 0 on the ground.
-    pub fn goal(&mut self, t: f64, p: [f64; 3], goal: [f64; 3]) -> Result<(), String> {
+    /// The move keeps `limits` (the loop's [`PositionLoop::move_limits`]).
+    pub fn goal(
+        &mut self,
+        t: f64,
+        p: [f64; 3],
+        goal: [f64; 3],
+        limits: &PositionParams,
+    ) -> Result<(), String> {
         if goal.iter().chain(p.iter()).any(|v| !v.is_finite()) {
             return Err(format!("goal {goal:?} is not finite"));
         }
@@ -483,7 +519,7 @@ impl Mission {
             }
             Phase::Landing { .. } | Phase::Landed => (p, goal[2]),
         };
-        self.target = Move::new(from, [goal[0], goal[1], z], t, &self.params);
+        self.target = Move::new(from, [goal[0], goal[1], z], t, limits);
         self.phase = Phase::Flying;
         Ok(())
     }
@@ -549,7 +585,10 @@ mod tests {
         }
         assert!(vmax <= p.max_speed * (1.0 + 1e-6), "{vmax}");
         assert!(vzmax <= p.max_vertical_speed * (1.0 + 1e-6), "{vzmax}");
-        assert!(amax <= p.max_acceleration * (1.0 + 1e-6), "{amax}");
+        assert!(
+            amax <= p.max_acceleration.max(p.max_vertical_acceleration) * (1.0 + 1e-6),
+            "{amax}"
+        );
         // the speed limit binds for 2.24 m: 15/8 · 2.236 / 1 m/s
         assert!(
             (m.duration - 1.875 * 5f64.sqrt()).abs() < 1e-9,
@@ -603,12 +642,12 @@ mod tests {
             ([0.0, 0.0, 1e3], "max_altitude"),
             ([100.0, 0.0, 3.0], "max_goal_distance"),
         ] {
-            let e = m.goal(1.0, [0.0, 0.0, 3.0], goal).unwrap_err();
+            let e = m.goal(1.0, [0.0, 0.0, 3.0], goal, &p).unwrap_err();
             assert!(e.contains(why), "{e}");
             assert_eq!(m.hold_position(), [0.0, 0.0, 3.0]);
         }
         // z = 0 keeps the altitude held
-        m.goal(1.0, [0.0, 0.0, 3.0], [1.0, 1.0, 0.0]).unwrap();
+        m.goal(1.0, [0.0, 0.0, 3.0], [1.0, 1.0, 0.0], &p).unwrap();
         assert_eq!(m.hold_position(), [1.0, 1.0, 3.0]);
         m.land(20.0, [1.0, 1.0, 3.0]);
         assert!(m.landing());
@@ -617,8 +656,8 @@ mod tests {
         assert_eq!(m.distance_to_go([1.0, 1.0, 3.0]), 3.0);
         m.update(true);
         assert!(m.landed());
-        assert!(m.goal(40.0, [1.0, 1.0, 0.0], [1.0, 1.0, 0.0]).is_err());
-        m.goal(40.0, [1.0, 1.0, 0.0], [1.0, 1.0, 2.0]).unwrap();
+        assert!(m.goal(40.0, [1.0, 1.0, 0.0], [1.0, 1.0, 0.0], &p).is_err());
+        m.goal(40.0, [1.0, 1.0, 0.0], [1.0, 1.0, 2.0], &p).unwrap();
         assert!(!m.landed() && !m.landing());
         assert!(m.setpoint(41.0).v[2] > 0.0, "takes off");
     }

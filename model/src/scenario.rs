@@ -404,7 +404,12 @@ pub fn run(sc: &Scenario, mut observe: impl FnMut(&Sample)) -> Result<Report, Mo
         let mut position_ref = None;
         if let Some(m) = mission.as_mut() {
             while next_goal < goals.len() && goals[next_goal].0 <= t {
-                if let Err(e) = m.goal(t, pos, goals[next_goal].1) {
+                let done = match &ctl.position {
+                    Some(Ok(pl)) => m.goal(t, pos, goals[next_goal].1, &pl.move_limits()),
+                    Some(Err(e)) => Err(format!("no position hold: {e}")),
+                    None => Err("no position hold".into()),
+                };
+                if let Err(e) = done {
                     refused_goals.push((t, e));
                 }
                 next_goal += 1;

@@ -164,3 +164,21 @@ fn a_fault_set_that_cannot_hold_lands_without_position_hold() {
     assert!(r.position_hold_error.unwrap().contains("cannot hold"));
     assert!(r.touchdown.unwrap().impact_speed <= 0.5);
 }
+
+#[test]
+fn a_spinning_octo_with_little_thrust_left_climbs_within_its_headroom() {
+    // octo {1,3,5,6,7} spins at ψ̇* = 11.5 rad/s on motors 4 and 8, which
+    // leave 0.42 m/s² of vertical acceleration: a climb at the default
+    // 1 m/s² saturated them, changed the spin and lost the attitude; the
+    // move is kept within 40 % of the headroom
+    let mut sc = scenario(FrameKind::Octo, &[1, 3, 5, 6, 7], [0.0; 3], 25.0);
+    sc.goals = vec![(0.0, [2.0, -1.0, 4.0])];
+    let r = run(&sc, |_| {}).expect("not lost");
+    let e = r.position_error.unwrap();
+    assert!(e < 0.05, "{e}");
+    assert!(
+        (r.final_state.xdot[0] - 11.533).abs() < 0.01,
+        "{:?}",
+        r.final_state.xdot
+    );
+}
