@@ -109,3 +109,7 @@ pub const TF: TopicSpec<TFMessage> = TopicSpec::volatile("/tf");
 pub const POSE: TopicSpec<PoseStamped> = TopicSpec::volatile("pose");
 /// Visualization markers (plant →).
 pub const MARKERS: TopicSpec<MarkerArray> = TopicSpec::volatile("markers");
+/// Where to go (→ stabilizer): frame `world`, z > 0 the altitude, z = 0 keeps it (docs/position.md).
+pub const GOAL_POSE: TopicSpec<PoseStamped> = TopicSpec::volatile("goal_pose");
+/// The stabilizer's service that lands where the vehicle is (`std_srvs/srv/Trigger`).
+pub const LAND_SERVICE: &str = "land";

@@ -23,6 +23,9 @@ pub async fn run(ros: RosArgs) -> Result<(), BoxError> {
     let status = node.advertise(topics::STABILIZER_STATUS)?;
     let mut allocations = node.subscribe(topics::ALLOCATION)?;
     let mut states = node.subscribe(topics::STATE)?;
+    // position hold (crate::position): goals and the land service
+    let mut goals = node.subscribe(topics::GOAL_POSE)?;
+    let land = node.trigger_server(topics::LAND_SERVICE)?;
     let mut errors = StatusLog::new();
     let mut tick = tokio::time::interval(secs(p.status_period));
     tick.set_missed_tick_behavior(tokio::time::MissedTickBehavior::Delay);
@@ -51,6 +54,27 @@ pub async fn run(ros: RosArgs) -> Result<(), BoxError> {
                     }
                 }
             }
+            Some(g) = goals.recv() => {
+                // a refused goal is noted (rejected_*), which publishes the status below
+                if stab.on_goal(&g) {
+                    status.publish_or_report(stab.status(), &mut errors);
+                }
+            }
+            request = land.async_receive_request() => {
+                match request {
+                    Ok((id, _)) => {
+                        let (success, message) = stab.on_land();
+                        let response = multirotor_ros::service::TriggerResponse { success, message };
+                        if let Err(e) = land.async_send_response(id, response).await {
+                            errors.report(log::Level::Warn, format!("cannot answer land: {e:?}"));
+                        }
+                        status.publish_or_report(stab.status(), &mut errors);
+                    }
+                    Err(e) => {
+                        errors.report(log::Level::Warn, format!("land: a bad request: {e:?}"));
+                    }
+                }
+            }
             Some(m) = allocations.recv() => {
                 match stab.on_allocation(&m) {
                     Ok(true) => {
@@ -75,7 +99,11 @@ pub async fn run(ros: RosArgs) -> Result<(), BoxError> {
             }
             _ = watch.tick() => {
                 // malformed messages are dropped inside the subscriptions
-                let counts = [("allocation", allocations.dropped()), ("state", states.dropped())];
+                let counts = [
+                    ("allocation", allocations.dropped()),
+                    ("state", states.dropped()),
+                    ("goal_pose", goals.dropped()),
+                ];
                 if let Some(d) = watch.check(&counts) {
                     stab.set_dropped(d.total, d.text());
                 }

@@ -127,14 +127,15 @@ impl PositionHold {
                 g.header.frame_id
             ));
         }
-        if let Err(e) = &self.position_loop {
-            return Err(format!("no position hold: {e}"));
-        }
+        let limits = match &self.position_loop {
+            Ok(pl) => pl.move_limits(),
+            Err(e) => return Err(format!("no position hold: {e}")),
+        };
         let (Some((t, p)), Some(m)) = (self.last, self.mission.as_mut()) else {
             return Err("no state yet".into());
         };
         let goal = [g.pose.position.x, g.pose.position.y, g.pose.position.z];
-        m.goal(t, p, goal)?;
+        m.goal(t, p, goal, &limits)?;
         let h = m.hold_position();
         Ok(format!(
             "goal ({:.2}, {:.2}, {:.2}) m accepted, {:.2} m to go",
