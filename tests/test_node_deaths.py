@@ -52,8 +52,8 @@ def allocator_cmd(bins, frame):
     return [bins / "allocator_node", "--ros-args", "-p", f"frame:={frame}"]
 
 
-def stabilizer_cmd(bins):
-    return [bins / "stabilizer_node", "--ros-args"]
+def stabilizer_cmd(bins, *params):
+    return [bins / "stabilizer_node", "--ros-args", *params]
 
 
 def kill(proc):
@@ -85,7 +85,7 @@ class Rosout:
         return None
 
 
-def fly_with_fault(ros, launch, bins, frame="hexa", mode="realtime", failed=(1,)):
+def fly_with_fault(ros, launch, bins, frame="hexa", mode="realtime", failed=(1,), stabilizer=()):
     """The three nodes, a transient-local fault_set publisher, the fault
     published once both nodes heard the writer; returns what the tests use."""
     from multirotor_msgs.msg import Allocation, FaultSet
@@ -95,7 +95,7 @@ def fly_with_fault(ros, launch, bins, frame="hexa", mode="realtime", failed=(1,)
     procs = {
         "plant": launch(plant_cmd(bins, frame, mode), name="plant_node"),
         "allocator": launch(allocator_cmd(bins, frame), name="allocator_node"),
-        "stabilizer": launch(stabilizer_cmd(bins), name="stabilizer_node"),
+        "stabilizer": launch(stabilizer_cmd(bins, *stabilizer), name="stabilizer_node"),
     }
     faults = ros.publisher(FaultSet, "fault_set", latched())
     ros.wait_for(lambda: allocations, 30, what="a first allocation")
@@ -123,7 +123,11 @@ def test_stabilizer_killed_in_flight_plant_falls_back_then_recovers(ros, launch,
     from rcl_interfaces.msg import Log
 
     rosout = Rosout(ros, "plant_node")
-    procs, _, _, track, a = fly_with_fault(ros, launch, bins)
+    # attitude and altitude only: with position hold (the default) the hexa
+    # flies back from where the fault's transient took it, tilted (0.02 rad
+    # seen 1.5 s after the fault), and the held hover below is not level
+    attitude_only = ("-p", "position_hold:=false")
+    procs, _, _, track, a = fly_with_fault(ros, launch, bins, stabilizer=attitude_only)
     t_fault = track.t()
     # the physical model (30 ms motor lag, drag) leaves a larger switching
     # transient than the thesis's instantaneous motors (0.14 rad seen 0.3-0.5 s
@@ -156,7 +160,7 @@ def test_stabilizer_killed_in_flight_plant_falls_back_then_recovers(ros, launch,
     print(f"tilt on the feed-forward alone over 0.5 s: {ff_tilt:.3e} rad")
     assert ff_tilt < 0.05, f"tilt {ff_tilt} rad on the feed-forward"
 
-    procs["stabilizer"] = launch(stabilizer_cmd(bins), name="stabilizer_node")
+    procs["stabilizer"] = launch(stabilizer_cmd(bins, *attitude_only), name="stabilizer_node")
     m = procs["plant"].wait_for_output(
         r"t = ([0-9.]+) s: motor_command again after ([0-9.]+) s without: following it", 30)
     t_back = float(m.group(1))

@@ -204,7 +204,11 @@ def test_quad_motor_2_fails_type_ii_yaw_spins_attitude_held(ros, launch, bins):
 
     allocations = ros.subscribe(Allocation, "allocation")
     track = Track(ros)
-    procs = start_nodes(launch, bins, frame="quad", mode="realtime")
+    # attitude and altitude only: with position hold (the default) the quad
+    # flies back to where the roll transient took it, tilted up to the
+    # position loop's 0.15 rad (tests/test_position.py, docs/position.md)
+    procs = start_nodes(launch, bins, frame="quad", mode="realtime",
+                        stabilizer=["-p", "position_hold:=false"])
     pub = ros.publisher(FaultSet, "fault_set")
     ready(ros, track, allocations, faults_pub=pub)
     prime_fault_set(ros, pub, procs)

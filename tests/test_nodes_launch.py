@@ -48,8 +48,10 @@ def test_quad_type_ii_through_the_launcher(launch, bins, tmp_path):
     assert s["fault_type"] == "II", s
     assert s["max_tilt_after_fault"] < 0.05, s
     assert rc == 0, s
+    # attitude and altitude only: with position hold (the default) the quad
+    # flies back from where the roll took it (1.2 m), tilted up to 0.15 rad
     rc, s = run_launcher(launch, bins, tmp_path, "quad_physical", "--frame", "quad", "--failed", "2",
-                         "--duration", "4.5")
+                         "--duration", "4.5", "--no-position-hold")
     assert s["fault_type"] == "II", s
     assert 0.1 < s["max_tilt_after_fault"] < 0.8, s
     f = s["final"]

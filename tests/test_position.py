@@ -114,3 +114,23 @@ def test_hexa_motor_1_fails_goes_to_a_goal_and_lands_there(ros, launch, bins):
     assert not landed.landing and landed.hold_position.z == 0.0
     for p in procs:
         p.assert_alive()
+
+
+def test_foxglove_goal_template_publishes_goals_the_stabilizer_takes():
+    """bags/foxglove_goal.json: Publish panels on /goal_pose (frame world, one
+    at 4 m, one with z = 0 that keeps the altitude) and a Call Service panel
+    on /land (docs/position.md)."""
+    import json
+
+    layout = json.loads((ROOT / "bags/foxglove_goal.json").read_text())
+    panels = layout["configById"]
+    goals = [json.loads(p["value"]) for k, p in panels.items() if k.startswith("Publish!")]
+    assert len(goals) == 2
+    for k, p in panels.items():
+        if k.startswith("Publish!"):
+            assert p["topicName"] == "/goal_pose" and p["datatype"] == "geometry_msgs/msg/PoseStamped"
+    for g in goals:
+        assert g["header"]["frame_id"] == "world"
+        assert all(math.isfinite(v) for v in g["pose"]["position"].values())
+    assert sorted(g["pose"]["position"]["z"] for g in goals) == [0.0, 4.0]
+    assert panels["CallService!land"]["serviceName"] == "/land"

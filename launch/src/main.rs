@@ -79,6 +79,10 @@ pub struct Args {
     /// motors (default: the physical model, docs/physics.md).
     #[arg(long)]
     pub no_drag: bool,
+    /// Attitude and altitude only: the stabilizer does not hold the position
+    /// (docs/position.md).
+    #[arg(long)]
+    pub no_position_hold: bool,
     /// Record every topic into this MCAP bag with `bag record` (if that binary is built).
     #[arg(long, value_name = "PATH")]
     pub record: Option<PathBuf>,
@@ -111,6 +115,7 @@ fn start_children(
         active: !args.passive,
         stabilizer_state: args.is_lockstep().then(|| GATED_STATE.to_string()),
         drag: !args.no_drag,
+        position_hold: !args.no_position_hold,
     };
     let mut children = Vec::new();
     for (n, exe) in NODES.iter().zip(exes) {

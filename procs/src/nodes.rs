@@ -25,6 +25,9 @@ pub struct NodeConfig {
     /// The physical model (rotor and body drag, motor lag; docs/physics.md)
     /// on every node; false: the thesis's (no drag, instantaneous motors).
     pub drag: bool,
+    /// The stabilizer holds the position too (docs/position.md); false:
+    /// attitude and altitude only (`position_hold:=false`).
+    pub position_hold: bool,
 }
 
 impl NodeConfig {
@@ -36,6 +39,7 @@ impl NodeConfig {
             active: true,
             stabilizer_state: None,
             drag: true,
+            position_hold: true,
         }
     }
 
@@ -73,6 +77,9 @@ impl NodeConfig {
             "stabilizer_node" => {
                 param(format!("active:={}", self.active));
                 param(drag);
+                if !self.position_hold {
+                    param("position_hold:=false".into());
+                }
                 if let Some(topic) = &self.stabilizer_state {
                     v.push("-r".into());
                     v.push(format!("state:={topic}"));
@@ -135,5 +142,12 @@ mod tests {
             realtime.ros_args("stabilizer_node")[5..],
             ["-r", "state:=state_gated"]
         );
+        let attitude_only = NodeConfig {
+            position_hold: false,
+            ..NodeConfig::lockstep(FrameKind::Quad)
+        };
+        assert!(attitude_only
+            .ros_args("stabilizer_node")
+            .contains(&"position_hold:=false".to_string()));
     }
 }

@@ -3,6 +3,8 @@
 
 use std::process::ExitCode;
 
+use futures::StreamExt;
+
 use multirotor_ros::{
     runtime::secs, topics, BoxError, DroppedWatch, NodeBuilder, RosArgs, Shutdown, StatusLog,
 };
@@ -26,6 +28,9 @@ pub async fn run(ros: RosArgs) -> Result<(), BoxError> {
     // position hold (crate::position): goals and the land service
     let mut goals = node.subscribe(topics::GOAL_POSE)?;
     let land = node.trigger_server(topics::LAND_SERVICE)?;
+    // one request stream for the node's life (a new one per select would
+    // register with the reader again on every state)
+    let mut land_requests = land.receive_request_stream();
     let mut errors = StatusLog::new();
     let mut tick = tokio::time::interval(secs(p.status_period));
     tick.set_missed_tick_behavior(tokio::time::MissedTickBehavior::Delay);
@@ -60,7 +65,7 @@ pub async fn run(ros: RosArgs) -> Result<(), BoxError> {
                     status.publish_or_report(stab.status(), &mut errors);
                 }
             }
-            request = land.async_receive_request() => {
+            Some(request) = land_requests.next() => {
                 match request {
                     Ok((id, _)) => {
                         let (success, message) = stab.on_land();
