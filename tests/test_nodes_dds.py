@@ -328,7 +328,11 @@ def test_torque_impulse_is_rejected_within_the_pole_time(ros, launch, bins):
 
     allocations = ros.subscribe(Allocation, "allocation")
     track = Track(ros)
-    start_nodes(launch, bins, mode="realtime", plant=["-p", "disturbance_duration:=0.02"])
+    # the attitude loop's response alone: with position hold (the default) the
+    # roll also tilts back towards where the impulse pushed the hexa (3.7 mrad
+    # 0.6 s after, docs/position.md)
+    start_nodes(launch, bins, mode="realtime", plant=["-p", "disturbance_duration:=0.02"],
+                stabilizer=["-p", "position_hold:=false"])
     pub = ros.publisher(Wrench, "disturbance")
     ready(ros, track, allocations)
     ros.wait_for_match(pub, 1, 30)
