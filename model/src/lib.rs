@@ -10,13 +10,19 @@
 //! stabilize an operating point (Theorems 7, 8).
 //!
 //! Knows nothing of ROS or DDS. One file per concept:
-//! [`frame`], [`kinematics`], [`dynamics`] (+ [`aero`], drag beyond the thesis), [`fault`], [`allocation`],
-//! [`linearize`], [`gain`], [`feedback`] (+ [`position`], the position loop beyond the thesis),
-//! [`integrate`], [`sensitivity`], and
-//! [`scenario`], which wires them into one closed loop.
+//! [`frame`], [`kinematics`], [`chart`] (the attitude through θ = ±π/2), [`dynamics`] (+ [`aero`], drag beyond the thesis), [`fault`], [`allocation`],
+//! [`linearize`], [`gain`], [`feedback`] (+ [`position`], the position loop beyond the thesis), [`integrate`], [`sensitivity`],
+//! [`scenario`], which wires them into one closed loop ([`disturbance`]: wrenches
+//! in time), [`sweep`], which flies every fault set of a frame through it, and
+//! [`sensors`], [`detect`], [`detect_flight`]: measuring the flight and finding
+//! failed motors from it.
 
 pub mod aero;
 pub mod allocation;
+pub mod chart;
+pub mod detect;
+pub mod detect_flight;
+pub mod disturbance;
 pub mod dynamics;
 pub mod error;
 pub mod fault;
@@ -29,15 +35,18 @@ pub mod linearize;
 pub mod position;
 pub mod scenario;
 pub mod sensitivity;
+pub mod sensors;
+pub mod sweep;
 pub mod wind;
 
 pub use aero::RotorDrag;
 pub use allocation::{Allocation, Allocator, FaultType, FlightState, Method, RowSet};
+pub use chart::AttitudeChart;
 pub use dynamics::{Dynamics, State, StateVector, Wrench};
 pub use error::ModelError;
 pub use fault::FaultSet;
 pub use feedback::{FeedbackLaw, Reference, Saturation, TiltDirection};
-pub use frame::{Frame, FrameKind, FrameParams, MotorVector, MAX_MOTORS};
+pub use frame::{Frame, FrameKind, FrameParams, MotorVector, SpinPattern, MAX_MOTORS};
 pub use gain::{Gain, GainDesign, LqrWeights, PolePair, Poles};
 pub use integrate::{Ground, Plant, Touchdown};
 pub use linearize::{Linearization, OperatingPoint};
