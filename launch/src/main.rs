@@ -79,6 +79,10 @@ pub struct Args {
     /// motors (default: the physical model, docs/physics.md).
     #[arg(long)]
     pub no_drag: bool,
+    /// Attitude and altitude only: the stabilizer does not hold the position
+    /// (docs/position.md).
+    #[arg(long)]
+    pub no_position_hold: bool,
     /// The controller side is not told the fault set: the plant publishes what
     /// a flight controller measures (`sensor_noise`), `detector_node` finds the
     /// failed motors, and the allocator and stabilizer read `detected_fault_set`
@@ -118,6 +122,7 @@ fn start_children(
         active: !args.passive,
         stabilizer_state: args.is_lockstep().then(|| GATED_STATE.to_string()),
         drag: !args.no_drag,
+        position_hold: !args.no_position_hold,
         detect: args.detect,
     };
     let mut children = Vec::new();

@@ -11,7 +11,7 @@
 //!
 //! Knows nothing of ROS or DDS. One file per concept:
 //! [`frame`], [`kinematics`], [`chart`] (the attitude through θ = ±π/2), [`dynamics`] (+ [`aero`], drag beyond the thesis), [`fault`], [`allocation`],
-//! [`linearize`], [`gain`], [`feedback`] (+ [`tilt_margin`]), [`integrate`], [`sensitivity`],
+//! [`linearize`], [`gain`], [`feedback`] (+ [`tilt_margin`], [`position`] the position loop beyond the thesis), [`integrate`], [`sensitivity`],
 //! [`scenario`], which wires them into one closed loop ([`disturbance`]: wrenches
 //! in time), [`sweep`], which flies every fault set of a frame through it, and
 //! [`sensors`], [`detect`], [`detect_flight`]: measuring the flight and finding
@@ -33,6 +33,7 @@ pub mod integrate;
 pub mod kinematics;
 pub mod linearize;
 pub mod recovery;
+pub mod position;
 pub mod scenario;
 pub mod sensitivity;
 pub mod sensors;
@@ -46,10 +47,11 @@ pub use chart::AttitudeChart;
 pub use dynamics::{Dynamics, State, StateVector, Wrench};
 pub use error::ModelError;
 pub use fault::FaultSet;
-pub use feedback::{FeedbackLaw, Saturation, TiltDirection};
+pub use feedback::{FeedbackLaw, Reference, Saturation, TiltDirection};
 pub use frame::{Frame, FrameKind, FrameParams, MotorVector, SpinPattern, MAX_MOTORS};
 pub use gain::{Gain, GainDesign, LqrWeights, PolePair, Poles};
 pub use integrate::{Ground, Plant, Touchdown};
 pub use linearize::{Linearization, OperatingPoint};
 pub use recovery::{Recovery, RecoveryConfig, RecoveryLaw, Upset};
+pub use position::{Mission, PositionLoop, PositionParams};
 pub use scenario::{Report, Scenario, StabilizerConfig};

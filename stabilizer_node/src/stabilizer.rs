@@ -14,6 +14,7 @@ use multirotor_ros::{
 };
 
 use crate::params::StabilizerParams;
+use crate::position::PositionHold;
 use crate::tilt::TiltVerdict;
 
 /// Why there is no law: the rank when known, and the reason.
@@ -69,11 +70,14 @@ pub struct Stabilizer {
     /// Malformed messages dropped so far by the node's subscriptions.
     dropped: u64,
     log: StatusLog,
+    /// Position hold, goals and landing (crate::position).
+    pub(crate) position: PositionHold,
 }
 
 impl Stabilizer {
     pub fn new(params: StabilizerParams) -> Self {
         Stabilizer {
+            position: PositionHold::new(params.position_hold, params.position),
             params,
             current: None,
             u_ff: None,
@@ -218,6 +222,7 @@ impl Stabilizer {
         let tilt = self.tilt_of(&law);
         let cannot = law.as_ref().is_ok_and(cannot_hold);
         let landing = self.params.land && cannot;
+        self.position_on_law(kind, faults, &law, landing, &fs);
         if landing || self.reference.is_some_and(|r| r.landing) {
             // a new reference: descending from where the vehicle is, or
             // (a law that holds again) holding where it is
@@ -271,15 +276,18 @@ impl Stabilizer {
 
     /// New parameters: design K again.
     pub fn on_params(&mut self, p: StabilizerParams) {
+        self.position.set_params(p.position_hold, p.position);
         self.params = p;
         if let Some(c) = &self.current {
             let law = self.design(c.kind, c.faults, &c.allocation);
             let tilt = self.tilt_of(&law);
+            let (kind, faults, fs, landing) = (c.kind, c.faults, c.flight_state, c.landing);
+            self.position_on_law(kind, faults, &law, landing, &fs);
             log::info!(
                 "parameters changed: {}",
                 self.summary_of(&law, tilt.as_ref())
             );
-            let recovery = self.recovery_for(c.kind, c.faults, &law);
+            let recovery = self.recovery_for(kind, faults, &law);
             if let Some(c) = self.current.as_mut() {
                 c.cannot_hold = law.as_ref().is_ok_and(cannot_hold);
                 c.law = law;
@@ -287,6 +295,26 @@ impl Stabilizer {
                 c.recovery = recovery;
             }
         }
+    }
+
+    /// Hook: the position loop for a new law (crate::position).
+    fn position_on_law(
+        &mut self,
+        kind: FrameKind,
+        faults: FaultSet,
+        law: &Result<FeedbackLaw, NoLaw>,
+        cannot_hold: bool,
+        fs: &FlightState,
+    ) {
+        let d = self.frame(kind).and_then(|f| Dynamics::new(f, faults)).ok();
+        let active_law = law.as_ref().ok().filter(|_| self.params.active);
+        self.position.on_law(
+            d.as_ref(),
+            active_law,
+            cannot_hold,
+            self.params.config.altitude_hold,
+            fs,
+        );
     }
 
     /// Upset recovery backing up a law (docs/recovery.md), carrying on a
@@ -351,7 +379,7 @@ impl Stabilizer {
                     } else {
                         "; inactive: commanding the feed-forward alone"
                     }
-                )
+                ) + &self.position.text()
             }
             Err(e) => format!("not stabilized: {}", e.reason),
         }
@@ -456,6 +484,11 @@ impl Stabilizer {
         m.cannot_hold = c.cannot_hold;
         m.landing = c.landing && !self.landed;
         m.landed = self.landed;
+        // the land service's descent and touchdown (crate::position)
+        self.position.fill_status(&mut m);
+        if m.landed {
+            m.landing = false;
+        }
         m
     }
 
@@ -481,6 +514,7 @@ impl Stabilizer {
                 self.time
             );
             self.reference_pending = true;
+            self.position.restart();
         }
         self.time = t;
         let Some(c) = &self.current else {
@@ -511,8 +545,12 @@ impl Stabilizer {
         };
         let active = self.params.active;
         let mut mode_changed = false;
+        // hook: position hold (crate::position) gives the law its reference
+        let position = self.position.reference(t, &s, m.on_ground);
         let c = self.current.as_mut()?;
-        let landed = r.landing && m.on_ground && active && c.law.is_ok();
+        let landed = active
+            && c.law.is_ok()
+            && ((r.landing && m.on_ground) || matches!(position, Some((_, true))));
         let (u, saturated) = match (&mut c.law, active) {
             // landed: the remaining motors at u_min (off with u_min = 0)
             (Ok(_), true) if landed => {
@@ -532,7 +570,10 @@ impl Stabilizer {
                     }
                     cmd
                 });
-                let cmd = recovered.unwrap_or_else(|| law.command(&s, r3_ref, r3dot_ref));
+                let cmd = recovered.unwrap_or_else(|| match &position {
+                    Some((reference, false)) => law.command_to(&s, reference),
+                    _ => law.command(&s, r3_ref, r3dot_ref),
+                });
                 (cmd.u, cmd.saturated)
             }
             _ => match self.u_ff {
