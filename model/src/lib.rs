@@ -32,8 +32,8 @@ pub mod gain;
 pub mod integrate;
 pub mod kinematics;
 pub mod linearize;
-pub mod recovery;
 pub mod position;
+pub mod recovery;
 pub mod scenario;
 pub mod sensitivity;
 pub mod sensors;
@@ -52,6 +52,6 @@ pub use frame::{Frame, FrameKind, FrameParams, MotorVector, SpinPattern, MAX_MOT
 pub use gain::{Gain, GainDesign, LqrWeights, PolePair, Poles};
 pub use integrate::{Ground, Plant, Touchdown};
 pub use linearize::{Linearization, OperatingPoint};
-pub use recovery::{Recovery, RecoveryConfig, RecoveryLaw, Upset};
 pub use position::{Mission, PositionLoop, PositionParams};
+pub use recovery::{Recovery, RecoveryConfig, RecoveryLaw, Upset};
 pub use scenario::{Report, Scenario, StabilizerConfig};

@@ -14,8 +14,8 @@ use crate::frame::{Frame, MotorVector};
 use crate::gain::{design, Gain, GainDesign, PolePair, Poles};
 use crate::integrate::{Ground, Plant, Touchdown};
 use crate::linearize::{linearize, OperatingPoint};
-use crate::recovery::{Recovery, RecoveryConfig, RecoveryLaw, Upset};
 use crate::position::{Mission, PositionLoop, PositionParams};
+use crate::recovery::{Recovery, RecoveryConfig, RecoveryLaw, Upset};
 
 /// How the stabilizer is set up.
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
