@@ -44,7 +44,20 @@ pub enum Disturbance {
     /// `disturbance` path.
     #[serde(rename = "force-step")]
     ForceStep,
+    /// Upset (docs/recovery.md): upside down (φ0 = π) from [`UPSET_ALTITUDE`].
+    #[serde(rename = "upside-down")]
+    UpsideDown,
+    /// Upset: on the side (φ0 = π/2) turning at 3 rad/s about body E3.
+    #[serde(rename = "on-side")]
+    OnSide,
+    /// Upset: pitched 80° with body rates (2, −3, 1) rad/s.
+    #[serde(rename = "pitch80-tumbling")]
+    Pitch80Tumbling,
 }
+
+/// Where the upset flights start (m): high enough for the recovery's
+/// altitude loss (≤ 1.2 m over the grid of docs/recovery.md) and more.
+pub const UPSET_ALTITUDE: f64 = 50.0;
 
 /// Magnitude of the torque impulse (N m).
 pub const IMPULSE_TORQUE: f64 = 0.5;
@@ -64,6 +77,18 @@ impl Disturbance {
         Disturbance::ForceStep,
     ];
 
+    /// The upset set (`--disturbance upset`), beside the standard six.
+    pub const UPSET: [Disturbance; 3] = [
+        Disturbance::UpsideDown,
+        Disturbance::OnSide,
+        Disturbance::Pitch80Tumbling,
+    ];
+
+    /// Every disturbance, in the order of the map's rows.
+    pub fn every() -> impl Iterator<Item = Disturbance> {
+        Self::ALL.into_iter().chain(Self::UPSET)
+    }
+
     /// The name on the command line and in the CSV.
     pub fn name(self) -> &'static str {
         match self {
@@ -73,6 +98,9 @@ impl Disturbance {
             Disturbance::RollDown => "roll-1deg",
             Disturbance::TorqueImpulse => "torque-impulse",
             Disturbance::ForceStep => "force-step",
+            Disturbance::UpsideDown => "upside-down",
+            Disturbance::OnSide => "on-side",
+            Disturbance::Pitch80Tumbling => "pitch80-tumbling",
         }
     }
 
@@ -98,6 +126,20 @@ impl Disturbance {
                 torque: [0.0; 3],
                 force_in_world: true,
             }),
+            Disturbance::UpsideDown => {
+                sc.initial_position[2] = UPSET_ALTITUDE;
+                sc.initial_offset[2] += std::f64::consts::PI;
+            }
+            Disturbance::OnSide => {
+                sc.initial_position[2] = UPSET_ALTITUDE;
+                sc.initial_offset[2] += std::f64::consts::FRAC_PI_2;
+                sc.initial_body_rates = [0.0, 0.0, 3.0];
+            }
+            Disturbance::Pitch80Tumbling => {
+                sc.initial_position[2] = UPSET_ALTITUDE;
+                sc.initial_offset[1] += 80.0 * ONE_DEGREE;
+                sc.initial_body_rates = [2.0, -3.0, 1.0];
+            }
         }
     }
 }
@@ -111,14 +153,16 @@ impl std::fmt::Display for Disturbance {
 impl std::str::FromStr for Disturbance {
     type Err = ModelError;
     fn from_str(s: &str) -> Result<Self, ModelError> {
-        Disturbance::ALL
-            .into_iter()
+        Disturbance::every()
             .find(|d| d.name() == s.trim())
             .ok_or_else(|| ModelError::InvalidParameter {
                 name: "disturbance".into(),
                 reason: format!(
                     "unknown disturbance '{s}' (expected one of {})",
-                    Disturbance::ALL.map(|d| d.name()).join(", ")
+                    Disturbance::every()
+                        .map(|d| d.name())
+                        .collect::<Vec<_>>()
+                        .join(", ")
                 ),
             })
     }
@@ -240,6 +284,10 @@ pub struct SweepConfig {
     /// Start altitude (m).
     pub altitude: f64,
     pub stabilizer: StabilizerConfig,
+    /// Hold the position too (docs/position.md), as `simulate --stabilize`
+    /// does. Off by default: the map's "held" asks the attitude to settle
+    /// within 1 mrad, which a vehicle tilting to fly back does not (yet).
+    pub position_hold: bool,
 }
 
 impl Default for SweepConfig {
@@ -251,6 +299,7 @@ impl Default for SweepConfig {
             step: 1e-3,
             altitude: 2.0,
             stabilizer: StabilizerConfig::default(),
+            position_hold: false,
         }
     }
 }
@@ -425,6 +474,10 @@ pub fn scenario(flight: &Flight, cfg: &SweepConfig) -> Scenario {
     sc.step = cfg.step;
     sc.initial_position = [0.0, 0.0, cfg.altitude];
     sc.stabilizer = Some(cfg.stabilizer);
+    // as `simulate --stabilize`: position hold on (docs/position.md)
+    if cfg.position_hold {
+        sc.position = Some(crate::position::PositionParams::default());
+    }
     flight.disturbance.apply(&mut sc);
     sc
 }
@@ -668,13 +721,17 @@ mod tests {
     use crate::frame::FrameKind;
 
     fn one(kind: FrameKind, failed: &[u32], d: Disturbance) -> Row {
+        one_with(kind, failed, d, &SweepConfig::default())
+    }
+
+    fn one_with(kind: FrameKind, failed: &[u32], d: Disturbance, cfg: &SweepConfig) -> Row {
         let f = Flight {
             index: 0,
             frame: Frame::physical(kind),
             fault_set: FaultSet::new(kind, failed).unwrap(),
             disturbance: d,
         };
-        fly(&f, 1, &SweepConfig::default())
+        fly(&f, 1, cfg)
     }
 
     #[test]
@@ -742,6 +799,30 @@ mod tests {
         // though its body turns at ψ̇* under the push
         assert!(r.final_position_error > 0.5, "{r:?}");
         assert!(!r.position_held);
+        // position hold takes most of it back (no integrator: an offset stays)
+        let on = SweepConfig {
+            position_hold: true,
+            ..SweepConfig::default()
+        };
+        let held = one_with(FrameKind::Quad, &[2], Disturbance::ForceStep, &on);
+        assert!(
+            held.final_position_error < 0.5 * r.final_position_error,
+            "{held:?} vs {r:?}"
+        );
+    }
+
+    #[test]
+    fn upsets_are_recovered_and_position_held_after_a_one_degree_tilt() {
+        let r = one(FrameKind::Hexa, &[1], Disturbance::UpsideDown);
+        assert_eq!(r.outcome, Outcome::Held, "{r:?}");
+        let r = one(FrameKind::Octo, &[], Disturbance::Pitch80Tumbling);
+        assert_eq!(r.outcome, Outcome::Held, "{r:?}");
+        let on = SweepConfig {
+            position_hold: true,
+            ..SweepConfig::default()
+        };
+        let r = one_with(FrameKind::Hexa, &[1], Disturbance::PitchUp, &on);
+        assert!(r.position_held, "{r:?}");
     }
 
     #[test]

@@ -90,7 +90,7 @@ fn panels(rows: &[Row]) -> Vec<Panel<'_>> {
     }
     for p in &mut out {
         p.disturbances
-            .sort_by_key(|d| Disturbance::ALL.iter().position(|x| x == d));
+            .sort_by_key(|d| Disturbance::every().position(|x| x == *d));
     }
     out
 }

@@ -53,8 +53,9 @@ pub struct SweepArgs {
     /// --frame. Default: every fault set of the thesis (n ≤ 2p − 2, hexa n ≤ 3).
     #[arg(long = "failed", value_name = "MOTORS")]
     pub failed: Vec<String>,
-    /// Disturbances to fly from, repeatable (default: all six): pitch+1deg,
-    /// pitch-1deg, roll+1deg, roll-1deg, torque-impulse, force-step.
+    /// Disturbances to fly from, repeatable (default: the standard six): pitch+1deg,
+    /// pitch-1deg, roll+1deg, roll-1deg, torque-impulse, force-step; the upsets
+    /// upside-down, on-side, pitch80-tumbling (from 50 m), or `upset` for all three.
     #[arg(long = "disturbance", value_name = "NAME")]
     pub disturbances: Vec<String>,
     /// Fly only share I of N (0 ≤ I < N): the flights whose index ≡ I mod N.
@@ -63,6 +64,10 @@ pub struct SweepArgs {
     /// Flight time (s).
     #[arg(long, default_value_t = 10.0)]
     pub duration: f64,
+    /// Hold the position too, as `simulate --stabilize` does (docs/position.md);
+    /// off by default: the map's "held" asks the attitude to settle within 1 mrad.
+    #[arg(long)]
+    pub position_hold: bool,
     /// RK4 step and control period (s).
     #[arg(long, default_value_t = 1e-3)]
     pub step: f64,
@@ -214,7 +219,15 @@ impl SweepArgs {
         if self.disturbances.is_empty() {
             return Ok(Disturbance::ALL.to_vec());
         }
-        self.disturbances.iter().map(|d| d.parse()).collect()
+        let mut v = Vec::new();
+        for d in &self.disturbances {
+            if d.trim() == "upset" {
+                v.extend(Disturbance::UPSET);
+            } else {
+                v.push(d.parse()?);
+            }
+        }
+        Ok(v)
     }
 
     fn config(&self) -> Result<SweepConfig, ModelError> {
@@ -244,6 +257,7 @@ impl SweepArgs {
                 design: self.gain.design()?,
                 ..StabilizerConfig::default()
             },
+            position_hold: self.position_hold,
         })
     }
 }
