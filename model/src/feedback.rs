@@ -3,9 +3,10 @@
 //!
 //! The thesis's chapter 6 loop asks for inputs far below zero. Within the
 //! limits, when `u_op − K δX` leaves them, the command is redistributed: the
-//! thrust, pitch and roll accelerations that `δu` asked for are kept first and
-//! yaw is given up before them (as PX4's allocator does), by a small LP over
-//! the remaining motors; the result says it saturated.
+//! thrust, pitch and roll accelerations that `δu` asked for are kept exactly
+//! when they can be, yaw given up first; when they cannot, a small LP over the
+//! remaining motors keeps pitch and roll before thrust before yaw (the order of
+//! PX4's desaturation); the result says it saturated.
 
 use nalgebra::SMatrix;
 use serde::{Deserialize, Serialize};
@@ -506,7 +507,9 @@ impl FeedbackLaw {
                     )
                 })
                 .collect();
-            for (r, weight) in [(0usize, 1.0), (1, 1e4), (2, 1e4), (3, 1e4)] {
+            // the order PX4's desaturation keeps: pitch and roll first, then
+            // thrust, then yaw (weights 1e4, 1e2, 1 on the row errors)
+            for (r, weight) in [(0usize, 1.0), (1, 1e4), (2, 1e4), (3, 1e2)] {
                 if r == 0 && !self.yaw_controlled {
                     continue;
                 }

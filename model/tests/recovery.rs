@@ -283,33 +283,44 @@ fn the_allocation_keeps_tilt_before_thrust_within_the_limits() {
     }
 }
 
-/// Where Theorem 8's law alone fails (octo {2,5,8} upside down and pitching
-/// at 6 rad/s: it falls 50 m onto the ground), the recovery brings it back.
+/// Where Theorem 8's law alone fails, the recovery brings the vehicle back:
+/// over the upset grid of the spinning quad {2} (docs/recovery.md), some
+/// upsets drop the linear law alone onto the ground from 50 m, and the
+/// recovery levels every one of them. (Octo {2,5,8} upside down pitching at
+/// 6 rad/s was such a case until the desaturation kept pitch and roll before
+/// thrust: the linear law alone now comes back from it too.)
 #[test]
 fn recovery_succeeds_where_the_linear_law_alone_falls() {
-    let frame = Frame::physical(FrameKind::Octo);
-    let faults = FaultSet::new(FrameKind::Octo, &[2, 5, 8]).unwrap();
-    let x0 = [0.0, 0.0, PI];
-    let w = [0.0, -6.0, 0.0];
-    let alone = fly_upset(None, &frame, faults, x0, w, 50.0, 8.0, 1e-3, 0.05).unwrap();
-    assert!(
-        alone.touched_ground && alone.level_at.is_none(),
-        "{alone:?}"
-    );
-    let with = fly_upset(
-        Some(RecoveryConfig::default()),
-        &frame,
-        faults,
-        x0,
-        w,
-        50.0,
-        8.0,
-        1e-3,
-        0.05,
-    )
-    .unwrap();
-    assert!(!with.touched_ground && with.level_at.is_some(), "{with:?}");
-    println!("octo {{2,5,8}} upside down, q = −6 rad/s: linear law alone {alone:?}; with recovery {with:?}");
+    let frame = Frame::physical(FrameKind::Quad);
+    let faults = FaultSet::new(FrameKind::Quad, &[2]).unwrap();
+    let mut fell = 0;
+    for (name, x0) in attitudes() {
+        for w in rates() {
+            let alone = fly_upset(None, &frame, faults, x0, w, 50.0, 8.0, 1e-3, 0.05).unwrap();
+            if !(alone.touched_ground && alone.level_at.is_none()) {
+                continue;
+            }
+            fell += 1;
+            let with = fly_upset(
+                Some(RecoveryConfig::default()),
+                &frame,
+                faults,
+                x0,
+                w,
+                50.0,
+                8.0,
+                1e-3,
+                0.05,
+            )
+            .unwrap();
+            assert!(
+                !with.touched_ground && with.level_at.is_some(),
+                "{name} {w:?}: linear law alone {alone:?}; with recovery {with:?}"
+            );
+        }
+    }
+    assert!(fell > 0, "the linear law alone recovered every upset of the grid");
+    println!("quad {{2}}: {fell} upsets drop the linear law alone; the recovery levels each");
 }
 
 /// Rates beyond any number give a finite command within the limits, never NaN.
