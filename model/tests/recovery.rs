@@ -319,7 +319,10 @@ fn recovery_succeeds_where_the_linear_law_alone_falls() {
             );
         }
     }
-    assert!(fell > 0, "the linear law alone recovered every upset of the grid");
+    assert!(
+        fell > 0,
+        "the linear law alone recovered every upset of the grid"
+    );
     println!("quad {{2}}: {fell} upsets drop the linear law alone; the recovery levels each");
 }
 
