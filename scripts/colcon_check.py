@@ -196,11 +196,13 @@ def cmd_index(ws: str, spec_path: str) -> None:
     final = out["final"]
     # hexa, motor 1 failed: type I (the failed motor turns at exactly 0; hover
     # holds its opposite, motor 4, at u = 0, so with the default physical
-    # model's feedback it turns at most a few rpm; the other four carry the
-    # weight); the stabilized hexa takes the 0.05 rad pitch offset back
+    # model's feedback, position hold flying it back, it turns at most a few
+    # percent of the others' speed; the other four carry the weight); the
+    # stabilized hexa takes the 0.05 rad pitch offset back
     rpm = final["rpm"]
-    if out.get("fault_type") != "I" or rpm[0] != 0.0 or not 0.0 <= rpm[3] < 10.0 \
-            or not all(r > 0 for i, r in enumerate(rpm) if i not in (0, 3)):
+    carrying = [r for i, r in enumerate(rpm) if i not in (0, 3)]
+    if out.get("fault_type") != "I" or rpm[0] != 0.0 \
+            or not 0.0 <= rpm[3] < 0.05 * min(carrying) or not all(r > 0 for r in carrying):
         fail(f"simulate: fault type {out.get('fault_type')}, final rpm {rpm}")
     if not (out["max_attitude_deviation"] >= 0.05 and abs(final["theta"]) < 0.01
             and all(math.isfinite(final[k]) for k in ("psi", "theta", "phi"))):
