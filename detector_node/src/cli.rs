@@ -5,9 +5,7 @@ use std::process::ExitCode;
 
 use clap::Subcommand;
 use multirotor_cli::{Calculator, NodeCli};
-use multirotor_model::detect::DetectorConfig;
-use multirotor_model::detect_flight::{fly_with, MotorEvent};
-use multirotor_model::{Allocator, FaultSet, FlightState, Frame, FrameKind, ModelError};
+use multirotor_model::{FrameKind, ModelError};
 use serde_json::{json, Value};
 
 /// The command line of `detector_node`.
@@ -72,82 +70,24 @@ impl Calculator for Command {
     }
 }
 
-/// One frame of the sweep: counts and the first-detection delays.
+/// One frame of the sweep ([`multirotor_model::detect_flight::sweep`]) as JSON.
 pub fn sweep(kind: FrameKind, seeds: u64, every: usize) -> Result<Value, ModelError> {
-    let frame = Frame::physical(kind);
-    let cfg = DetectorConfig::default();
-    let (mut sets, mut runs, mut ok, mut silent, mut wrong, mut alarms, mut lost) =
-        (0, 0, 0, 0, 0, 0, 0);
-    let mut delays = Vec::new();
-    let mut wrong_sets = Vec::new();
-    let held: Vec<FaultSet> = FaultSet::all_in_thesis(kind)
-        .into_iter()
-        .filter(|fs| !fs.is_empty())
-        .filter(|fs| {
-            Allocator::new(frame.clone(), *fs)
-                .and_then(|a| a.solve(&FlightState::hover()))
-                .is_ok_and(|a| a.is_feasible())
-        })
-        .step_by(every)
-        .collect();
-    for fs in held {
-        sets += 1;
-        let events: Vec<MotorEvent> = fs
-            .failed_motors()
-            .iter()
-            .enumerate()
-            .map(|(i, &m)| MotorEvent {
-                t: 0.5 + i as f64,
-                motor: m,
-                fails: true,
-            })
-            .collect();
-        let duration = 1.0 + events.len() as f64;
-        for seed in 0..seeds {
-            runs += 1;
-            match fly_with(&frame, &events, cfg, 1e-3, duration, seed, false) {
-                Ok(run) => {
-                    alarms += run.false_alarms;
-                    if let Some((t, _)) = run.declared.first() {
-                        delays.push((t - 0.5) * 1e3);
-                    }
-                    if run.detected == run.truth {
-                        ok += 1;
-                    } else if run.silent_events > 0 {
-                        silent += 1;
-                    } else {
-                        wrong += 1;
-                        wrong_sets.push(fs.label());
-                    }
-                }
-                // the sequence is not flyable even with the truth told at once
-                Err(_) if fly_with(&frame, &events, cfg, 1e-3, duration, seed, true).is_err() => {
-                    lost += 1
-                }
-                Err(_) => {
-                    wrong += 1;
-                    wrong_sets.push(fs.label());
-                }
-            }
-        }
-    }
-    delays.sort_by(f64::total_cmp);
-    let q = |p: f64| {
-        delays
-            .get(((delays.len().max(1) - 1) as f64 * p) as usize)
-            .copied()
-    };
+    let t = multirotor_model::detect_flight::sweep(kind, seeds, every);
     Ok(json!({
         "frame": kind.name(),
-        "fault_sets": sets,
-        "runs": runs,
-        "detected_equals_true": ok,
-        "silent": silent,
-        "wrong": wrong,
-        "wrong_sets": wrong_sets,
-        "false_alarms": alarms,
-        "lost_also_with_truth": lost,
-        "first_delay_ms": { "p50": q(0.5), "p95": q(0.95), "max": q(1.0) },
+        "fault_sets": t.fault_sets,
+        "runs": t.runs,
+        "detected_equals_true": t.detected_equals_true,
+        "silent": t.silent,
+        "wrong": t.wrong,
+        "wrong_sets": t.wrong_sets,
+        "false_alarms": t.false_alarms,
+        "lost_also_with_truth": t.lost_also_with_truth,
+        "first_delay_ms": {
+            "p50": t.delay_quantile(0.5),
+            "p95": t.delay_quantile(0.95),
+            "max": t.delay_quantile(1.0),
+        },
     }))
 }
 

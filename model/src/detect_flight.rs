@@ -10,6 +10,7 @@ use crate::dynamics::{Dynamics, State, Wrench};
 use crate::error::ModelError;
 use crate::fault::FaultSet;
 use crate::feedback::FeedbackLaw;
+use crate::frame::FrameKind;
 use crate::frame::{Frame, MotorVector};
 use crate::integrate::Plant;
 use crate::scenario::{stabilizer_for, StabilizerConfig};
@@ -228,10 +229,96 @@ pub fn fly_extras(
     })
 }
 
+/// What [`sweep`] counted over the held thesis fault sets of one frame.
+#[derive(Debug, Clone, Default, PartialEq)]
+pub struct SweepTally {
+    pub fault_sets: usize,
+    pub runs: usize,
+    /// The detected set equals the true one at the end.
+    pub detected_equals_true: usize,
+    /// Not equal, but an event left no trace (counted apart).
+    pub silent: usize,
+    /// Not equal with every event traced, or the detected run failed alone.
+    pub wrong: usize,
+    pub wrong_sets: Vec<String>,
+    pub false_alarms: usize,
+    /// The sequence is not flyable even with the truth told at once.
+    pub lost_also_with_truth: usize,
+    /// First-detection delays (ms), sorted.
+    pub first_delays_ms: Vec<f64>,
+}
+
+impl SweepTally {
+    /// The `p` quantile of the first-detection delays (ms), None without any.
+    pub fn delay_quantile(&self, p: f64) -> Option<f64> {
+        let d = &self.first_delays_ms;
+        d.get(((d.len().max(1) - 1) as f64 * p) as usize).copied()
+    }
+}
+
+/// Every thesis fault set of `kind` the allocator can hold (every `every`-th),
+/// its motors failing one after another 1 s apart from 0.5 s in hover, the
+/// controller on what the detector finds, `seeds` seeded runs each.
+pub fn sweep(kind: FrameKind, seeds: u64, every: usize) -> SweepTally {
+    let frame = Frame::physical(kind);
+    let cfg = DetectorConfig::default();
+    let mut tally = SweepTally::default();
+    let held = FaultSet::all_in_thesis(kind)
+        .into_iter()
+        .filter(|fs| !fs.is_empty())
+        .filter(|fs| {
+            Allocator::new(frame.clone(), *fs)
+                .and_then(|a| a.solve(&FlightState::hover()))
+                .is_ok_and(|a| a.is_feasible())
+        })
+        .step_by(every.max(1));
+    for fs in held {
+        tally.fault_sets += 1;
+        let events: Vec<MotorEvent> = fs
+            .failed_motors()
+            .iter()
+            .enumerate()
+            .map(|(i, &m)| MotorEvent {
+                t: 0.5 + i as f64,
+                motor: m,
+                fails: true,
+            })
+            .collect();
+        let duration = 1.0 + events.len() as f64;
+        for seed in 0..seeds {
+            tally.runs += 1;
+            match fly_with(&frame, &events, cfg, 1e-3, duration, seed, false) {
+                Ok(run) => {
+                    tally.false_alarms += run.false_alarms;
+                    if let Some((t, _)) = run.declared.first() {
+                        tally.first_delays_ms.push((t - 0.5) * 1e3);
+                    }
+                    if run.detected == run.truth {
+                        tally.detected_equals_true += 1;
+                    } else if run.silent_events > 0 {
+                        tally.silent += 1;
+                    } else {
+                        tally.wrong += 1;
+                        tally.wrong_sets.push(fs.label());
+                    }
+                }
+                Err(_) if fly_with(&frame, &events, cfg, 1e-3, duration, seed, true).is_err() => {
+                    tally.lost_also_with_truth += 1
+                }
+                Err(_) => {
+                    tally.wrong += 1;
+                    tally.wrong_sets.push(fs.label());
+                }
+            }
+        }
+    }
+    tally.first_delays_ms.sort_by(f64::total_cmp);
+    tally
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::frame::FrameKind;
 
     #[test]
     fn hexa_motor_1_is_found_within_50_ms_and_held() {
