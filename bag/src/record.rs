@@ -24,7 +24,7 @@ use std::{
 
 use futures::StreamExt;
 use multirotor_msgs::RosMessage;
-use multirotor_ros::{qos, topics, QosProfile, RosEnv, Shutdown, TopicSpec};
+use multirotor_ros::{qos, sched::CpuPriority, topics, QosProfile, RosEnv, Shutdown, TopicSpec};
 use ros2_client::qos::History;
 
 use crate::{
@@ -64,6 +64,12 @@ pub struct RecordArgs {
     /// this JSON file.
     #[arg(long, value_name = "FILE")]
     pub stats: Option<PathBuf>,
+    /// CPU priority of the recorder's threads: `background` (default,
+    /// SCHED_IDLE: it never delays a node thread and records in the time the
+    /// loop leaves idle), `low` (nice 19) or `normal` (on a machine kept busy
+    /// by other work, so that the recording keeps up). `multirotor_ros::sched`.
+    #[arg(long, default_value_t = CpuPriority::Background)]
+    pub cpu_priority: CpuPriority,
 }
 
 /// A topic of the live system: name, type and what its publishers offer.
@@ -392,6 +398,13 @@ pub fn run(a: RecordArgs) -> Result<(), BagError> {
     }
     if a.depth == 0 {
         return Err(BagError::Usage("--depth must be at least 1".into()));
+    }
+    // first: the runtime's and the participant's threads inherit it
+    if let Err(e) = multirotor_ros::sched::set_this_thread(a.cpu_priority) {
+        eprintln!(
+            "bag record: cannot set CPU priority {}: {e}",
+            a.cpu_priority
+        );
     }
     let rt = multirotor_ros::runtime::build(2)
         .map_err(|e| BagError::Dds(format!("cannot start the runtime: {e}")))?;

@@ -4,6 +4,7 @@ use std::path::PathBuf;
 
 use clap::ValueEnum;
 use multirotor_model::FrameKind;
+use multirotor_ros::sched::CpuPriority;
 
 #[derive(clap::Args, Debug, Clone)]
 pub struct BenchArgs {
@@ -43,6 +44,14 @@ pub struct BenchArgs {
     /// Round trips of the plain-RustDDS ping-pong ceiling (0 = none).
     #[arg(long, default_value_t = 20_000)]
     pub pingpong: u64,
+    /// CPU priority of the recorder (`bag record --cpu-priority`): background
+    /// (its default), low or normal (the recorder as it ran before).
+    #[arg(long, default_value_t = CpuPriority::Background)]
+    pub recorder_priority: CpuPriority,
+    /// CPU priority of the observer's DDS participant, the benchmark's own
+    /// instrument: background (default) or as the nodes (normal).
+    #[arg(long, default_value_t = CpuPriority::Background)]
+    pub observer_priority: CpuPriority,
 }
 
 /// How the three nodes are run.

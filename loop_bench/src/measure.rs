@@ -229,6 +229,7 @@ pub async fn measure(
             unpaired,
             recorder: None,
             cpu,
+            load_before: None,
         },
         (w.at_ns, end_ns),
     ))

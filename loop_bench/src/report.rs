@@ -7,9 +7,10 @@ use crate::config::{BenchArgs, Config};
 use crate::stats::Percentiles;
 use multirotor_procs::nodes::NODES;
 
-/// The targets of the issue: 5× real time at 1 kHz, and p99 ≤ 1 ms.
+/// The targets, in every run (docs/transport.md): 5× real time at 1 kHz,
+/// and state→command p99 ≤ 250 µs.
 const TARGET_STEPS_PER_S: f64 = 5_000.0;
-const TARGET_P99_US: f64 = 1_000.0;
+const TARGET_P99_US: f64 = 250.0;
 
 /// CPU of one process over the window (1.0 = one core).
 #[derive(Debug, Clone)]
@@ -41,6 +42,8 @@ pub struct RunResult {
     pub unpaired: usize,
     pub recorder: Option<RecorderFigures>,
     pub cpu: Vec<ProcCpu>,
+    /// The 1-minute load average just before the run started its processes.
+    pub load_before: Option<f64>,
 }
 
 impl RunResult {
@@ -63,6 +66,7 @@ impl RunResult {
         json!({
             "config": self.config.key(),
             "domain_id": self.domain,
+            "load_before": self.load_before,
             "steps": self.steps,
             "wall_seconds": self.wall,
             "steps_per_s": self.steps_per_s,
@@ -245,17 +249,18 @@ pub fn table(a: &BenchArgs, results: &[RunResult]) -> String {
             }
         }
     }
-    for (label, s) in [("(a) three processes", &sep), ("(b) one process", &one)] {
-        if let Some(b) = s.best() {
-            let p99 = b.latency.map(|p| p.p99);
-            out += &format!(
-                "{label}: {:.0} steps/s ({} ≥ {TARGET_STEPS_PER_S:.0}), state→command p99 {} µs ({} ≤ {TARGET_P99_US:.0})\n",
-                b.steps_per_s,
-                if b.steps_per_s >= TARGET_STEPS_PER_S { "meets" } else { "MISSES" },
-                p99.map(|p| format!("{p:.0}")).unwrap_or("–".into()),
-                if p99.is_some_and(|p| p <= TARGET_P99_US) { "meets" } else { "MISSES" },
-            );
-        }
+    // every run against the targets, in the order run
+    for r in results {
+        let p99 = r.latency.map(|p| p.p99);
+        let meets = r.steps_per_s >= TARGET_STEPS_PER_S && p99.is_some_and(|p| p <= TARGET_P99_US);
+        out += &format!(
+            "{} run, load {} before: {:.0} steps/s (≥ {TARGET_STEPS_PER_S:.0}), state→command p99 {} µs (≤ {TARGET_P99_US:.0}): {}\n",
+            r.config.label(),
+            r.load_before.map_or("–".to_string(), |l| format!("{l:.2}")),
+            r.steps_per_s,
+            p99.map(|p| format!("{p:.0}")).unwrap_or("–".into()),
+            if meets { "meets" } else { "MISSES" },
+        );
     }
     out
 }
@@ -288,6 +293,8 @@ pub fn to_json(a: &BenchArgs, results: &[RunResult]) -> Value {
         "repeat": a.repeat,
         "recorder": !a.no_record,
         "workers_one_process": a.workers,
+        "recorder_priority": a.recorder_priority.name(),
+        "observer_priority": a.observer_priority.name(),
         "targets": {"steps_per_s": TARGET_STEPS_PER_S, "state_to_command_p99_us": TARGET_P99_US},
         "runs": results.iter().map(RunResult::to_json).collect::<Vec<_>>(),
         "best": {

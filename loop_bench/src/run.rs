@@ -8,13 +8,23 @@ use multirotor_procs::{
     nodes::{NodeConfig, NODES},
     spawn, stop,
 };
-use multirotor_ros::{qos, topics, BoxError, NodeBuilder, RosArgs, RosEnv};
+use multirotor_ros::{qos, sched, topics, BoxError, NodeBuilder, RosArgs, RosEnv};
 use ros2_client::qos::History;
 use serde_json::Value;
 
 use crate::config::{BenchArgs, Config};
 use crate::measure::measure;
 use crate::report::{table, to_json, RecorderFigures, RunResult};
+
+/// The 1-minute load average (/proc/loadavg), if readable.
+fn load_average() -> Option<f64> {
+    std::fs::read_to_string("/proc/loadavg")
+        .ok()?
+        .split_whitespace()
+        .next()?
+        .parse()
+        .ok()
+}
 
 /// One run: start the recorder and the nodes, measure, stop them.
 async fn run_once(
@@ -24,16 +34,27 @@ async fn run_once(
     bin_dir: &Path,
     log_dir: &Path,
 ) -> Result<RunResult, BoxError> {
+    let load_before = load_average();
     let log_dir = multirotor_procs::log_dir(Some(log_dir), "loop_bench")?;
     let env = RosEnv {
         domain_id: domain,
         ..RosEnv::from_env()?
     };
-    let (mut node, _) = NodeBuilder::new("loop_bench_observer")
-        .args(RosArgs::default())
-        .env(env)
-        .without_logger()
-        .build::<()>()?;
+    // the observer's participant starts its threads on a thread of its own
+    // at the observer's CPU priority, which they inherit (multirotor_ros::sched)
+    let priority = a.observer_priority;
+    let (mut node, _) = std::thread::spawn(move || {
+        if let Err(e) = sched::set_this_thread(priority) {
+            eprintln!("loop_bench: cannot set the observer's CPU priority {priority}: {e}");
+        }
+        NodeBuilder::new("loop_bench_observer")
+            .args(RosArgs::default())
+            .env(env)
+            .without_logger()
+            .build::<()>()
+    })
+    .join()
+    .map_err(|_| "the observer's set-up thread panicked")??;
     // a deep reader history: the observer must not lose samples when it lags
     let deep = qos::default().history(History::KeepLast { depth: 4096 });
     let mut states = node.subscription::<msg::MultirotorState>(topics::STATE.name, deep.clone())?;
@@ -54,6 +75,8 @@ async fn run_once(
                 bag_path.to_string_lossy().to_string(),
                 "--stats".to_string(),
                 stats_path.to_string_lossy().to_string(),
+                "--cpu-priority".to_string(),
+                a.recorder_priority.to_string(),
             ];
             recorder.push(spawn(&bin_dir.join("bag"), "bag", &args, &env, &log_dir)?);
         }
@@ -96,6 +119,7 @@ async fn run_once(
     stop(&mut recorder, Duration::from_secs(20)).await;
     node.shutdown().await;
     let (mut result, window_ns) = measured?;
+    result.load_before = load_before;
     if !recorder.is_empty() {
         let counts = recorder_stats(&stats_path);
         let bytes = std::fs::read(&bag_path)

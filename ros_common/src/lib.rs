@@ -62,6 +62,7 @@ pub mod params;
 pub mod qos;
 pub mod resolve;
 pub mod runtime;
+pub mod sched;
 pub mod service;
 pub mod shutdown;
 pub mod topics;
