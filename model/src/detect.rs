@@ -230,6 +230,21 @@ impl Detector {
         self.detected
     }
 
+    /// Diagnosis: the last sample's predicted angular acceleration, specific
+    /// force along E3 and predicted inputs (mid-period).
+    #[doc(hidden)]
+    pub fn last_prediction(&self) -> Option<(Vector3<f64>, f64, MotorVector)> {
+        self.window
+            .back()
+            .map(|e| (e.alpha_pred, e.force_pred, e.u))
+    }
+
+    /// Diagnosis: the residual weights.
+    #[doc(hidden)]
+    pub fn residual_weights(&self) -> Vector4<f64> {
+        self.weights()
+    }
+
     /// Process one sample: the IMU, the state estimate (for the drag's
     /// airspeed) and the motor command in effect during the period that led to it.
     pub fn update(

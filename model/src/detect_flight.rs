@@ -14,7 +14,7 @@ use crate::frame::FrameKind;
 use crate::frame::{Frame, MotorVector};
 use crate::integrate::Plant;
 use crate::scenario::{stabilizer_for, StabilizerConfig};
-use crate::sensors::{ideal_imu, EstimatorNoise, ImuSpec, Sensors};
+use crate::sensors::{plant_imu, EstimatorNoise, ImuSpec, Sensors};
 
 /// One motor failing (or coming back) at a time.
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -124,6 +124,39 @@ pub fn fly_extras(
     oracle: bool,
     extras: &Extras,
 ) -> Result<DetectionRun, ModelError> {
+    fly_observed(
+        frame,
+        events,
+        cfg,
+        h,
+        duration,
+        seed,
+        oracle,
+        extras,
+        &mut |_, _, _, _| {},
+    )
+}
+
+/// [`fly_extras`], calling `observe` after every detector update with the
+/// plant, the detector, what it found and the IMU sample (diagnosis).
+#[doc(hidden)]
+#[allow(clippy::too_many_arguments)]
+pub fn fly_observed(
+    frame: &Frame,
+    events: &[MotorEvent],
+    cfg: DetectorConfig,
+    h: f64,
+    duration: f64,
+    seed: u64,
+    oracle: bool,
+    extras: &Extras,
+    observe: &mut dyn FnMut(
+        &Plant,
+        &Detector,
+        &crate::detect::Detection,
+        &crate::sensors::ImuSample,
+    ),
+) -> Result<DetectionRun, ModelError> {
     let kind = frame.kind();
     let mut fs = FlightState::hover();
     let imu = ImuSpec::bmi088();
@@ -196,10 +229,11 @@ pub fn fly_extras(
             max_tilt = max_tilt.max(s[1].abs()).max(s[2].abs());
             max_altitude_loss = max_altitude_loss.max(3.0 - s[8]);
         }
-        let sdot = plant.dynamics().rhs(&s, plant.motor_u(), plant.wrench());
-        let sample = sensors.imu(&ideal_imu(&s, &sdot, frame.params().g));
+        // the IMU from the plant's own chart (exact also near θ = ±π/2)
+        let sample = sensors.imu(&plant_imu(&plant));
         let estimate = sensors.estimate(&s, &sample.gyro);
         let d = detector.update(&sample, &estimate, &u_cmd)?;
+        observe(&plant, &detector, &d, &sample);
         if let Some(ev) = d.event {
             declared.push((plant.time(), ev));
             let m = match ev {

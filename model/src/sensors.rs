@@ -17,7 +17,13 @@
 //!
 //! The measured quantities, from the model's state and its right-hand side:
 //! gyro `Ω = E(η) ẋ` (2.15); accelerometer the specific force
-//! `f = Bᵀ (r̈ + g e3)` (3.45) in body axes.
+//! `f = Bᵀ (r̈ + g e3)` (3.45) in body axes. [`ideal_imu`] computes them from
+//! the Euler state; a simulated flight should use [`plant_imu`], which takes
+//! them from the plant in whichever chart it integrates ([`crate::chart`]):
+//! within the margin of θ = ±π/2 the plant's Euler view has its rates clamped
+//! (cos θ ≥ 0.1 in ψ̇, φ̇), so `E(η) ẋ` of the view is not the body rate there
+//! (e.g. 49.7 rad/s read for a true 64.8 in a tumbling octo), which a
+//! detector reads as an unexplained torque.
 
 use crate::dynamics::StateVector;
 use crate::error::ModelError;
@@ -95,6 +101,39 @@ pub fn ideal_imu(s: &StateVector, sdot: &StateVector, g: f64) -> ImuSample {
     ImuSample {
         gyro: omega.into(),
         accel: f.into(),
+    }
+}
+
+/// Exact IMU values of a simulated plant in either attitude chart: the body
+/// rates `Ω` the plant integrates and the specific force
+/// `f = Bᵀ (r̈ + g e3) = (S_tra u + f_d + f_drag)/m` (3.45) of the quaternion
+/// chart's right-hand side ([`crate::chart::body_rhs`], the same forces as
+/// [`crate::dynamics::Dynamics::rhs`]) at the plant's quaternion, body rates
+/// and motor inputs. Equal to [`ideal_imu`] of the Euler state wherever
+/// `|cos θ| ≥` [`crate::chart::COS_ENTER`], to rounding (a test); exact
+/// also within the margin of θ = ±π/2, where [`ideal_imu`] of the plant's
+/// Euler view is not (module docs).
+pub fn plant_imu(plant: &crate::integrate::Plant) -> ImuSample {
+    let s = plant.state_vector();
+    let q = plant.orientation();
+    let omega = plant.body_rates();
+    let mut b = crate::chart::BodyVector::zeros();
+    for k in 0..4 {
+        b[k] = q[k];
+    }
+    for k in 0..3 {
+        b[4 + k] = omega[k];
+    }
+    for k in 0..6 {
+        b[7 + k] = s[6 + k];
+    }
+    let d = plant.dynamics();
+    let f = crate::chart::body_rhs(d, &b, plant.motor_u(), plant.wrench());
+    let g = d.frame().params().g;
+    let accel = crate::chart::rotation(&q).transpose() * Vector3::new(f[10], f[11], f[12] + g);
+    ImuSample {
+        gyro: omega,
+        accel: accel.into(),
     }
 }
 
@@ -181,6 +220,74 @@ impl Sensors {
 #[cfg(test)]
 mod tests {
     use super::*;
+    use crate::dynamics::{Dynamics, State, Wrench};
+    use crate::fault::FaultSet;
+    use crate::frame::{Frame, FrameKind, MotorVector};
+    use crate::integrate::Plant;
+
+    fn octo_plant() -> Plant {
+        let frame = Frame::physical(FrameKind::Octo);
+        let faults = FaultSet::new(FrameKind::Octo, &[3]).unwrap();
+        let mut u = MotorVector::zeros();
+        for j in 0..8 {
+            u[j] = 3.0e7 + 1.0e6 * j as f64;
+        }
+        let s = StateVector::from([
+            0.3, 0.4, -0.2, 1.5, -2.0, 4.0, 0.0, 0.0, 3.0, 1.0, -0.5, 0.3,
+        ]);
+        let mut plant = Plant::new(
+            Dynamics::new(frame, faults).unwrap(),
+            State::from_vector(&s),
+            u,
+        )
+        .unwrap();
+        plant
+            .set_wrench(Wrench {
+                force: [0.2, 0.0, -0.1],
+                torque: [0.0, 0.05, 0.0],
+            })
+            .unwrap();
+        plant
+    }
+
+    #[test]
+    fn plant_imu_is_ideal_imu_where_regular_and_the_body_rates_near_theta_pi_2() {
+        let regular = octo_plant();
+        let s = *regular.state_vector();
+        let sdot = regular
+            .dynamics()
+            .rhs(&s, regular.motor_u(), regular.wrench());
+        let a = plant_imu(&regular);
+        let b = ideal_imu(&s, &sdot, regular.dynamics().frame().params().g);
+        for k in 0..3 {
+            assert!((a.gyro[k] - b.gyro[k]).abs() < 1e-9, "{a:?} {b:?}");
+            assert!((a.accel[k] - b.accel[k]).abs() < 1e-9, "{a:?} {b:?}");
+        }
+        // within the margin the view's rates are clamped; the IMU is not:
+        // pitched 88° (cos θ = 0.035), tumbling at 60 rad/s about body E2
+        let d = regular.dynamics().clone();
+        let h = (0.5 * 88f64.to_radians()).sin_cos();
+        let near = Plant::from_body(
+            d,
+            [h.1, 0.0, h.0, 0.0],
+            [5.0, 60.0, 5.0],
+            [0.0, 0.0, 3.0],
+            [1.0, -0.5, 0.3],
+            *regular.motor_u(),
+        )
+        .unwrap();
+        assert_eq!(
+            near.attitude_chart(),
+            crate::chart::AttitudeChart::Quaternion
+        );
+        let imu = plant_imu(&near);
+        assert_eq!(imu.gyro, [5.0, 60.0, 5.0]);
+        let v = *near.state_vector();
+        let vdot = near.dynamics().rhs(&v, near.motor_u(), near.wrench());
+        let view = ideal_imu(&v, &vdot, near.dynamics().frame().params().g);
+        let off = (Vector3::from(view.gyro) - Vector3::from(imu.gyro)).norm();
+        assert!(off > 0.1, "the view's gyro is off by only {off}");
+    }
 
     #[test]
     fn a_level_vehicle_at_rest_reads_plus_g_and_no_rate() {

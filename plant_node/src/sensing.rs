@@ -4,7 +4,7 @@
 //! the *commanded* motor speeds, `imu` the BMI088-like gyro and accelerometer,
 //! and `state_truth` the exact state with the true speeds. Seeded.
 
-use multirotor_model::sensors::{ideal_imu, EstimatorNoise, ImuSpec, Sensors};
+use multirotor_model::sensors::{plant_imu, EstimatorNoise, ImuSpec, Sensors};
 use multirotor_model::{ModelError, State};
 use multirotor_msgs::{geometry_msgs::Vector3, msg, sensor_msgs::Imu, std_msgs::Header};
 use multirotor_ros::convert;
@@ -42,10 +42,8 @@ impl Sensing {
     pub fn measure(&mut self, sim: &Sim, frame_id: &str) -> (msg::MultirotorState, Imu) {
         let plant = sim.plant();
         let s = *plant.state_vector();
-        let sdot = plant.dynamics().rhs(&s, plant.motor_u(), plant.wrench());
-        let imu = self
-            .sensors
-            .imu(&ideal_imu(&s, &sdot, sim.frame().params().g));
+        // from the plant's own chart: exact also near θ = ±π/2
+        let imu = self.sensors.imu(&plant_imu(plant));
         let estimate = self.sensors.estimate(&s, &imu.gyro);
         let t = sim.time();
         let commanded: Vec<f64> = (0..sim.frame().motors())
