@@ -11,7 +11,10 @@
 //! and force `S_tra u + f_d + f_drag` as [`Dynamics::rhs`]: the same
 //! dynamics, written in a chart without the singularity. It comes back to
 //! the Euler chart once `|cos θ| >` [`COS_EXIT`] (hysteresis, so that it does
-//! not switch back and forth on the margin).
+//! not switch back and forth on the margin). A step that would turn ψ, φ by
+//! more than [`MAX_EULER_TURN`] (`|Ω| h / cos θ`, fast tumbles nearing the
+//! margin) is taken in the quaternion chart as well, where RK4 would no
+//! longer resolve the Euler chart's own motion.
 //!
 //! While in the quaternion chart the Euler view of the state (what `state`
 //! publishes) is: θ = −asin(B₃₁) ∈ [−π/2, π/2], φ and ψ from B with the branch
@@ -37,6 +40,26 @@ pub const COS_ENTER: f64 = 0.1;
 /// Above this |cos θ| the plant returns to the Euler chart (θ more than 11.5°
 /// from ±π/2).
 pub const COS_EXIT: f64 = 0.2;
+
+/// Largest turn `|Ω| h / cos θ` (rad) of one step the plant takes in the
+/// Euler chart; a faster step is taken in the quaternion chart, and the plant
+/// returns to the Euler chart only below half of it (hysteresis).
+///
+/// In the Euler chart ψ̇ and φ̇ grow as |Ω|/cos θ (3.24)–(3.25), so one RK4
+/// step of h turns ψ and φ by about |Ω| h / cos θ; where that approaches 1
+/// the step does not resolve the chart's own motion. In a tumbling octo
+/// (|Ω| ≈ 66 rad/s, h = 1 ms) a step from cos θ = 0.105 (a turn of 0.63)
+/// was off by 1.2 rad/s in Ω against 100 substeps, and by 0.03–0.3 rad/s at
+/// turns of 0.36–0.59 (the error grows about as the turn's fifth power);
+/// at 0.2 it is below 0.002 rad/s, under the gyro's per-sample noise. At
+/// hover rates the bound is far away (|Ω| < 200 rad/s at h = 1 ms, level).
+pub const MAX_EULER_TURN: f64 = 0.2;
+
+/// Whether a step of `h` at body rates of norm `omega` and `cos_theta` stays
+/// within [`MAX_EULER_TURN`] times `fraction`.
+pub fn euler_turn_within(cos_theta: f64, omega: f64, h: f64, fraction: f64) -> bool {
+    omega * h <= MAX_EULER_TURN * fraction * cos_theta
+}
 
 /// Which chart the plant integrates the attitude in (`MultirotorState.attitude_chart`).
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Serialize, Deserialize)]

@@ -367,7 +367,8 @@ impl Plant {
     /// clamped to `[u_min, u_max]`, failed motors give nothing, and with a motor
     /// time constant τ > 0 the motors follow `u̇ = (u_cmd − u)/τ` exactly within the step.
     ///
-    /// Within the margin of θ = ±π/2 the step is taken in the quaternion
+    /// Within the margin of θ = ±π/2, and where one step would turn ψ, φ by
+    /// more than [`chart::MAX_EULER_TURN`], the step is taken in the quaternion
     /// chart ([`crate::chart`]); with chart switching off a state with θ at
     /// ±π/2 (3.19) is refused. A non-finite result is refused.
     pub fn step(&mut self, h: f64, u_cmd: &MotorVector) -> Result<(), ModelError> {
@@ -397,7 +398,17 @@ impl Plant {
                 target
             }
         };
-        if self.switching && self.chart == AttitudeChart::Euler && prev[1].cos() < chart::COS_ENTER
+        let turn_ok = |cos_theta: f64, omega: [f64; 3], fraction: f64| {
+            chart::euler_turn_within(
+                cos_theta,
+                nalgebra::Vector3::from(omega).norm(),
+                h,
+                fraction,
+            )
+        };
+        if self.switching
+            && self.chart == AttitudeChart::Euler
+            && (prev[1].cos() < chart::COS_ENTER || !turn_ok(prev[1].cos(), self.body_rates(), 1.0))
         {
             self.body = chart::euler_to_body(&prev);
             self.chart = AttitudeChart::Quaternion;
@@ -461,7 +472,14 @@ impl Plant {
             }
         }
         self.state = next;
-        if self.chart == AttitudeChart::Quaternion && next[1].cos() > chart::COS_EXIT {
+        if self.chart == AttitudeChart::Quaternion
+            && next[1].cos() > chart::COS_EXIT
+            && turn_ok(
+                next[1].cos(),
+                [self.body[4], self.body[5], self.body[6]],
+                0.5,
+            )
+        {
             // regular again: back to the thesis's chart (exact rates there)
             self.chart = AttitudeChart::Euler;
         }

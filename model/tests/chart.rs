@@ -4,7 +4,7 @@
 //! the rotation matrix; away from the singularity nothing changes.
 
 use multirotor_model::{
-    chart::{AttitudeChart, COS_ENTER},
+    chart::{euler_turn_within, AttitudeChart, COS_ENTER, MAX_EULER_TURN},
     scenario::{stabilizer_for, StabilizerConfig},
     Allocator, Dynamics, FaultSet, FlightState, Frame, FrameKind, MotorVector, Plant, State,
 };
@@ -269,4 +269,55 @@ fn any_initial_angles_are_taken() {
             "{x:?}"
         );
     }
+}
+
+/// A fast tumble at the detection sweep's step (h = 1 ms): at |Ω| ≈ 66 rad/s
+/// one Euler-chart step turns ψ, φ by |Ω| h / cos θ, which near the margin
+/// approaches 1 and left RK4 off by about 1 rad/s in Ω in one step; with
+/// [`MAX_EULER_TURN`] the plant takes such steps in the quaternion chart and
+/// stays with the matrix body (ten times finer steps) over 0.5 s of passes
+/// through θ = ±π/2.
+#[test]
+fn a_fast_tumble_at_a_millisecond_step_matches_an_independent_integration() {
+    let mut p = Frame::thesis(FrameKind::Octo).params().to_owned();
+    p.g = 0.0;
+    let frame = Frame::with_params(FrameKind::Octo, p).unwrap();
+    let d = Dynamics::new(frame, FaultSet::none(FrameKind::Octo)).unwrap();
+    let u = MotorVector::zeros();
+    // angular momentum horizontal: the nose passes the vertical every turn
+    let omega0 = [3.0, 66.0, 0.0];
+    let mut plant = Plant::from_body(
+        d.clone(),
+        [1.0, 0.0, 0.0, 0.0],
+        omega0,
+        [0.0; 3],
+        [0.0; 3],
+        u,
+    )
+    .unwrap();
+    let mut body = MatrixBody {
+        r_mat: Matrix3::identity(),
+        omega: Vector3::from(omega0),
+        pos: Vector3::zeros(),
+        vel: Vector3::zeros(),
+    };
+    let (mut dw, mut step_dw, mut max_theta, mut quaternion) = (0.0f64, 0.0f64, 0.0f64, false);
+    for _ in 0..500 {
+        let before = Vector3::from(plant.body_rates()) - body.omega;
+        plant.step(1e-3, &u).unwrap();
+        for _ in 0..10 {
+            body = rk4(&d, &body, &u, 1e-4);
+        }
+        let after = Vector3::from(plant.body_rates()) - body.omega;
+        dw = dw.max(after.norm());
+        step_dw = step_dw.max((after - before).norm());
+        max_theta = max_theta.max(plant.state().x[1].abs());
+        quaternion |= plant.attitude_chart() == AttitudeChart::Quaternion;
+    }
+    println!("fast tumble: ΔΩ {dw:.2e}, largest in one step {step_dw:.2e}, max θ {max_theta:.4}");
+    assert!(max_theta > 1.5 && quaternion, "{max_theta}");
+    assert!(step_dw < 2e-3 && dw < 2e-2, "{step_dw} {dw}");
+    // the bound itself: far from it at hover rates, crossed by this tumble
+    assert!(euler_turn_within(1.0, 1.0, 1e-3, 1.0));
+    assert!(!euler_turn_within(0.3, 66.0, 1e-3, 1.0) && MAX_EULER_TURN <= 0.2);
 }
