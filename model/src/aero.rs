@@ -159,16 +159,36 @@ impl DragModel {
             -speed * c.c_d[2] * v_b.z,
         );
         let mut torque = Vector3::zeros();
-        for (r, &w) in self.hubs.iter().zip(rotor_rad_s) {
-            if w <= 0.0 {
-                continue;
-            }
-            let v = v_b + omega.cross(r);
-            let h = Vector3::new(-w * c.k_d * v.x, -w * c.k_d * v.y, -w * c.k_z * v.z);
-            force += h;
-            torque += r.cross(&h);
+        for (i, &w) in rotor_rad_s.iter().enumerate().take(self.hubs.len()) {
+            let rotor = self.rotor_wrench(i, v_b, omega, w);
+            force += rotor.force;
+            torque += rotor.torque;
         }
         AeroWrench { force, torque }
+    }
+
+    /// One term of [`DragModel::wrench`]'s sum: the rotor drag `H_i` of hub
+    /// `i` alone at speed `w` (rad/s) and its torque `r_i × H_i`; zero for
+    /// `w ≤ 0` or a hub that does not exist. What a motor's loss takes away
+    /// besides its thrust and moment (the detector's signatures).
+    #[inline]
+    pub fn rotor_wrench(
+        &self,
+        i: usize,
+        v_b: &Vector3<f64>,
+        omega: &Vector3<f64>,
+        w: f64,
+    ) -> AeroWrench {
+        let Some(r) = self.hubs.get(i).filter(|_| w > 0.0) else {
+            return AeroWrench::default();
+        };
+        let c = &self.coefficients;
+        let v = v_b + omega.cross(r);
+        let h = Vector3::new(-w * c.k_d * v.x, -w * c.k_d * v.y, -w * c.k_z * v.z);
+        AeroWrench {
+            force: h,
+            torque: r.cross(&h),
+        }
     }
 
     /// Yaw damping `γ = −∂τ_z/∂r` (N m s/rad) at rotor speeds `ω_i` (rad/s),
@@ -221,5 +241,35 @@ mod tests {
         assert!(a.torque.x.abs() < 1e-15 && a.torque.y.abs() < 1e-15);
         assert!((a.torque.z + m.yaw_damping(&w) * r).abs() < 1e-12);
         assert!(a.power(&Vector3::zeros(), &Vector3::new(0.0, 0.0, r)) < 0.0);
+    }
+
+    #[test]
+    fn the_wrench_is_the_body_drag_and_each_rotor_s_term() {
+        let l = 0.365;
+        let m = DragModel {
+            coefficients: RotorDrag::thesis_scaled(),
+            hubs: vec![
+                Vector3::new(-l, 0.0, 0.0),
+                Vector3::new(0.0, -l, 0.0),
+                Vector3::new(l, 0.0, 0.0),
+                Vector3::new(0.0, l, 0.0),
+            ],
+        };
+        let (v, om) = (Vector3::new(3.0, -1.0, 0.5), Vector3::new(5.0, 66.0, 2.0));
+        let w = [900.0, 0.0, 1000.0, 700.0];
+        let whole = m.wrench(&v, &om, &w);
+        let body = m.wrench(&v, &om, &[0.0; 4]);
+        let (mut f, mut t) = (body.force, body.torque);
+        for (i, &wi) in w.iter().enumerate() {
+            let r = m.rotor_wrench(i, &v, &om, wi);
+            f += r.force;
+            t += r.torque;
+        }
+        assert!((f - whole.force).norm() < 1e-12 && (t - whole.torque).norm() < 1e-12);
+        // a stopped rotor and a hub that does not exist give nothing
+        assert_eq!(m.rotor_wrench(1, &v, &om, 0.0), AeroWrench::default());
+        assert_eq!(m.rotor_wrench(7, &v, &om, 500.0), AeroWrench::default());
+        // at 66 rad/s the hubs move at ~24 m/s: the H-force is of the order of a thrust
+        assert!(m.rotor_wrench(0, &v, &om, 1000.0).force.norm() > 5.0);
     }
 }

@@ -18,15 +18,40 @@
 //!    white noise differenced, the accelerometer's averaged) plus a model floor;
 //! 4. when the weighted residual exceeds the threshold, fits it by each
 //!    motor's signature: the loss of motor j changes the residual by
-//!    `−a_j c_j`, `c_j = (Î⁻¹ S_rot,j, k_F/m) ū_j` with `ū_j` its mean
-//!    predicted input and `a_j` the fraction lost (1 = stopped); a motor
-//!    believed failed that turns again gives `+a_j c_j` with its mean command.
-//!    The best single motor with `a_j` in `[min_fraction, max_fraction]` that leaves at most
+//!    `−a_j c_j`, `c_j` the window mean of what the motor contributes,
+//!    `(Î⁻¹ (S_rot,j u_j + r_j × H_j), (k_F u_j + H_j,3)/m)` with `u_j` its
+//!    predicted input and `H_j` its rotor's drag ([`crate::aero`]), and `a_j`
+//!    the fraction lost (1 = stopped); a motor believed failed that turns
+//!    again gives `+a_j c_j` with its command. The best single motor with
+//!    `a_j` in `[min_fraction, max_fraction]` that leaves at most
 //!    `max_unexplained` of the residual is the candidate; if none, pairs of
-//!    motors are fitted the same way (both failing at once);
+//!    motors are fitted the same way (both failing at once) — unless, within
+//!    the first N samples above the threshold, a single motor explains the
+//!    residual as well with `a_j` in `(0, min_fraction)`: a loss still
+//!    building up in the window;
 //! 5. declares a candidate that stayed the best for `confirm` consecutive
 //!    samples, adds it to (or removes it from) the detected set and restarts
 //!    the window.
+//!
+//! Why the rotor drag is in the signature: the prediction (step 2) has the
+//! drag of every rotor believed turning, `H_j = −ω_j K (v_b + Ω × r_j)`
+//! (RotorPy's model, Folk, Paulos, Kumar, arXiv:2306.04485, 2023), so a
+//! motor's loss also takes away its `H_j`. At hover it is nil; in a tumble
+//! its hub moves at `|Ω × r_j|` (25 m/s at 70 rad/s on the octo's arm) and
+//! `H_j` is of the order of the thrust. With the thrust column alone the
+//! loss of the saturated motor 8 of a tumbling octo {3, 4, 5} fitted no
+//! single motor (the best, 7, left 70 % unexplained) and a pair (1, 6) was
+//! declared instead.
+//!
+//! Why pairs wait for a single loss that is building up: a loss at sample k
+//! of the window shows as `(N − k)/N` of its full signature, so a motor's
+//! fitted fraction grows from 0 to 1 over the first N samples. Two small
+//! neighbours whose sum points the same way can reach `min_fraction` first:
+//! octo {1, 5} then motor 7 at u = 62e6 rpm², the pair (6, 8) at 14e6 each
+//! fitted with 11 % unexplained two samples in and was declared at 5 ms,
+//! while 7's fraction was still 0.4. Holding the pairs while a single motor
+//! explains the direction costs a true pair at most N samples, and only
+//! where one motor's loss looks like the pair's.
 //!
 //! What leaves no trace cannot be found: a motor that fails while its
 //! predicted input is 0 (c_j = 0; e.g. the motor hover holds at u = 0), a
@@ -38,7 +63,7 @@
 use crate::dynamics::{Dynamics, StateVector};
 use crate::error::ModelError;
 use crate::fault::FaultSet;
-use crate::frame::{Frame, MotorVector};
+use crate::frame::{Frame, MotorVector, MAX_MOTORS};
 use crate::sensors::{ImuSample, ImuSpec};
 use nalgebra::{Matrix2, Vector2, Vector3, Vector4};
 use std::collections::VecDeque;
@@ -175,7 +200,12 @@ struct Entry {
     alpha_pred: Vector3<f64>,
     force_pred: f64,
     u: MotorVector,
-    u_cmd: MotorVector,
+    /// What each motor contributes to (angular acceleration, specific force
+    /// along E3) at this sample: its column of `S_rot`, `S_tra` (3.40)–(3.41)
+    /// times its input and its rotor's drag (`Î⁻¹`, `1/m` applied); the
+    /// predicted input for a motor believed turning, the command for one
+    /// believed failed.
+    contrib: [Vector4<f64>; MAX_MOTORS],
 }
 
 /// The detector (module docs).
@@ -189,6 +219,8 @@ pub struct Detector {
     u_model: MotorVector,
     window: VecDeque<Entry>,
     streak: Option<(Vec<u8>, usize)>,
+    /// Consecutive samples with the residual above the threshold.
+    above: usize,
     /// The IMU's per-sample white noise (gyro rad/s, accel m/s²).
     noise: (f64, f64),
 }
@@ -219,6 +251,7 @@ impl Detector {
             u_model: u0,
             window: VecDeque::with_capacity(cfg.window + 1),
             streak: None,
+            above: 0,
             noise: (
                 imu.gyro_noise_density / h.sqrt(),
                 imu.accel_noise_density / h.sqrt(),
@@ -299,6 +332,30 @@ impl Detector {
             s[5] = r[2];
         }
         let aero = self.healthy.aero_wrench(&s, &u_mid).unwrap_or_default();
+        // each motor's part: thrust and moment, and its rotor's drag, which
+        // at high body rates (hubs moving at |Ω × r_i|) is of the order of the thrust
+        let (v_b, omega_s) = self.healthy.body_airspeed_and_rates(&s);
+        let rotor_mid = self.healthy.rotor_rad_s(&u_mid);
+        let rotor_cmd = self.healthy.rotor_rad_s(&cmd);
+        let mut contrib = [Vector4::zeros(); MAX_MOTORS];
+        for (j, c) in contrib.iter_mut().enumerate().take(n) {
+            let failed = self.detected.is_failed(j);
+            let (uj, wj) = if failed {
+                (cmd[j], rotor_cmd[j])
+            } else {
+                (u_mid[j], rotor_mid[j])
+            };
+            let col = self.healthy.s_rot().column(j);
+            let mut torque = Vector3::new(col[0], col[1], col[2]) * uj;
+            let mut force = self.healthy.thrust_row()[j] * uj;
+            if let Some(d) = self.healthy.drag() {
+                let r = d.rotor_wrench(j, &v_b, &omega_s, wj);
+                torque += r.torque;
+                force += r.force[2];
+            }
+            let a = torque.component_div(&inertia);
+            *c = Vector4::new(a[0], a[1], a[2], force / p.mass);
+        }
         let tau_b = self.healthy.s_rot() * u_mid + aero.torque;
         let gyro_term = omega.cross(&inertia.component_mul(&omega));
         let alpha_pred = (tau_b - gyro_term).component_div(&inertia);
@@ -312,7 +369,7 @@ impl Detector {
             alpha_pred,
             force_pred,
             u: u_mid,
-            u_cmd: cmd,
+            contrib,
         });
         let mut out = Detection {
             residual: [0.0; 4],
@@ -335,8 +392,6 @@ impl Detector {
         let alpha_mean = recent().map(|e| e.alpha_pred).sum::<Vector3<f64>>() / nw;
         let force_meas = recent().map(|e| e.accel_z).sum::<f64>() / nw;
         let force_mean = recent().map(|e| e.force_pred).sum::<f64>() / nw;
-        let u_mean = recent().map(|e| e.u).sum::<MotorVector>() / nw;
-        let cmd_mean = recent().map(|e| e.u_cmd).sum::<MotorVector>() / nw;
         let raw = Vector4::new(
             alpha_meas[0] - alpha_mean[0],
             alpha_meas[1] - alpha_mean[1],
@@ -349,36 +404,36 @@ impl Detector {
         out.residual_norm = r.norm();
         if out.residual_norm < self.cfg.threshold {
             self.streak = None;
+            self.above = 0;
             return Ok(out);
         }
+        self.above += 1;
         // 4. which motors explain it
         let signature = |j: usize| -> Vector4<f64> {
-            let failed = self.detected.is_failed(j);
-            let ubar = if failed { cmd_mean[j] } else { u_mean[j] };
-            let col = self.healthy.frame().s_rot().column(j);
-            let c = Vector4::new(
-                col[0] / inertia[0],
-                col[1] / inertia[1],
-                col[2] / inertia[2],
-                self.healthy.frame().s_tra()[(2, j)] / p.mass,
-            ) * ubar;
+            let c = recent().map(|e| e.contrib[j]).sum::<Vector4<f64>>() / nw;
             // a loss lowers what the motor gave; a return adds what it is commanded
-            let s = if failed { c } else { -c };
+            let s = if self.detected.is_failed(j) { c } else { -c };
             s.component_mul(&w)
         };
         let sigs: Vec<Vector4<f64>> = (0..n).map(signature).collect();
         let rn = out.residual_norm;
         let mut cands = Vec::new();
+        // a single motor whose loss explains the residual but not yet by
+        // min_fraction: a step within the window that is still building up
+        let mut building = false;
         for (j, sj) in sigs.iter().enumerate() {
             let ss = sj.norm_squared();
             if ss < 1e-12 * rn * rn {
                 continue; // no trace: the motor gave (or is asked for) nothing
             }
             let a = sj.dot(&r) / ss;
+            let e = (r - sj * a).norm() / rn;
+            if a > 0.0 && a < self.cfg.min_fraction && e <= self.cfg.max_unexplained {
+                building = true;
+            }
             if !(self.cfg.min_fraction..=self.cfg.max_fraction).contains(&a) {
                 continue;
             }
-            let e = (r - sj * a).norm() / rn;
             cands.push(Candidate {
                 motors: vec![j as u8 + 1],
                 fractions: vec![a],
@@ -388,7 +443,10 @@ impl Detector {
         let single_ok = cands
             .iter()
             .any(|c| c.unexplained <= self.cfg.max_unexplained);
-        if !single_ok {
+        // pairs only when no single motor explains the residual, nor one whose
+        // loss is still building up within the first window after the onset
+        let settling = building && self.above < self.cfg.window;
+        if !single_ok && !settling {
             // pairs fail at once; a pair is never a return
             let healthy: Vec<usize> = (0..n).filter(|&j| !self.detected.is_failed(j)).collect();
             for (x, &j) in healthy.iter().enumerate() {
@@ -457,6 +515,7 @@ impl Detector {
             out.detected = self.detected;
             self.window.clear();
             self.streak = None;
+            self.above = 0;
         }
         Ok(out)
     }

@@ -422,6 +422,55 @@ mod tests {
         }
     }
 
+    fn one_after_another(motors: &[u8]) -> Vec<MotorEvent> {
+        motors
+            .iter()
+            .enumerate()
+            .map(|(i, &motor)| MotorEvent {
+                t: 0.5 + i as f64,
+                motor,
+                fails: true,
+            })
+            .collect()
+    }
+
+    /// Octo {1, 5} then 7 at u = 62e6 (seed 2, once wrong in the sweep): two
+    /// sample into the loss of 7 the pair (6, 8) beside it, at 14e6 each,
+    /// reached min_fraction first and was declared at 5 ms; a single loss
+    /// still building up in the window now holds the pairs back.
+    #[test]
+    fn a_single_loss_building_up_is_not_taken_for_the_pair_beside_it() {
+        let frame = Frame::physical(FrameKind::Octo);
+        let ev = one_after_another(&[1, 5, 7]);
+        let run = fly(&frame, &ev, DetectorConfig::default(), 1e-3, 4.0, 2).unwrap();
+        let events: Vec<Event> = run.declared.iter().map(|&(_, e)| e).collect();
+        assert_eq!(
+            events,
+            [Event::Failed(1), Event::Failed(5), Event::Failed(7)],
+            "{run:?}"
+        );
+        assert_eq!(run.detected, run.truth);
+    }
+
+    /// Octo {3, 4, 5} tumbles (|Ω| ≈ 70 rad/s, falling) when the saturated
+    /// motor 8 fails (seeds 0–2, once wrong in the sweep): its hub moves at
+    /// ~25 m/s and its rotor drag is of the order of its thrust, so its loss
+    /// fits motor 8 only with the rotor drag in the signature (before: a
+    /// pair (1, 6) and three more false declarations).
+    #[test]
+    fn a_tumbling_octo_loses_a_saturated_motor_and_it_is_named() {
+        let frame = Frame::physical(FrameKind::Octo);
+        let ev = one_after_another(&[3, 4, 5, 8]);
+        for seed in 0..3 {
+            let run = fly(&frame, &ev, DetectorConfig::default(), 1e-3, 5.0, seed).unwrap();
+            assert_eq!(run.detected, run.truth, "seed {seed}: {run:?}");
+            assert_eq!(run.false_alarms, 0, "seed {seed}: {run:?}");
+            let (t, e) = run.declared[3];
+            assert_eq!(e, Event::Failed(8));
+            assert!(t - 3.5 < 0.05, "seed {seed}: declared after {} s", t - 3.5);
+        }
+    }
+
     #[test]
     fn a_healthy_noisy_hover_raises_no_alarm() {
         let frame = Frame::physical(FrameKind::Octo);
