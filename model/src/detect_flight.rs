@@ -14,7 +14,7 @@ use crate::frame::FrameKind;
 use crate::frame::{Frame, MotorVector};
 use crate::integrate::Plant;
 use crate::scenario::{stabilizer_for, StabilizerConfig};
-use crate::sensors::{ideal_imu, EstimatorNoise, ImuSpec, Sensors};
+use crate::sensors::{plant_imu, EstimatorNoise, ImuSpec, Sensors};
 
 /// One motor failing (or coming back) at a time.
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -124,6 +124,39 @@ pub fn fly_extras(
     oracle: bool,
     extras: &Extras,
 ) -> Result<DetectionRun, ModelError> {
+    fly_observed(
+        frame,
+        events,
+        cfg,
+        h,
+        duration,
+        seed,
+        oracle,
+        extras,
+        &mut |_, _, _, _| {},
+    )
+}
+
+/// [`fly_extras`], calling `observe` after every detector update with the
+/// plant, the detector, what it found and the IMU sample (diagnosis).
+#[doc(hidden)]
+#[allow(clippy::too_many_arguments)]
+pub fn fly_observed(
+    frame: &Frame,
+    events: &[MotorEvent],
+    cfg: DetectorConfig,
+    h: f64,
+    duration: f64,
+    seed: u64,
+    oracle: bool,
+    extras: &Extras,
+    observe: &mut dyn FnMut(
+        &Plant,
+        &Detector,
+        &crate::detect::Detection,
+        &crate::sensors::ImuSample,
+    ),
+) -> Result<DetectionRun, ModelError> {
     let kind = frame.kind();
     let mut fs = FlightState::hover();
     let imu = ImuSpec::bmi088();
@@ -196,10 +229,11 @@ pub fn fly_extras(
             max_tilt = max_tilt.max(s[1].abs()).max(s[2].abs());
             max_altitude_loss = max_altitude_loss.max(3.0 - s[8]);
         }
-        let sdot = plant.dynamics().rhs(&s, plant.motor_u(), plant.wrench());
-        let sample = sensors.imu(&ideal_imu(&s, &sdot, frame.params().g));
+        // the IMU from the plant's own chart (exact also near θ = ±π/2)
+        let sample = sensors.imu(&plant_imu(&plant));
         let estimate = sensors.estimate(&s, &sample.gyro);
         let d = detector.update(&sample, &estimate, &u_cmd)?;
+        observe(&plant, &detector, &d, &sample);
         if let Some(ev) = d.event {
             declared.push((plant.time(), ev));
             let m = match ev {
@@ -385,6 +419,55 @@ mod tests {
             )
             .unwrap();
             assert!(run.declared.is_empty(), "{kind}: {run:?}");
+        }
+    }
+
+    fn one_after_another(motors: &[u8]) -> Vec<MotorEvent> {
+        motors
+            .iter()
+            .enumerate()
+            .map(|(i, &motor)| MotorEvent {
+                t: 0.5 + i as f64,
+                motor,
+                fails: true,
+            })
+            .collect()
+    }
+
+    /// Octo {1, 5} then 7 at u = 62e6 (seed 2, once wrong in the sweep): two
+    /// sample into the loss of 7 the pair (6, 8) beside it, at 14e6 each,
+    /// reached min_fraction first and was declared at 5 ms; a single loss
+    /// still building up in the window now holds the pairs back.
+    #[test]
+    fn a_single_loss_building_up_is_not_taken_for_the_pair_beside_it() {
+        let frame = Frame::physical(FrameKind::Octo);
+        let ev = one_after_another(&[1, 5, 7]);
+        let run = fly(&frame, &ev, DetectorConfig::default(), 1e-3, 4.0, 2).unwrap();
+        let events: Vec<Event> = run.declared.iter().map(|&(_, e)| e).collect();
+        assert_eq!(
+            events,
+            [Event::Failed(1), Event::Failed(5), Event::Failed(7)],
+            "{run:?}"
+        );
+        assert_eq!(run.detected, run.truth);
+    }
+
+    /// Octo {3, 4, 5} tumbles (|Ω| ≈ 70 rad/s, falling) when the saturated
+    /// motor 8 fails (seeds 0–2, once wrong in the sweep): its hub moves at
+    /// ~25 m/s and its rotor drag is of the order of its thrust, so its loss
+    /// fits motor 8 only with the rotor drag in the signature (before: a
+    /// pair (1, 6) and three more false declarations).
+    #[test]
+    fn a_tumbling_octo_loses_a_saturated_motor_and_it_is_named() {
+        let frame = Frame::physical(FrameKind::Octo);
+        let ev = one_after_another(&[3, 4, 5, 8]);
+        for seed in 0..3 {
+            let run = fly(&frame, &ev, DetectorConfig::default(), 1e-3, 5.0, seed).unwrap();
+            assert_eq!(run.detected, run.truth, "seed {seed}: {run:?}");
+            assert_eq!(run.false_alarms, 0, "seed {seed}: {run:?}");
+            let (t, e) = run.declared[3];
+            assert_eq!(e, Event::Failed(8));
+            assert!(t - 3.5 < 0.05, "seed {seed}: declared after {} s", t - 3.5);
         }
     }
 
