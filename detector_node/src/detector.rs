@@ -69,6 +69,11 @@ impl DetectorState {
         &self.params
     }
 
+    /// A new status period; the detection goes on as it was.
+    pub fn set_status_period(&mut self, status_period: f64) {
+        self.params.status_period = status_period;
+    }
+
     /// The detected set as a message.
     pub fn detected(&self) -> msg::FaultSet {
         fault_set_msg(&self.detector.detected())

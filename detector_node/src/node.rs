@@ -74,6 +74,13 @@ pub async fn run(ros: RosArgs) -> Result<(), BoxError> {
             Some(np) = params.changed() => {
                 if np.status_period != st.params().status_period {
                     tick = tokio::time::interval(secs(np.status_period));
+                    tick.set_missed_tick_behavior(tokio::time::MissedTickBehavior::Delay);
+                }
+                // the status period alone: the detector goes on (a soak
+                // raises the rate mid-flight, scripts/soak_detect.sh)
+                if st.params().differs_only_in_status_period(&np) {
+                    st.set_status_period(np.status_period);
+                    continue;
                 }
                 // a new window or threshold starts a new detector with what it found
                 let found = st.detected_set();

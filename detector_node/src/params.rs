@@ -37,6 +37,18 @@ fn positive(v: &ParamValues, name: &str) -> Result<f64, ParamError> {
     }
 }
 
+impl DetectorParams {
+    /// Whether `other` is these parameters with another `status_period` only
+    /// (or the same): the detection itself is unchanged.
+    pub fn differs_only_in_status_period(&self, other: &DetectorParams) -> bool {
+        let same = DetectorParams {
+            status_period: other.status_period,
+            ..self.clone()
+        };
+        same == *other
+    }
+}
+
 impl Parameters for DetectorParams {
     fn declare() -> Vec<ParamSpec> {
         let d = DetectorConfig::default();
@@ -92,5 +104,31 @@ impl Parameters for DetectorParams {
             sample_period: positive(v, "sample_period")?,
             status_period: positive(v, "status_period")?,
         })
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use multirotor_model::FrameKind;
+
+    /// Another status period keeps the detection; another threshold does not.
+    #[test]
+    fn only_the_status_period_keeps_the_detector() {
+        let p = DetectorParams {
+            frame: Frame::physical(FrameKind::Hexa),
+            config: DetectorConfig::default(),
+            sample_period: 1e-3,
+            status_period: 0.05,
+        };
+        let faster = DetectorParams {
+            status_period: 0.001,
+            ..p.clone()
+        };
+        assert!(p.differs_only_in_status_period(&p));
+        assert!(p.differs_only_in_status_period(&faster));
+        let mut stricter = faster.clone();
+        stricter.config.threshold += 1.0;
+        assert!(!p.differs_only_in_status_period(&stricter));
     }
 }
