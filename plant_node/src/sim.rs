@@ -407,8 +407,7 @@ impl Sim {
         }
         for _ in 0..self.substeps {
             if let Some(end) = self.wrench_until {
-                // stop the disturbance at the first step boundary at or past its end
-                if self.plant.time() >= end - 1e-9 * self.h {
+                if disturbance_over(self.plant.time(), end, self.h) {
                     self.wrench_until = None;
                     // a zero wrench is always accepted
                     let _ = self.plant.set_wrench(Wrench::default());
@@ -507,6 +506,14 @@ impl Default for WallClock {
     }
 }
 
+/// Whether a timed disturbance ending at `end` is over at `time`, a sum of
+/// steps `h`: the step boundary nearest its end ends it (the sum drifts off
+/// the exact multiples; a tolerance much below h would end most pulses one
+/// step late).
+fn disturbance_over(time: f64, end: f64, h: f64) -> bool {
+    time >= end - 0.5 * h
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -543,6 +550,26 @@ mod tests {
                 (t - (k + 1) as f64 * p.control_period).abs() < 1e-9,
                 "{seen:?}"
             );
+        }
+    }
+
+    /// A pulse of 20 ms lasts 100 steps of 0.2 ms, also late in a flight,
+    /// where the summed time has drifted off the exact multiples.
+    #[test]
+    fn a_timed_disturbance_ends_on_the_step_nearest_its_end() {
+        let h = 1e-3 / 5.0;
+        let mut t = 0.0;
+        for start in [1.0, 256.0] {
+            while t < start - 0.5 * h {
+                t += h;
+            }
+            let end = t + 0.02;
+            let mut steps = 0;
+            while !disturbance_over(t, end, h) {
+                t += h;
+                steps += 1;
+            }
+            assert_eq!(steps, 100, "from {start} s");
         }
     }
 
