@@ -84,6 +84,9 @@ impl Gate {
 #[derive(Default)]
 pub struct Flight {
     pub track: Track,
+    /// With `--detect`: the same figures on the plant's exact `state_truth`
+    /// (`state` is then the noisy estimate); the summary judges on these.
+    pub truth: Option<Track>,
     /// The last allocation.
     pub allocation: Option<msg::Allocation>,
     pub last_status: Option<msg::StabilizerStatus>,
@@ -110,11 +113,19 @@ pub struct Topics {
     allocations: Subscription<msg::Allocation>,
     statuses: Subscription<msg::StabilizerStatus>,
     detections: Subscription<msg::DetectorStatus>,
+    /// With `--detect`: the exact state.
+    truth: Option<Subscription<msg::MultirotorState>>,
 }
 
 impl Topics {
-    pub fn new(node: &mut RosNode) -> Result<Topics, BoxError> {
+    /// `detect`: also follow `state_truth` (published with `sensor_noise`).
+    pub fn new(node: &mut RosNode, detect: bool) -> Result<Topics, BoxError> {
         Ok(Topics {
+            truth: if detect {
+                Some(node.subscribe(topics::STATE_TRUTH)?)
+            } else {
+                None
+            },
             fault_set: node.advertise(topics::FAULT_SET)?,
             gated: node.publisher(GATED_STATE, qos::default())?,
             states: node.subscribe(topics::STATE)?,
@@ -143,6 +154,7 @@ impl Flight {
         log_dir: &Path,
     ) -> Result<Flight, BoxError> {
         let mut f = Flight {
+            truth: args.detect.then(Track::default),
             last_state_at: Some(Instant::now()),
             log_dir: log_dir.to_path_buf(),
             ..Flight::default()
@@ -163,12 +175,24 @@ impl Flight {
                 Some(a) = io.allocations.recv() => f.on_allocation(a, faults),
                 Some(s) = io.statuses.recv() => f.on_status(s, faults),
                 Some(d) = io.detections.recv() => f.on_detection(d),
+                Some(m) = recv_or_pending(io.truth.as_mut()) => f.on_truth(m),
                 Some(m) = io.states.recv() => f.on_state(m, args, faults, io)?,
             };
             if let Next::Done = next {
                 return Ok(f);
             }
         }
+    }
+
+    /// An exact state: tracked from the first estimate tracked on, with its
+    /// time origin.
+    fn on_truth(&mut self, m: msg::MultirotorState) -> Next {
+        if let (Some(truth), Some(t0)) = (self.truth.as_mut(), self.track.t0) {
+            if m.header.stamp.as_secs_f64() >= t0 {
+                truth.observe(&m, self.failed);
+            }
+        }
+        Next::Continue
     }
 
     fn stop(&mut self, why: String) -> Next {
@@ -310,5 +334,15 @@ impl Flight {
             io.gated.publish(m)?;
         }
         Ok(Next::Continue)
+    }
+}
+
+/// The next message of an optional subscription; never, without one.
+async fn recv_or_pending<M: multirotor_msgs::RosMessage>(
+    sub: Option<&mut Subscription<M>>,
+) -> Option<M> {
+    match sub {
+        Some(s) => s.recv().await,
+        None => std::future::pending().await,
     }
 }

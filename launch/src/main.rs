@@ -6,7 +6,9 @@
 //! 0.5 s of simulated time, runs to 3 s, stops the nodes with SIGINT and
 //! prints a summary: fault type, largest tilt, altitude error, and whether
 //! the vehicle held (largest tilt after the fault < 0.05 rad and altitude
-//! error < 0.2 m).
+//! error < 0.2 m). With `--detect` (`state` is then the plant's noisy
+//! estimate) these are judged on the exact `state_truth`, the tilt limit
+//! 0.1 rad; the estimate's figures are reported beside them.
 //!
 //! Must run inside `scripts/netns` (DDS discovery multicasts on every
 //! interface), e.g. `scripts/main_job.sh`, which builds and runs it there.
@@ -172,7 +174,7 @@ async fn run(args: Args) -> Result<bool, BoxError> {
     let (mut node, _) = NodeBuilder::new("multirotor_launch")
         .args(RosArgs::default())
         .build::<()>()?;
-    let mut io = Topics::new(&mut node)?;
+    let mut io = Topics::new(&mut node, args.detect)?;
     let mut children = match start_children(&args, &exes, bag.as_deref(), &log_dir) {
         Ok(c) => c,
         Err((mut started, e)) => {

@@ -6,7 +6,7 @@ use multirotor_model::FaultSet;
 use multirotor_ros::convert;
 use serde_json::json;
 
-use crate::flight::Flight;
+use crate::flight::{Flight, Track};
 use crate::Args;
 
 /// What "held" means: largest tilt after the fault (rad) and altitude error (m).
@@ -25,11 +25,22 @@ pub fn tilt_limit(args: &Args) -> f64 {
     }
 }
 
+/// The figures the summary judges on, and whether they are the truth's: with
+/// `--detect` those of the exact `state_truth` (once any arrived), else those
+/// of `state`.
+pub fn judged(f: &Flight) -> (&Track, bool) {
+    match f.truth.as_ref().filter(|t| t.states > 0) {
+        Some(t) => (t, true),
+        None => (&f.track, false),
+    }
+}
+
 /// Whether the vehicle held: no error, tilt and altitude within the limits.
 pub fn held(f: &Flight, args: &Args) -> bool {
+    let (track, _) = judged(f);
     f.error.is_none()
-        && f.track.max_tilt_after < tilt_limit(args)
-        && f.track.max_alt_err < ALTITUDE_LIMIT
+        && track.max_tilt_after < tilt_limit(args)
+        && track.max_alt_err < ALTITUDE_LIMIT
 }
 
 /// Print the summary on stdout.
@@ -41,9 +52,9 @@ pub fn print(
     nodes: &[String],
     log_dir: &Path,
 ) {
-    let track = &f.track;
-    let last = track.last.clone().unwrap_or_default();
-    let t0 = track.t0.unwrap_or(0.0);
+    let (track, on_truth) = judged(f);
+    let last = f.track.last.clone().unwrap_or_default();
+    let t0 = f.track.t0.unwrap_or(0.0);
     let ft = f
         .allocation
         .as_ref()
@@ -69,8 +80,14 @@ pub fn print(
             "max_tilt_before_fault": track.max_tilt_before,
             "max_tilt_after_fault": track.max_tilt_after,
             "max_altitude_error": track.max_alt_err,
+            "judged_on": if on_truth { "state_truth" } else { "state" },
+            "estimate": on_truth.then(|| json!({
+                "max_tilt_before_fault": f.track.max_tilt_before,
+                "max_tilt_after_fault": f.track.max_tilt_after,
+                "max_altitude_error": f.track.max_alt_err,
+            })),
             "held": held,
-            "states": track.states,
+            "states": f.track.states,
             "wall_seconds": wall_s,
             "final": {
                 "t": last.header.stamp.as_secs_f64() - t0,
@@ -107,7 +124,7 @@ pub fn print(
         args.fail_at,
         if args.passive { "off" } else { "on" },
         args.duration,
-        track.states,
+        f.track.states,
         wall_s
     );
     println!(
@@ -128,8 +145,17 @@ pub fn print(
         track.max_tilt_before
     );
     println!(
-        "  altitude error  {:.3e} m (largest |r3 − {:.3} m|)",
-        track.max_alt_err, track.r3_0
+        "  altitude error  {:.3e} m (largest |r3 − {:.3} m|){}",
+        track.max_alt_err,
+        track.r3_0,
+        if on_truth {
+            format!(
+                "; on the exact state_truth (the noisy estimate: tilt {:.3e} rad after, altitude {:.3e} m)",
+                f.track.max_tilt_after, f.track.max_alt_err
+            )
+        } else {
+            String::new()
+        }
     );
     println!(
         "  final           t = {:.3} s, r = ({:.4}, {:.4}, {:.4}) m, ψ θ φ = ({:.5}, {:.5}, {:.5}) rad, rpm [{}]",
