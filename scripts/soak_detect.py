@@ -397,13 +397,12 @@ def judge(out: Path, duration: float) -> int:
     pitched = [m.theta for _, m in bag["/flight_state"]]
     if driver is not None and len(driver.get("flight_states", [])) != 2:
         problems.append(f"{len(driver.get('flight_states', []))} flight states published, not 2")
-    if pitched[:2] != [PITCH, 0.0][:len(pitched)] or len(pitched) < 2:
+    if pitched != [PITCH, 0.0]:
         problems.append(f"flight_state recorded {pitched}, not [{PITCH}, 0.0]")
 
     # the pulses: logged by the plant, and their effect on the true body rates
     planned = pulse_plan(duration)
     published = (driver or {}).get("pulses", [])
-    on = [(t, w) for t, w in wrenches if any(abs(x) > 0 for x in w)]
     applied = []
     for i, (t, w) in enumerate(wrenches):
         if not any(abs(x) > 0 for x in w):
