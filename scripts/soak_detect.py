@@ -303,10 +303,9 @@ def judge(out: Path, duration: float) -> int:
             problems.append(f"{name}: never seen running")
         elif alive[name] < last_t - 3:
             problems.append(f"{name}: gone at {alive[name]:.0f} s, before the end ({last_t:.0f} s)")
-    # the launcher exits 3 when its own "held" (on the noisy estimate) is false:
-    # the judgement here is on the true state
+    # (the launcher exits 3 when its own "held" is false)
     for name, status in statuses.items():
-        if status != 0 and not (name == "multirotor_launch" and status == 3):
+        if status != 0:
             problems.append(f"{name} exited with {status}; see {out}/{name.replace('multirotor_', '')}.log")
     if launch is not None and launch.get("error"):
         problems.append(f"launcher: {launch['error'][:300]}")
@@ -335,8 +334,11 @@ def judge(out: Path, duration: float) -> int:
         problems.append(f"cannot read {bag_path}: {type(e).__name__}: {e}")
     truth = [m for _, m in bag["/state_truth"]]
     status = [m for _, m in bag["/detector/status"]]
+    # (detected_fault_set is latched and published once at the detector's
+    # start, maybe before the recorder matched it: the driver's transient-local
+    # reader is the one that must have heard it)
     for name in topics:
-        if not bag[name]:
+        if not bag[name] and name != "/detected_fault_set":
             problems.append(f"{name}: nothing recorded")
 
     # declarations
