@@ -553,13 +553,14 @@ mod tests {
         }
     }
 
-    /// A pulse of 20 ms lasts 100 steps of 0.2 ms, also late in a flight,
-    /// where the summed time has drifted off the exact multiples.
+    /// A pulse of 20 ms lasts 80 steps of 0.25 ms (the default step), also
+    /// late in a flight, where the summed time has drifted off the exact
+    /// multiples (a tolerance of 1e-9 h gave 81 from about 100 s on).
     #[test]
     fn a_timed_disturbance_ends_on_the_step_nearest_its_end() {
-        let h = 1e-3 / 5.0;
+        let h = 1e-3 / 4.0;
         let mut t = 0.0;
-        for start in [1.0, 256.0] {
+        for start in [1.0, 100.0, 256.0, 500.0] {
             while t < start - 0.5 * h {
                 t += h;
             }
@@ -569,7 +570,7 @@ mod tests {
                 t += h;
                 steps += 1;
             }
-            assert_eq!(steps, 100, "from {start} s");
+            assert_eq!(steps, 80, "from {start} s");
         }
     }
 
