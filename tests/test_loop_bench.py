@@ -17,7 +17,7 @@ def test_short_run_of_both_configurations(bins, domain_id, tmp_path):
         pytest.fail(f"{exe} is not built (cargo build -p loop_bench)")
     out = subprocess.run(
         [str(exe), "--steps", str(STEPS), "--warmup", "100", "--domain-base", str(domain_id),
-         "--log-dir", str(tmp_path / "logs"), "--json", "--pingpong", "300"],
+         "--log-dir", str(tmp_path / "logs"), "--json", "--pingpong", "300", "--idle-load", "0"],
         capture_output=True, text=True, timeout=120)
     assert out.returncode == 0, out.stderr[-4000:]
     result = json.loads(out.stdout)

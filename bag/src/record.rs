@@ -64,12 +64,21 @@ pub struct RecordArgs {
     /// this JSON file.
     #[arg(long, value_name = "FILE")]
     pub stats: Option<PathBuf>,
-    /// CPU priority of the recorder's threads: `background` (default,
-    /// SCHED_IDLE: it never delays a node thread and records in the time the
-    /// loop leaves idle), `low` (nice 19) or `normal` (on a machine kept busy
-    /// by other work, so that the recording keeps up). `multirotor_ros::sched`.
+    /// CPU priority of the recorder's DDS threads (its participant's event
+    /// loop and the tasks that take the messages): `background` (default,
+    /// SCHED_IDLE: a node thread woken for the same message never waits for
+    /// the recorder; it records in the time the loop leaves idle), `low`
+    /// (nice 19) or `normal`. On a machine kept busy by other work a
+    /// background recorder falls behind: it reports what it lost (`--stats`,
+    /// sequence gaps), and once it is far enough behind the nodes' reliable
+    /// writers wait for it; record with `normal` there (multirotor_ros::sched).
     #[arg(long, default_value_t = CpuPriority::Background)]
     pub cpu_priority: CpuPriority,
+    /// CPU priority of the writer thread (compression, disk): `background`
+    /// (default: compressing a chunk never keeps a node thread waiting; it
+    /// queues in memory meanwhile), `low` or `normal`.
+    #[arg(long, default_value_t = CpuPriority::Background)]
+    pub writer_priority: CpuPriority,
 }
 
 /// A topic of the live system: name, type and what its publishers offer.
@@ -441,9 +450,17 @@ async fn record(a: RecordArgs) -> Result<(), BagError> {
     let (tx, rx) = mpsc::channel::<Event>();
     let flush = Duration::from_secs_f64(a.flush_interval);
     let wc = Arc::clone(&counters);
+    let writer_priority = a.writer_priority;
     let writer = std::thread::Builder::new()
         .name("bag writer".into())
-        .spawn(move || writer_thread(w, rx, flush, wc))
+        .spawn(move || {
+            if let Err(e) = multirotor_ros::sched::set_this_thread(writer_priority) {
+                eprintln!(
+                    "bag record: cannot set the writer's CPU priority {writer_priority}: {e}"
+                );
+            }
+            writer_thread(w, rx, flush, wc)
+        })
         .map_err(|e| BagError::Dds(format!("cannot start the writer thread: {e}")))?;
 
     let system = system_topics();

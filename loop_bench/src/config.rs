@@ -44,13 +44,25 @@ pub struct BenchArgs {
     /// Round trips of the plain-RustDDS ping-pong ceiling (0 = none).
     #[arg(long, default_value_t = 20_000)]
     pub pingpong: u64,
-    /// CPU priority of the recorder (`bag record --cpu-priority`): background
-    /// (its default), low or normal (the recorder as it ran before).
+    /// Before each run, wait until the 1-minute load average is at most this
+    /// (0 = do not wait).
+    #[arg(long, default_value_t = 0.3)]
+    pub idle_load: f64,
+    /// The longest wait for `--idle-load` (s).
+    #[arg(long, default_value_t = 240.0)]
+    pub idle_wait: f64,
+    /// CPU priority of the recorder's DDS threads (`bag record --cpu-priority`;
+    /// the default is bag record's own).
     #[arg(long, default_value_t = CpuPriority::Background)]
     pub recorder_priority: CpuPriority,
-    /// CPU priority of the observer's DDS participant, the benchmark's own
-    /// instrument: background (default) or as the nodes (normal).
+    /// CPU priority of the recorder's writer thread (`bag record
+    /// --writer-priority`; the default is bag record's own).
     #[arg(long, default_value_t = CpuPriority::Background)]
+    pub recorder_writer_priority: CpuPriority,
+    /// CPU priority of the observer's DDS participant, the benchmark's own
+    /// instrument (its readers are reliable: lowered, it may hold the nodes'
+    /// writers on a busy machine).
+    #[arg(long, default_value_t = CpuPriority::Normal)]
     pub observer_priority: CpuPriority,
 }
 

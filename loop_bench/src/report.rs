@@ -294,6 +294,7 @@ pub fn to_json(a: &BenchArgs, results: &[RunResult]) -> Value {
         "recorder": !a.no_record,
         "workers_one_process": a.workers,
         "recorder_priority": a.recorder_priority.name(),
+        "recorder_writer_priority": a.recorder_writer_priority.name(),
         "observer_priority": a.observer_priority.name(),
         "targets": {"steps_per_s": TARGET_STEPS_PER_S, "state_to_command_p99_us": TARGET_P99_US},
         "runs": results.iter().map(RunResult::to_json).collect::<Vec<_>>(),

@@ -26,6 +26,31 @@ fn load_average() -> Option<f64> {
         .ok()
 }
 
+/// Wait until the 1-minute load average is at most `--idle-load` (the
+/// targets are stated for an idle machine; a run raises it to ~1.5, which
+/// takes about 100 s to decay below 0.3), at most `--idle-wait` seconds; the
+/// run reports the load it started at either way.
+async fn wait_for_idle(a: &BenchArgs) {
+    if a.idle_load <= 0.0 {
+        return;
+    }
+    let started = std::time::Instant::now();
+    let mut said = false;
+    while let Some(l) = load_average() {
+        if l <= a.idle_load || started.elapsed().as_secs_f64() >= a.idle_wait {
+            break;
+        }
+        if !said {
+            eprintln!(
+                "loop_bench:   waiting for the load average ({l:.2}) to fall to {} (at most {} s)",
+                a.idle_load, a.idle_wait
+            );
+            said = true;
+        }
+        tokio::time::sleep(Duration::from_secs(2)).await;
+    }
+}
+
 /// One run: start the recorder and the nodes, measure, stop them.
 async fn run_once(
     a: &BenchArgs,
@@ -77,6 +102,8 @@ async fn run_once(
                 stats_path.to_string_lossy().to_string(),
                 "--cpu-priority".to_string(),
                 a.recorder_priority.to_string(),
+                "--writer-priority".to_string(),
+                a.recorder_writer_priority.to_string(),
             ];
             recorder.push(spawn(&bin_dir.join("bag"), "bag", &args, &env, &log_dir)?);
         }
@@ -193,6 +220,7 @@ pub async fn bench(a: BenchArgs) -> Result<(), BoxError> {
             config.label(),
             dir.display()
         );
+        wait_for_idle(&a).await;
         let r = run_once(&a, config, domain, &bin_dir, &dir).await?;
         eprintln!(
             "loop_bench:   {} steps in {:.2} s: {:.0} steps/s, state→command p50 {} µs, p99 {} µs",
@@ -216,6 +244,7 @@ pub async fn bench(a: BenchArgs) -> Result<(), BoxError> {
             "loop_bench: ping-pong ceiling, {} round trips (ROS_DOMAIN_ID {domain})",
             a.pingpong
         );
+        wait_for_idle(&a).await;
         let pp = crate::pingpong::measure(
             &std::env::current_exe()?,
             domain,
