@@ -103,95 +103,6 @@ pub fn set_this_thread(priority: CpuPriority) -> io::Result<()> {
     }
 }
 
-/// `struct sched_attr` of sched_setattr(2) (version 1, 56 bytes).
-#[repr(C)]
-#[derive(Default)]
-struct SchedAttr {
-    size: u32,
-    sched_policy: u32,
-    sched_flags: u64,
-    sched_nice: i32,
-    sched_priority: u32,
-    sched_runtime: u64,
-    sched_deadline: u64,
-    sched_period: u64,
-    sched_util_min: u32,
-    sched_util_max: u32,
-}
-
-/// Shortest and longest slice the kernel takes (kernel/sched/syscalls.c).
-pub const SLICE_RANGE_US: (u64, u64) = (100, 100_000);
-
-/// Ask the kernel for a time slice of `slice_us` µs for every thread of this
-/// process (`SCHED_OTHER`, nice kept; threads started afterwards inherit it).
-///
-/// Since Linux 6.12 the EEVDF scheduler takes `sched_runtime` of a fair
-/// thread as its requested slice (sched_setattr(2); "sched/eevdf: Use
-/// sched_attr::sched_runtime to set request/slice suggestion"): a thread with
-/// a shorter slice gets an earlier virtual deadline and, on wake-up,
-/// preempts a thread with a longer one (the `PREEMPT_SHORT` feature) instead
-/// of waiting for that thread's slice to run out. A node thread that wakes
-/// for each message and sleeps again is such a thread; its share of the CPU
-/// is unchanged. No privilege is needed. Older kernels accept the call and
-/// ignore the value.
-pub fn set_process_slice(slice_us: u64) -> io::Result<usize> {
-    let (lo, hi) = SLICE_RANGE_US;
-    if !(lo..=hi).contains(&slice_us) {
-        return Err(io::Error::new(
-            io::ErrorKind::InvalidInput,
-            format!("a slice must be {lo}..={hi} µs, got {slice_us}"),
-        ));
-    }
-    let mut done = 0;
-    for entry in std::fs::read_dir("/proc/self/task")? {
-        let Some(tid) = entry?
-            .file_name()
-            .to_str()
-            .and_then(|s| s.parse::<libc::pid_t>().ok())
-        else {
-            continue;
-        };
-        // nice is per thread: keep each thread's own
-        // SAFETY: errno reset, scalar arguments.
-        let nice = unsafe {
-            *libc::__errno_location() = 0;
-            libc::getpriority(libc::PRIO_PROCESS, tid as libc::id_t)
-        };
-        let attr = SchedAttr {
-            size: std::mem::size_of::<SchedAttr>() as u32,
-            sched_policy: libc::SCHED_OTHER as u32,
-            sched_nice: nice,
-            sched_runtime: slice_us * 1_000,
-            ..SchedAttr::default()
-        };
-        // SAFETY: `attr` is a valid, fully initialised sched_attr whose size
-        // field is its size; flags 0.
-        let r =
-            unsafe { libc::syscall(libc::SYS_sched_setattr, tid, &attr as *const SchedAttr, 0) };
-        if r == 0 {
-            done += 1;
-        } else {
-            let e = io::Error::last_os_error();
-            // a thread that ended meanwhile is not an error
-            if e.raw_os_error() != Some(libc::ESRCH) {
-                return Err(e);
-            }
-        }
-    }
-    Ok(done)
-}
-
-/// The calling thread's requested slice in µs, from /proc/thread-self/sched
-/// (`se.slice`, ns); None where the kernel does not show it.
-pub fn this_thread_slice_us() -> Option<u64> {
-    let text = std::fs::read_to_string("/proc/thread-self/sched").ok()?;
-    let line = text
-        .lines()
-        .find(|l| l.trim_start().starts_with("se.slice"))?;
-    let ns: f64 = line.split(':').nth(1)?.trim().parse().ok()?;
-    Some((ns / 1_000.0).round() as u64)
-}
-
 /// The calling thread's priority as [`set_this_thread`] sets it (Normal
 /// when neither of the lowered ones).
 pub fn this_thread() -> CpuPriority {
@@ -241,26 +152,6 @@ mod tests {
         .join()
         .expect("thread");
         assert_eq!(normal, CpuPriority::Normal);
-    }
-
-    /// The slice reaches the threads that exist and those started after;
-    /// out-of-range slices are refused before any thread is touched.
-    #[test]
-    fn a_slice_reaches_every_thread_and_their_children() {
-        assert!(set_process_slice(50).is_err());
-        assert!(set_process_slice(200_000).is_err());
-        let before = this_thread_slice_us();
-        // a separate process would be cleaner; the test binary's threads
-        // only get a shorter slice, which changes no test's outcome
-        let n = set_process_slice(150).expect("sched_setattr needs no privilege");
-        assert!(n >= 1);
-        if before.is_some() {
-            assert_eq!(this_thread_slice_us(), Some(150));
-            let child = std::thread::spawn(this_thread_slice_us)
-                .join()
-                .expect("child");
-            assert_eq!(child, Some(150));
-        }
     }
 
     #[test]
