@@ -16,16 +16,6 @@ use crate::config::{BenchArgs, Config};
 use crate::measure::measure;
 use crate::report::{table, to_json, RecorderFigures, RunResult};
 
-/// The 1-minute load average (/proc/loadavg), if readable.
-fn load_average() -> Option<f64> {
-    std::fs::read_to_string("/proc/loadavg")
-        .ok()?
-        .split_whitespace()
-        .next()?
-        .parse()
-        .ok()
-}
-
 /// Wait until the 1-minute load average is at most `--idle-load` (the
 /// targets are stated for an idle machine; a run raises it to ~1.5, which
 /// takes about 100 s to decay below 0.3), at most `--idle-wait` seconds; the
@@ -36,7 +26,7 @@ async fn wait_for_idle(a: &BenchArgs) {
     }
     let started = std::time::Instant::now();
     let mut said = false;
-    while let Some(l) = load_average() {
+    while let Some(l) = multirotor_ros::sched::load_average() {
         if l <= a.idle_load || started.elapsed().as_secs_f64() >= a.idle_wait {
             break;
         }
@@ -59,7 +49,7 @@ async fn run_once(
     bin_dir: &Path,
     log_dir: &Path,
 ) -> Result<RunResult, BoxError> {
-    let load_before = load_average();
+    let load_before = multirotor_ros::sched::load_average();
     let log_dir = multirotor_procs::log_dir(Some(log_dir), "loop_bench")?;
     let env = RosEnv {
         domain_id: domain,

@@ -123,6 +123,17 @@ pub fn this_thread() -> CpuPriority {
     }
 }
 
+/// The 1-minute load average (/proc/loadavg, Linux), if readable: what the
+/// benchmarks report beside their figures.
+pub fn load_average() -> Option<f64> {
+    std::fs::read_to_string("/proc/loadavg")
+        .ok()?
+        .split_whitespace()
+        .next()?
+        .parse()
+        .ok()
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;

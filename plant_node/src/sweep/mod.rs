@@ -274,7 +274,7 @@ fn machine() -> Value {
                 .map(|(_, m)| m.trim().to_string())
         })
         .unwrap_or_default();
-    json!({"cpus": cpus, "cpu_model": model, "load_average": load_average()})
+    json!({"cpus": cpus, "cpu_model": model, "load_average": multirotor_ros::sched::load_average()})
 }
 
 /// CPU time (user + system) this process has used so far (s), from
@@ -287,16 +287,6 @@ fn cpu_seconds() -> Option<f64> {
     let utime: f64 = f.get(11)?.parse().ok()?;
     let stime: f64 = f.get(12)?.parse().ok()?;
     Some((utime + stime) / 100.0)
-}
-
-/// The 1-minute load average (Linux), if known.
-fn load_average() -> Option<f64> {
-    std::fs::read_to_string("/proc/loadavg")
-        .ok()?
-        .split_whitespace()
-        .next()?
-        .parse()
-        .ok()
 }
 
 /// The single-threaded reference: `plant_node simulate` itself (the same
@@ -379,7 +369,7 @@ pub fn run_sweep(a: &SweepArgs) -> Result<Value, ModelError> {
     if threads == 0 {
         return Err(bad("threads", "must be at least 1".into()));
     }
-    let load_before = load_average();
+    let load_before = multirotor_ros::sched::load_average();
     // the single-threaded references, before the sweep and again after it
     // (the machine is shared: the faster of the two is the one core)
     let references = || -> Result<Option<(f64, String, f64, usize)>, ModelError> {
@@ -428,7 +418,7 @@ pub fn run_sweep(a: &SweepArgs) -> Result<Value, ModelError> {
     }
     let steps: usize = rows.iter().map(|r| r.steps).sum();
     let rate = steps as f64 / wall.max(1e-9);
-    let load_after = load_average();
+    let load_after = multirotor_ros::sched::load_average();
     let after = references()?;
     let reference = match (before, after) {
         (Some(b), Some(a)) => Some((b.0.max(a.0), b.1, b.2.max(a.2), b.3)),
