@@ -256,17 +256,43 @@ def cmd_smoke(ws: str, spec_path: str) -> None:
         ok(f"installed plant_node, allocator_node, stabilizer_node: state (t = "
            f"{states[-1].header.stamp.sec + states[-1].header.stamp.nanosec * 1e-9:.3f} s) "
            "and a hexa hover allocation seen from rclpy")
-        ros.wait_for_match(faults, 2, 30)  # plant and allocator
+        # every latched subscription is two readers (volatile and
+        # transient-local, ros_common's Node::subscribe): plant and allocator
+        ros.wait_for_match(faults, 4, 30)
 
-        def type_i_for_motor_1():
-            faults.publish(FaultSet(failed_motors=[1]))
-            return any(list(a.failed_motors) == [1] and a.fault_type == Allocation.TYPE_I
-                       for a in allocations)
+        def applied():
+            alloc = any(list(a.failed_motors) == [1] and a.fault_type == Allocation.TYPE_I
+                        for a in allocations)
+            return alloc and any(s.rpm[0] == 0.0 for s in states[-20:])
 
-        ros.wait_for(type_i_for_motor_1, 30, what="a type I allocation for motor 1", interval=0.5)
-        if not any(s.rpm[0] == 0.0 for s in states[-20:]):
-            ros.wait_for(lambda: states[-1].rpm[0] == 0.0, 10, what="the plant to stop motor 1")
-        ok("fault_set [1] from rclpy: type I allocation, the plant stops motor 1")
+        # one publish must reach both (the transient-local writer keeps it
+        # for a reader that matches later); if it does not, say so with what
+        # DDS matched, and publish again: this check is about the installed
+        # packages, the one-shot guarantee is tests/test_oneshot.py's
+        faults.publish(FaultSet(failed_motors=[1]))
+        publishes = 1
+        try:
+            ros.wait_for(applied, 10, what="the allocator and the plant to apply fault_set [1]")
+        except harness.WaitTimeout:
+            graph = [(i.node_name, getattr(i.qos_profile.durability, "name", "?"))
+                     for i in ros.node.get_subscriptions_info_by_topic("/fault_set")]
+            print(f"colcon_check: WARNING: one fault_set publish was not applied by both nodes "
+                  f"within 10 s (allocator: "
+                  f"{any(list(a.failed_motors) == [1] for a in allocations)}, "
+                  f"plant: {any(s.rpm[0] == 0.0 for s in states[-20:])}; the writer matched "
+                  f"{faults.get_subscription_count()} readers: {graph}); publishing again",
+                  flush=True)
+
+            def again():
+                nonlocal publishes
+                faults.publish(FaultSet(failed_motors=[1]))
+                publishes += 1
+                return applied()
+
+            ros.wait_for(again, 20, what="a type I allocation for motor 1 and the plant "
+                         "stopping motor 1", interval=0.5)
+        ok(f"fault_set [1] from rclpy ({publishes} publish(es)): type I allocation, "
+           "the plant stops motor 1")
     except harness.WaitTimeout as e:
         launcher.stop_all()
         for title, text in launcher.report():
