@@ -38,6 +38,10 @@ pub struct BenchArgs {
     /// Keep the recorded bags in the log folder.
     #[arg(long)]
     pub keep_bags: bool,
+    /// Write every run's state→command latencies (CSV: step index, µs) to
+    /// `DIR/<config>-<domain>.csv`, to look at the tail.
+    #[arg(long, value_name = "DIR")]
+    pub dump_latencies: Option<PathBuf>,
     /// Print the results as JSON on stdout (the table goes to stderr).
     #[arg(long)]
     pub json: bool,

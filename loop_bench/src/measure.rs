@@ -193,15 +193,25 @@ pub async fn measure(
     let mut latencies = Vec::new();
     let mut periods = Vec::new();
     let mut unpaired = 0;
+    let mut dump = String::new();
     for k in w.k_start..k_end {
         let Some(s) = state_src.get(&k) else { continue };
         match command_src.get(&k) {
-            Some(c) => latencies.push(c - s),
+            Some(c) => {
+                latencies.push(c - s);
+                if a.dump_latencies.is_some() {
+                    dump += &format!("{k},{:.1}\n", (c - s) as f64 / 1e3);
+                }
+            }
             None => unpaired += 1,
         }
         if let Some(next) = state_src.get(&(k + 1)) {
             periods.push(next - s);
         }
+    }
+    if let Some(dir) = &a.dump_latencies {
+        std::fs::create_dir_all(dir)?;
+        std::fs::write(dir.join(format!("{}-{domain}.csv", config.key())), dump)?;
     }
     let first = state_src.get(&w.k_start).copied().unwrap_or(w.at_ns);
     let last = state_src.get(&k_end).copied().unwrap_or(end_ns);
