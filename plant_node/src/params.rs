@@ -69,10 +69,11 @@ pub struct PlantParams {
 pub const DEFAULT_COMMAND_TIMEOUT: f64 = 0.1;
 
 /// Default `clock_period` (s of simulated time): `/clock` at 100 Hz of
-/// simulated time. Every reader of `/clock` (each ros2-client node opens one,
-/// `use_sim_time` or not: six in the three-node loop with a recorder) costs a
-/// DDS delivery per message, which at every 1 ms control period was a large
-/// share of the loop's transport (docs/transport.md). A `use_sim_time`
+/// simulated time. Every reader of `/clock` costs a DDS delivery per message
+/// (six in the three-node loop with a recorder before our ros2-client patch
+/// opened the spinner's only for `use_sim_time` nodes), which at every 1 ms
+/// control period was a large share of the loop's transport
+/// (docs/transport.md). A `use_sim_time`
 /// node's clock then advances in 10 ms steps; `0` publishes it with every
 /// `state` again.
 pub const DEFAULT_CLOCK_PERIOD: f64 = 0.01;

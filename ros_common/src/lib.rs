@@ -48,7 +48,9 @@
 //! - Its `use_sim_time` clock reads `/clock` as `builtin_interfaces/Time`;
 //!   the bytes equal `rosgraph_msgs/Clock`, and RustDDS matches by topic name
 //!   only, so a RustDDS `/clock` publisher drives it, but an rclpy one does
-//!   not (Fast DDS refuses the type-name mismatch).
+//!   not (Fast DDS refuses the type-name mismatch). Our vendored copy
+//!   (third_party/README.md) opens that reader only while `use_sim_time` is
+//!   true; upstream opens it in every node.
 
 pub mod args;
 pub mod convert;

@@ -216,3 +216,83 @@ async fn parameters_from_args_and_changes() {
     );
     let _ = std::fs::remove_dir_all(&dir);
 }
+
+/// The vendored ros2-client opens its spinner's `/clock` reader only while
+/// `use_sim_time` is true (third_party/README.md): a wall-clock node adds no
+/// reader to `/clock`, a sim-time node follows it, and a local change of the
+/// parameter opens or drops the reader.
+#[tokio::test(flavor = "multi_thread", worker_threads = 2)]
+async fn clock_reader_only_with_use_sim_time() {
+    if !in_private_netns() {
+        return;
+    }
+    let (mut src, _) = NodeBuilder::new("clock_src")
+        .env(env(74))
+        .build::<()>()
+        .unwrap();
+    let clock = src.advertise(topics::CLOCK).unwrap();
+    let (wall, _) = NodeBuilder::new("wall").env(env(74)).build::<()>().unwrap();
+    let (sim, _) = NodeBuilder::new("sim")
+        .env(env(74))
+        .args(args(&["-p", "use_sim_time:=true"]))
+        .build::<()>()
+        .unwrap();
+    let publish_until = |node: &multirotor_ros::RosNode, sec: i32| {
+        let deadline = std::time::Instant::now() + TIMEOUT;
+        while std::time::Instant::now() < deadline {
+            clock
+                .publish(multirotor_msgs::rosgraph_msgs::Clock {
+                    clock: multirotor_msgs::builtin_interfaces::Time { sec, nanosec: 0 },
+                })
+                .unwrap();
+            if node.now().sec == sec {
+                return true;
+            }
+            std::thread::sleep(Duration::from_millis(20));
+        }
+        false
+    };
+
+    // Only the sim-time node's spinner reads /clock (upstream: all three).
+    src.wait_for_subscriptions(&clock, 1, TIMEOUT)
+        .await
+        .unwrap();
+    tokio::time::sleep(Duration::from_millis(1000)).await;
+    assert_eq!(src.matched_subscriptions(&clock), 1);
+    assert!(
+        publish_until(&sim, 42),
+        "the sim-time node did not follow /clock"
+    );
+    assert!(
+        wall.now().sec > 1_000_000_000,
+        "the wall-clock node left the wall clock"
+    );
+
+    // use_sim_time on the wall node: it opens a reader and follows /clock.
+    wall.set_parameter("use_sim_time", ParameterValue::Boolean(true))
+        .unwrap();
+    src.wait_for_subscriptions(&clock, 2, TIMEOUT)
+        .await
+        .unwrap();
+    assert!(
+        publish_until(&wall, 43),
+        "use_sim_time set: /clock not followed"
+    );
+
+    // use_sim_time off on the sim node: its reader goes, its clock is the wall's.
+    sim.set_parameter("use_sim_time", ParameterValue::Boolean(false))
+        .unwrap();
+    let deadline = std::time::Instant::now() + TIMEOUT;
+    while src.matched_subscriptions(&clock) != 1 && std::time::Instant::now() < deadline {
+        tokio::time::sleep(Duration::from_millis(20)).await;
+    }
+    assert_eq!(
+        src.matched_subscriptions(&clock),
+        1,
+        "the reader was not dropped"
+    );
+    assert!(sim.now().sec > 1_000_000_000);
+    sim.shutdown().await;
+    wall.shutdown().await;
+    src.shutdown().await;
+}
