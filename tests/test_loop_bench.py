@@ -4,11 +4,21 @@ asserted here (they come from scripts/bench_loop.sh, never from a test)."""
 
 import json
 import math
+import os
 import subprocess
 
 import pytest
 
 STEPS = 500
+
+
+def cpu_list(text):
+    """The CPUs of a `Cpus_allowed_list` such as `0`, `1-3` or `0,2-3`."""
+    cpus = set()
+    for part in text.split(","):
+        lo, _, hi = part.partition("-")
+        cpus.update(range(int(lo), int(hi or lo) + 1))
+    return cpus
 
 
 def test_short_run_of_both_configurations(bins, domain_id, tmp_path):
@@ -31,6 +41,20 @@ def test_short_run_of_both_configurations(bins, domain_id, tmp_path):
         assert pp["loop_ratio"][config] == pytest.approx(
             runs[config]["steps_per_s"] / pp["round_trips_per_s"]), pp
     assert set(runs) == {"separate", "one_process"}
+    # CPU placement (default split, loop_bench/src/placement.rs): the plant and
+    # the stabilizer on the first CPU we may use, everything else on the others
+    place = result["cpu_placement"]
+    ours = sorted(os.sched_getaffinity(0))
+    allowed = {(config, c["process"]): cpu_list(c["cpus_allowed"])
+               for config, r in runs.items() for c in r["cpu"]}
+    if len(ours) >= 2:
+        assert place == {"kind": "split", "loop_cpus": ours[:1], "other_cpus": ours[1:]}, place
+        for (config, process), cpus in allowed.items():
+            on_loop = process in ("plant_node", "stabilizer_node", "nodes")
+            assert cpus == set(ours[:1] if on_loop else ours[1:]), (config, process, cpus)
+    else:
+        assert place == {"kind": "free"}, place
+        assert all(cpus == set(ours) for cpus in allowed.values()), allowed
     for config, r in runs.items():
         # every state of the window seen once and answered by its command
         assert r["steps"] == STEPS, (config, r)

@@ -6,6 +6,8 @@ use clap::ValueEnum;
 use multirotor_model::FrameKind;
 use multirotor_ros::sched::CpuPriority;
 
+use crate::placement::PlacementChoice;
+
 #[derive(clap::Args, Debug, Clone)]
 pub struct BenchArgs {
     /// Control steps measured per run (after the warm-up).
@@ -63,6 +65,12 @@ pub struct BenchArgs {
     /// --writer-priority`; the default is bag record's own).
     #[arg(long, default_value_t = CpuPriority::Background)]
     pub recorder_writer_priority: CpuPriority,
+    /// Which CPUs the processes run on: `split` keeps the plant and the
+    /// stabilizer on one CPU and the allocator, the recorder and the
+    /// observer on the others (src/placement.rs says why); `free` sets no
+    /// affinity.
+    #[arg(long, value_enum, default_value_t = PlacementChoice::Split)]
+    pub cpu_placement: PlacementChoice,
     /// CPU priority of the observer's DDS participant, the benchmark's own
     /// instrument (its readers are reliable: lowered, it may hold the nodes'
     /// writers on a busy machine).

@@ -1,5 +1,6 @@
 //! CPU time of processes and their threads from `/proc/PID/stat` and
-//! `/proc/PID/task/TID/stat` (utime + stime, in clock ticks).
+//! `/proc/PID/task/TID/stat` (utime + stime, in clock ticks), and the CPUs a
+//! process may run on (`Cpus_allowed_list` of `/proc/PID/status`).
 
 use std::collections::BTreeMap;
 
@@ -30,6 +31,16 @@ pub fn parse_stat(line: &str) -> Option<(String, u64)> {
 pub struct Sample {
     pub total: u64,
     pub threads: BTreeMap<String, u64>,
+    /// Its main thread's `Cpus_allowed_list` (`0-1`, `0`, `1,3`).
+    pub cpus_allowed: Option<String>,
+}
+
+/// The `Cpus_allowed_list` of a `/proc/PID/status` text.
+pub fn parse_cpus_allowed(status: &str) -> Option<String> {
+    status
+        .lines()
+        .find_map(|l| l.strip_prefix("Cpus_allowed_list:"))
+        .map(|v| v.trim().to_string())
 }
 
 /// Read the process `pid` now; None if it is gone.
@@ -49,7 +60,15 @@ pub fn sample(pid: u32) -> Option<Sample> {
             }
         }
     }
-    Some(Sample { total, threads })
+    let cpus_allowed = std::fs::read_to_string(format!("/proc/{pid}/status"))
+        .ok()
+        .as_deref()
+        .and_then(parse_cpus_allowed);
+    Some(Sample {
+        total,
+        threads,
+        cpus_allowed,
+    })
 }
 
 /// CPU used between two samples, as a fraction of one core over `wall`
@@ -86,15 +105,28 @@ mod tests {
     }
 
     #[test]
+    fn cpus_allowed_of_a_status() {
+        let status =
+            "Name:\tplant_node\nCpus_allowed:\t1\nCpus_allowed_list:\t0\nMems_allowed:\t1\n";
+        assert_eq!(parse_cpus_allowed(status), Some("0".to_string()));
+        assert_eq!(parse_cpus_allowed("Name:\tx\n"), None);
+        // our own process: whatever it is, it is there
+        let own = std::fs::read_to_string("/proc/self/status").unwrap();
+        assert!(parse_cpus_allowed(&own).is_some_and(|l| !l.is_empty()));
+    }
+
+    #[test]
     fn usage_per_thread() {
         let tps = ticks_per_second() as u64;
         let start = Sample {
             total: 10,
             threads: [("a".to_string(), 10)].into(),
+            cpus_allowed: None,
         };
         let end = Sample {
             total: 10 + 2 * tps,
             threads: [("a".to_string(), 10 + tps), ("b".to_string(), tps)].into(),
+            cpus_allowed: None,
         };
         let (total, threads) = usage(&start, &end, 4.0);
         assert!((total - 0.5).abs() < 1e-12);

@@ -38,6 +38,10 @@
 //!   as a ratio to its round trips/s (`--json`: `pingpong.round_trips_per_s`,
 //!   `pingpong.p99_us`, `pingpong.loop_ratio`).
 //!
+//! - **CPU placement** (`--cpu-placement`, default `split`): the plant and
+//!   the stabilizer on one CPU, the allocator, the recorder and the observer
+//!   on the others ([`placement`]); `free` leaves it to the scheduler.
+//!
 //! Every run uses its own `ROS_DOMAIN_ID` (`--domain-base` + run index) so
 //! that participants of one run never meet those of another. Must run
 //! inside `scripts/netns`; `scripts/bench_loop.sh` builds and runs it there.
@@ -47,6 +51,7 @@ mod cpu;
 mod measure;
 mod one_process;
 mod pingpong;
+mod placement;
 mod report;
 mod run;
 mod stats;
@@ -102,6 +107,23 @@ fn main() -> ExitCode {
     match cli.command {
         Some(Sub::OneProcess { frame, workers }) => one_process::one_process(frame, workers),
         Some(Sub::Pong { domain }) => pingpong::pong(domain),
-        None => multirotor_ros::runtime::block_on("loop_bench", 2, run::bench(cli.bench)),
+        None => {
+            let placement = match placement::Placement::choose(cli.bench.cpu_placement) {
+                Ok(p) => p,
+                Err(e) => {
+                    eprintln!("loop_bench: {e}");
+                    return ExitCode::FAILURE;
+                }
+            };
+            // this process (the observer, its runtime) on the instruments'
+            // CPUs, before any thread starts: they all inherit it
+            if let Some(set) = placement.other_cpus() {
+                if let Err(e) = set.apply_to_this_thread() {
+                    eprintln!("loop_bench: cannot move to CPU {set}: {e}");
+                    return ExitCode::FAILURE;
+                }
+            }
+            multirotor_ros::runtime::block_on("loop_bench", 2, run::bench(cli.bench, placement))
+        }
     }
 }

@@ -224,6 +224,7 @@ pub async fn measure(
                 name: name.clone(),
                 total,
                 threads,
+                cpus_allowed: s1.cpus_allowed.clone(),
             });
         }
     }

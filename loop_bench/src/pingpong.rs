@@ -7,13 +7,14 @@
 //! says how much of the transport's speed the loop keeps.
 
 use std::{
+    os::unix::process::CommandExt,
     path::Path,
     process::ExitCode,
     time::{Duration, Instant},
 };
 
 use futures::StreamExt;
-use multirotor_ros::BoxError;
+use multirotor_ros::{sched::CpuSet, BoxError};
 use rustdds::{
     no_key::{DataReader, DataWriter},
     policy, CDRDeserializerAdapter, CDRSerializerAdapter, DomainParticipant, QosPolicies,
@@ -116,24 +117,51 @@ fn state_bytes() -> usize {
 }
 
 /// Ping-pong `n` round trips (after `warmup`) with a child `loop_bench pong`
-/// (`exe`) on `domain`.
+/// (`exe`) on `domain`; both sides on `cpus` when given (placed like the
+/// loop, [`crate::placement`]).
 pub async fn measure(
     exe: &Path,
     domain: u16,
     warmup: u64,
     n: u64,
     log_dir: &Path,
+    cpus: Option<CpuSet>,
 ) -> Result<PingPong, BoxError> {
     let log = std::fs::File::create(log_dir.join("pong.log"))?;
-    let mut child = std::process::Command::new(exe)
+    let mut command = std::process::Command::new(exe);
+    command
         .args(["pong", "--domain", &domain.to_string()])
         .stdout(log.try_clone()?)
-        .stderr(log)
-        .spawn()?;
-    let result = ping(domain, warmup, n).await;
+        .stderr(log);
+    if let Some(set) = cpus {
+        // SAFETY: only the sched_setaffinity system call between fork and
+        // exec (multirotor_procs::spawn_on does the same).
+        unsafe {
+            command.pre_exec(move || set.apply_to_this_thread());
+        }
+    }
+    let mut child = command.spawn()?;
+    // the ping side on a thread of its own, on `cpus`, with its own runtime:
+    // its DDS participant's threads inherit the affinity
+    let ping_thread = std::thread::spawn(move || -> Result<PingPong, String> {
+        if let Some(set) = cpus {
+            set.apply_to_this_thread()
+                .map_err(|e| format!("ping-pong: cannot move to CPU {set}: {e}"))?;
+        }
+        let rt = tokio::runtime::Builder::new_current_thread()
+            .enable_all()
+            .build()
+            .map_err(|e| format!("ping-pong: runtime: {e}"))?;
+        rt.block_on(ping(domain, warmup, n))
+            .map_err(|e| e.to_string())
+    });
+    let result = tokio::task::spawn_blocking(move || ping_thread.join()).await;
     let _ = child.kill();
     let _ = child.wait();
-    result
+    match result {
+        Ok(Ok(r)) => Ok(r?),
+        _ => Err("ping-pong: the ping thread panicked".into()),
+    }
 }
 
 async fn ping(domain: u16, warmup: u64, n: u64) -> Result<PingPong, BoxError> {

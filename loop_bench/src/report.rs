@@ -18,6 +18,8 @@ pub struct ProcCpu {
     pub name: String,
     pub total: f64,
     pub threads: Vec<(String, f64)>,
+    /// The CPUs it was allowed on (`Cpus_allowed_list`), at the window's end.
+    pub cpus_allowed: Option<String>,
 }
 
 /// What the recorder did over the window.
@@ -84,6 +86,7 @@ impl RunResult {
             "cpu": self.cpu.iter().map(|c| json!({
                 "process": c.name,
                 "cores": c.total,
+                "cpus_allowed": c.cpus_allowed,
                 "threads": c.threads.iter().map(|(n, f)| json!({"name": n, "cores": f})).collect::<Vec<_>>(),
             })).collect::<Vec<_>>(),
             "nodes_cpu_cores": self.nodes_cpu(),

@@ -6,7 +6,7 @@ use std::{path::Path, time::Duration};
 use multirotor_msgs::msg;
 use multirotor_procs::{
     nodes::{NodeConfig, NODES},
-    spawn, stop,
+    spawn_on, stop,
 };
 use multirotor_ros::{qos, sched, topics, BoxError, NodeBuilder, RosArgs, RosEnv};
 use ros2_client::qos::History;
@@ -14,6 +14,7 @@ use serde_json::Value;
 
 use crate::config::{BenchArgs, Config};
 use crate::measure::measure;
+use crate::placement::Placement;
 use crate::report::{table, to_json, RecorderFigures, RunResult};
 
 /// Wait until the 1-minute load average is at most `--idle-load` (the
@@ -44,6 +45,7 @@ async fn wait_for_idle(a: &BenchArgs) {
 /// One run: start the recorder and the nodes, measure, stop them.
 async fn run_once(
     a: &BenchArgs,
+    placement: Placement,
     config: Config,
     domain: u16,
     bin_dir: &Path,
@@ -95,13 +97,27 @@ async fn run_once(
                 "--writer-priority".to_string(),
                 a.recorder_writer_priority.to_string(),
             ];
-            recorder.push(spawn(&bin_dir.join("bag"), "bag", &args, &env, &log_dir)?);
+            recorder.push(spawn_on(
+                &bin_dir.join("bag"),
+                "bag",
+                &args,
+                &env,
+                &log_dir,
+                placement.for_process("bag"),
+            )?);
         }
         match config {
             Config::Separate => {
                 let c = NodeConfig::lockstep(a.frame);
                 for n in NODES {
-                    nodes.push(spawn(&bin_dir.join(n), n, &c.ros_args(n), &env, &log_dir)?);
+                    nodes.push(spawn_on(
+                        &bin_dir.join(n),
+                        n,
+                        &c.ros_args(n),
+                        &env,
+                        &log_dir,
+                        placement.for_process(n),
+                    )?);
                 }
             }
             Config::OneProcess => {
@@ -113,7 +129,14 @@ async fn run_once(
                     a.workers.to_string(),
                 ];
                 let exe = std::env::current_exe()?;
-                nodes.push(spawn(&exe, "nodes", &args, &env, &log_dir)?);
+                nodes.push(spawn_on(
+                    &exe,
+                    "nodes",
+                    &args,
+                    &env,
+                    &log_dir,
+                    placement.loop_cpus(),
+                )?);
             }
         }
         Ok(())
@@ -171,7 +194,7 @@ fn recorder_stats(path: &Path) -> Option<[u64; 4]> {
     Some([received, written, received.saturating_sub(written), lost])
 }
 
-pub async fn bench(a: BenchArgs) -> Result<(), BoxError> {
+pub async fn bench(a: BenchArgs, placement: Placement) -> Result<(), BoxError> {
     if a.repeat == 0 || a.repeat > 50 {
         return Err("--repeat must be 1..=50".into());
     }
@@ -211,7 +234,7 @@ pub async fn bench(a: BenchArgs) -> Result<(), BoxError> {
             dir.display()
         );
         wait_for_idle(&a).await;
-        let r = run_once(&a, config, domain, &bin_dir, &dir).await?;
+        let r = run_once(&a, placement, config, domain, &bin_dir, &dir).await?;
         eprintln!(
             "loop_bench:   {} steps in {:.2} s: {:.0} steps/s, state→command p50 {} µs, p99 {} µs",
             r.steps,
@@ -227,7 +250,9 @@ pub async fn bench(a: BenchArgs) -> Result<(), BoxError> {
         results.push(r);
     }
     let mut t = table(&a, &results);
+    t += &format!("CPU placement: {placement}\n");
     let mut j = to_json(&a, &results);
+    j["cpu_placement"] = placement.to_json();
     if a.pingpong > 0 {
         let domain = a.domain_base + total as u16;
         eprintln!(
@@ -241,6 +266,7 @@ pub async fn bench(a: BenchArgs) -> Result<(), BoxError> {
             a.pingpong / 10,
             a.pingpong,
             &log_root,
+            placement.loop_cpus(),
         )
         .await?;
         let best = |c: Config| {

@@ -17,7 +17,7 @@ use std::{
     time::Duration,
 };
 
-use multirotor_ros::BoxError;
+use multirotor_ros::{sched::CpuSet, BoxError};
 
 /// Refuse to go on outside `scripts/netns`: DDS discovery multicasts on
 /// every interface, and only that namespace has loopback alone. `program`
@@ -82,16 +82,39 @@ pub fn spawn(
     env: &[(&str, String)],
     log_dir: &Path,
 ) -> Result<Child, BoxError> {
+    spawn_on(exe, name, args, env, log_dir, None)
+}
+
+/// [`spawn`], restricted to the CPUs of `cpus` when given (set in the child
+/// before `exec`, so all its threads inherit it).
+pub fn spawn_on(
+    exe: &Path,
+    name: &str,
+    args: &[String],
+    env: &[(&str, String)],
+    log_dir: &Path,
+    cpus: Option<CpuSet>,
+) -> Result<Child, BoxError> {
     let log = log_dir.join(format!("{name}.log"));
     let out = File::create(&log).map_err(|e| format!("cannot create {}: {e}", log.display()))?;
     let err = out.try_clone()?;
-    let child = tokio::process::Command::new(exe)
+    let mut command = tokio::process::Command::new(exe);
+    command
         .args(args)
         .envs(env.iter().map(|(k, v)| (*k, v.as_str())))
         .stdin(Stdio::null())
         .stdout(out)
         .stderr(err)
-        .kill_on_drop(true)
+        .kill_on_drop(true);
+    if let Some(set) = cpus {
+        // SAFETY: the closure runs in the child between fork and exec; it
+        // only makes the sched_setaffinity system call on a copied set
+        // (async-signal-safe, no allocation, no lock).
+        unsafe {
+            command.pre_exec(move || set.apply_to_this_thread());
+        }
+    }
+    let child = command
         .spawn()
         .map_err(|e| format!("cannot start {}: {e}", exe.display()))?;
     Ok(Child {

@@ -1,4 +1,5 @@
-//! Where a program's threads stand in the CPU queue (Linux, sched(7)).
+//! Where a program's threads stand in the CPU queue, and on which CPUs they
+//! may run ([`CpuSet`]) (Linux, sched(7)).
 //!
 //! A control step of the lockstep loop is three thread wake-ups per hop (the
 //! writer's DDS event loop, the reader's, the node's task), docs/transport.md.
@@ -123,6 +124,100 @@ pub fn this_thread() -> CpuPriority {
     }
 }
 
+/// A set of CPUs a thread may run on (sched_setaffinity(2)).
+///
+/// The loop benchmark places the loop's two busy nodes (plant, stabilizer)
+/// on one CPU and the rest on the others (docs/transport.md, "CPU
+/// placement"): a wake-up on the waker's own CPU costs no inter-processor
+/// interrupt, which on a virtual machine is an exit to the hypervisor. Like
+/// the priority, the affinity is set per thread and inherited by the threads
+/// and processes it starts afterwards.
+#[derive(Clone, Copy)]
+pub struct CpuSet {
+    set: libc::cpu_set_t,
+}
+
+impl CpuSet {
+    /// The CPUs numbered in `cpus` (an error if empty or beyond the
+    /// kernel's `CPU_SETSIZE`).
+    pub fn new(cpus: &[usize]) -> io::Result<CpuSet> {
+        if cpus.is_empty() {
+            return Err(io::Error::new(
+                io::ErrorKind::InvalidInput,
+                "an empty CPU set",
+            ));
+        }
+        // SAFETY: cpu_set_t is a plain bit array; all-zero is the empty set.
+        let mut set: libc::cpu_set_t = unsafe { std::mem::zeroed() };
+        for &c in cpus {
+            if c >= libc::CPU_SETSIZE as usize {
+                return Err(io::Error::new(
+                    io::ErrorKind::InvalidInput,
+                    format!("CPU {c} is beyond CPU_SETSIZE"),
+                ));
+            }
+            // SAFETY: c < CPU_SETSIZE, the number of bits of `set`.
+            unsafe { libc::CPU_SET(c, &mut set) };
+        }
+        Ok(CpuSet { set })
+    }
+
+    /// The CPUs the calling thread may run on now.
+    pub fn of_this_thread() -> io::Result<CpuSet> {
+        // SAFETY: as in `new`; the kernel fills `set` of the size given.
+        let mut set: libc::cpu_set_t = unsafe { std::mem::zeroed() };
+        let r = unsafe { libc::sched_getaffinity(0, std::mem::size_of_val(&set), &mut set) };
+        if r != 0 {
+            return Err(io::Error::last_os_error());
+        }
+        let cpus: Vec<usize> = (0..libc::CPU_SETSIZE as usize)
+            .filter(|&c| is_set(&set, c))
+            .collect();
+        CpuSet::new(&cpus)
+    }
+
+    /// The CPU numbers, in increasing order.
+    pub fn cpus(&self) -> Vec<usize> {
+        (0..libc::CPU_SETSIZE as usize)
+            .filter(|&c| is_set(&self.set, c))
+            .collect()
+    }
+
+    /// Restrict the calling thread to this set; the threads and processes
+    /// it starts afterwards inherit it. A bare system call, so it may also
+    /// run between `fork` and `exec` (`Command::pre_exec`).
+    pub fn apply_to_this_thread(&self) -> io::Result<()> {
+        // SAFETY: `self.set` is a valid cpu_set_t of the size given; pid 0
+        // is the calling thread.
+        let r = unsafe { libc::sched_setaffinity(0, std::mem::size_of_val(&self.set), &self.set) };
+        if r == 0 {
+            Ok(())
+        } else {
+            Err(io::Error::last_os_error())
+        }
+    }
+}
+
+/// Whether CPU `c` (< `CPU_SETSIZE`) is in `set`.
+fn is_set(set: &libc::cpu_set_t, c: usize) -> bool {
+    // SAFETY: the callers pass c < CPU_SETSIZE, the number of bits of `set`.
+    unsafe { libc::CPU_ISSET(c, set) }
+}
+
+impl std::fmt::Display for CpuSet {
+    /// As taskset(1) lists it: `0`, `1,3`, `0-3` is written `0,1,2,3`.
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        let list: Vec<String> = self.cpus().iter().map(|c| c.to_string()).collect();
+        f.write_str(&list.join(","))
+    }
+}
+
+impl std::fmt::Debug for CpuSet {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        write!(f, "CpuSet({self})")
+    }
+}
+
 /// The 1-minute load average (/proc/loadavg, Linux), if readable: what the
 /// benchmarks report beside their figures.
 pub fn load_average() -> Option<f64> {
@@ -163,6 +258,30 @@ mod tests {
         .join()
         .expect("thread");
         assert_eq!(normal, CpuPriority::Normal);
+    }
+
+    /// A thread restricted to one of its CPUs reports that set, and a
+    /// thread it starts inherits it; bad sets are errors.
+    #[test]
+    fn affinity_holds_and_is_inherited() {
+        let all = CpuSet::of_this_thread().expect("sched_getaffinity");
+        let last = *all.cpus().last().expect("at least one CPU");
+        let (own, child) = std::thread::spawn(move || {
+            CpuSet::new(&[last])
+                .and_then(|s| s.apply_to_this_thread())
+                .expect("one of our own CPUs");
+            let child = std::thread::spawn(|| CpuSet::of_this_thread().map(|s| s.cpus()))
+                .join()
+                .expect("child thread");
+            (CpuSet::of_this_thread().map(|s| s.cpus()), child)
+        })
+        .join()
+        .expect("thread");
+        assert_eq!(own.expect("own set"), vec![last]);
+        assert_eq!(child.expect("child set"), vec![last]);
+        assert_eq!(CpuSet::new(&[3, 1]).expect("set").to_string(), "1,3");
+        assert!(CpuSet::new(&[]).is_err());
+        assert!(CpuSet::new(&[libc::CPU_SETSIZE as usize]).is_err());
     }
 
     #[test]
