@@ -60,42 +60,46 @@ impl Outputs {
         })
     }
 
-    /// Publish `state`, and `clock` and the visualization when due (or
-    /// `force_viz`). Returns the stamp of the published state.
+    /// Publish `clock` and the visualization when due (or `force_viz`), then
+    /// `state`. Returns the stamp of the published state.
     fn publish(&mut self, sim: &Sim, force_viz: bool) -> Time {
         let t = sim.time();
         let m = sim.state_msg();
         let stamp = m.header.stamp.clone();
-        let errors = &mut self.errors;
-        match &mut self.sensing {
-            Some((sensing, imu, truth)) => {
-                let body = format!("{}{}", self.frame_prefix, convert::BODY_FRAME);
-                let (measured, sample) = sensing.measure(sim, &body);
-                imu.publish_or_report(sample, errors);
-                self.state.publish_or_report(measured, errors);
-                truth.publish_or_report(m, errors);
-            }
-            None => {
-                self.state.publish_or_report(m, errors);
-            }
-        }
+        // `/clock` and the visualization first, the `state` the loop waits
+        // for last: sent after it, they delayed the stabilizer's wake-up on
+        // those steps (docs/transport.md, "CPU placement and /clock").
         // /clock every clock_period of simulated time (the first at t = 0)
         if force_viz || t >= self.next_clock - 1e-12 {
             self.next_clock = t + self.clock_period;
-            self.clock.publish_or_report(convert::clock_msg(t), errors);
+            self.clock
+                .publish_or_report(convert::clock_msg(t), &mut self.errors);
         }
         if force_viz || t >= self.next_viz - 1e-12 {
             self.next_viz = t + self.viz_period;
             let (plant, st) = (sim.plant(), sim.plant().state());
             let mut tf = convert::tf_msg(t, &st);
             convert::prefix_tf_frames(&mut tf, &self.frame_prefix);
-            self.tf.publish_or_report(tf, errors);
+            self.tf.publish_or_report(tf, &mut self.errors);
             self.pose
-                .publish_or_report(convert::pose_msg(t, &st), errors);
+                .publish_or_report(convert::pose_msg(t, &st), &mut self.errors);
             let mut markers =
                 convert::markers_msg(t, sim.frame(), &plant.motor_rpm(), sim.faults());
             convert::prefix_marker_frames(&mut markers, &self.frame_prefix);
-            self.markers.publish_or_report(markers, errors);
+            self.markers.publish_or_report(markers, &mut self.errors);
+        }
+        let errors = &mut self.errors;
+        match &mut self.sensing {
+            Some((sensing, imu, truth)) => {
+                let body = format!("{}{}", self.frame_prefix, convert::BODY_FRAME);
+                let (measured, sample) = sensing.measure(sim, &body);
+                imu.publish_or_report(sample, errors);
+                truth.publish_or_report(m, errors);
+                self.state.publish_or_report(measured, errors);
+            }
+            None => {
+                self.state.publish_or_report(m, errors);
+            }
         }
         stamp
     }
