@@ -52,3 +52,63 @@ def test_without_a_failure_nothing_is_detected(launch, bins, tmp_path):
     assert s["detection"]["detected_motors"] == [], s
     assert s["detection"]["events"] == [], s
     assert rc == 0, s
+
+
+def test_esc_telemetry_reports_a_failed_motor_in_its_first_sample(ros, launch, bins):
+    """`esc_telemetry` (plant parameter, off by default): each motor's measured
+    speed every control period, what PX4 detects a motor failure from. A
+    failed motor reads 0 in the first sample after the plant applied the
+    fault (the same stamp at which `state_truth` shows it stopped), while
+    `state` (with `sensor_noise`: the commanded speeds) still shows it
+    commanded: the telemetry gives in one sample what the detector infers
+    from the motion in 8-9 ms (docs/detection.md)."""
+    from multirotor_msgs.msg import FaultSet, MotorSpeeds, MultirotorState
+    from rclpy.qos import DurabilityPolicy, QoSProfile
+
+    # deep reader histories: 1 kHz of each, nothing dropped while the test waits
+    esc = ros.subscribe(MotorSpeeds, "esc_telemetry", 2000)
+    states = ros.subscribe(MultirotorState, "state", 2000)
+    truth = ros.subscribe(MultirotorState, "state_truth", 2000)
+    plant = launch([bins / "plant_node", "--ros-args", "-p", "frame:=hexa", "-p", "mode:=realtime",
+                    "-p", "sensor_noise:=true", "-p", "esc_telemetry:=true"], name="plant_node")
+    ros.wait_for(lambda: len(esc) >= 50 and len(states) >= 50, 30,
+                 what="esc_telemetry and state from the plant")
+    assert all(len(m.rpm) == 6 and min(m.rpm) > 1000 for m in esc), esc[-1]
+    faults = ros.publisher(FaultSet, "fault_set",
+                           QoSProfile(depth=1, durability=DurabilityPolicy.TRANSIENT_LOCAL))
+    faults.publish(FaultSet(failed_motors=[2]))
+    plant.wait_for_output(r"fault set \{2\}", 15)
+    def stopped(msgs):
+        return sum(1 for m in msgs if m.rpm[1] == 0.0)
+
+    ros.wait_for(lambda: stopped(esc) >= 20 and stopped(truth) >= 20 and len(states) > len(esc) - 5,
+                 15, what="20 telemetry and true-state samples after the fault")
+    plant.assert_alive()
+
+    def stamp(m):
+        return (m.header.stamp.sec, m.header.stamp.nanosec)
+
+    # per stamp, in publication order: the plant publishes `state_truth` and
+    # `esc_telemetry` together, and again at the same stamp when a fault set
+    # arrives between two periods (the state before and after it)
+    esc_by, truth_by = {}, {}
+    for m in esc:
+        esc_by.setdefault(stamp(m), []).append(list(m.rpm))
+    for m in truth:
+        truth_by.setdefault(stamp(m), []).append(list(m.rpm))
+    first_stopped = min(s for s, rpms in truth_by.items() if rpms[-1][1] == 0.0)
+    assert first_stopped in esc_by, "no telemetry sample at the fault's first period"
+    # the telemetry is the true speed at every stamp, whatever was commanded
+    # (the two readers matched at different instants and are read
+    # separately: compare the stamps both have, as often)
+    common = [s for s in esc_by if len(truth_by.get(s, [])) == len(esc_by[s])]
+    for s in common:
+        assert esc_by[s] == [pytest.approx(r) for r in truth_by[s]], s
+    assert len(common) >= 50 and first_stopped in common, (len(common), len(esc_by))
+    # motor 2 turns until the fault's first period, reads 0 from then on
+    assert esc_by[first_stopped][-1][1] == 0.0
+    assert all(r[1] == 0.0 for s in esc_by if s > first_stopped for r in esc_by[s])
+    assert all(r[1] > 1000 for s in esc_by if s < first_stopped for r in esc_by[s])
+    # the flight controller's own view still has motor 2 commanded
+    commanded = [m.rpm[1] for m in states if stamp(m) >= first_stopped]
+    assert commanded and min(commanded) > 1000, commanded[:5]

@@ -25,6 +25,8 @@ def test_clock_and_tf_absolute_frames_prefixed(ros, launch, bins):
     plant.assert_alive()
     names = dict(ros.node.get_topic_names_and_types())
     assert "/uav1/state" in names and "/uav1/clock" not in names and "/uav1/tf" not in names
+    # esc_telemetry, imu and state_truth only when asked for
+    assert not {"/uav1/esc_telemetry", "/uav1/imu", "/uav1/state_truth"} & set(names), names
     t = [c.clock.sec + c.clock.nanosec * 1e-9 for c in clocks]
     steps = [b - a for a, b in zip(t, t[1:])]
     # /clock advances, every clock_period (0.01 s) of simulated time

@@ -8,6 +8,8 @@
 //! | `/clock` | `rosgraph_msgs/Clock` | every `clock_period` of simulated time (default 0.01 s; 0 = with every `state`); absolute, whatever the namespace |
 //! | `/tf` | `TFMessage` | every `viz_period` of simulated time; absolute, `world → NS/base_link` (the namespace prefixes the vehicle's frame ids: `-r __ns:=/uav1` gives `uav1/base_link`; `world` is shared) |
 //! | `pose`, `markers` | `PoseStamped`, `MarkerArray` | every `viz_period` of simulated time (markers in `NS/base_link`) |
+//! | `imu`, `state_truth` | `sensor_msgs/Imu`, `multirotor_msgs/MultirotorState` | with `sensor_noise`: every control period, the noisy IMU and the exact state (`state` then carries the estimate and the commanded speeds) |
+//! | `esc_telemetry` | `multirotor_msgs/MotorSpeeds` | with `esc_telemetry`: every control period, each motor's measured speed (a failed motor 0) |
 //! | `motor_command` | `multirotor_msgs/MotorSpeeds` | subscribed: rpm, length 2p |
 //! | `fault_set` | `multirotor_msgs/FaultSet` | subscribed (latched): failed motors stop at once, `[]` restores |
 //! | `allocation` | `multirotor_msgs/Allocation` | subscribed (latched): the feed-forward flown when commands stop (realtime) |

@@ -27,6 +27,8 @@ struct Outputs {
     /// The namespace's prefix of the vehicle's tf frame ids (`uav1/`).
     frame_prefix: String,
     errors: StatusLog,
+    /// With `esc_telemetry`: each motor's measured speed.
+    esc: Option<Publisher<multirotor_msgs::msg::MotorSpeeds>>,
     /// With `sensor_noise`: the sensors, `imu` and `state_truth`.
     sensing: Option<(
         Sensing,
@@ -49,6 +51,10 @@ impl Outputs {
             clock_period: p.clock_period,
             frame_prefix: convert::frame_prefix(node.namespace()),
             errors: StatusLog::new(),
+            esc: match p.esc_telemetry {
+                true => Some(node.advertise(topics::ESC_TELEMETRY)?),
+                false => None,
+            },
             sensing: match p.sensor_noise {
                 Some(seed) => Some((
                     Sensing::new(p.control_period, seed)?,
@@ -60,15 +66,32 @@ impl Outputs {
         })
     }
 
-    /// Publish `clock` and the visualization when due (or `force_viz`), then
-    /// `state`. Returns the stamp of the published state.
+    /// Publish `state`, and `clock` and the visualization when due (or
+    /// `force_viz`). Returns the stamp of the published state.
+    ///
+    /// Tried and reverted (docs/transport.md, "CPU placement and /clock"):
+    /// `/clock` and the visualization before `state` shortened the loop
+    /// benchmark's tail, but in real time the quad type II test's residual
+    /// tilt went over its limit in 2 of 7 runs (the `state` later in the tick,
+    /// the command later; not proven), and `state_truth` before `state` made
+    /// the detection soak's recorder lose samples in 2 of 2.
     fn publish(&mut self, sim: &Sim, force_viz: bool) -> Time {
         let t = sim.time();
         let m = sim.state_msg();
         let stamp = m.header.stamp.clone();
-        // `/clock` and the visualization first, the `state` the loop waits
-        // for last: sent after it, they delayed the stabilizer's wake-up on
-        // those steps (docs/transport.md, "CPU placement and /clock").
+        let errors = &mut self.errors;
+        match &mut self.sensing {
+            Some((sensing, imu, truth)) => {
+                let body = format!("{}{}", self.frame_prefix, convert::BODY_FRAME);
+                let (measured, sample) = sensing.measure(sim, &body);
+                imu.publish_or_report(sample, errors);
+                self.state.publish_or_report(measured, errors);
+                truth.publish_or_report(m, errors);
+            }
+            None => {
+                self.state.publish_or_report(m, errors);
+            }
+        }
         // /clock every clock_period of simulated time (the first at t = 0)
         if force_viz || t >= self.next_clock - 1e-12 {
             self.next_clock = t + self.clock_period;
@@ -88,18 +111,17 @@ impl Outputs {
             convert::prefix_marker_frames(&mut markers, &self.frame_prefix);
             self.markers.publish_or_report(markers, &mut self.errors);
         }
-        let errors = &mut self.errors;
-        match &mut self.sensing {
-            Some((sensing, imu, truth)) => {
-                let body = format!("{}{}", self.frame_prefix, convert::BODY_FRAME);
-                let (measured, sample) = sensing.measure(sim, &body);
-                imu.publish_or_report(sample, errors);
-                truth.publish_or_report(m, errors);
-                self.state.publish_or_report(measured, errors);
-            }
-            None => {
-                self.state.publish_or_report(m, errors);
-            }
+        if let Some(esc) = &self.esc {
+            // an ESC measures the speed its rotor turns at (the electrical
+            // period): the true speed, whatever was commanded
+            let m = multirotor_msgs::msg::MotorSpeeds {
+                header: convert::header(
+                    t,
+                    &format!("{}{}", self.frame_prefix, convert::BODY_FRAME),
+                ),
+                rpm: sim.plant().motor_rpm(),
+            };
+            esc.publish_or_report(m, &mut self.errors);
         }
         stamp
     }

@@ -61,6 +61,9 @@ pub struct PlantParams {
     /// and the commanded speeds, `imu` the noisy IMU, `state_truth` the exact
     /// state; the seed of their noise. None = the exact state on `state`.
     pub sensor_noise: Option<u64>,
+    /// Publish `esc_telemetry` (each motor's measured speed) every control
+    /// period (docs/detection.md, "ESC telemetry").
+    pub esc_telemetry: bool,
 }
 
 /// Default `command_timeout` (s of simulated time): 100 control periods, long
@@ -151,6 +154,9 @@ impl Parameters for PlantParams {
             ParamSpec::bool("sensor_noise", false)
                 .read_only()
                 .description("publish what a flight controller measures: a noisy estimate and the commanded speeds on state, a BMI088-like imu, the exact state on state_truth (docs/detection.md)"),
+            ParamSpec::bool("esc_telemetry", false)
+                .read_only()
+                .description("publish esc_telemetry: each motor's speed (rpm) as its ESC measures it, every control period; a failed motor reads 0 (docs/detection.md)"),
             ParamSpec::integer("sensor_seed", 0)
                 .read_only()
                 .description("seed of the sensor noise (≥ 0): the same seed gives the same noise"),
@@ -236,6 +242,7 @@ impl Parameters for PlantParams {
         let sensor_noise = v.bool("sensor_noise")?.then_some(sensor_seed);
         Ok(PlantParams {
             sensor_noise,
+            esc_telemetry: v.bool("esc_telemetry")?,
             frame,
             mode,
             step,

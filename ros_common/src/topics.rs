@@ -121,6 +121,9 @@ pub const LAND_SERVICE: &str = "land";
 pub const IMU: TopicSpec<Imu> = TopicSpec::volatile("imu");
 /// The exact state with the true rpm (plant → tests and bags), with `sensor_noise`.
 pub const STATE_TRUTH: TopicSpec<MultirotorState> = TopicSpec::volatile("state_truth");
+/// Each motor's measured speed (rpm) as its ESC reports it (plant →), with
+/// `esc_telemetry`: the true speed, 0 for a failed motor.
+pub const ESC_TELEMETRY: TopicSpec<MotorSpeeds> = TopicSpec::volatile("esc_telemetry");
 /// The motors the detector found failed (detector → allocator, stabilizer
 /// when remapped `-r fault_set:=detected_fault_set`). Latched.
 pub const DETECTED_FAULT_SET: TopicSpec<FaultSet> = TopicSpec::latched("detected_fault_set");
