@@ -79,6 +79,13 @@ pub struct RecordArgs {
     /// queues in memory meanwhile), `low` or `normal`.
     #[arg(long, default_value_t = CpuPriority::Background)]
     pub writer_priority: CpuPriority,
+    /// How often (ms) the recorder's DDS thread takes what has arrived
+    /// (default 1): datagrams wait in the socket buffers meanwhile instead of
+    /// waking the thread one by one, and the nodes' threads, which pay for
+    /// each wake-up they cause, go faster (docs/transport.md, section 5). 0:
+    /// woken for every datagram.
+    #[arg(long, default_value_t = 1.0, value_name = "MS")]
+    pub poll_interval: f64,
 }
 
 /// A topic of the live system: name, type and what its publishers offer.
@@ -402,12 +409,7 @@ fn default_output() -> PathBuf {
 
 /// Run `bag record`.
 pub fn run(a: RecordArgs) -> Result<(), BagError> {
-    if !(a.flush_interval.is_finite() && a.flush_interval > 0.0) {
-        return Err(BagError::Usage("--flush-interval must be positive".into()));
-    }
-    if a.depth == 0 {
-        return Err(BagError::Usage("--depth must be at least 1".into()));
-    }
+    validate(&a)?;
     // first: the runtime's and the participant's threads inherit it
     if let Err(e) = multirotor_ros::sched::set_this_thread(a.cpu_priority) {
         eprintln!(
@@ -418,6 +420,22 @@ pub fn run(a: RecordArgs) -> Result<(), BagError> {
     let rt = multirotor_ros::runtime::build(2)
         .map_err(|e| BagError::Dds(format!("cannot start the runtime: {e}")))?;
     rt.block_on(record(a))
+}
+
+/// The arguments' values, refused before anything opens.
+fn validate(a: &RecordArgs) -> Result<(), BagError> {
+    if !(a.flush_interval.is_finite() && a.flush_interval > 0.0) {
+        return Err(BagError::Usage("--flush-interval must be positive".into()));
+    }
+    if a.depth == 0 {
+        return Err(BagError::Usage("--depth must be at least 1".into()));
+    }
+    if !(a.poll_interval.is_finite() && (0.0..=100.0).contains(&a.poll_interval)) {
+        return Err(BagError::Usage(
+            "--poll-interval must be 0..=100 (ms)".into(),
+        ));
+    }
+    Ok(())
 }
 
 async fn record(a: RecordArgs) -> Result<(), BagError> {
@@ -440,7 +458,7 @@ async fn record(a: RecordArgs) -> Result<(), BagError> {
     let w = BagWriter::create(&output, &options)?;
     let context = RosEnv::from_env()
         .map_err(multirotor_ros::RosError::from)?
-        .context()?;
+        .context_polled(Some(Duration::from_secs_f64(a.poll_interval / 1e3)))?;
     let dp = context.domain_participant();
     let sub = dp
         .create_subscriber(&rustdds::QosPolicyBuilder::new().build())
@@ -658,4 +676,33 @@ async fn record(a: RecordArgs) -> Result<(), BagError> {
     drop(sub);
     drop(context);
     Ok(())
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[derive(clap::Parser)]
+    struct Cli {
+        #[command(flatten)]
+        record: RecordArgs,
+    }
+
+    fn args(list: &[&str]) -> RecordArgs {
+        use clap::Parser;
+        Cli::parse_from(std::iter::once("record").chain(list.iter().copied())).record
+    }
+
+    #[test]
+    fn the_poll_interval_defaults_to_1_ms_and_is_bounded() {
+        assert_eq!(args(&[]).poll_interval, 1.0);
+        assert!(validate(&args(&[])).is_ok());
+        assert!(validate(&args(&["--poll-interval", "0"])).is_ok());
+        for bad in ["-1", "101", "NaN", "inf"] {
+            let e = validate(&args(&[&format!("--poll-interval={bad}")])).unwrap_err();
+            assert!(e.to_string().contains("--poll-interval"), "{bad}: {e}");
+        }
+        let e = validate(&args(&["--flush-interval", "0"])).unwrap_err();
+        assert!(e.to_string().contains("--flush-interval"), "{e}");
+    }
 }

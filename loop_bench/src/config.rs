@@ -76,6 +76,14 @@ pub struct BenchArgs {
     /// writers on a busy machine).
     #[arg(long, default_value_t = CpuPriority::Normal)]
     pub observer_priority: CpuPriority,
+    /// How often (ms) the recorder's DDS thread takes what has arrived
+    /// (`bag record --poll-interval`; the default is bag record's own; 0:
+    /// woken for every datagram, as before 2026-12-21).
+    #[arg(long, default_value_t = 1.0, value_name = "MS")]
+    pub recorder_poll_interval: f64,
+    /// The same for the observer's participant (0: woken for every datagram).
+    #[arg(long, default_value_t = 1.0, value_name = "MS")]
+    pub observer_poll_interval: f64,
 }
 
 /// How the three nodes are run.

@@ -59,14 +59,18 @@ async fn run_once(
     };
     // the observer's participant starts its threads on a thread of its own
     // at the observer's CPU priority, which they inherit (multirotor_ros::sched)
+    // at most one poll per --observer-poll-interval: the plant and the
+    // stabilizer, which pay for every wake-up of the observer's thread they
+    // cause, are what is measured (docs/transport.md, section 5)
     let priority = a.observer_priority;
+    let poll = Duration::from_secs_f64(a.observer_poll_interval / 1e3);
     let (mut node, _) = std::thread::spawn(move || {
         if let Err(e) = sched::set_this_thread(priority) {
             eprintln!("loop_bench: cannot set the observer's CPU priority {priority}: {e}");
         }
         NodeBuilder::new("loop_bench_observer")
             .args(RosArgs::default())
-            .env(env)
+            .context(env.context_polled(Some(poll))?)
             .without_logger()
             .build::<()>()
     })
@@ -96,6 +100,8 @@ async fn run_once(
                 a.recorder_priority.to_string(),
                 "--writer-priority".to_string(),
                 a.recorder_writer_priority.to_string(),
+                "--poll-interval".to_string(),
+                a.recorder_poll_interval.to_string(),
             ];
             recorder.push(spawn_on(
                 &bin_dir.join("bag"),
@@ -203,6 +209,14 @@ pub async fn bench(a: BenchArgs, placement: Placement) -> Result<(), BoxError> {
     }
     if a.workers == 0 || a.workers > 64 {
         return Err("--workers must be 1..=64".into());
+    }
+    for (flag, ms) in [
+        ("--recorder-poll-interval", a.recorder_poll_interval),
+        ("--observer-poll-interval", a.observer_poll_interval),
+    ] {
+        if !(ms.is_finite() && (0.0..=100.0).contains(&ms)) {
+            return Err(format!("{flag} must be 0..=100 (ms)").into());
+        }
     }
     let mut needed: Vec<&str> = NODES.to_vec();
     if !a.no_record {

@@ -1,7 +1,7 @@
 //! The ROS 2 environment variables that decide where a node talks, and the
 //! DDS context built from them.
 
-use std::net::Ipv4Addr;
+use std::{net::Ipv4Addr, time::Duration};
 
 use ros2_client::{dds::rustdds::DomainParticipantBuilder, Context};
 
@@ -112,9 +112,22 @@ impl RosEnv {
     /// environment: domain `domain_id`, and only the loopback interface when
     /// [`RosEnv::localhost_only`].
     pub fn context(&self) -> Result<Context, RosError> {
+        self.context_polled(None)
+    }
+
+    /// [`RosEnv::context`] whose participant takes what arrived at most once
+    /// per `min_poll_interval` instead of waking for every datagram (the
+    /// vendored RustDDS's `min_poll_interval`, third_party/README.md): for
+    /// participants that need no low latency, such as a recorder, so that
+    /// the writers do not pay a wake-up of its thread per sample. Replies and
+    /// deliveries may wait that long. `None` or zero: as [`RosEnv::context`].
+    pub fn context_polled(&self, min_poll_interval: Option<Duration>) -> Result<Context, RosError> {
         let mut builder = DomainParticipantBuilder::new(self.domain_id);
         if self.localhost_only() {
             builder = builder.with_only_networks([Ipv4Addr::LOCALHOST]);
+        }
+        if let Some(interval) = min_poll_interval {
+            builder = builder.min_poll_interval(interval);
         }
         let participant = builder.build().map_err(|e| RosError::Participant {
             domain: self.domain_id,

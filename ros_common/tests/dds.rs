@@ -296,3 +296,82 @@ async fn clock_reader_only_with_use_sim_time() {
     wall.shutdown().await;
     src.shutdown().await;
 }
+
+/// Samples written 2 ms apart, received through `subscriber`'s context:
+/// checked complete and in order; returns the bunches they arrived in (an
+/// arrival more than 1 ms after the one before starts a bunch) and the time
+/// from the first arrival to the last.
+async fn arrival_bunches(domain: u16, min_poll_interval: Option<Duration>) -> (usize, Duration) {
+    const N: usize = 50;
+    let (mut a, _) = NodeBuilder::new("talker")
+        .env(env(domain))
+        .build::<()>()
+        .unwrap();
+    let p = a
+        .publisher::<FlightState>("flight_state", qos::default())
+        .unwrap();
+    let (mut b, _) = NodeBuilder::new("listener")
+        .context(env(domain).context_polled(min_poll_interval).unwrap())
+        .build::<()>()
+        .unwrap();
+    let mut s = b
+        .subscription::<FlightState>("flight_state", qos::default())
+        .unwrap();
+    a.wait_for_subscriptions(&p, 1, TIMEOUT).await.unwrap();
+    b.wait_for_publishers(&s, 1, TIMEOUT).await.unwrap();
+    tokio::time::sleep(Duration::from_millis(200)).await;
+    let writer = tokio::spawn(async move {
+        for i in 0..N {
+            p.publish(FlightState {
+                theta: i as f64,
+                ..Default::default()
+            })
+            .unwrap();
+            tokio::time::sleep(Duration::from_millis(2)).await;
+        }
+        p
+    });
+    let mut arrivals = Vec::with_capacity(N);
+    for i in 0..N {
+        let m = tokio::time::timeout(TIMEOUT, s.recv())
+            .await
+            .unwrap()
+            .unwrap();
+        assert_eq!(m.theta, i as f64, "out of order or lost");
+        arrivals.push(std::time::Instant::now());
+    }
+    drop(writer.await.unwrap());
+    let bunches = 1 + arrivals
+        .windows(2)
+        .filter(|w| w[1] - w[0] > Duration::from_millis(1))
+        .count();
+    a.shutdown().await;
+    b.shutdown().await;
+    (bunches, arrivals[N - 1] - arrivals[0])
+}
+
+/// A participant built with `RosEnv::context_polled` (the vendored RustDDS's
+/// `min_poll_interval`, third_party/README.md) takes what has arrived at most
+/// once per interval: a steady stream reaches it whole and in order, in
+/// bunches, one per interval at most; without it, sample by sample.
+#[tokio::test(flavor = "multi_thread", worker_threads = 2)]
+async fn polled_participant_takes_samples_in_bunches() {
+    if !in_private_netns() {
+        return;
+    }
+    let interval = Duration::from_millis(40);
+    let (polled, span) = arrival_bunches(75, Some(interval)).await;
+    // one wake-up per interval at most, plus 2 for the receiving task being
+    // held up in the middle of a bunch on a busy machine
+    let most = (span.as_secs_f64() / interval.as_secs_f64()).floor() as usize + 1 + 2;
+    assert!(
+        polled <= most,
+        "{polled} bunches over {span:?}: more than one poll per {interval:?}"
+    );
+    let (unpolled, _) = arrival_bunches(76, None).await;
+    eprintln!("polled every {interval:?}: {polled} bunches over {span:?}; not polled: {unpolled}");
+    assert!(
+        unpolled >= 15,
+        "without a poll interval 50 samples 2 ms apart came in {unpolled} bunches"
+    );
+}
