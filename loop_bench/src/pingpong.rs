@@ -7,7 +7,6 @@
 //! says how much of the transport's speed the loop keeps.
 
 use std::{
-    os::unix::process::CommandExt,
     path::Path,
     process::ExitCode,
     time::{Duration, Instant},
@@ -134,11 +133,7 @@ pub async fn measure(
         .stdout(log.try_clone()?)
         .stderr(log);
     if let Some(set) = cpus {
-        // SAFETY: only the sched_setaffinity system call between fork and
-        // exec (multirotor_procs::spawn_on does the same).
-        unsafe {
-            command.pre_exec(move || set.apply_to_this_thread());
-        }
+        set.pin_child(&mut command);
     }
     let mut child = command.spawn()?;
     // the ping side on a thread of its own, on `cpus`, with its own runtime:

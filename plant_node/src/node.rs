@@ -26,6 +26,9 @@ struct Outputs {
     clock_period: f64,
     /// The namespace's prefix of the vehicle's tf frame ids (`uav1/`).
     frame_prefix: String,
+    /// The body frame's id with that prefix (`uav1/base_link`), for `imu`
+    /// and `esc_telemetry`.
+    body_frame: String,
     errors: StatusLog,
     /// With `esc_telemetry`: each motor's measured speed.
     esc: Option<Publisher<multirotor_msgs::msg::MotorSpeeds>>,
@@ -50,6 +53,11 @@ impl Outputs {
             next_clock: 0.0,
             clock_period: p.clock_period,
             frame_prefix: convert::frame_prefix(node.namespace()),
+            body_frame: format!(
+                "{}{}",
+                convert::frame_prefix(node.namespace()),
+                convert::BODY_FRAME
+            ),
             errors: StatusLog::new(),
             esc: match p.esc_telemetry {
                 true => Some(node.advertise(topics::ESC_TELEMETRY)?),
@@ -82,8 +90,7 @@ impl Outputs {
         let errors = &mut self.errors;
         match &mut self.sensing {
             Some((sensing, imu, truth)) => {
-                let body = format!("{}{}", self.frame_prefix, convert::BODY_FRAME);
-                let (measured, sample) = sensing.measure(sim, &body);
+                let (measured, sample) = sensing.measure(sim, &self.body_frame);
                 imu.publish_or_report(sample, errors);
                 self.state.publish_or_report(measured, errors);
                 truth.publish_or_report(m, errors);
@@ -115,10 +122,7 @@ impl Outputs {
             // an ESC measures the speed its rotor turns at (the electrical
             // period): the true speed, whatever was commanded
             let m = multirotor_msgs::msg::MotorSpeeds {
-                header: convert::header(
-                    t,
-                    &format!("{}{}", self.frame_prefix, convert::BODY_FRAME),
-                ),
+                header: convert::header(t, &self.body_frame),
                 rpm: sim.plant().motor_rpm(),
             };
             esc.publish_or_report(m, &mut self.errors);

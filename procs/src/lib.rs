@@ -107,12 +107,7 @@ pub fn spawn_on(
         .stderr(err)
         .kill_on_drop(true);
     if let Some(set) = cpus {
-        // SAFETY: the closure runs in the child between fork and exec; it
-        // only makes the sched_setaffinity system call on a copied set
-        // (async-signal-safe, no allocation, no lock).
-        unsafe {
-            command.pre_exec(move || set.apply_to_this_thread());
-        }
+        set.pin_child(command.as_std_mut());
     }
     let child = command
         .spawn()

@@ -198,6 +198,20 @@ impl CpuSet {
     }
 }
 
+impl CpuSet {
+    /// Make `command`'s child start on these CPUs (its threads inherit
+    /// them): the affinity is set in the child between fork and exec.
+    pub fn pin_child(self, command: &mut std::process::Command) {
+        use std::os::unix::process::CommandExt;
+        // SAFETY: the closure runs in the child between fork and exec; it
+        // only makes the sched_setaffinity system call on a copied set
+        // (async-signal-safe, no allocation, no lock).
+        unsafe {
+            command.pre_exec(move || self.apply_to_this_thread());
+        }
+    }
+}
+
 /// Whether CPU `c` (< `CPU_SETSIZE`) is in `set`.
 fn is_set(set: &libc::cpu_set_t, c: usize) -> bool {
     // SAFETY: the callers pass c < CPU_SETSIZE, the number of bits of `set`.
