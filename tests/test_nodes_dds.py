@@ -220,7 +220,7 @@ def test_quad_motor_2_fails_type_ii_yaw_spins_attitude_held(ros, launch, bins):
     assert a.psi_ddot == pytest.approx(-12.337, abs=1e-3)
     assert a.psi_dot_equilibrium == pytest.approx(-7.933, abs=1e-3)
     assert a.rpm[1] == 0.0
-    wait_sim(ros, track, t_fault + 4.0)
+    wait_sim(ros, track, t_fault + 5.0)
     after = track.since(t_fault)
     # Over DDS the plant loses motor 2 a few ms before the stabilizer has the
     # type II law (allocator → stabilizer), and the quad tilts meanwhile
@@ -233,9 +233,18 @@ def test_quad_motor_2_fails_type_ii_yaw_spins_attitude_held(ros, launch, bins):
     tilt = max(max(abs(s[5]), abs(s[6])) for s in after)
     assert tilt < 1.2, f"largest tilt {tilt} rad"
     print(f"quad {{2}} over DDS: largest tilt {tilt:.3f} rad after the fault")
-    settled = track.since(t_fault + 3.0)
+    # Settled from 4 s after the fault. On the linear law's path the tilt
+    # decays about 3.7-fold a second (0.035, 0.010, 0.003 rad in the 2nd, 3rd
+    # and 4th second after the fault). A command a little late on a busy
+    # machine makes the roll transient cross the upset threshold (4 rad/s
+    # across the thrust axis, docs/recovery.md): the recovery law hands back
+    # to K about 1.5 s after the fault, and 3 s after it the tilt was still
+    # 0.030-0.032 rad (2 runs of 12 beside a CPU hog). With the threshold
+    # lowered to 3 rad/s to force that path: 0.0028-0.0045 rad 4-5 s after.
+    settled = track.since(t_fault + 4.0)
     late = max(max(abs(s[5]), abs(s[6])) for s in settled)
-    assert late < 0.02, f"tilt {late} rad 3 s after the fault"
+    print(f"quad {{2}} over DDS: tilt {late:.4f} rad 4-5 s after the fault")
+    assert late < 0.02, f"tilt {late} rad 4 s after the fault"
     # the roll costs some altitude (0.21 m seen; 0.2 m bound with instantaneous motors)
     assert max(abs(s[3] - 3.0) for s in after) < 0.5
     # and the yaw does spin up: the yaw rate grows as ψ̈ says (sampled via unwrapped ψ)
