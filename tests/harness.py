@@ -338,8 +338,19 @@ class Ros:
             count, what = endpoint.get_subscription_count, "subscription(s) matched"
         else:
             count, what = endpoint.get_publisher_count, "publisher(s) matched"
-        self.wait_for(lambda: count() >= n, timeout,
-                      what=f"{n} {what} on {endpoint.topic_name}")
+        try:
+            self.wait_for(lambda: count() >= n, timeout,
+                          what=f"{n} {what} on {endpoint.topic_name}")
+        except WaitTimeout as e:
+            # what DDS had matched and what the graph shows, for the record
+            topic = endpoint.topic_name
+            if hasattr(endpoint, "get_subscription_count"):
+                others = self.node.get_subscriptions_info_by_topic(topic)
+            else:
+                others = self.node.get_publishers_info_by_topic(topic)
+            seen = ", ".join(f"{i.node_name} ({i.qos_profile.durability.name.lower()})"
+                             for i in others) or "none"
+            raise WaitTimeout(f"{e}; matched {count()}; the graph's other side: {seen}") from None
         return count()
 
     def wait_for_node(self, name: str, namespace: str = "/", timeout: float = 10.0) -> bool:
