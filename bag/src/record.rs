@@ -430,11 +430,8 @@ fn validate(a: &RecordArgs) -> Result<(), BagError> {
     if a.depth == 0 {
         return Err(BagError::Usage("--depth must be at least 1".into()));
     }
-    if !(a.poll_interval.is_finite() && (0.0..=100.0).contains(&a.poll_interval)) {
-        return Err(BagError::Usage(
-            "--poll-interval must be 0..=100 (ms)".into(),
-        ));
-    }
+    multirotor_ros::env::poll_interval_ms("--poll-interval", a.poll_interval)
+        .map_err(BagError::Usage)?;
     Ok(())
 }
 
@@ -458,7 +455,10 @@ async fn record(a: RecordArgs) -> Result<(), BagError> {
     let w = BagWriter::create(&output, &options)?;
     let context = RosEnv::from_env()
         .map_err(multirotor_ros::RosError::from)?
-        .context_polled(Some(Duration::from_secs_f64(a.poll_interval / 1e3)))?;
+        .context_polled(
+            multirotor_ros::env::poll_interval_ms("--poll-interval", a.poll_interval)
+                .map_err(BagError::Usage)?,
+        )?;
     let dp = context.domain_participant();
     let sub = dp
         .create_subscriber(&rustdds::QosPolicyBuilder::new().build())

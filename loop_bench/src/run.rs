@@ -63,14 +63,17 @@ async fn run_once(
     // stabilizer, which pay for every wake-up of the observer's thread they
     // cause, are what is measured (docs/transport.md, section 5)
     let priority = a.observer_priority;
-    let poll = Duration::from_secs_f64(a.observer_poll_interval / 1e3);
+    let poll = multirotor_ros::env::poll_interval_ms(
+        "--observer-poll-interval",
+        a.observer_poll_interval,
+    )?;
     let (mut node, _) = std::thread::spawn(move || {
         if let Err(e) = sched::set_this_thread(priority) {
             eprintln!("loop_bench: cannot set the observer's CPU priority {priority}: {e}");
         }
         NodeBuilder::new("loop_bench_observer")
             .args(RosArgs::default())
-            .context(env.context_polled(Some(poll))?)
+            .context(env.context_polled(poll)?)
             .without_logger()
             .build::<()>()
     })
@@ -210,14 +213,8 @@ pub async fn bench(a: BenchArgs, placement: Placement) -> Result<(), BoxError> {
     if a.workers == 0 || a.workers > 64 {
         return Err("--workers must be 1..=64".into());
     }
-    for (flag, ms) in [
-        ("--recorder-poll-interval", a.recorder_poll_interval),
-        ("--observer-poll-interval", a.observer_poll_interval),
-    ] {
-        if !(ms.is_finite() && (0.0..=100.0).contains(&ms)) {
-            return Err(format!("{flag} must be 0..=100 (ms)").into());
-        }
-    }
+    multirotor_ros::env::poll_interval_ms("--recorder-poll-interval", a.recorder_poll_interval)?;
+    multirotor_ros::env::poll_interval_ms("--observer-poll-interval", a.observer_poll_interval)?;
     let mut needed: Vec<&str> = NODES.to_vec();
     if !a.no_record {
         needed.push("bag");

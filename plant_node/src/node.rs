@@ -42,6 +42,7 @@ struct Outputs {
 
 impl Outputs {
     fn new(node: &mut RosNode, p: &PlantParams) -> Result<Outputs, BoxError> {
+        let frame_prefix = convert::frame_prefix(node.namespace());
         Ok(Outputs {
             state: node.advertise(topics::STATE)?,
             clock: node.advertise(topics::CLOCK)?,
@@ -52,12 +53,8 @@ impl Outputs {
             viz_period: p.viz_period,
             next_clock: 0.0,
             clock_period: p.clock_period,
-            frame_prefix: convert::frame_prefix(node.namespace()),
-            body_frame: format!(
-                "{}{}",
-                convert::frame_prefix(node.namespace()),
-                convert::BODY_FRAME
-            ),
+            body_frame: format!("{frame_prefix}{}", convert::BODY_FRAME),
+            frame_prefix,
             errors: StatusLog::new(),
             esc: match p.esc_telemetry {
                 true => Some(node.advertise(topics::ESC_TELEMETRY)?),

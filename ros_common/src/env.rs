@@ -7,6 +7,19 @@ use ros2_client::{dds::rustdds::DomainParticipantBuilder, Context};
 
 use crate::error::RosError;
 
+/// The longest poll interval a command-line option may ask for (ms).
+pub const MAX_POLL_INTERVAL_MS: f64 = 100.0;
+
+/// A poll interval given in milliseconds on a command line (`flag` names it
+/// in the error): 0 ..= [`MAX_POLL_INTERVAL_MS`], 0 meaning none, as
+/// [`RosEnv::context_polled`] takes it.
+pub fn poll_interval_ms(flag: &str, ms: f64) -> Result<Option<Duration>, String> {
+    if !(ms.is_finite() && (0.0..=MAX_POLL_INTERVAL_MS).contains(&ms)) {
+        return Err(format!("{flag} must be 0..={MAX_POLL_INTERVAL_MS} (ms)"));
+    }
+    Ok(Some(Duration::from_secs_f64(ms / 1e3)).filter(|d| !d.is_zero()))
+}
+
 /// Largest domain id whose RTPS ports (7400 + 250 · id + offsets) still fit
 /// in 16 bits; the ROS 2 RMWs use the same limit.
 pub const MAX_DOMAIN_ID: u16 = 232;
@@ -143,6 +156,21 @@ impl RosEnv {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn poll_intervals_in_ms() {
+        assert_eq!(poll_interval_ms("--x", 0.0), Ok(None));
+        assert_eq!(
+            poll_interval_ms("--x", 1.0),
+            Ok(Some(Duration::from_millis(1)))
+        );
+        for bad in [-1.0, 100.5, f64::NAN, f64::INFINITY] {
+            assert_eq!(
+                poll_interval_ms("--x", bad),
+                Err("--x must be 0..=100 (ms)".to_string())
+            );
+        }
+    }
 
     fn env(pairs: &[(&str, &str)]) -> Result<RosEnv, EnvError> {
         let pairs: Vec<(String, String)> = pairs

@@ -196,9 +196,7 @@ impl CpuSet {
             Err(io::Error::last_os_error())
         }
     }
-}
 
-impl CpuSet {
     /// Make `command`'s child start on these CPUs (its threads inherit
     /// them): the affinity is set in the child between fork and exec.
     pub fn pin_child(self, command: &mut std::process::Command) {
