@@ -7,14 +7,15 @@
 # distribution publish -> applied. Exit status 0 when every one was applied
 # within 100 ms. Everything runs inside scripts/netns.
 #
-#   scripts/bench_oneshot.sh [-n 50] [--json] [--log-dir DIR]
+#   scripts/bench_oneshot.sh [-n 50] [--wait-fault-set 1] [--recorder] [--json] [--log-dir DIR]
+#   scripts/bench_oneshot.sh --discovery 100 [--recorder]   # fresh participants, each timed until matched
 #
 # MULTIROTOR_BIN_DIR=target/debug uses those binaries instead of building
 # the release ones.
 set -euo pipefail
 cd "$(dirname "$0")/.."
 if [ -z "${MULTIROTOR_BIN_DIR:-}" ]; then
-    cargo build --release -q -p plant_node -p allocator_node -p stabilizer_node
+    cargo build --release -q -p plant_node -p allocator_node -p stabilizer_node -p multirotor_bag
     MULTIROTOR_BIN_DIR=target/release
 fi
 scripts/setup_python.sh

@@ -4,16 +4,18 @@
 rclpy process waits for matching subscriptions (`-w N`), publishes one
 message, stays `--keep-alive` seconds (the CLI's default 0.1 s) and exits.
 
-`-w`: `flight_state` has one subscriber (the allocator), `fault_set` two (the
-plant and the allocator), so the publishers wait for 1 and 2 by default. A
-volatile writer sends a sample only to the readers it has matched when it
-publishes (Fast DDS sends a later one a GAP for it), so with `-w 1` on
-`fault_set` the node whose reader the publisher matches second misses the
-fault set whenever the publish falls between the two matches: that is the
-publisher's choice, not a loss any subscriber could repair
-(docs/transport.md). `--wait-fault-set 1` measures it.
+`-w`: 1 for both topics, the CLI's default, and the CLI's QoS (reliable,
+transient-local, depth 1). `fault_set` has two subscribers (plant and
+allocator; three with `bag record`): a volatile writer sends a sample only to
+the readers it matched when it published (Fast DDS sends a later one a GAP),
+so with a volatile publisher and `-w 1` whichever node matched second would
+miss it; a transient-local writer gives its history to a reader matched
+later, while it lives (`--keep-alive` 0.1 s), which is what the real
+`ros2 topic pub` relies on (docs/transport.md). `--wait-fault-set 2` waits for both.
 Used by tests/test_oneshot.py (20 in CI) and scripts/bench_oneshot.sh (50,
-with the latency distribution). Opens DDS: inside scripts/netns only.
+with the latency distribution; `--recorder` runs `bag record` beside;
+`--discovery N` times N fresh participants until they matched every
+endpoint). Opens DDS: inside scripts/netns only.
 
 The publishers alternate between the two topics a user commands the nodes
 with, and every message changes what the nodes fly, so that its arrival is
@@ -145,8 +147,11 @@ class Observer:
         return None if a is None or b is None else max(a, b)
 
 
-# Subscribers each topic has among the nodes (the `-w` of the publishers).
-SUBSCRIBERS = {"fault_set": 2, "flight_state": 1}
+# The `-w` of the publishers: 1, the default of `ros2 topic pub --once`. The
+# publishers are transient-local (the CLI's default QoS), so a subscriber
+# matched after the publish still gets the message while the publisher is
+# alive (`fault_set` has two or three: plant, allocator, recorder).
+SUBSCRIBERS = {"fault_set": 1, "flight_state": 1}
 
 
 def publisher_command(topic: str, value, wait: int | None = None) -> list[str]:
@@ -234,6 +239,42 @@ def summary(outcomes: list[Outcome], within_s: float = 0.1) -> dict:
     }
 
 
+# --- discovery: a fresh participant matches every endpoint ------------------------------
+
+MATCH_PROBE = str(HERE / "match_probe.py")
+
+
+def expected_matches(recorder: bool) -> dict[str, int]:
+    """What a fresh client beside the nodes matches: its publishers' readers
+    (fault_set: plant, allocator; flight_state: allocator; goal_pose:
+    stabilizer; disturbance: plant; the recorder reads fault_set,
+    flight_state and disturbance too) and its subscriptions' writers."""
+    r = 1 if recorder else 0
+    return {"fault_set": 2 + r, "flight_state": 1 + r, "goal_pose": 1, "disturbance": 1 + r,
+            "state": 1, "allocation": 1, "stabilizer/status": 1}
+
+
+def discovery(n: int, expect: dict[str, int], timeout: float, env=None, log=None) -> list:
+    """`n` fresh participants (tests/match_probe.py) one after the other;
+    each one's seconds from its start until every endpoint matched (None:
+    not within `timeout`), with its counts."""
+    out = []
+    args = [a for t, k in expect.items() for a in ("--expect", f"{t}={k}")]
+    for i in range(n):
+        proc = subprocess.run([sys.executable, MATCH_PROBE, *args, "--timeout", str(timeout)],
+                              capture_output=True, text=True, env=env, timeout=timeout + 30)
+        try:
+            r = json.loads(proc.stdout.strip().splitlines()[-1])
+        except (IndexError, json.JSONDecodeError):
+            r = {"matched_after_s": None, "counts": {}, "error": proc.stderr[-300:]}
+        out.append(r)
+        if log:
+            m = r["matched_after_s"]
+            what = f"matched in {m * 1e3:.0f} ms" if m is not None else f"NOT MATCHED {r['counts']}"
+            log(f"{i + 1:3d}/{n} {what}")
+    return out
+
+
 # --- the benchmark (scripts/bench_oneshot.sh) -----------------------------------------
 
 
@@ -245,7 +286,14 @@ def main(argv=None) -> int:
     p.add_argument("--log-dir", default=None, help="node logs (default: a temporary folder)")
     p.add_argument("--json", action="store_true", help="print the summary as JSON")
     p.add_argument("--wait-fault-set", type=int, default=SUBSCRIBERS["fault_set"],
-                   help="the -w of the fault_set publishers (default 2: plant and allocator)")
+                   help="the -w of the fault_set publishers (default 1, as ros2 topic pub --once)")
+    p.add_argument("--recorder", action="store_true",
+                   help="also run `bag record` beside the nodes (a third fault_set subscriber)")
+    p.add_argument("--discovery", type=int, default=0, metavar="N",
+                   help="instead of one-shot publishers: N fresh participants "
+                        "(tests/match_probe.py), each timed until it matched every endpoint")
+    p.add_argument("--match-within", type=float, default=2.0,
+                   help="--discovery: the bound the exit status checks (s, default 2)")
     p.add_argument("--node-arg", action="append", default=[], metavar="NODE=ARG",
                    help="one more --ros-args argument for a node, e.g. "
                         "allocator_node=--enable-external-lib-logs (repeatable)")
@@ -266,6 +314,10 @@ def main(argv=None) -> int:
         more = [a.split("=", 1)[1] for a in args.node_arg if a.split("=", 1)[0] == name]
         cmd = [str(bins / name), "--ros-args", *frame, *extra, *more]
         nodes.append(subprocess.Popen(cmd, stdout=open(log_dir / f"{name}.log", "wb"),
+                                      stderr=subprocess.STDOUT, start_new_session=True))
+    if args.recorder:
+        cmd = [str(bins / "bag"), "record", "-o", str(log_dir / "bench.mcap")]
+        nodes.append(subprocess.Popen(cmd, stdout=open(log_dir / "bag_record.log", "wb"),
                                       stderr=subprocess.STDOUT, start_new_session=True))
     ctx = rclpy.Context()
     rclpy.init(context=ctx, domain_id=args.domain)
@@ -288,6 +340,23 @@ def main(argv=None) -> int:
                 return 1
             spin(0.1)
         spin(1.0)
+        if args.discovery:
+            # the observer's own participant stays, as a user's other tools do
+            results = discovery(args.discovery, expected_matches(args.recorder), 20.0,
+                                log=lambda s: print(s, file=sys.stderr, flush=True))
+            times = sorted(r["matched_after_s"] for r in results
+                           if r["matched_after_s"] is not None)
+            within = sum(t <= args.match_within for t in times)
+            pct = (lambda q: times[min(len(times) - 1, int(round(q * (len(times) - 1))))] * 1e3
+                   if times else float("nan"))
+            print(f"discovery: {len(times)} of {len(results)} participants matched every endpoint "
+                  f"({'with' if args.recorder else 'without'} the recorder), {within} within "
+                  f"{args.match_within} s; ms p50 {pct(0.5):.0f} p90 {pct(0.9):.0f} "
+                  f"max {pct(1.0):.0f}", file=sys.stderr if args.json else sys.stdout)
+            if args.json:
+                print(json.dumps({"matched": len(times), "total": len(results), "within": within,
+                                  "results": results}, indent=1))
+            return 0 if within == len(results) else 1
         outcomes = run(args.n, obs, spin, log=lambda s: print(s, file=sys.stderr, flush=True),
                        wait={"fault_set": args.wait_fault_set})
     finally:

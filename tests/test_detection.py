@@ -69,7 +69,9 @@ def test_esc_telemetry_reports_a_failed_motor_in_its_first_sample(ros, launch, b
     esc = ros.subscribe(MotorSpeeds, "esc_telemetry", 2000)
     states = ros.subscribe(MultirotorState, "state", 2000)
     truth = ros.subscribe(MultirotorState, "state_truth", 2000)
+    # the plant alone (no stabilizer): it flies the feed-forward from the start
     plant = launch([bins / "plant_node", "--ros-args", "-p", "frame:=hexa", "-p", "mode:=realtime",
+                    "-p", "wait_for_command:=false",
                     "-p", "sensor_noise:=true", "-p", "esc_telemetry:=true"], name="plant_node")
     ros.wait_for(lambda: len(esc) >= 50 and len(states) >= 50, 30,
                  what="esc_telemetry and state from the plant")

@@ -19,7 +19,9 @@ def test_clock_and_tf_absolute_frames_prefixed(ros, launch, bins):
     poses = ros.subscribe(PoseStamped, "/uav1/pose")
     markers = ros.subscribe(MarkerArray, "/uav1/markers")
     plant = launch([bins / "plant_node", "--ros-args", "-r", "__ns:=/uav1", "-p", "frame:=hexa",
-                    "-p", "mode:=realtime", "-p", "viz_period:=0.05"], name="plant_node")
+                    "-p", "mode:=realtime", "-p", "viz_period:=0.05",
+                    # alone (no stabilizer): fly the feed-forward, not wait for a command
+                    "-p", "wait_for_command:=false"], name="plant_node")
     ros.wait_for(lambda: len(clocks) >= 20 and tfs and poses and markers, 30,
                  what="/clock, /tf, /uav1/pose and /uav1/markers from the plant in /uav1")
     plant.assert_alive()

@@ -246,11 +246,16 @@ def main(argv=None) -> int:
                         "(default 1 with --once/--times, else 0)")
     p.add_argument("--wait-timeout", type=float, default=30.0,
                    help="give up waiting for subscriptions after this many seconds")
-    p.add_argument("--keep-alive", type=float, default=0.5,
-                   help="seconds to stay up after the last message (default 0.5)")
-    p.add_argument("--qos-depth", type=int, default=10)
+    # the defaults of `ros2 topic pub` (ros2topic's get_pub_qos_profile and
+    # --keep-alive): reliable, transient-local, depth 1, 0.1 s
+    p.add_argument("--keep-alive", type=float, default=0.1,
+                   help="seconds to stay up after the last message (default 0.1, as ros2 topic pub)")
+    p.add_argument("--qos-depth", type=int, default=1)
     p.add_argument("--qos-reliability", choices=["reliable", "best_effort"], default="reliable")
-    p.add_argument("--qos-durability", choices=["volatile", "transient_local"], default="volatile")
+    p.add_argument("--qos-durability", choices=["volatile", "transient_local"],
+                   default="transient_local",
+                   help="default transient_local, as ros2 topic pub: a subscriber matched after "
+                        "the publish but within --keep-alive still gets the message")
     p.add_argument("-p", "--print", action="store_true", help="print each message published")
     p.add_argument("--print-publish-time", action="store_true",
                    help="print `published_at=UNIX_SECONDS` (taken just before) after each publish "

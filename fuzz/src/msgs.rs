@@ -557,6 +557,10 @@ fn types() -> Vec<MsgType> {
                     position_hold: rng.chance(0.5),
                     hold_position: geometry_msgs::Point::new(rng.f64(), rng.f64(), rng.f64()),
                     distance_to_go: rng.f64(),
+                    setpoint_position: geometry_msgs::Point::new(rng.f64(), rng.f64(), rng.f64()),
+                    setpoint_velocity: geometry_msgs::Vector3::new(rng.f64(), rng.f64(), rng.f64()),
+                    yaw_from_goal: rng.chance(0.5),
+                    yaw_setpoint: rng.f64(),
                     recovering: rng.chance(0.5),
                     recovery_reason: rng.string(),
                 })

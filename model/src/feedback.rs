@@ -72,6 +72,11 @@ pub struct Reference {
     pub tilt: [f64; 2],
     /// `(θ̇_ref, φ̇_ref)` (rad/s).
     pub tilt_rate: [f64; 2],
+    /// `δψ_ref` (rad) added to `ψ_op` and `ψ̇_ref` (rad/s): a yaw setpoint
+    /// (a goal's orientation, [`crate::position::YawMove`]); 0 holds the
+    /// operating point's yaw. Used only where the law feeds yaw back.
+    pub psi: f64,
+    pub psi_dot: f64,
 }
 
 impl Reference {
@@ -315,6 +320,10 @@ impl FeedbackLaw {
         for i in 0..2 {
             dx[1 + i] -= reference.tilt[i];
             dx[4 + i] -= reference.tilt_rate[i];
+        }
+        if reference.psi != 0.0 || reference.psi_dot != 0.0 {
+            dx[0] = crate::linearize::wrap_angle(dx[0] - reference.psi);
+            dx[3] -= reference.psi_dot;
         }
         if !self.gain.altitude_hold {
             dx[6] = 0.0;

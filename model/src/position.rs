@@ -164,7 +164,10 @@ pub struct Setpoint {
     pub a: [f64; 3],
 }
 
-/// A minimum-jerk move from `from` to `to` that starts at `t0` [FH85].
+/// A minimum-jerk move from `from` to `to` that starts at `t0` [FH85],
+/// from rest or, when a goal changes in flight, from the setpoint's
+/// velocity `v0` and acceleration `a0` (the quintic with those boundary
+/// values, ending at rest on `to`).
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct Move {
     pub from: [f64; 3],
@@ -172,7 +175,13 @@ pub struct Move {
     pub t0: f64,
     /// 0: hold `to`.
     pub duration: f64,
+    /// Velocity (m/s) and acceleration (m/s²) at `t0`; zero from rest.
+    pub v0: [f64; 3],
+    pub a0: [f64; 3],
 }
+
+/// How near (m) a goal must be to the goal being flown to be the same goal.
+pub const SAME_GOAL_DISTANCE: f64 = 1e-3;
 
 /// Peak speed of `s(τ) = 10τ³ − 15τ⁴ + 6τ⁵` over a distance d in time T: 15/8 · d/T.
 const MIN_JERK_PEAK_SPEED: f64 = 15.0 / 8.0;
@@ -187,7 +196,71 @@ impl Move {
             to: p,
             t0: t,
             duration: 0.0,
+            v0: [0.0; 3],
+            a0: [0.0; 3],
         }
+    }
+
+    /// A move from the setpoint `sp` (its position, velocity and
+    /// acceleration: a goal changed in flight goes on without braking) to
+    /// `to` at rest, the shortest whose speed and acceleration keep the
+    /// limits (searched over the duration on a 5 % grid; the limits are
+    /// checked on 200 samples; what the setpoint already has counts as within
+    /// them). Carrying the acceleration too is tried first; where no
+    /// duration allows it (the initial acceleration held longer overshoots),
+    /// the move starts at the setpoint's position and velocity with zero
+    /// acceleration, which a long enough move always allows. From rest it is
+    /// [`Move::new`].
+    pub fn from_setpoint(sp: &Setpoint, to: [f64; 3], t0: f64, params: &PositionParams) -> Self {
+        let at_rest = sp.v.iter().chain(sp.a.iter()).all(|v| *v == 0.0);
+        let rest = Move::new(sp.p, to, t0, params);
+        if at_rest {
+            return rest;
+        }
+        let hypot = |v: &[f64; 3]| v[0].hypot(v[1]);
+        // a time scale even when the distance is 0 (stop where it is)
+        let base = [
+            rest.duration,
+            2.0 * hypot(&sp.v) / params.max_acceleration,
+            2.0 * sp.v[2].abs() / params.max_vertical_acceleration,
+            1e-2,
+        ]
+        .into_iter()
+        .fold(0.0f64, f64::max);
+        let tol = 1.0 + 1e-6;
+        let within = |m: &Move| {
+            let (mut v, mut vz, mut a, mut az) = (0.0f64, 0.0f64, 0.0f64, 0.0f64);
+            for k in 0..=200 {
+                let s = m.at(m.t0 + m.duration * f64::from(k) / 200.0);
+                v = v.max(hypot(&s.v));
+                vz = vz.max(s.v[2].abs());
+                a = a.max(hypot(&s.a));
+                az = az.max(s.a[2].abs());
+            }
+            v <= params.max_speed.max(hypot(&sp.v)) * tol
+                && vz <= params.max_vertical_speed.max(sp.v[2].abs()) * tol
+                && a <= params.max_acceleration.max(hypot(&m.a0)) * tol
+                && az <= params.max_vertical_acceleration.max(m.a0[2].abs()) * tol
+        };
+        for a0 in [sp.a, [0.0; 3]] {
+            let mut duration = 0.5 * base;
+            for _ in 0..160 {
+                let m = Move {
+                    from: sp.p,
+                    to,
+                    t0,
+                    duration,
+                    v0: sp.v,
+                    a0,
+                };
+                if within(&m) {
+                    return m;
+                }
+                duration *= 1.05;
+            }
+        }
+        // not reached with finite limits; the old way: from the setpoint at rest
+        rest
     }
 
     /// A move timed so that neither speed nor acceleration exceeds the limits.
@@ -207,6 +280,8 @@ impl Move {
             to,
             t0,
             duration,
+            v0: [0.0; 3],
+            a0: [0.0; 3],
         }
     }
 
@@ -225,6 +300,9 @@ impl Move {
         }
         let tt = self.duration;
         let (t2, t3) = (tau * tau, tau * tau * tau);
+        if self.v0.iter().chain(self.a0.iter()).any(|v| *v != 0.0) {
+            return self.quintic_at(tau);
+        }
         let s = t3 * (10.0 - 15.0 * tau + 6.0 * t2);
         let sd = 30.0 * t2 * (1.0 - tau) * (1.0 - tau) / tt;
         let sdd = (60.0 * tau - 180.0 * t2 + 120.0 * t3) / (tt * tt);
@@ -234,6 +312,29 @@ impl Move {
             sp.p[i] = self.from[i] + s * d;
             sp.v[i] = sd * d;
             sp.a[i] = sdd * d;
+        }
+        sp
+    }
+
+    /// The quintic in `τ ∈ [0, 1)` with `x(0) = from`, `ẋ(0) = v0`,
+    /// `ẍ(0) = a0` and `x(1) = to`, `ẋ(1) = ẍ(1) = 0`: with `V = v0 T`,
+    /// `A = a0 T²` and `e0 = d − V − A/2`, `e1 = −V − A`, `e2 = −A`, the
+    /// coefficients of τ³, τ⁴, τ⁵ are `10e0 − 4e1 + e2/2`,
+    /// `−15e0 + 7e1 − e2`, `6e0 − 3e1 + e2/2` (from rest: `10d, −15d, 6d`).
+    fn quintic_at(&self, tau: f64) -> Setpoint {
+        let tt = self.duration;
+        let (t2, t3, t4) = (tau * tau, tau * tau * tau, tau * tau * tau * tau);
+        let mut sp = Setpoint::default();
+        for i in 0..3 {
+            let d = self.to[i] - self.from[i];
+            let (v, a) = (self.v0[i] * tt, self.a0[i] * tt * tt);
+            let (e0, e1, e2) = (d - v - 0.5 * a, -v - a, -a);
+            let c3 = 10.0 * e0 - 4.0 * e1 + 0.5 * e2;
+            let c4 = -15.0 * e0 + 7.0 * e1 - e2;
+            let c5 = 6.0 * e0 - 3.0 * e1 + 0.5 * e2;
+            sp.p[i] = self.from[i] + v * tau + 0.5 * a * t2 + c3 * t3 + c4 * t4 + c5 * t4 * tau;
+            sp.v[i] = (v + a * tau + 3.0 * c3 * t2 + 4.0 * c4 * t3 + 5.0 * c5 * t4) / tt;
+            sp.a[i] = (a + 6.0 * c3 * tau + 12.0 * c4 * t2 + 20.0 * c5 * t3) / (tt * tt);
         }
         sp
     }
@@ -401,8 +502,66 @@ impl PositionLoop {
             r3_dot: sp.v[2],
             tilt: t.tilt,
             tilt_rate: t.tilt_rate,
+            ..Default::default()
         }
     }
+}
+
+/// Largest yaw rate (rad/s) of a yaw move (PX4's `MPC_YAWRAUTO_MAX` is 45°/s).
+pub const MAX_YAW_RATE: f64 = 0.5;
+
+/// A minimum-jerk yaw move [FH85] from `from` by `delta` (the shorter way
+/// round, |delta| ≤ π) that starts at `t0`, its peak rate [`MAX_YAW_RATE`].
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct YawMove {
+    pub from: f64,
+    pub delta: f64,
+    pub t0: f64,
+    pub duration: f64,
+}
+
+impl YawMove {
+    /// From `from` to `to` (rad), the shorter way round.
+    pub fn new(from: f64, to: f64, t0: f64) -> Self {
+        let delta = crate::linearize::wrap_angle(to - from);
+        YawMove {
+            from,
+            delta,
+            t0,
+            duration: MIN_JERK_PEAK_SPEED * delta.abs() / MAX_YAW_RATE,
+        }
+    }
+
+    /// Where the move ends, in (−π, π].
+    pub fn to(&self) -> f64 {
+        crate::linearize::wrap_angle(self.from + self.delta)
+    }
+
+    /// `(ψ, ψ̇)` at `t`.
+    pub fn at(&self, t: f64) -> (f64, f64) {
+        if self.duration <= 0.0 || t >= self.t0 + self.duration {
+            return (self.to(), 0.0);
+        }
+        let tau = ((t - self.t0) / self.duration).max(0.0);
+        let t2 = tau * tau;
+        let s = t2 * tau * (10.0 - 15.0 * tau + 6.0 * t2);
+        let sd = 30.0 * t2 * (1.0 - tau) * (1.0 - tau) / self.duration;
+        (
+            crate::linearize::wrap_angle(self.from + s * self.delta),
+            sd * self.delta,
+        )
+    }
+}
+
+/// The yaw (rad) of an orientation quaternion (ZYX Euler angles (2.7)–(2.10)),
+/// None for one that is not a rotation (zero or not finite: no yaw given).
+pub fn yaw_of_quaternion(x: f64, y: f64, z: f64, w: f64) -> Option<f64> {
+    let n = (x * x + y * y + z * z + w * w).sqrt();
+    if !(n.is_finite() && n > 1e-6) {
+        return None;
+    }
+    let (x, y, z, w) = (x / n, y / n, z / n, w / n);
+    Some((2.0 * (w * z + x * y)).atan2(1.0 - 2.0 * (y * y + z * z)))
 }
 
 /// What the vehicle is doing.
@@ -422,6 +581,8 @@ pub struct Mission {
     params: PositionParams,
     target: Move,
     phase: Phase,
+    /// A goal's yaw, where the law feeds yaw back; None holds the operating point's.
+    yaw: Option<YawMove>,
 }
 
 impl Mission {
@@ -431,7 +592,36 @@ impl Mission {
             params,
             target: Move::hold(p, t),
             phase: Phase::Flying,
+            yaw: None,
         }
+    }
+
+    /// Turn to `yaw` (rad) from `psi` (the yaw now, or the yaw setpoint's)
+    /// at `t`; false when that yaw is already the goal's (within 1 mrad).
+    pub fn set_yaw(&mut self, t: f64, psi: f64, yaw: f64) -> bool {
+        let from = self.yaw_setpoint(t).map_or(psi, |(p, _)| p);
+        if let Some(m) = &self.yaw {
+            if crate::linearize::wrap_angle(m.to() - yaw).abs() <= 1e-3 {
+                return false;
+            }
+        }
+        self.yaw = Some(YawMove::new(from, yaw, t));
+        true
+    }
+
+    /// The yaw setpoint `(ψ, ψ̇)` at `t`, if a goal gave one.
+    pub fn yaw_setpoint(&self, t: f64) -> Option<(f64, f64)> {
+        self.yaw.map(|m| m.at(t))
+    }
+
+    /// The goal's yaw (rad), if one was given.
+    pub fn yaw_goal(&self) -> Option<f64> {
+        self.yaw.map(|m| m.to())
+    }
+
+    /// The goal being flown (m): where a move ends.
+    pub fn goal_position(&self) -> [f64; 3] {
+        self.target.to
     }
 
     pub fn params(&self) -> &PositionParams {
@@ -473,13 +663,19 @@ impl Mission {
     /// changed): not finite, below the ground, higher than `max_altitude`,
     /// farther than `max_goal_distance`, or z = 0 on the ground.
     /// The move keeps `limits` (the loop's [`PositionLoop::move_limits`]).
+    ///
+    /// Flying, a goal within [`SAME_GOAL_DISTANCE`] of the goal being flown
+    /// changes nothing (`Ok(false)`: a publisher that repeats its goal does
+    /// not restart the move); a different one starts from the current
+    /// setpoint's position, velocity and acceleration
+    /// ([`Move::from_setpoint`]), so it never brakes first. `Ok(true)`: a new move.
     pub fn goal(
         &mut self,
         t: f64,
         p: [f64; 3],
         goal: [f64; 3],
         limits: &PositionParams,
-    ) -> Result<(), String> {
+    ) -> Result<bool, String> {
         if goal.iter().chain(p.iter()).any(|v| !v.is_finite()) {
             return Err(format!("goal {goal:?} is not finite"));
         }
@@ -502,14 +698,20 @@ impl Mission {
         let (from, z) = match self.phase {
             Phase::Flying => {
                 let sp = self.target.at(t);
-                (
-                    sp.p,
-                    if goal[2] > 0.0 {
-                        goal[2]
-                    } else {
-                        self.target.to[2]
-                    },
-                )
+                let z = if goal[2] > 0.0 {
+                    goal[2]
+                } else {
+                    self.target.to[2]
+                };
+                let to = self.target.to;
+                let same =
+                    ((goal[0] - to[0]).powi(2) + (goal[1] - to[1]).powi(2) + (z - to[2]).powi(2))
+                        .sqrt()
+                        <= SAME_GOAL_DISTANCE;
+                if same {
+                    return Ok(false);
+                }
+                (sp, z)
             }
             Phase::Landing { .. } if goal[2] == 0.0 => {
                 return Err("landing: give z > 0 to climb again".into());
@@ -517,11 +719,17 @@ impl Mission {
             Phase::Landed if goal[2] == 0.0 => {
                 return Err("landed: give z > 0 to take off".into());
             }
-            Phase::Landing { .. } | Phase::Landed => (p, goal[2]),
+            Phase::Landing { .. } | Phase::Landed => (
+                Setpoint {
+                    p,
+                    ..Default::default()
+                },
+                goal[2],
+            ),
         };
-        self.target = Move::new(from, [goal[0], goal[1], z], t, limits);
+        self.target = Move::from_setpoint(&from, [goal[0], goal[1], z], t, limits);
         self.phase = Phase::Flying;
-        Ok(())
+        Ok(true)
     }
 
     /// Land where the vehicle is (`p` at `t`); already landing or landed: nothing changes.
@@ -605,6 +813,103 @@ mod tests {
             .iter()
             .chain(start.a.iter())
             .all(|v| v.abs() < 1e-12));
+    }
+
+    #[test]
+    fn a_move_from_a_moving_setpoint_keeps_its_velocity_and_ends_at_rest() {
+        let p = PositionParams::default();
+        let first = Move::new([0.0, 0.0, 3.0], [2.0, -1.0, 4.0], 0.0, &p);
+        let t_switch = 0.4 * first.duration;
+        let sp = first.at(t_switch);
+        assert!(sp.v[0].hypot(sp.v[1]) > 0.3, "{sp:?}");
+        let second = Move::from_setpoint(&sp, [-1.0, 2.0, 3.0], t_switch, &p);
+        // continuous in position and velocity at the switch (and in
+        // acceleration where the move could carry it)
+        let at = second.at(t_switch);
+        for i in 0..3 {
+            assert!((at.p[i] - sp.p[i]).abs() < 1e-12, "{at:?} {sp:?}");
+            assert!((at.v[i] - sp.v[i]).abs() < 1e-12, "{at:?} {sp:?}");
+            assert!((at.a[i] - second.a0[i]).abs() < 1e-9, "{at:?} {second:?}");
+        }
+        assert!(second.duration < 20.0, "{second:?}");
+        // within the limits (what the setpoint had counts), at rest on the goal at the end
+        let (mut vmax, mut amax) = (0.0f64, 0.0f64);
+        let mut t = t_switch;
+        while t < t_switch + second.duration {
+            let s = second.at(t);
+            vmax = vmax.max(s.v[0].hypot(s.v[1]));
+            amax = amax.max(s.a[0].hypot(s.a[1]));
+            t += 1e-3;
+        }
+        assert!(vmax <= p.max_speed * (1.0 + 1e-3), "{vmax}");
+        assert!(amax <= p.max_acceleration * (1.0 + 1e-2), "{amax}");
+        let end = second.at(t_switch + second.duration);
+        assert_eq!(end.p, [-1.0, 2.0, 3.0]);
+        let near = second.at(t_switch + second.duration * (1.0 - 1e-6));
+        assert!(near.v.iter().all(|v| v.abs() < 1e-6), "{near:?}");
+        // from rest it is the plain move
+        let rest = Setpoint {
+            p: [0.0, 0.0, 3.0],
+            ..Default::default()
+        };
+        assert_eq!(Move::from_setpoint(&rest, [2.0, -1.0, 4.0], 0.0, &p), first);
+    }
+
+    #[test]
+    fn the_goal_being_flown_again_changes_nothing_and_a_new_one_does_not_brake() {
+        let p = PositionParams::default();
+        let mut m = Mission::new(p, [0.0, 0.0, 3.0], 0.0);
+        assert_eq!(m.goal(1.0, [0.0, 0.0, 3.0], [2.0, -1.0, 4.0], &p), Ok(true));
+        let before = m.target;
+        // repeated at 2 Hz during the move: the same move
+        for k in 1..8 {
+            let t = 1.0 + 0.5 * f64::from(k);
+            let same = [2.0 + 4e-4, -1.0, 4.0 - 4e-4];
+            assert_eq!(m.goal(t, [0.0, 0.0, 3.0], same, &p), Ok(false));
+            assert_eq!(m.target, before);
+        }
+        // z = 0 keeps the altitude: the same goal as (2, -1, 4)
+        assert_eq!(
+            m.goal(3.0, [0.0, 0.0, 3.0], [2.0, -1.0, 0.0], &p),
+            Ok(false)
+        );
+        // 2 mm away is another goal; it starts at the setpoint's velocity
+        let v = m.setpoint(3.0).v;
+        assert_eq!(
+            m.goal(3.0, [0.0, 0.0, 3.0], [2.002, -1.0, 4.0], &p),
+            Ok(true)
+        );
+        let after = m.setpoint(3.0).v;
+        for i in 0..3 {
+            assert!((after[i] - v[i]).abs() < 1e-12, "{v:?} -> {after:?}");
+        }
+        assert!(v[0].hypot(v[1]) > 0.1, "{v:?}");
+    }
+
+    #[test]
+    fn yaw_moves_the_short_way_within_the_rate_and_quaternions_give_yaw() {
+        let m = YawMove::new(3.0, -3.0, 0.0);
+        // the short way: +0.283 rad through π
+        assert!(
+            (m.delta - (std::f64::consts::TAU - 6.0)).abs() < 1e-12,
+            "{m:?}"
+        );
+        let mut peak = 0.0f64;
+        let mut t = 0.0;
+        while t < m.duration {
+            peak = peak.max(m.at(t).1.abs());
+            t += 1e-3;
+        }
+        assert!(peak <= MAX_YAW_RATE * (1.0 + 1e-6), "{peak}");
+        assert!((m.at(m.duration + 1.0).0 + 3.0).abs() < 1e-12);
+        let half = 0.7f64 / 2.0;
+        let y = yaw_of_quaternion(0.0, 0.0, half.sin(), half.cos()).unwrap();
+        assert!((y - 0.7).abs() < 1e-12, "{y}");
+        assert_eq!(yaw_of_quaternion(0.0, 0.0, 0.0, 0.0), None);
+        let mut mission = Mission::new(PositionParams::default(), [0.0, 0.0, 3.0], 0.0);
+        assert!(mission.set_yaw(1.0, 0.0, 0.7));
+        assert!(!mission.set_yaw(2.0, 0.1, 0.7 + 1e-4));
+        assert_eq!(mission.yaw_goal(), Some(0.7));
     }
 
     #[test]

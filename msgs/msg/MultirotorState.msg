@@ -24,3 +24,6 @@ float64 impact_speed
 uint8 ATTITUDE_CHART_EULER=0
 uint8 ATTITUDE_CHART_QUATERNION=1
 uint8 attitude_chart
+# Realtime only: no motor_command has arrived yet, so the plant holds its initial state
+# (simulated time stays at 0) instead of flying open loop (parameter wait_for_command).
+bool waiting_for_command

@@ -39,6 +39,14 @@ bool landed
 bool position_hold
 geometry_msgs/Point hold_position
 float64 distance_to_go
+# The position loop's setpoint now (world frame): where it steers (m) and at what velocity
+# (m/s); a new goal starts from both, so a goal changed in flight never stops the vehicle.
+geometry_msgs/Point setpoint_position
+geometry_msgs/Vector3 setpoint_velocity
+# Yaw: the goal's yaw (rad, from its orientation) is flown when the operating point holds
+# yaw (yaw_from_goal); else the orientation is ignored. yaw_setpoint: the yaw held now (rad).
+bool yaw_from_goal
+float64 yaw_setpoint
 # Upset recovery: the nonlinear attitude law is flying, and why it engaged (empty when not).
 bool recovering
 string recovery_reason

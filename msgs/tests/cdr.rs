@@ -65,6 +65,7 @@ fn every_message_of_ours_round_trips() {
         on_ground: true,
         impact_speed: 1.75,
         attitude_chart: MultirotorState::ATTITUDE_CHART_QUATERNION,
+        waiting_for_command: true,
     });
     round_trip(Allocation {
         header: header(),
@@ -118,6 +119,10 @@ fn every_message_of_ours_round_trips() {
         position_hold: true,
         hold_position: Point::new(2.0, -1.0, 4.0),
         distance_to_go: 0.125,
+        setpoint_position: Point::new(1.5, -0.75, 3.5),
+        setpoint_velocity: Vector3::new(0.5, -0.25, 0.125),
+        yaw_from_goal: true,
+        yaw_setpoint: 0.5,
         recovering: true,
         recovery_reason: "tilt 2.10 rad beyond 1.00".into(),
     });

@@ -51,6 +51,7 @@ fn our_field_lists() {
             ("on_ground", "bool"),
             ("impact_speed", "float64"),
             ("attitude_chart", "uint8"),
+            ("waiting_for_command", "bool"),
         ]
     );
     assert_eq!(
@@ -103,6 +104,10 @@ fn our_field_lists() {
             ("position_hold", "bool"),
             ("hold_position", "geometry_msgs/Point"),
             ("distance_to_go", "float64"),
+            ("setpoint_position", "geometry_msgs/Point"),
+            ("setpoint_velocity", "geometry_msgs/Vector3"),
+            ("yaw_from_goal", "bool"),
+            ("yaw_setpoint", "float64"),
             ("recovering", "bool"),
             ("recovery_reason", "string"),
         ]

@@ -160,8 +160,16 @@ pub async fn run(ros: RosArgs) -> Result<(), BoxError> {
     let mut deadline = tokio::time::Instant::now() + lockstep_timeout;
     let mut tick = tokio::time::interval(secs(p.control_period));
     tick.set_missed_tick_behavior(tokio::time::MissedTickBehavior::Skip);
-    let mut wall = WallClock::new();
+    // None while the plant waits for its first command (wait_for_command)
+    let mut wall = (!sim.waiting_for_command()).then(WallClock::new);
     let realtime = p.mode == Mode::Realtime;
+    if sim.waiting_for_command() {
+        log::info!(
+            "holding the initial state (simulated time 0, state.waiting_for_command) until the first \
+             motor_command; a fault_set meanwhile is applied (wait_for_command:=false flies the \
+             feed-forward from the start)"
+        );
+    }
 
     loop {
         tokio::select! {
@@ -173,8 +181,16 @@ pub async fn run(ros: RosArgs) -> Result<(), BoxError> {
                 // commands already here count before the watchdog looks
                 // (the plant may have been kept off the CPU for a while)
                 while let Some(Some(m)) = commands.recv().now_or_never() {
-                    sim.set_command(&m);
+                    if sim.set_command(&m) && wall.is_none() {
+                        // the first command: simulated time follows the wall clock from here
+                        wall = Some(WallClock::new());
+                    }
                 }
+                let Some(wall) = wall.as_mut() else {
+                    // waiting for the first command: the held state, every control period
+                    last_stamp = out.publish(&sim, false);
+                    continue;
+                };
                 // one state per control period, also for the periods a
                 // late tick catches up
                 let n = wall.catch_up(&mut sim, |sim| last_stamp = out.publish(sim, false));
@@ -192,7 +208,9 @@ pub async fn run(ros: RosArgs) -> Result<(), BoxError> {
             }
             Some(m) = commands.recv() => {
                 if realtime {
-                    sim.set_command(&m);
+                    if sim.set_command(&m) && wall.is_none() {
+                        wall = Some(WallClock::new());
+                    }
                 } else if m.header.stamp == last_stamp {
                     if sim.set_command(&m) && sim.advance() {
                         last_stamp = out.publish(&sim, false);

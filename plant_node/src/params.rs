@@ -51,6 +51,10 @@ pub struct PlantParams {
     /// Simulated seconds without a good command before the realtime plant
     /// falls back to the allocation's feed-forward.
     pub command_timeout: f64,
+    /// Realtime: hold the initial state (simulated time at 0) until the first
+    /// good `motor_command`, instead of flying the feed-forward open loop
+    /// until a controller is there (docs/interfaces.md, "Start").
+    pub wait_for_command: bool,
     /// The ground at z = 0; None = free space, as in the thesis.
     pub ground: Option<Ground>,
     /// Constant wind (m/s, world), acting through the drag.
@@ -170,6 +174,9 @@ impl Parameters for PlantParams {
                 .description("wall seconds without a command before lockstep republishes the state"),
             ParamSpec::double("command_timeout", DEFAULT_COMMAND_TIMEOUT)
                 .description("realtime: simulated seconds without a good motor_command before the plant flies the allocation's feed-forward"),
+            ParamSpec::bool("wait_for_command", true)
+                .read_only()
+                .description("realtime: hold the initial state, simulated time at 0, until the first motor_command (state.waiting_for_command); false = fly the allocation's feed-forward from the start"),
         ]
     }
 
@@ -253,6 +260,7 @@ impl Parameters for PlantParams {
             clock_period: non_negative(v, "clock_period")?,
             lockstep_timeout: positive(v, "lockstep_timeout")?,
             command_timeout: positive(v, "command_timeout")?,
+            wait_for_command: v.bool("wait_for_command")?,
             ground,
             wind,
             turbulence_seed,

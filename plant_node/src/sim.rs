@@ -65,6 +65,9 @@ pub struct Sim {
     /// Simulated time of the last good command, if any came.
     last_command_at: Option<f64>,
     source: CommandSource,
+    /// Realtime with `wait_for_command`: no good command yet, the initial
+    /// state is held (nothing is integrated, simulated time stays).
+    waiting: bool,
     /// The last allocation received, and the last one usable for the
     /// plant's fault set (same failed motors when it arrived or since).
     latest_allocation: Option<FeedForward>,
@@ -111,6 +114,7 @@ impl Sim {
             command_timeout: p.command_timeout,
             last_command_at: None,
             source: CommandSource::FeedForward,
+            waiting: p.mode == Mode::Realtime && p.wait_for_command,
             latest_allocation: None,
             feed_forward: None,
         })
@@ -163,6 +167,13 @@ impl Sim {
         match convert::u_from_motor_speeds(self.frame.kind(), m, allow_negative) {
             Ok(u) => {
                 self.command = u;
+                if self.waiting {
+                    self.waiting = false;
+                    log::info!(
+                        "first motor_command: the plant flies from t = {:.4} s (it held its initial state until now)",
+                        self.time()
+                    );
+                }
                 if self.watchdog && self.source != CommandSource::MotorCommand {
                     let t = self.time();
                     match self.last_command_at {
@@ -395,6 +406,12 @@ impl Sim {
         self.disturbance_duration = d;
     }
 
+    /// Realtime with `wait_for_command`: holding the initial state until
+    /// the first good `motor_command` (`state.waiting_for_command`).
+    pub fn waiting_for_command(&self) -> bool {
+        self.waiting
+    }
+
     /// Why the integration stopped, if it did (the last good state stays).
     pub fn halted(&self) -> Option<&str> {
         self.halted.as_deref()
@@ -446,6 +463,7 @@ impl Sim {
         m.on_ground = self.plant.on_ground();
         m.impact_speed = self.plant.last_touchdown().map_or(0.0, |t| t.impact_speed);
         convert::plant_attitude(&mut m, &self.plant);
+        m.waiting_for_command = self.waiting;
         m
     }
 }
@@ -733,6 +751,39 @@ mod tests {
             sim.check_commands();
         }
         assert_eq!(sim.command_source(), CommandSource::FeedForward);
+    }
+
+    #[test]
+    fn realtime_waits_for_the_first_command_with_the_fault_set_applied() {
+        let p = params("realtime");
+        assert!(p.wait_for_command);
+        let mut sim = Sim::new(&p).unwrap();
+        assert!(sim.waiting_for_command());
+        let first = sim.state_msg();
+        assert!(first.waiting_for_command);
+        // a fault set meanwhile is applied: the state shows motor 1 stopped
+        assert!(sim.set_faults(&msg::FaultSet {
+            failed_motors: vec![1]
+        }));
+        let m = sim.state_msg();
+        assert!(
+            m.waiting_for_command && m.rpm[0] == 0.0 && m.rpm[1] > 0.0,
+            "{m:?}"
+        );
+        assert_eq!(
+            (m.position, m.header.stamp),
+            (first.position, first.header.stamp)
+        );
+        // a bad command does not end the wait, a good one does
+        assert!(!sim.set_command(&command_msg(&p, f64::NAN)));
+        assert!(sim.waiting_for_command());
+        assert!(sim.set_command(&command_msg(&p, 4000.0)));
+        assert!(!sim.waiting_for_command() && !sim.state_msg().waiting_for_command);
+        // lockstep, and realtime with wait_for_command off, never wait
+        assert!(!Sim::new(&params("lockstep")).unwrap().waiting_for_command());
+        let mut off = params("realtime");
+        off.wait_for_command = false;
+        assert!(!Sim::new(&off).unwrap().waiting_for_command());
     }
 
     #[test]

@@ -135,6 +135,8 @@ pub fn state_msg(t: f64, state: &State, rpm: &[f64]) -> msg::MultirotorState {
         impact_speed: 0.0,
         // the thesis's chart; a plant in its quaternion chart says so
         attitude_chart: msg::MultirotorState::ATTITUDE_CHART_EULER,
+        // the plant's node says when it holds its initial state for a first command
+        waiting_for_command: false,
     }
 }
 

@@ -5,7 +5,7 @@
 //! there.
 
 use multirotor_model::{
-    position::{Mission, PositionLoop, PositionParams},
+    position::{yaw_of_quaternion, Mission, PositionLoop, PositionParams},
     Dynamics, FeedbackLaw, FlightState, Reference, StateVector,
 };
 use multirotor_msgs::{geometry_msgs, msg};
@@ -26,6 +26,11 @@ pub struct PositionHold {
     last: Option<(f64, [f64; 3])>,
     /// The position loop flew the last command.
     flying: bool,
+    /// The operating point's yaw `ψ_op` where the law feeds yaw back (a
+    /// goal's yaw is flown), None where yaw is given up or held.
+    yaw_op: Option<f64>,
+    /// The last state's yaw (rad).
+    psi: f64,
 }
 
 impl PositionHold {
@@ -37,6 +42,8 @@ impl PositionHold {
             position_loop: Err("waiting for a law".into()),
             last: None,
             flying: false,
+            yaw_op: None,
+            psi: 0.0,
         }
     }
 
@@ -69,6 +76,7 @@ impl PositionHold {
         altitude_hold: bool,
         flight_state: &FlightState,
     ) {
+        self.yaw_op = law.filter(|l| l.yaw_controlled()).map(|l| l.op.x[0]);
         self.position_loop = match (dynamics, law) {
             _ if !altitude_hold => Err("position hold needs altitude_hold".into()),
             _ if cannot_hold => {
@@ -99,6 +107,7 @@ impl PositionHold {
     ) -> Option<(Reference, bool)> {
         let p = [s[6], s[7], s[8]];
         self.last = Some((t, p));
+        self.psi = s[0];
         self.flying = false;
         if !self.enabled {
             return None;
@@ -111,13 +120,21 @@ impl PositionHold {
         let pl = self.position_loop.as_ref().ok()?;
         self.flying = true;
         let sp = m.setpoint(t);
-        Some((pl.reference(s, &sp, on_ground), m.landed()))
+        let mut reference = pl.reference(s, &sp, on_ground);
+        if let (Some(psi_op), Some((psi, psi_dot))) = (self.yaw_op, m.yaw_setpoint(t)) {
+            reference.psi = multirotor_model::linearize::wrap_angle(psi - psi_op);
+            reference.psi_dot = psi_dot;
+        }
+        Some((reference, m.landed()))
     }
 
     /// A `goal_pose`: frame `world`, finite, z > 0 the altitude, z = 0 keeps
-    /// it; the orientation is ignored (yaw is given up or held at the
-    /// operating point). Err: the reason, nothing changed.
-    pub fn on_goal(&mut self, g: &geometry_msgs::PoseStamped) -> Result<String, String> {
+    /// it. Its orientation's yaw is flown where the law feeds yaw back; where
+    /// yaw is given up (type II) or held (one-sided authority) it is ignored
+    /// and the answer says so; a zero quaternion gives no yaw. Ok(None): the
+    /// goal being flown again (within 1 mm and 1 mrad), nothing changed.
+    /// Err: the reason, nothing changed.
+    pub fn on_goal(&mut self, g: &geometry_msgs::PoseStamped) -> Result<Option<String>, String> {
         if !self.enabled {
             return Err("position_hold is false".into());
         }
@@ -135,15 +152,29 @@ impl PositionHold {
             return Err("no state yet".into());
         };
         let goal = [g.pose.position.x, g.pose.position.y, g.pose.position.z];
-        m.goal(t, p, goal, &limits)?;
+        let q = &g.pose.orientation;
+        let yaw = yaw_of_quaternion(q.x, q.y, q.z, q.w);
+        let moved = m.goal(t, p, goal, &limits)?;
+        let (turned, yaw_text) = match (yaw, self.yaw_op) {
+            (Some(y), Some(_)) => (m.set_yaw(t, self.psi, y), format!(", yaw {y:.3} rad")),
+            (Some(_), None) => (
+                false,
+                ", its orientation ignored (yaw is given up or held at this operating point)"
+                    .to_string(),
+            ),
+            (None, _) => (false, String::new()),
+        };
+        if !moved && !turned {
+            return Ok(None);
+        }
         let h = m.hold_position();
-        Ok(format!(
-            "goal ({:.2}, {:.2}, {:.2}) m accepted, {:.2} m to go",
+        Ok(Some(format!(
+            "goal ({:.2}, {:.2}, {:.2}) m{yaw_text} accepted, {:.2} m to go",
             h[0],
             h[1],
             h[2],
             m.distance_to_go(p)
-        ))
+        )))
     }
 
     /// The `land` service: land where the vehicle is.
@@ -177,8 +208,26 @@ impl PositionHold {
                 y: h[1],
                 z: h[2],
             };
-            if let Some((_, p)) = self.last {
+            if let Some((t, p)) = self.last {
                 m.distance_to_go = mission.distance_to_go(p);
+                let sp = mission.setpoint(t);
+                m.setpoint_position = geometry_msgs::Point {
+                    x: sp.p[0],
+                    y: sp.p[1],
+                    z: sp.p[2],
+                };
+                m.setpoint_velocity = geometry_msgs::Vector3 {
+                    x: sp.v[0],
+                    y: sp.v[1],
+                    z: sp.v[2],
+                };
+                if let (Some(_), Some((psi, _))) = (self.yaw_op, mission.yaw_setpoint(t)) {
+                    m.yaw_from_goal = true;
+                    m.yaw_setpoint = psi;
+                }
+            }
+            if !m.yaw_from_goal {
+                m.yaw_setpoint = self.yaw_op.unwrap_or(self.psi);
             }
             m.landing |= mission.landing();
             m.landed |= mission.landed();
@@ -223,10 +272,12 @@ impl Stabilizer {
     /// Ok(true): accepted (publish the status).
     pub fn on_goal(&mut self, g: &geometry_msgs::PoseStamped) -> bool {
         match self.position.on_goal(g) {
-            Ok(text) => {
+            Ok(Some(text)) => {
                 log::info!("{text}");
                 true
             }
+            // the goal being flown, again: nothing changed, nothing to say
+            Ok(None) => false,
             Err(e) => {
                 let text = format!("refusing a goal_pose: {e}; holding where it was");
                 self.reject("goal_pose", e, text);
