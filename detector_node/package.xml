@@ -7,16 +7,19 @@
   <maintainer email="dev@multirotor.invalid">multirotor developers</maintainer>
   <license>Apache-2.0</license>
 
-  <!-- A Rust crate (Cargo.toml beside this file), built by colcon-ros-cargo with
-       cargo ament-build; it speaks DDS through ros2-client and links no ROS library.
-       The interface package is a build dependency so that colcon builds it first. -->
-  <depend>multirotor_msgs</depend>
+  <!-- A Rust crate (Cargo.toml beside this file), built by CMakeLists.txt with the
+       one cargo build of the repository's workspace (docs/colcon.md); it speaks DDS
+       through ros2-client and links no ROS library. It does not depend on the
+       interface package multirotor_msgs, neither to build nor to run (the crate
+       carries its own Rust types of the messages), so colcon builds the two side
+       by side; multirotor_launch brings multirotor_msgs for rclpy and ros2 tools. -->
+  <buildtool_depend>ament_cmake</buildtool_depend>
   <exec_depend>builtin_interfaces</exec_depend>
   <exec_depend>std_msgs</exec_depend>
   <exec_depend>sensor_msgs</exec_depend>
   <exec_depend>rosgraph_msgs</exec_depend>
 
   <export>
-    <build_type>ament_cargo</build_type>
+    <build_type>ament_cmake</build_type>
   </export>
 </package>

@@ -7,17 +7,21 @@
   <maintainer email="dev@multirotor.invalid">multirotor developers</maintainer>
   <license>Apache-2.0</license>
 
-  <!-- A Rust crate (Cargo.toml beside this file), built by colcon-ros-cargo with
-       cargo ament-build; it speaks DDS through ros2-client and links no ROS library.
-       The interface package is a build dependency so that colcon builds it first. -->
-  <depend>multirotor_msgs</depend>
+  <!-- A Rust crate (Cargo.toml beside this file), built by CMakeLists.txt with the
+       one cargo build of the repository's workspace (docs/colcon.md); it speaks DDS
+       through ros2-client and links no ROS library. The interface package is no build
+       dependency (the crates carry their own Rust types of the messages); it is here
+       for rclpy and the ros2 tools next to the nodes. -->
+  <buildtool_depend>ament_cmake</buildtool_depend>
+  <exec_depend>multirotor_msgs</exec_depend>
   <!-- started from lib/<pkg>/ of AMENT_PREFIX_PATH -->
   <exec_depend>plant_node</exec_depend>
   <exec_depend>allocator_node</exec_depend>
   <exec_depend>stabilizer_node</exec_depend>
+  <exec_depend>detector_node</exec_depend>
   <exec_depend>multirotor_bag</exec_depend>
 
   <export>
-    <build_type>ament_cargo</build_type>
+    <build_type>ament_cmake</build_type>
   </export>
 </package>

@@ -2,10 +2,14 @@
 
   packages           from `cargo metadata` (stdin): one line per ROS 2 Rust
                      package, "NAME EXE...", after checking that every
-                     workspace member with executables is one, except the
-                     libraries and tools kept out of colcon (NOT_ROS)
+                     workspace member with executables is one (package.xml,
+                     ament_cmake, CMakeLists.txt installing exactly its
+                     executables), except the libraries and tools kept out of
+                     colcon (NOT_ROS)
   listed WS NAMES..  `colcon list` (stdin) names exactly NAMES, each where it
                      should be, with the right build type
+  blocklist          the COLCON_EXTENSION_BLOCKLIST value that leaves out every
+                     extension of colcon-cargo and colcon-ros-cargo
   index WS SPEC      in the shell of WS/install/setup.sh: every package in the
                      ament index at its own install prefix, each executable
                      where `ros2 run` looks, rclpy imports multirotor_msgs from
@@ -22,6 +26,7 @@ from __future__ import annotations
 import json
 import math
 import os
+import re
 import subprocess
 import sys
 import tempfile
@@ -89,20 +94,47 @@ def cmd_packages() -> None:
             continue
         if xml is None:
             fail(f"workspace member {pkg['name']} ({folder}) has executables {exes} but no "
-                 "package.xml: colcon would not build it (add one with build type ament_cargo, "
-                 "or list it in NOT_ROS of scripts/colcon_check.py)")
+                 "package.xml: colcon would not build it (add package.xml and CMakeLists.txt as the other "
+                 "Rust packages have them, or list it in NOT_ROS of scripts/colcon_check.py)")
         name, build_type = xml
-        if build_type != "ament_cargo":
-            fail(f"{folder}/package.xml: build type {build_type!r}, expected ament_cargo")
+        if build_type != "ament_cmake":
+            fail(f"{folder}/package.xml: build type {build_type!r}, expected ament_cmake "
+                 "(CMakeLists.txt calling multirotor_cargo_package, docs/colcon.md)")
         if name != pkg["name"]:
-            # cargo ament-build installs under the Cargo package name
             fail(f"{folder}: package.xml names {name!r} but Cargo.toml {pkg['name']!r}")
+        installed = cmake_executables(folder)
+        if installed != exes:
+            fail(f"{folder}/CMakeLists.txt installs {installed}, but the crate's executables "
+                 f"are {exes}: list them in multirotor_cargo_package(EXECUTABLES ...)")
         if not exes:
             fail(f"{name}: a ROS 2 package without an executable")
         out.append(f"{name} {' '.join(exes)}")
     if not out:
-        fail("no ament_cargo package in the workspace")
+        fail("no Rust ROS 2 package in the workspace")
     print("\n".join(out))
+
+
+def cmake_executables(folder: Path) -> list[str]:
+    """The EXECUTABLES of folder/CMakeLists.txt's multirotor_cargo_package call."""
+    path = folder / "CMakeLists.txt"
+    text = path.read_text() if path.is_file() else ""
+    calls = re.findall(r"^\s*multirotor_cargo_package\(\s*EXECUTABLES([^)]*)\)", text, re.M)
+    if len(calls) != 1:
+        fail(f"{path}: expected one multirotor_cargo_package(EXECUTABLES ...), found {len(calls)}")
+    return sorted(calls[0].split())
+
+
+def cmd_blocklist() -> None:
+    from importlib.metadata import PackageNotFoundError, distribution
+
+    names = []
+    for dist in ("colcon-cargo", "colcon-ros-cargo"):
+        try:
+            eps = distribution(dist).entry_points
+        except PackageNotFoundError:
+            continue
+        names += [f"{ep.group}.{ep.name}" for ep in eps if ep.group.startswith("colcon")]
+    print(":".join(sorted(names)))
 
 
 def cmd_listed(ws: str, names: list[str]) -> None:
@@ -117,7 +149,7 @@ def cmd_listed(ws: str, names: list[str]) -> None:
         fail(f"colcon sees {sorted(found)}; expected exactly {sorted(names)} "
              f"(extra: {sorted(set(found) - set(names))}, missing: {sorted(set(names) - set(found))})")
     for name, (path, kind) in found.items():
-        want = "ros.ament_cmake" if name == MSGS else "ament_cargo"
+        want = "ros.ament_cmake"
         if kind != want:
             fail(f"colcon identifies {name} as {kind}, expected {want}")
         if (Path(ws) / path).resolve().parent != ROOT:
@@ -153,8 +185,7 @@ def cmd_index(ws: str, spec_path: str) -> None:
     for name in spec:
         if has_resource("rust_packages", name):
             fail(f"{name} is registered as a rust_package: colcon-ros-cargo would patch its "
-                 "installed copy into every cargo build of the workspace (its Cargo.toml needs "
-                 "[package.metadata.ros-env] include = true, see docs/colcon.md)")
+                 "installed copy into every cargo build of the workspace (docs/colcon.md)")
     if has_resource("rust_packages", MSGS):
         fail(f"{MSGS} is registered as a rust_package: a rosidl_generator_rs in the underlay "
              "generated a second multirotor_msgs crate (see docs/colcon.md)")
@@ -328,6 +359,8 @@ def main(argv: list[str]) -> None:
         cmd_packages()
     elif cmd == "listed":
         cmd_listed(args[0], args[1:])
+    elif cmd == "blocklist":
+        cmd_blocklist()
     elif cmd == "index":
         cmd_index(*args)
     elif cmd == "smoke":
