@@ -107,6 +107,110 @@ def test_foxglove_layout_is_json():
         assert needle in text, needle
 
 
+# ---------------------------------------------------------------- the layouts
+
+def _is_plain_object(v) -> bool:
+    return isinstance(v, dict)
+
+
+def lichtblick_layout_errors(data) -> list[str]:
+    """Lichtblick's check of an imported layout file, rule for rule:
+    `validateLayoutData` in packages/suite-base/src/util/layout.ts (Lichtblick
+    1.28.1, commit 66adecb99), which useLayoutTransfer.tsx runs on *Import
+    from file*; what it throws is shown as "<file> is not a valid layout:
+    <message>"."""
+    if not _is_plain_object(data):
+        return ["expected an object"]
+    errors = []
+    missing = [f for f in ("configById", "globalVariables") if not _is_plain_object(data.get(f))]
+    pc = data.get("playbackConfig")
+    # typeof speed !== "number" (a JSON bool is no number there)
+    if not _is_plain_object(pc) or not isinstance(pc.get("speed"), (int, float)) \
+            or isinstance(pc.get("speed"), bool):
+        missing.append("playbackConfig")
+    if len(missing) == 1:
+        errors.append(f'missing or invalid "{missing[0]}"')
+    elif missing:
+        errors.append("missing or invalid fields: " + ", ".join(f'"{f}"' for f in missing))
+    if "userNodes" in data and not _is_plain_object(data["userNodes"]):
+        errors.append('invalid "userNodes"')
+    if data.get("layout") is not None and not isinstance(data["layout"], (str, dict)):
+        errors.append('invalid "layout"')
+    if data.get("version") is not None and (not isinstance(data["version"], (int, float))
+                                            or isinstance(data["version"], bool)):
+        errors.append('invalid "version"')
+    return errors
+
+
+def layout_leaves(node) -> list[str]:
+    """The panel ids of a mosaic layout tree (a string, or first/second)."""
+    if isinstance(node, str):
+        return [node]
+    if isinstance(node, dict):
+        return layout_leaves(node.get("first")) + layout_leaves(node.get("second"))
+    return []
+
+
+def test_lichtblick_validation_as_ported_refuses_what_it_refuses():
+    """The port above says what Lichtblick says (the issue's report:
+    foxglove_goal.json without playbackConfig was refused)."""
+    ok = {"configById": {}, "globalVariables": {}, "playbackConfig": {"speed": 1.0}}
+    assert lichtblick_layout_errors(ok) == []
+    assert lichtblick_layout_errors({**ok, "playbackConfig": None}) == \
+        ['missing or invalid "playbackConfig"']
+    no_speed = {"configById": {}, "globalVariables": {}, "playbackConfig": {}}
+    assert lichtblick_layout_errors(no_speed) == ['missing or invalid "playbackConfig"']
+    assert lichtblick_layout_errors({"playbackConfig": {"speed": 1}}) == \
+        ['missing or invalid fields: "configById", "globalVariables"']
+    assert lichtblick_layout_errors({**ok, "userNodes": []}) == ['invalid "userNodes"']
+    assert lichtblick_layout_errors({**ok, "layout": 3}) == ['invalid "layout"']
+    assert lichtblick_layout_errors({**ok, "version": "1"}) == ['invalid "version"']
+    assert lichtblick_layout_errors([]) == ["expected an object"]
+
+
+def shipped_files() -> list[Path]:
+    """Every file under bags/ that the repository ships (tracked by git)."""
+    try:
+        out = subprocess.run(["git", "-C", str(ROOT), "ls-files", "bags"],
+                             capture_output=True, text=True, check=True).stdout.split()
+        if out:
+            return sorted(ROOT / f for f in out)
+    except (OSError, subprocess.CalledProcessError):
+        pass
+    return sorted(p for p in (ROOT / "bags").iterdir()
+                  if p.is_file() and not p.name.startswith("main_job"))
+
+
+def test_every_file_under_bags_is_a_bag_a_layout_or_the_readme():
+    files = shipped_files()
+    layouts = [f for f in files if f.suffix == ".json"]
+    assert len(layouts) >= 2, files
+    for f in files:
+        assert f.suffix in (".mcap", ".json") or f.name == "README.md", \
+            f"{f}: neither a bag (.mcap, tested above) nor a layout (.json, tested below)"
+    assert {b.name for b in BAGS} == {f.name for f in files if f.suffix == ".mcap"}
+
+
+@pytest.mark.parametrize("path", [f for f in shipped_files() if f.suffix == ".json"],
+                         ids=lambda p: p.name)
+def test_layout_opens_in_foxglove_and_lichtblick(path):
+    """Every shipped layout: Lichtblick's import check passes, and every
+    panel has its title for both apps (Foxglove reads foxglovePanelTitle,
+    Lichtblick lichtblickPanelTitle: PANEL_TITLE_CONFIG_KEY in the same
+    layout.ts), the same non-empty one; every panel of the layout tree is
+    configured."""
+    data = json.loads(path.read_text())
+    assert lichtblick_layout_errors(data) == []
+    panels = data["configById"]
+    assert panels
+    for pid, cfg in panels.items():
+        fox, licht = cfg.get("foxglovePanelTitle"), cfg.get("lichtblickPanelTitle")
+        assert isinstance(fox, str) and fox.strip(), f"{pid}: no foxglovePanelTitle"
+        assert licht == fox, f"{pid}: lichtblickPanelTitle {licht!r} != foxglovePanelTitle {fox!r}"
+    leaves = layout_leaves(data.get("layout"))
+    assert leaves and set(leaves) <= set(panels), set(leaves) - set(panels)
+
+
 @pytest.mark.parametrize("path", BAGS, ids=[b.name for b in BAGS])
 def test_example_bag_is_rosbag2_mcap(path):
     header, summary, decoded, metadata = read_all(path)
@@ -141,6 +245,98 @@ def test_example_bag_is_rosbag2_mcap(path):
     counts = {t["topic_metadata"]["name"]: t["message_count"] for t in meta["topics_with_message_count"]}
     for c in summary.channels.values():
         assert counts[c.topic] == summary.statistics.channel_message_counts.get(c.id, 0)
+
+
+# ---------------------------------------------------------------- one time base
+
+def message_stamp(d) -> int | None:
+    """The header stamp (ns) of a decoded message: its header's, or its first
+    transform's or marker's (TFMessage, MarkerArray); None without one."""
+    h = getattr(d, "header", None)
+    if h is None:
+        for field in ("transforms", "markers"):
+            items = getattr(d, field, None)
+            if items:
+                h = items[0].header
+                break
+    if h is None:
+        return None
+    return h.stamp.sec * 10**9 + h.stamp.nanosec
+
+
+def time_base(path: Path) -> dict:
+    """The header stamps of a bag against its log-time range, and per topic
+    the largest |log time - header stamp| and |publish time - log time| (ns)."""
+    _, _, decoded, _ = read_all(path)
+    lo = min(m.log_time for _, m, _ in decoded)
+    hi = max(m.log_time for _, m, _ in decoded)
+    out = {"messages": len(decoded), "stamped": 0, "inside": 0, "log_range": (lo, hi),
+           "log_vs_stamp": {}, "publish_vs_log": {}}
+    for topic, m, d in decoded:
+        pv = out["publish_vs_log"]
+        pv[topic] = max(pv.get(topic, 0), abs(m.publish_time - m.log_time))
+        s = message_stamp(d)
+        if s is None:
+            continue
+        out["stamped"] += 1
+        out["inside"] += lo <= s <= hi
+        lv = out["log_vs_stamp"]
+        lv[topic] = max(lv.get(topic, 0), abs(m.log_time - s))
+    return out
+
+
+def assert_one_time_base(path: Path, tb: dict) -> None:
+    """The issue-26 figure: at least 99 % of the header stamps within the
+    bag's log-time range."""
+    assert tb["stamped"] > 0, path
+    share = tb["inside"] / tb["stamped"]
+    print(f"{path.name}: {tb['inside']} of {tb['stamped']} header stamps ({100 * share:.2f} %) "
+          f"within the log-time range {tb['log_range'][0] * 1e-9:.3f}..{tb['log_range'][1] * 1e-9:.3f} s "
+          f"({tb['messages']} messages)")
+    assert share >= 0.99, (path, tb["inside"], tb["stamped"], tb["log_range"])
+
+
+@pytest.mark.parametrize("path", BAGS, ids=[b.name for b in BAGS])
+def test_example_bag_has_one_time_base(path):
+    """Written offline in simulated time: log time = publish time = header
+    stamp, on every message (bags/README.md)."""
+    tb = time_base(path)
+    assert_one_time_base(path, tb)
+    assert tb["inside"] == tb["stamped"]
+    assert max(tb["log_vs_stamp"].values()) == 0, tb["log_vs_stamp"]
+    assert max(tb["publish_vs_log"].values()) == 0, tb["publish_vs_log"]
+    assert tb["log_range"][0] == 0  # simulated time from 0
+
+
+def topic_rates(path: Path) -> dict[str, float]:
+    """Messages per second of simulated time, per topic."""
+    with open(path, "rb") as f:
+        times: dict[str, list[int]] = {}
+        for _, c, m in make_reader(f).iter_messages():
+            times.setdefault(c.topic, []).append(m.log_time)
+    return {t: (len(v) - 1) / ((v[-1] - v[0]) * 1e-9) for t, v in times.items()
+            if len(v) > 2 and v[-1] > v[0]}
+
+
+README_EXAMPLE_RATES = (("/state", 200), ("/motor_command", 200), ("/clock", 200),
+                        ("/tf", 200), ("/pose", 200), ("/markers", 50))
+# a live recording of the default nodes: control_period, clock_period, viz_period
+README_LIVE_RATES = (("/state", 1000), ("/motor_command", 1000), ("/clock", 100),
+                     ("/tf", 50), ("/pose", 50), ("/markers", 50))
+
+
+def test_example_rates_are_the_readme_s():
+    """bags/README.md's rates of the examples (and of a live recording,
+    checked in test_lockstep_run_recorded_played_and_rerecorded)."""
+    text = " ".join((ROOT / "bags/README.md").read_text().split())
+    assert ("`/state`, `/motor_command`, `/clock`, `/tf` (world → base_link) and `/pose` "
+            "at 200 Hz; `/markers` at 50 Hz") in text
+    assert ("`/state` and `/motor_command` at 1 kHz, the plant's `control_period`, `/clock` "
+            "at 100 Hz, its `clock_period`, and `/tf`, `/pose`, `/markers` at 50 Hz") in text
+    for path in BAGS:
+        r = topic_rates(path)
+        for topic, hz in README_EXAMPLE_RATES:
+            assert abs(r[topic] - hz) < 0.02 * hz, (path.name, topic, r[topic])
 
 
 def test_example_contents_match_the_thesis():
@@ -246,12 +442,16 @@ def test_record_keeps_up_with_1khz_and_play_round_trips(ros, launch, tmp_path, w
     assert "sequence gaps 0, sent before we matched 0" in rec.stderr()
     a = raw_by_topic(first)
     assert len(a["/state"]) == n and len(a["/fault_set"]) == 1 and len(a["/allocation"]) == 1
-    # log time = receive time, publish time = header stamp
+    # the wall clock throughout (no --use-sim-time): log time = receive
+    # time, publish time = the writer's DDS source timestamp (rclpy sets it),
+    # a little before; the header stamps (0.010 s here) are the publisher's
     with open(first, "rb") as f:
         msgs = [(c.topic, m) for _, c, m in make_reader(f).iter_messages()]
     st = [m for t, m in msgs if t == "/state"]
-    assert st[10].publish_time == 10_000_000
     assert st[10].log_time > 1_600_000_000 * 10**9
+    for m in st:
+        assert 0 <= m.log_time - m.publish_time < 2 * 10**9, (m.log_time, m.publish_time)
+    assert "record such a run with --use-sim-time" not in rec.stderr()
 
     # play it back into a second recorder
     second = tmp_path / "second.mcap"
@@ -269,6 +469,66 @@ def test_record_keeps_up_with_1khz_and_play_round_trips(ros, launch, tmp_path, w
         st2 = [m for _, c, m in make_reader(f).iter_messages() if c.topic == "/state"]
     span = (st2[-1].log_time - st2[0].log_time) * 1e-9
     assert 1.8 < span < 2.6, span
+
+
+@pytest.mark.slow
+def test_record_use_sim_time_logs_simulated_time(ros, launch, tmp_path):
+    """--use-sim-time: a message stamped with simulated time is logged and
+    published at its stamp; one without a header (fault_set) at the
+    simulated clock when it arrived (the last /clock, carried on by the
+    stamps since); a wall-clock stamp (allocation here) neither moves the
+    clock nor becomes the log or publish time. /clock is read but, not asked
+    for with --topics, not recorded."""
+    from multirotor_msgs.msg import Allocation, FaultSet, MultirotorState
+    from rosgraph_msgs.msg import Clock
+
+    bag = bag_binary()
+    path = tmp_path / "sim.mcap"
+    rec = launch([bag, "record", "--use-sim-time", "-o", path,
+                  "--topics", "state", "fault_set", "allocation"], name="record")
+    rec.wait_for_output(r"writing .*simulated time", timeout=15, stream="stderr")
+    state = ros.publisher(MultirotorState, "state")
+    faults = ros.publisher(FaultSet, "fault_set")
+    alloc = ros.publisher(Allocation, "allocation")
+    clock = ros.publisher(Clock, "/clock")
+    for topic in ("state", "fault_set", "allocation", "/clock"):
+        ros.wait_for_subscribers(topic, 1, timeout=15)
+    ros.spin(0.5)
+    t0 = 100 * 10**9  # simulated time starts at 100 s
+    n, period = 400, 10**6  # 1 ms of simulated time per state, /clock every 10
+    for i in range(n):
+        t = t0 + i * period
+        if i % 10 == 0:
+            c = Clock()
+            c.clock.sec, c.clock.nanosec = divmod(t, 10**9)
+            clock.publish(c)
+        m = MultirotorState()
+        m.header.stamp.sec, m.header.stamp.nanosec = divmod(t, 10**9)
+        state.publish(m)
+        if i == n // 2:
+            faults.publish(FaultSet(failed_motors=[2]))
+            a = Allocation(frame="quad", failed_motors=[2], fault_type=2)
+            a.header.stamp.sec = int(time.time())  # a wall-clock stamp
+            alloc.publish(a)
+        time.sleep(0.001)
+    time.sleep(0.5)
+    assert rec.stop() == 0
+    assert "reading /clock" in rec.stderr()
+    with open(path, "rb") as f:
+        r = make_reader(f, decoder_factories=[DecoderFactory()])
+        msgs = [(c.topic, m, d) for _, c, m, d in r.iter_decoded_messages()]
+    assert {t for t, _, _ in msgs} == {"/state", "/fault_set", "/allocation"}
+    states = [(m, d) for t, m, d in msgs if t == "/state"]
+    assert len(states) == n
+    for m, d in states:
+        assert m.log_time == m.publish_time == message_stamp(d)
+    [(fm, _)] = [(m, d) for t, m, d in msgs if t == "/fault_set"]
+    [(am, ad)] = [(m, d) for t, m, d in msgs if t == "/allocation"]
+    half = t0 + (n // 2) * period
+    for m in (fm, am):
+        assert half <= m.log_time < half + 50 * period, m.log_time
+        assert m.publish_time == m.log_time
+    assert message_stamp(ad) > 1_600_000_000 * 10**9  # the stamp itself is kept
 
 
 @pytest.mark.slow
@@ -328,6 +588,20 @@ def test_lockstep_run_recorded_played_and_rerecorded(launch, tmp_path):
     assert offers[0]["durability"] == "transient_local" and offers[0]["reliability"] == "reliable"
     state_offers = yaml.safe_load(channels["/state"].metadata["offered_qos_profiles"])
     assert state_offers[0]["durability"] == "volatile"
+    # one time base (the launcher records with --use-sim-time): the log
+    # times are simulated time from 0 like the stamps, which they contain
+    tb = time_base(first)
+    assert_one_time_base(first, tb)
+    assert tb["log_range"][0] < 10**9 and tb["log_range"][1] < 10 * 10**9, tb["log_range"]
+    # the rates bags/README.md gives for a live recording (simulated time)
+    rates = topic_rates(first)
+    for topic, hz in README_LIVE_RATES:
+        assert abs(rates[topic] - hz) < 0.05 * hz, (topic, rates[topic])
+    # header, publish and log time agree: every stamped message is logged
+    # and published at its stamp; the unstamped ones (fault_set,
+    # flight_state) at the simulated time they arrived at, within the run
+    assert max(tb["log_vs_stamp"].values()) == 0, tb["log_vs_stamp"]
+    assert max(tb["publish_vs_log"].values()) == 0, tb["publish_vs_log"]
 
     second = tmp_path / "replayed.mcap"
     rec = launch([d / "bag", "record", "-o", second], name="record2")

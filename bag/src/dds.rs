@@ -156,13 +156,15 @@ pub fn writer(
 
 /// The header stamp (ns) of a serialized message, where its type has one:
 /// a leading `std_msgs/Header` (stamp first), `rosgraph_msgs/Clock`, or the
-/// first transform of a `tf2_msgs/TFMessage`.
+/// first element of a `tf2_msgs/TFMessage` (a transform) or a
+/// `visualization_msgs/MarkerArray` (a marker), each of which starts with a
+/// header.
 pub fn stamp_ns(type_name: &str, bytes: &[u8]) -> Option<u64> {
     let info = type_info(type_name)?;
     let first = info.fields.first()?;
     let offset = match (type_name, first.ros_type) {
         (_, "std_msgs/Header") | (_, "builtin_interfaces/Time") => 4,
-        ("tf2_msgs/msg/TFMessage", _) => {
+        ("tf2_msgs/msg/TFMessage" | "visualization_msgs/msg/MarkerArray", _) => {
             let n = u32::from_le_bytes(bytes.get(4..8)?.try_into().ok()?);
             if n == 0 {
                 return None;
@@ -223,5 +225,21 @@ mod tests {
         );
         let b = to_cdr_bytes(&msg::FaultSet::default()).unwrap();
         assert_eq!(stamp_ns(msg::FaultSet::TYPE_NAME, &b), None);
+        // a marker array: its first marker's stamp (none when empty)
+        let frame = multirotor_model::Frame::thesis(multirotor_model::FrameKind::Hexa);
+        let faults = multirotor_model::FaultSet::none(multirotor_model::FrameKind::Hexa);
+        let m = multirotor_ros::convert::markers_msg(1.25, &frame, &[], &faults);
+        let b = to_cdr_bytes(&m).unwrap();
+        assert_eq!(stamp_ns(&m_type(&m), &b), Some(1_250_000_000));
+        let empty = multirotor_msgs::visualization_msgs::MarkerArray::default();
+        let b = to_cdr_bytes(&empty).unwrap();
+        assert_eq!(stamp_ns(&m_type(&empty), &b), None);
+        let tf = multirotor_ros::convert::tf_msg(0.5, &Default::default());
+        let b = to_cdr_bytes(&tf).unwrap();
+        assert_eq!(stamp_ns(&m_type(&tf), &b), Some(500_000_000));
+    }
+
+    fn m_type<M: RosMessage>(_: &M) -> String {
+        M::TYPE_NAME.to_string()
     }
 }

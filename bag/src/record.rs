@@ -9,6 +9,13 @@
 //! DDS tasks never wait for the disk. The writer finishes a chunk at least
 //! every `--flush-interval`, so a recorder killed with SIGKILL leaves a file
 //! whose completed chunks stay readable (`bag recover` makes it whole).
+//!
+//! Times ([`TimeBase`]): by default, as `ros2 bag record`, the wall clock:
+//! log time = receive time, publish time = the writer's DDS source
+//! timestamp. With `--use-sim-time` (as `ros2 bag record --use-sim-time`),
+//! simulated time read from `/clock`: log time = publish time = the header
+//! stamp when it is simulated time, else the simulated clock when the message
+//! is taken, so a bag of a simulated run has one time base (bags/README.md).
 
 use std::{
     collections::{HashMap, HashSet},
@@ -86,6 +93,89 @@ pub struct RecordArgs {
     /// woken for every datagram.
     #[arg(long, default_value_t = 1.0, value_name = "MS")]
     pub poll_interval: f64,
+    /// Log and publish times in simulated time, read from `/clock` (as
+    /// `ros2 bag record --use-sim-time`): for runs whose nodes stamp with
+    /// simulated time, which the plant does in both modes. `/clock` is read
+    /// even when it is not among the recorded topics. Without it: the wall
+    /// clock (receive time, the DDS source timestamp).
+    #[arg(long)]
+    pub use_sim_time: bool,
+}
+
+/// How far (ns) a header stamp may be from the simulated clock and still be
+/// taken for simulated time: `/clock` comes every `clock_period` (10 ms) of
+/// simulated time, the plant's `state` every control period (1 ms), and the
+/// recorder takes each topic's messages in batches, so the stamps of the
+/// simulation's own messages run ahead of the last `/clock` and behind the
+/// latest stamp by some milliseconds; a wall-clock stamp in a simulated run
+/// is decades away.
+pub const MAX_STAMP_OFFSET_NS: u64 = 1_000_000_000;
+
+/// The recorder's clock: what log and publish time a message gets.
+#[derive(Debug)]
+pub enum TimeBase {
+    /// Log time = receive time; publish time = the DDS source timestamp
+    /// (else the receive time).
+    Wall,
+    /// Simulated time. The clock: the latest `/clock` (0 before the first),
+    /// carried on between two by the header stamps ahead of it (by at most
+    /// [`MAX_STAMP_OFFSET_NS`]). A message whose header stamp is simulated
+    /// time (within [`MAX_STAMP_OFFSET_NS`] of the clock) is logged and
+    /// published at that stamp, the simulated time it was published at
+    /// (`ros2 bag record --use-sim-time` logs the last `/clock` instead, up
+    /// to a clock period earlier); any other message (no header, or a
+    /// wall-clock stamp) at the clock when it is taken.
+    Sim(AtomicU64),
+}
+
+impl TimeBase {
+    pub fn new(use_sim_time: bool) -> TimeBase {
+        if use_sim_time {
+            TimeBase::Sim(AtomicU64::new(0))
+        } else {
+            TimeBase::Wall
+        }
+    }
+
+    /// (log time, publish time) of a message taken now: `stamp` is its
+    /// header stamp ([`dds::stamp_ns`]), `is_clock` whether it is a `/clock`
+    /// message (whose stamp is the clock), `source` its DDS source
+    /// timestamp (ns).
+    pub fn times(&self, is_clock: bool, stamp: Option<u64>, source: Option<u64>) -> (u64, u64) {
+        match self {
+            TimeBase::Wall => {
+                let now = now_ns();
+                (now, source.unwrap_or(now))
+            }
+            TimeBase::Sim(clock) => {
+                if let (true, Some(s)) = (is_clock, stamp) {
+                    // /clock is the simulated time, also when it goes back
+                    clock.store(s, Ordering::Relaxed);
+                    return (s, s);
+                }
+                let now = clock.load(Ordering::Relaxed);
+                match stamp {
+                    Some(s) if s.abs_diff(now) <= MAX_STAMP_OFFSET_NS => {
+                        if s > now {
+                            clock.fetch_max(s, Ordering::Relaxed);
+                        }
+                        (s, s)
+                    }
+                    _ => (now, now),
+                }
+            }
+        }
+    }
+}
+
+/// Nanoseconds since the epoch of a DDS timestamp (None when invalid).
+fn timestamp_ns(t: rustdds::Timestamp) -> Option<u64> {
+    if t == rustdds::Timestamp::INVALID {
+        return None;
+    }
+    let ticks = t.to_ticks();
+    let (sec, frac) = (ticks >> 32, ticks & 0xFFFF_FFFF);
+    Some(sec * 1_000_000_000 + ((frac * 1_000_000_000) >> 32))
 }
 
 /// A topic of the live system: name, type and what its publishers offer.
@@ -194,6 +284,10 @@ struct TopicState {
     track: std::sync::Mutex<SeqTrack>,
     /// This topic's share of the [`Counters`].
     counters: Counters,
+    /// `/clock`: its messages set the simulated clock.
+    is_clock: bool,
+    /// Written to the bag (false: `/clock` read for `--use-sim-time` only).
+    record: bool,
 }
 
 impl TopicState {
@@ -253,37 +347,41 @@ impl SeqTrack {
     }
 }
 
+/// What every reader task shares.
+#[derive(Clone)]
+struct Shared {
+    dp: rustdds::DomainParticipant,
+    tx: mpsc::Sender<Event>,
+    counters: Arc<Counters>,
+    time: Arc<TimeBase>,
+}
+
 fn spawn_readers(
     rt: &tokio::runtime::Handle,
     readers: Vec<RawReader>,
     topic: Arc<TopicState>,
-    dp: rustdds::DomainParticipant,
-    tx: mpsc::Sender<Event>,
-    counters: Arc<Counters>,
+    shared: &Shared,
 ) {
     for r in readers {
-        let tx = tx.clone();
-        let counters = Arc::clone(&counters);
+        let shared = shared.clone();
         let topic = Arc::clone(&topic);
-        let dp = dp.clone();
         rt.spawn(async move {
             let mut stream = std::pin::pin!(r.as_async_stream());
             let mut batch = Vec::new();
             // the first message: no CPU while the topic is quiet ...
             while let Some(item) = stream.next().await {
-                take_sample(item, &topic, &dp, &tx, &counters, &mut batch);
+                take_sample(item, &topic, &shared, &mut batch);
                 // ... then whatever else has arrived (polled with this task's
                 // own waker, which the reader keeps for the next message)
                 while batch.len() < MAX_BATCH {
                     match futures::poll!(stream.next()) {
-                        Poll::Ready(Some(item)) => {
-                            take_sample(item, &topic, &dp, &tx, &counters, &mut batch)
-                        }
+                        Poll::Ready(Some(item)) => take_sample(item, &topic, &shared, &mut batch),
                         _ => break,
                     }
                 }
                 if !batch.is_empty()
-                    && tx
+                    && shared
+                        .tx
                         .send(Event::Messages(std::mem::take(&mut batch)))
                         .is_err()
                 {
@@ -296,13 +394,12 @@ fn spawn_readers(
 }
 
 /// Count one sample taken from a reader of `topic` (duplicate, lost before
-/// it, sent before we matched) and, unless a duplicate, add it to `batch`.
+/// it, sent before we matched) and, unless a duplicate, add it to `batch`
+/// with its times ([`TimeBase::times`]).
 fn take_sample(
     item: rustdds::dds::ReadResult<rustdds::no_key::DeserializedCacheChange<dds::RawSample>>,
     topic: &TopicState,
-    dp: &rustdds::DomainParticipant,
-    tx: &mpsc::Sender<Event>,
-    counters: &Counters,
+    shared: &Shared,
     batch: &mut Vec<Message>,
 ) {
     let dcc = match item {
@@ -312,17 +409,25 @@ fn take_sample(
             return;
         }
     };
-    let log_time = now_ns();
+    let (dp, tx, counters) = (&shared.dp, &shared.tx, &*shared.counters);
     let (deliver, lost, before) = match topic.track.lock() {
         Ok(mut t) => {
             let r = t.accept(dcc.writer_guid, i64::from(dcc.sequence_number));
-            if r.0 {
+            if r.0 && topic.record {
                 topic.announce(&mut t, dp, tx);
             }
             r
         }
         Err(_) => (true, 0, 0),
     };
+    if !topic.record {
+        // /clock read for the simulated time only: no channel, no counts
+        if deliver {
+            let stamp = dds::stamp_ns(&topic.type_name, &dcc.sample.bytes);
+            shared.time.times(topic.is_clock, stamp, None);
+        }
+        return;
+    }
     for c in [counters, &topic.counters] {
         c.before_match.fetch_add(before, Ordering::Relaxed);
         if deliver {
@@ -335,8 +440,10 @@ fn take_sample(
     if !deliver {
         return;
     }
+    let source = dcc.source_timestamp().and_then(timestamp_ns);
     let bytes = dcc.sample.bytes;
-    let publish_time = dds::stamp_ns(&topic.type_name, &bytes).unwrap_or(log_time);
+    let stamp = dds::stamp_ns(&topic.type_name, &bytes);
+    let (log_time, publish_time) = shared.time.times(topic.is_clock, stamp, source);
     batch.push(Message {
         index: topic.index,
         log_time,
@@ -481,6 +588,14 @@ async fn record(a: RecordArgs) -> Result<(), BagError> {
         })
         .map_err(|e| BagError::Dds(format!("cannot start the writer thread: {e}")))?;
 
+    let time = Arc::new(TimeBase::new(a.use_sim_time));
+    let shared = Shared {
+        dp: dp.clone(),
+        tx: tx.clone(),
+        counters: Arc::clone(&counters),
+        time: Arc::clone(&time),
+    };
+    let clock_topic = absolute(topics::CLOCK.name);
     let system = system_topics();
     let wanted: Option<HashSet<String>> = if a.all {
         None
@@ -497,6 +612,7 @@ async fn record(a: RecordArgs) -> Result<(), BagError> {
                          type_name: &str,
                          latched: bool,
                          fallback: QosProfile,
+                         record: bool,
                          subscribed: &mut HashSet<String>,
                          states: &mut Vec<Arc<TopicState>>|
      -> Result<(), BagError> {
@@ -523,19 +639,20 @@ async fn record(a: RecordArgs) -> Result<(), BagError> {
             fallback: fallback.into(),
             track: std::sync::Mutex::new(SeqTrack::default()),
             counters: Counters::default(),
+            is_clock: name == clock_topic,
+            record,
         });
         next_index += 1;
-        spawn_readers(
-            &rt,
-            readers,
-            Arc::clone(&topic),
-            dp.clone(),
-            tx.clone(),
-            Arc::clone(&counters),
-        );
-        states.push(topic);
-        subscribed.insert(name.to_string());
-        eprintln!("bag record: subscribed to {name} [{type_name}]");
+        spawn_readers(&rt, readers, Arc::clone(&topic), &shared);
+        if record {
+            states.push(topic);
+            subscribed.insert(name.to_string());
+            eprintln!("bag record: subscribed to {name} [{type_name}]");
+        } else {
+            eprintln!(
+                "bag record: reading {name} [{type_name}] for the simulated time, not recording it"
+            );
+        }
         Ok(())
     };
     // The system's topics are known up front: subscribe at once, so that
@@ -547,12 +664,33 @@ async fn record(a: RecordArgs) -> Result<(), BagError> {
                 t.type_name,
                 t.latched,
                 t.offered.clone(),
+                true,
                 &mut subscribed,
                 &mut states,
             )?;
         }
     }
-    eprintln!("bag record: writing {}", output.display());
+    if a.use_sim_time && !subscribed.contains(&clock_topic) {
+        let c = known(topics::CLOCK);
+        subscribe(
+            &c.name,
+            c.type_name,
+            c.latched,
+            c.offered,
+            false,
+            &mut subscribed,
+            &mut states,
+        )?;
+    }
+    eprintln!(
+        "bag record: writing {} ({})",
+        output.display(),
+        if a.use_sim_time {
+            "simulated time from /clock"
+        } else {
+            "wall clock"
+        }
+    );
 
     let progress = std::io::stderr().is_terminal().then(|| {
         let p = indicatif::ProgressBar::new_spinner();
@@ -590,7 +728,7 @@ async fn record(a: RecordArgs) -> Result<(), BagError> {
                             subscribed.insert(name);
                             continue;
                         }
-                        subscribe(&name, &ty, false, qos::default(), &mut subscribed, &mut states)?;
+                        subscribe(&name, &ty, false, qos::default(), true, &mut subscribed, &mut states)?;
                     }
                 }
                 if let Some(p) = &progress {
@@ -632,6 +770,16 @@ async fn record(a: RecordArgs) -> Result<(), BagError> {
         summary.topics.len(),
         output.display()
     );
+    if !a.use_sim_time
+        && states
+            .iter()
+            .any(|s| s.is_clock && s.counters.received.load(Ordering::Relaxed) > 0)
+    {
+        eprintln!(
+            "bag record: note: /clock was published, so the header stamps are likely simulated time \
+             while the log times are the wall clock; record such a run with --use-sim-time"
+        );
+    }
     for t in &summary.topics {
         let gaps = states
             .iter()
@@ -691,6 +839,53 @@ mod tests {
     fn args(list: &[&str]) -> RecordArgs {
         use clap::Parser;
         Cli::parse_from(std::iter::once("record").chain(list.iter().copied())).record
+    }
+
+    const MS: u64 = 1_000_000;
+
+    #[test]
+    fn simulated_time_follows_clock_and_plausible_stamps() {
+        let tb = TimeBase::new(true);
+        // before any /clock: 0, and a stamp near it is its own time
+        assert_eq!(tb.times(false, None, Some(5)), (0, 0));
+        assert_eq!(tb.times(false, Some(0), None), (0, 0));
+        // /clock sets it; a state stamped after it is logged at its stamp and
+        // carries the clock on, so a message without a header lands there
+        assert_eq!(tb.times(true, Some(100 * MS), None), (100 * MS, 100 * MS));
+        assert_eq!(tb.times(false, Some(103 * MS), None), (103 * MS, 103 * MS));
+        assert_eq!(tb.times(false, None, None), (103 * MS, 103 * MS));
+        // a command answering an older state: its stamp, the clock stays
+        assert_eq!(tb.times(false, Some(102 * MS), None), (102 * MS, 102 * MS));
+        assert_eq!(tb.times(false, None, None), (103 * MS, 103 * MS));
+        // a wall-clock stamp is no simulated time: logged at the clock,
+        // which it does not move
+        let wall = 1_700_000_000 * 1_000 * MS;
+        assert_eq!(tb.times(false, Some(wall), None), (103 * MS, 103 * MS));
+        assert_eq!(tb.times(false, None, None), (103 * MS, 103 * MS));
+        // /clock is the simulated time, also going back (a restart)
+        assert_eq!(tb.times(true, Some(10 * MS), None), (10 * MS, 10 * MS));
+        assert_eq!(tb.times(false, None, None), (10 * MS, 10 * MS));
+    }
+
+    #[test]
+    fn wall_clock_logs_receive_time_and_publishes_the_source_timestamp() {
+        let tb = TimeBase::new(false);
+        let before = now_ns();
+        let (log, publish) = tb.times(false, Some(3 * MS), Some(before - 7 * MS));
+        assert!(log >= before && log < before + 1_000 * MS);
+        assert_eq!(publish, before - 7 * MS);
+        let (log, publish) = tb.times(true, Some(3 * MS), None);
+        assert!(log >= before);
+        assert_eq!(publish, log);
+    }
+
+    #[test]
+    fn dds_timestamps_convert_to_ns() {
+        let t = rustdds::Timestamp::from_ticks((1_700_000_000u64 << 32) | (1u64 << 31));
+        assert_eq!(timestamp_ns(t), Some(1_700_000_000_500_000_000));
+        assert_eq!(timestamp_ns(rustdds::Timestamp::INVALID), None);
+        let args = args(&["--use-sim-time"]);
+        assert!(args.use_sim_time);
     }
 
     #[test]

@@ -137,7 +137,10 @@ fn start_children(
     }
     if let Some(path) = &args.record {
         if let Some(bag) = bag {
-            let record = ["record", "-o", &path.to_string_lossy()].map(String::from);
+            // the plant stamps everything with simulated time and publishes
+            // it on /clock, in lockstep and in real time alike: log it so
+            let record =
+                ["record", "--use-sim-time", "-o", &path.to_string_lossy()].map(String::from);
             match multirotor_procs::spawn(bag, "bag", &record, &[], log_dir) {
                 Ok(c) => children.push(c),
                 Err(e) => return Err((children, e)),
