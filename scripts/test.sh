@@ -45,7 +45,7 @@ trap - EXIT
 cat "$SETUP_LOG"
 
 # --- colcon (issue 14): needs the cargo build and the venv above ---
-step "colcon workspace: colcon build on the shared target dir, ament index, rclpy, DDS smoke test"
+step "colcon workspace: the README's plain colcon build (one cargo build, fresh after the one above), ament index, rclpy, DDS smoke test"
 scripts/colcon_check.sh
 # --- end colcon ---
 
