@@ -97,10 +97,11 @@ in_install() { "${clean_env[@]}" "$COLCON_PLAIN" bash -c ". '$WS/underlay.sh' &&
 if [ "${MEASURE:-0}" = 1 ]; then
     # the README's recipe from nothing against one cargo build of the same
     # profile (dev, colcon's default), each in a fresh clone; cargo's
-    # download cache (~/.cargo/registry) is warm for both
+    # download cache (~/.cargo/registry) is warm for both; the cargo clone
+    # is under check/, which colcon does not crawl
     rm "$WS/src/multirotor"
     git clone -q --no-hardlinks "$ROOT" "$WS/src/multirotor"
-    git clone -q --no-hardlinks "$ROOT" "$WS/cargo_clone"
+    git clone -q --no-hardlinks "$ROOT" "$WS/check/cargo_clone"
     log "measuring at $(git -C "$ROOT" rev-parse --short HEAD); load $(load) on $(nproc) CPUs"
     t=$(now_ms)
     in_ws "colcon build" > "$WS/check/measure_colcon.log" 2>&1 \
@@ -109,7 +110,7 @@ if [ "${MEASURE:-0}" = 1 ]; then
     grep -E '^(Starting|Finished|Failed|Summary)' "$WS/check/measure_colcon.log" >&2 || true
     log "colcon build (fresh workspace, dev profile): ${colcon_s} s; load after $(load)"
     t=$(now_ms)
-    (cd "$WS/cargo_clone" && cargo build --workspace --bins --locked) > "$WS/check/measure_cargo.log" 2>&1 \
+    (cd "$WS/check/cargo_clone" && cargo build --workspace --bins --locked) > "$WS/check/measure_cargo.log" 2>&1 \
         || { tail -40 "$WS/check/measure_cargo.log"; die "cargo build failed"; }
     cargo_s=$(since "$t")
     log "cargo build --workspace --bins --locked (fresh clone, dev profile): ${cargo_s} s; load after $(load)"
