@@ -102,14 +102,15 @@ pub struct RecordArgs {
     pub use_sim_time: bool,
 }
 
-/// How far (ns) a header stamp may be from the simulated clock and still be
-/// taken for simulated time: `/clock` comes every `clock_period` (10 ms) of
-/// simulated time, the plant's `state` every control period (1 ms), and the
-/// recorder takes each topic's messages in batches, so the stamps of the
-/// simulation's own messages run ahead of the last `/clock` and behind the
-/// latest stamp by some milliseconds; a wall-clock stamp in a simulated run
-/// is decades away.
-pub const MAX_STAMP_OFFSET_NS: u64 = 1_000_000_000;
+/// How far (ns) a header stamp may be ahead of the simulated clock and still
+/// be taken for simulated time: `/clock` comes every `clock_period` (10 ms)
+/// of simulated time, the plant's `state` every control period (1 ms), and
+/// the recorder takes each topic's messages in batches, so the stamps of the
+/// simulation's own messages run ahead of the last `/clock` it has taken; a
+/// wall-clock stamp in a simulated run is decades ahead. Stamps behind the
+/// clock are simulated time whatever their distance (a topic whose batches
+/// the recorder takes late, a message republished with its stamp).
+pub const MAX_STAMP_LEAD_NS: u64 = 1_000_000_000;
 
 /// The recorder's clock: what log and publish time a message gets.
 #[derive(Debug)]
@@ -119,12 +120,12 @@ pub enum TimeBase {
     Wall,
     /// Simulated time. The clock: the latest `/clock` (0 before the first),
     /// carried on between two by the header stamps ahead of it (by at most
-    /// [`MAX_STAMP_OFFSET_NS`]). A message whose header stamp is simulated
-    /// time (within [`MAX_STAMP_OFFSET_NS`] of the clock) is logged and
-    /// published at that stamp, the simulated time it was published at
-    /// (`ros2 bag record --use-sim-time` logs the last `/clock` instead, up
-    /// to a clock period earlier); any other message (no header, or a
-    /// wall-clock stamp) at the clock when it is taken.
+    /// [`MAX_STAMP_LEAD_NS`]). A message whose header stamp is simulated
+    /// time (not more than [`MAX_STAMP_LEAD_NS`] ahead of the clock) is
+    /// logged and published at that stamp, so header, publish and log time
+    /// agree (`ros2 bag record --use-sim-time` logs the last `/clock` it
+    /// has taken instead, a clock period or more earlier); any other message
+    /// (no header, or a wall-clock stamp) at the clock when it is taken.
     Sim(AtomicU64),
 }
 
@@ -155,7 +156,7 @@ impl TimeBase {
                 }
                 let now = clock.load(Ordering::Relaxed);
                 match stamp {
-                    Some(s) if s.abs_diff(now) <= MAX_STAMP_OFFSET_NS => {
+                    Some(s) if s <= now.saturating_add(MAX_STAMP_LEAD_NS) => {
                         if s > now {
                             clock.fetch_max(s, Ordering::Relaxed);
                         }
@@ -854,9 +855,21 @@ mod tests {
         assert_eq!(tb.times(true, Some(100 * MS), None), (100 * MS, 100 * MS));
         assert_eq!(tb.times(false, Some(103 * MS), None), (103 * MS, 103 * MS));
         assert_eq!(tb.times(false, None, None), (103 * MS, 103 * MS));
-        // a command answering an older state: its stamp, the clock stays
+        // a command answering an older state, or an allocation republished
+        // with its stamp of long ago: its stamp, the clock stays
         assert_eq!(tb.times(false, Some(102 * MS), None), (102 * MS, 102 * MS));
+        assert_eq!(tb.times(false, Some(MS), None), (MS, MS));
         assert_eq!(tb.times(false, None, None), (103 * MS, 103 * MS));
+        // a stamp just under a second ahead moves it; one further does not
+        assert_eq!(
+            tb.times(false, Some(1_100 * MS), None),
+            (1_100 * MS, 1_100 * MS)
+        );
+        assert_eq!(
+            tb.times(false, Some(2_101 * MS), None),
+            (1_100 * MS, 1_100 * MS)
+        );
+        assert_eq!(tb.times(true, Some(103 * MS), None), (103 * MS, 103 * MS));
         // a wall-clock stamp is no simulated time: logged at the clock,
         // which it does not move
         let wall = 1_700_000_000 * 1_000 * MS;
