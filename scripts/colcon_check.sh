@@ -27,7 +27,7 @@
 # recipe from nothing (`colcon build` in a fresh workspace holding a fresh
 # clone) against one `cargo build --workspace --bins --locked` in another
 # fresh clone, one after the other, same (dev) profile; docs/colcon.md has
-# the figures. About 2 x 5 minutes on 2 cores.
+# the figures. Two full builds: 2 x 4 minutes or more on 2 cores.
 set -euo pipefail
 
 ROOT=$(cd "$(dirname "${BASH_SOURCE[0]}")/.." && pwd)
