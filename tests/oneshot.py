@@ -346,13 +346,20 @@ def main(argv=None) -> int:
                                 log=lambda s: print(s, file=sys.stderr, flush=True))
             times = sorted(r["matched_after_s"] for r in results
                            if r["matched_after_s"] is not None)
+            # what discovery adds to the participant's own start (rclpy's
+            # import and init, the endpoints' creation)
+            waits = sorted(r["matched_after_s"] - r["created_after_s"] for r in results
+                           if r["matched_after_s"] is not None)
             within = sum(t <= args.match_within for t in times)
             pct = (lambda q: times[min(len(times) - 1, int(round(q * (len(times) - 1))))] * 1e3
                    if times else float("nan"))
             print(f"discovery: {len(times)} of {len(results)} participants matched every endpoint "
                   f"({'with' if args.recorder else 'without'} the recorder), {within} within "
                   f"{args.match_within} s; ms p50 {pct(0.5):.0f} p90 {pct(0.9):.0f} "
-                  f"max {pct(1.0):.0f}", file=sys.stderr if args.json else sys.stdout)
+                  f"max {pct(1.0):.0f}; after its endpoints existed: "
+                  f"{sum(w <= 0.05 for w in waits)} matched within 50 ms, the longest wait "
+                  f"{(waits[-1] if waits else float('nan')) * 1e3:.0f} ms",
+                  file=sys.stderr if args.json else sys.stdout)
             if args.json:
                 print(json.dumps({"matched": len(times), "total": len(results), "within": within,
                                   "results": results}, indent=1))
