@@ -174,12 +174,12 @@ pub fn body_rhs(d: &Dynamics, s: &BodyVector, u: &MotorVector, wrench: &Wrench) 
             drag.wrench(&v_b, &omega, &d.rotor_rad_s(u))
         }
     };
-    let tau = d.s_rot() * u + Vector3::from(wrench.torque) + aero.torque;
+    let force =
+        Vector3::new(0.0, 0.0, d.thrust_row().dot(u)) + Vector3::from(wrench.force) + aero.force;
+    let tau = d.s_rot() * u + Vector3::from(wrench.torque) + aero.torque + d.cog_torque(&force);
     let inertia = d.frame().inertia();
     let gyro = omega.cross(&inertia.component_mul(&omega));
     let omega_dot = (tau - gyro).component_div(&inertia);
-    let force =
-        Vector3::new(0.0, 0.0, d.thrust_row().dot(u)) + Vector3::from(wrench.force) + aero.force;
     let p = d.frame().params();
     let acc = b * force / p.mass - Vector3::new(0.0, 0.0, p.g);
     let (op, oq, or) = (omega[0], omega[1], omega[2]);

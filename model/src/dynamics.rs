@@ -175,6 +175,11 @@ pub struct Dynamics {
     drag: Option<DragModel>,
     /// Wind (m/s, inertial): the air moves at `w`, drag acts on `ṙ − w`.
     wind: Vector3<f64>,
+    /// Per-motor factors on thrust and moment, already in `s_rot` and
+    /// `thrust_row` (1: the frame's; [`crate::mismatch`]).
+    motor_scale: MotorVector,
+    /// The centre of mass from the geometric centre (m, body frame; 0: the frame's).
+    cog_offset: Vector3<f64>,
 }
 
 impl Dynamics {
@@ -198,6 +203,8 @@ impl Dynamics {
         Ok(Dynamics {
             drag,
             wind: Vector3::zeros(),
+            motor_scale: MotorVector::repeat(1.0),
+            cog_offset: Vector3::zeros(),
             inv_inertia: inertia.map(|i| 1.0 / i),
             inertia,
             inv_mass: 1.0 / frame.params().mass,
@@ -211,6 +218,36 @@ impl Dynamics {
 
     pub fn frame(&self) -> &Frame {
         &self.frame
+    }
+
+    /// A plant that differs from its frame ([`crate::mismatch`]): motor j
+    /// gives `motor_scale[j]` times its thrust and moment (columns of
+    /// `S_rot`, `S_tra` scaled), and the centre of mass sits at `cog_offset`
+    /// (m, body frame) from the geometric centre, so the body forces add the
+    /// torque `−d × f_b`. Replaces any earlier ones.
+    pub fn with_truth(mut self, motor_scale: MotorVector, cog_offset: [f64; 3]) -> Self {
+        for j in 0..MAX_MOTORS {
+            let k = motor_scale[j] / self.motor_scale[j];
+            for r in 0..3 {
+                self.s_rot[(r, j)] *= k;
+            }
+            self.thrust_row[j] *= k;
+        }
+        self.motor_scale = motor_scale;
+        self.cog_offset = Vector3::from(cog_offset);
+        self
+    }
+
+    /// The per-motor thrust factors and the centre-of-mass offset of [`Dynamics::with_truth`].
+    pub fn truth(&self) -> (MotorVector, [f64; 3]) {
+        (self.motor_scale, self.cog_offset.into())
+    }
+
+    /// The torque `−d × f_b` (body frame) of body forces `f_b` acting at the
+    /// geometric centre when the centre of mass is at `d` ([`Dynamics::with_truth`]).
+    #[inline]
+    pub fn cog_torque(&self, f_b: &Vector3<f64>) -> Vector3<f64> {
+        -self.cog_offset.cross(f_b)
     }
     pub fn fault_set(&self) -> &FaultSet {
         &self.fault_set
@@ -329,9 +366,21 @@ impl Dynamics {
         };
         // body torque S_rot u + τ_d (+ drag)
         let tau = self.s_rot * u;
-        let tx = tau[0] + wrench.torque[0] + aero.torque[0];
-        let ty = tau[1] + wrench.torque[1] + aero.torque[1];
-        let tz = tau[2] + wrench.torque[2] + aero.torque[2];
+        let thrust = self.thrust_row.dot(u);
+        let (fx, fy, fz) = (
+            wrench.force[0] + aero.force[0],
+            wrench.force[1] + aero.force[1],
+            wrench.force[2] + thrust + aero.force[2],
+        );
+        // a centre of mass off the geometric centre (model error): −d × f_b
+        let cog = if self.cog_offset == Vector3::zeros() {
+            Vector3::zeros()
+        } else {
+            self.cog_torque(&Vector3::new(fx, fy, fz))
+        };
+        let tx = tau[0] + wrench.torque[0] + aero.torque[0] + cog[0];
+        let ty = tau[1] + wrench.torque[1] + aero.torque[1] + cog[1];
+        let tz = tau[2] + wrench.torque[2] + aero.torque[2] + cog[2];
         let (i1, i2, i3) = (self.inertia[0], self.inertia[1], self.inertia[2]);
         // Euler: Î Ω̇ = τ − Ω × ÎΩ
         let pdot = (tx - (q * i3 * r - r * i2 * q)) * self.inv_inertia[0];
@@ -346,12 +395,6 @@ impl Dynamics {
         let theta_dd = cf * v2 - sf * v3;
         let phi_dd = v1 + st * psi_dd;
         // translation: r̈ = −g e3 + B (S_tra u + f_d) / m
-        let thrust = self.thrust_row.dot(u);
-        let (fx, fy, fz) = (
-            wrench.force[0] + aero.force[0],
-            wrench.force[1] + aero.force[1],
-            wrench.force[2] + thrust + aero.force[2],
-        );
         let im = self.inv_mass;
         StateVector::from([
             pd,

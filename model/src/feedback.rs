@@ -77,6 +77,11 @@ pub struct Reference {
     /// operating point's yaw. Used only where the law feeds yaw back.
     pub psi: f64,
     pub psi_dot: f64,
+    /// Extra accelerations `(θ̈, φ̈, r̈3)` (rad/s², m/s²) the law adds to its
+    /// `δu` (a disturbance observer's compensation, [`crate::rejection`]):
+    /// the least-norm `δu` over the remaining motors that gives them with ψ̈
+    /// unchanged where the law designs yaw. Zero: the thesis's law.
+    pub accel: [f64; 3],
 }
 
 impl Reference {
@@ -97,6 +102,10 @@ pub struct FeedbackLaw {
     pub op: OperatingPoint,
     /// Rows of G for ψ̈, θ̈, φ̈, r̈3 (4 × 8), the accelerations δu produces.
     accel_rows: SMatrix<f64, 4, MAX_MOTORS>,
+    /// `δu` per unit of `(θ̈, φ̈, r̈3)` ([`Reference::accel`]): the least-norm
+    /// right inverse of those rows of G (with ψ̈ = 0 where yaw is designed)
+    /// over the remaining motors.
+    accel_map: SMatrix<f64, MAX_MOTORS, 3>,
     /// Which of those rows are kept before the others (thrust, pitch, roll) and which is given up (yaw).
     yaw_controlled: bool,
     u_min: f64,
@@ -124,12 +133,14 @@ impl FeedbackLaw {
                 accel_rows[(r, j)] = lin.g[(*gi, j)];
             }
         }
+        let accel_map = accel_right_inverse(&accel_rows, &gain.remaining, gain.states.contains(&0));
         let gain_remaining = gain.remaining.clone();
         let mut law = FeedbackLaw {
             yaw_controlled: gain.states.contains(&0),
             gain,
             op: lin.op,
             accel_rows,
+            accel_map,
             u_min,
             u_max,
             saturation,
@@ -191,6 +202,17 @@ impl FeedbackLaw {
         held: &[usize],
         dir: microlp::OptimizationDirection,
     ) -> Option<f64> {
+        self.extreme_acceleration_at(&self.op.u, row, held, dir)
+    }
+
+    /// [`FeedbackLaw::extreme_acceleration`] around the inputs `u0` instead of `u_op`.
+    fn extreme_acceleration_at(
+        &self,
+        u0: &MotorVector,
+        row: usize,
+        held: &[usize],
+        dir: microlp::OptimizationDirection,
+    ) -> Option<f64> {
         use microlp::{ComparisonOp, Problem};
         let rem = &self.gain.remaining;
         let span = self.u_max - self.u_min;
@@ -204,10 +226,7 @@ impl FeedbackLaw {
                 .map(|&j| {
                     lp.add_var(
                         self.accel_rows[(row, j)] * span,
-                        (
-                            (self.u_min - self.op.u[j]) / span,
-                            (self.u_max - self.op.u[j]) / span,
-                        ),
+                        ((self.u_min - u0[j]) / span, (self.u_max - u0[j]) / span),
                     )
                 })
                 .collect();
@@ -302,6 +321,35 @@ impl FeedbackLaw {
         ]
     }
 
+    /// [`FeedbackLaw::tilt_reach`] around `scale · u_op`: the operating point
+    /// of the same attitude change with the thrust `scale` times the
+    /// operating point's (the torque rows are linear in u, so `scale · u_op`
+    /// still balances them). A hover tilted by δ and holding its altitude
+    /// needs `scale = 1/cos δ` ([`crate::position::tilt_limit_from_margin`]).
+    /// A point beyond the limits reaches nothing (0).
+    pub fn tilt_reach_scaled(&self, scale: f64) -> [f64; 4] {
+        use microlp::OptimizationDirection::{Maximize, Minimize};
+        let u0 = self.op.u * scale;
+        if self
+            .gain
+            .remaining
+            .iter()
+            .any(|&j| u0[j] > self.u_max || u0[j] < self.u_min)
+        {
+            return [0.0; 4];
+        }
+        let reach = |row: usize, dir, sign: f64| {
+            self.extreme_acceleration_at(&u0, row, &[3 - row, 3], dir)
+                .map_or(0.0, |a| (sign * a).max(0.0))
+        };
+        [
+            reach(1, Maximize, 1.0),
+            reach(1, Minimize, -1.0),
+            reach(2, Maximize, 1.0),
+            reach(2, Minimize, -1.0),
+        ]
+    }
+
     /// `δu = −K δX` (Theorem 8) for a linearized state error.
     pub fn delta_u(&self, dx: &SMatrix<f64, NX, 1>) -> MotorVector {
         -(self.gain.k * dx)
@@ -329,7 +377,14 @@ impl FeedbackLaw {
             dx[6] = 0.0;
             dx[7] = 0.0;
         }
-        let du = self.delta_u(&dx);
+        let mut du = self.delta_u(&dx);
+        if reference.accel != [0.0; 3] {
+            let mut a = reference.accel;
+            if !self.gain.altitude_hold {
+                a[2] = 0.0;
+            }
+            du += self.accel_map * nalgebra::Vector3::from(a);
+        }
         let u = self.op.u + du;
         let rem = &self.gain.remaining;
         let eps = 1e-9 * self.u_max.abs().max(1.0);
@@ -563,4 +618,48 @@ impl FeedbackLaw {
         }
         Some(u)
     }
+}
+
+/// The least-norm `δu` over the remaining motors per unit of `(θ̈, φ̈, r̈3)`
+/// (rows 1, 2, 3 of `accel_rows`), with ψ̈ (row 0) held at 0 when
+/// `hold_yaw`: `M = Pᵀ (P Pᵀ)⁻¹` on the row-normalized rows `P`. A zero map
+/// when the rows are dependent over the remaining motors.
+fn accel_right_inverse(
+    accel_rows: &SMatrix<f64, 4, MAX_MOTORS>,
+    remaining: &[usize],
+    hold_yaw: bool,
+) -> SMatrix<f64, MAX_MOTORS, 3> {
+    let rows: Vec<usize> = if hold_yaw {
+        vec![0, 1, 2, 3]
+    } else {
+        vec![1, 2, 3]
+    };
+    let n = rows.len();
+    let scale: Vec<f64> = rows
+        .iter()
+        .map(|&r| {
+            remaining
+                .iter()
+                .fold(0.0f64, |m, &j| m.max(accel_rows[(r, j)].abs()))
+        })
+        .collect();
+    let mut map = SMatrix::<f64, MAX_MOTORS, 3>::zeros();
+    if scale.iter().any(|&s| s.is_nan() || s <= 0.0) || remaining.len() < n {
+        return map;
+    }
+    let p = nalgebra::DMatrix::from_fn(n, remaining.len(), |a, k| {
+        accel_rows[(rows[a], remaining[k])] / scale[a]
+    });
+    let Some(gram_inv) = (&p * p.transpose()).try_inverse() else {
+        return map;
+    };
+    let right = p.transpose() * gram_inv;
+    // the columns of (θ̈, φ̈, r̈3), undoing the row scaling
+    let off = n - 3;
+    for (k, &j) in remaining.iter().enumerate() {
+        for c in 0..3 {
+            map[(j, c)] = right[(k, off + c)] / scale[off + c];
+        }
+    }
+    map
 }

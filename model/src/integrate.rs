@@ -96,6 +96,8 @@ pub struct Plant {
     /// The mean wind (m/s, inertial) and its turbulence, if any.
     mean_wind: [f64; 3],
     turbulence: Option<crate::wind::Dryden>,
+    /// Discrete gusts on top of the wind ([`crate::wind::Gust`]).
+    gusts: Vec<crate::wind::Gust>,
     /// The chart the attitude is integrated in ([`crate::chart`]).
     chart: AttitudeChart,
     /// The quaternion chart's state (valid when `chart` is `Quaternion`).
@@ -127,6 +129,7 @@ impl Plant {
             touchdowns: 0,
             mean_wind: [0.0; 3],
             turbulence: None,
+            gusts: Vec::new(),
             chart: AttitudeChart::Euler,
             body: BodyVector::zeros(),
             switching: true,
@@ -293,10 +296,25 @@ impl Plant {
     /// A mean wind with seeded Dryden turbulence at the vehicle's altitude
     /// ([`crate::wind::Dryden`]); a new gust is drawn every step.
     pub fn set_turbulent_wind(&mut self, mean: [f64; 3], seed: u64) -> Result<(), ModelError> {
-        let d = crate::wind::Dryden::new(mean, self.state[8], seed)?;
+        self.set_turbulent_wind_of(mean, None, seed)
+    }
+    /// [`Plant::set_turbulent_wind`] of an intensity (None: W20 = the mean wind's speed).
+    pub fn set_turbulent_wind_of(
+        &mut self,
+        mean: [f64; 3],
+        intensity: Option<crate::wind::Turbulence>,
+        seed: u64,
+    ) -> Result<(), ModelError> {
+        let d = crate::wind::Dryden::with_intensity(mean, self.state[8], intensity, seed)?;
         self.dynamics.set_wind(mean)?;
         self.mean_wind = mean;
         self.turbulence = Some(d);
+        Ok(())
+    }
+    /// Add a discrete gust (validated) on top of the wind.
+    pub fn add_gust(&mut self, g: crate::wind::Gust) -> Result<(), ModelError> {
+        g.validate()?;
+        self.gusts.push(g);
         Ok(())
     }
     /// The air's velocity now (m/s, inertial): mean wind plus the current gust.
@@ -342,7 +360,9 @@ impl Plant {
     /// Fail motors (or restore them with an empty set): failed motors stop at once.
     pub fn set_fault_set(&mut self, fault_set: FaultSet) -> Result<(), ModelError> {
         let wind = self.dynamics.wind();
-        self.dynamics = Dynamics::new(self.dynamics.frame().clone(), fault_set)?;
+        let (motor_scale, cog) = self.dynamics.truth();
+        self.dynamics =
+            Dynamics::new(self.dynamics.frame().clone(), fault_set)?.with_truth(motor_scale, cog);
         self.dynamics.set_wind(wind)?;
         self.motor_u = fault_set.apply(&self.motor_u);
         Ok(())
@@ -381,11 +401,21 @@ impl Plant {
         if !self.switching {
             check_theta(self.state[1])?;
         }
-        if let Some(t) = &mut self.turbulence {
-            let g = t.step(h);
-            let m = self.mean_wind;
-            self.dynamics
-                .set_wind([m[0] + g[0], m[1] + g[1], m[2] + g[2]])?;
+        if self.turbulence.is_some() || !self.gusts.is_empty() {
+            let mut w = self.mean_wind;
+            if let Some(t) = &mut self.turbulence {
+                let g = t.step(h);
+                for i in 0..3 {
+                    w[i] += g[i];
+                }
+            }
+            for gust in &self.gusts {
+                let g = gust.at(self.time);
+                for i in 0..3 {
+                    w[i] += g[i];
+                }
+            }
+            self.dynamics.set_wind(w)?;
         }
         let prev = self.state;
         let target = self.dynamics.motor_inputs(u_cmd);

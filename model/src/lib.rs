@@ -11,7 +11,7 @@
 //!
 //! Knows nothing of ROS or DDS. One file per concept:
 //! [`frame`], [`kinematics`], [`chart`] (the attitude through θ = ±π/2), [`dynamics`] (+ [`aero`], drag beyond the thesis), [`fault`], [`allocation`],
-//! [`linearize`], [`gain`], [`feedback`] (+ [`tilt_margin`], [`position`] the position loop beyond the thesis), [`integrate`], [`sensitivity`],
+//! [`linearize`], [`gain`], [`feedback`] (+ [`tilt_margin`], [`position`] the position loop beyond the thesis, [`rejection`] its disturbance observer), [`integrate`] (+ [`mismatch`], a plant that differs from the model), [`sensitivity`],
 //! [`scenario`], which wires them into one closed loop ([`disturbance`]: wrenches
 //! in time), [`sweep`], which flies every fault set of a frame through it, and
 //! [`sensors`], [`detect`], [`detect_flight`]: measuring the flight and finding
@@ -32,8 +32,10 @@ pub mod gain;
 pub mod integrate;
 pub mod kinematics;
 pub mod linearize;
+pub mod mismatch;
 pub mod position;
 pub mod recovery;
+pub mod rejection;
 pub mod scenario;
 pub mod sensitivity;
 pub mod sensors;
@@ -52,6 +54,8 @@ pub use frame::{Frame, FrameKind, FrameParams, MotorVector, SpinPattern, MAX_MOT
 pub use gain::{Gain, GainDesign, LqrWeights, PolePair, Poles};
 pub use integrate::{Ground, Plant, Touchdown};
 pub use linearize::{Linearization, OperatingPoint};
+pub use mismatch::Mismatch;
 pub use position::{Mission, PositionLoop, PositionParams};
 pub use recovery::{Recovery, RecoveryConfig, RecoveryLaw, Upset};
+pub use rejection::{DisturbanceObserver, RejectionParams};
 pub use scenario::{Report, Scenario, StabilizerConfig};

@@ -349,6 +349,9 @@ pub struct TiltReference {
     pub tilt_rate: [f64; 2],
     /// The tilt or thrust limit cut the horizontal acceleration asked for.
     pub limited: bool,
+    /// The thrust vector's horizontal over vertical part (world frame, after
+    /// the limits): what [`crate::rejection::DisturbanceObserver`] differentiates.
+    pub world_tilt: [f64; 2],
 }
 
 /// Share of the thrust headroom a move's vertical acceleration may use: the
@@ -417,6 +420,27 @@ impl PositionLoop {
         })
     }
 
+    /// [`PositionLoop::new`], with the tilt limit of
+    /// [`tilt_limit_from_margin`] when disturbance rejection is on
+    /// ([`crate::rejection`]; `params.max_tilt` is then the floor).
+    pub fn for_law(
+        dynamics: &Dynamics,
+        law: &FeedbackLaw,
+        params: PositionParams,
+        rejection: Option<&crate::rejection::RejectionParams>,
+    ) -> Result<Self, ModelError> {
+        let pl = PositionLoop::new(dynamics, law, params)?;
+        match rejection {
+            Some(r) => pl.with_max_tilt(tilt_limit_from_margin(
+                law,
+                r.tilt_margin_kept,
+                r.max_tilt,
+                params.max_tilt,
+            )),
+            None => Ok(pl),
+        }
+    }
+
     pub fn params(&self) -> &PositionParams {
         &self.params
     }
@@ -444,6 +468,25 @@ impl PositionLoop {
     /// The tilt references for a plant state and a setpoint (none on the
     /// ground: the legs and the friction hold it there).
     pub fn tilt_reference(&self, s: &StateVector, sp: &Setpoint, on_ground: bool) -> TiltReference {
+        self.tilt_reference_rejecting(s, sp, on_ground, [0.0; 3], [0.0; 2])
+    }
+
+    /// [`PositionLoop::tilt_reference`] with a disturbance acceleration
+    /// `d` (m/s², world frame: what acts on the vehicle beyond the model,
+    /// [`crate::rejection::DisturbanceObserver`]) taken off the thrust vector:
+    /// `a = a_ref + k_v (v_sp − v) − d`, vertical `g + a_ref,3 − d_3`, then
+    /// the same limits. `world_tilt_rate` is the rate of change of the
+    /// world-frame thrust tilt ([`TiltReference::world_tilt`]), given to the
+    /// attitude law as a rate reference with the rotation into the yaw frame,
+    /// so that the tilt follows without the lag `K_d/K_p` of the attitude law.
+    pub fn tilt_reference_rejecting(
+        &self,
+        s: &StateVector,
+        sp: &Setpoint,
+        on_ground: bool,
+        d: [f64; 3],
+        world_tilt_rate: [f64; 2],
+    ) -> TiltReference {
         if on_ground {
             return TiltReference::default();
         }
@@ -457,9 +500,9 @@ impl PositionLoop {
             v_corr *= self.params.max_speed / n;
         }
         let v_sp = Vector2::new(sp.v[0], sp.v[1]) + v_corr;
-        let mut a_xy = Vector2::new(sp.a[0], sp.a[1]) + kv * (v_sp - v);
+        let mut a_xy = Vector2::new(sp.a[0], sp.a[1]) + kv * (v_sp - v) - Vector2::new(d[0], d[1]);
         // vertical before horizontal, keeping a margin for it (MPC_THR_XY_MARG)
-        let a_z = (self.g + sp.a[2]).max(0.1 * self.g);
+        let a_z = (self.g + sp.a[2] - d[2]).max(0.1 * self.g);
         let n = a_xy.norm();
         let kept = n.min(self.params.thrust_xy_margin * self.a_max);
         let a_z_lim = a_z.min((self.a_max * self.a_max - kept * kept).max(0.0).sqrt());
@@ -484,19 +527,26 @@ impl PositionLoop {
         // world → yaw frame by the current ψ, and the rotation's rate
         let (sn, cs) = s[0].sin_cos();
         let t_psi = Vector2::new(cs * t[0] + sn * t[1], -sn * t[0] + cs * t[1]);
-        let t_psi_dot = s[3] * Vector2::new(t_psi[1], -t_psi[0]);
+        let w = Vector2::new(world_tilt_rate[0], world_tilt_rate[1]);
+        let t_psi_dot = s[3] * Vector2::new(t_psi[1], -t_psi[0])
+            + Vector2::new(cs * w[0] + sn * w[1], -sn * w[0] + cs * w[1]);
         let tilt = self.j_inv * t_psi * scale;
         let rate = self.j_inv * t_psi_dot * scale;
         TiltReference {
             tilt: [tilt[0], tilt[1]],
             tilt_rate: [rate[0], rate[1]],
             limited,
+            world_tilt: [t[0], t[1]],
         }
     }
 
     /// The law's full reference: tilt offsets and the setpoint's altitude.
     pub fn reference(&self, s: &StateVector, sp: &Setpoint, on_ground: bool) -> Reference {
-        let t = self.tilt_reference(s, sp, on_ground);
+        self.tilt_to_reference(sp, self.tilt_reference(s, sp, on_ground))
+    }
+
+    /// The law's reference for tilt references and a setpoint.
+    pub fn tilt_to_reference(&self, sp: &Setpoint, t: TiltReference) -> Reference {
         Reference {
             r3: sp.p[2],
             r3_dot: sp.v[2],
@@ -505,6 +555,53 @@ impl PositionLoop {
             ..Default::default()
         }
     }
+
+    /// The same loop with another tilt limit (rad, in (0, 1)), e.g.
+    /// [`tilt_limit_from_margin`]'s.
+    pub fn with_max_tilt(mut self, max_tilt: f64) -> Result<Self, ModelError> {
+        self.params.max_tilt = max_tilt;
+        self.params.validate()?;
+        Ok(self)
+    }
+}
+
+/// The tilt limit that follows the operating point's margin (beyond the
+/// thesis; docs/disturbance.md): the largest tilt δ ≤ `cap` at which the
+/// point still keeps `kept` (0 < kept ≤ 1) of its tilt margin
+/// ([`crate::tilt_margin`]).
+///
+/// Held tilted by δ at its altitude, a hovering vehicle needs `1/cos δ`
+/// times the thrust: its inputs are `u_op / cos δ` (the torque rows are
+/// linear in u, so they stay balanced), closer to `u_max` and farther from
+/// `u_min`, and the tilt accelerations the limits still leave
+/// ([`FeedbackLaw::tilt_reach_scaled`]) change with them. The margin is
+/// concave along that ray, so the tilt is found by bisection on `1/cos δ`
+/// (24 halvings, four small LPs each). A point without margin gets `fallback`.
+pub fn tilt_limit_from_margin(law: &FeedbackLaw, kept: f64, cap: f64, fallback: f64) -> f64 {
+    let margin = |scale: f64| {
+        law.tilt_reach_scaled(scale)
+            .into_iter()
+            .fold(f64::INFINITY, f64::min)
+    };
+    let m0 = margin(1.0);
+    if !(m0.is_finite() && m0 > 0.0 && kept > 0.0 && cap > 0.0) {
+        return fallback;
+    }
+    let need = kept.min(1.0) * m0;
+    let s_cap = 1.0 / cap.cos();
+    if margin(s_cap) >= need {
+        return cap;
+    }
+    let (mut lo, mut hi) = (1.0, s_cap);
+    for _ in 0..24 {
+        let mid = 0.5 * (lo + hi);
+        if margin(mid) >= need {
+            lo = mid;
+        } else {
+            hi = mid;
+        }
+    }
+    (1.0 / lo).acos().max(fallback.min(cap))
 }
 
 /// Largest yaw rate (rad/s) of a yaw move (PX4's `MPC_YAWRAUTO_MAX` is 45°/s).

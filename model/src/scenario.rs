@@ -6,16 +6,18 @@ use serde::{Deserialize, Serialize};
 
 use crate::allocation::{Allocation, Allocator, FaultType, FlightState};
 use crate::disturbance::{wrench_at, TimedWrench};
-use crate::dynamics::{Dynamics, State};
+use crate::dynamics::{Dynamics, State, StateVector};
 use crate::error::ModelError;
 use crate::fault::FaultSet;
-use crate::feedback::{FeedbackLaw, Saturation};
+use crate::feedback::{FeedbackLaw, Reference, Saturation};
 use crate::frame::{Frame, MotorVector};
 use crate::gain::{design, Gain, GainDesign, PolePair, Poles};
 use crate::integrate::{Ground, Plant, Touchdown};
 use crate::linearize::{linearize, OperatingPoint};
+use crate::mismatch::Mismatch;
 use crate::position::{Mission, PositionLoop, PositionParams};
 use crate::recovery::{Recovery, RecoveryConfig, RecoveryLaw, Upset};
+use crate::rejection::{DisturbanceObserver, RejectionParams};
 
 /// How the stabilizer is set up.
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
@@ -161,6 +163,11 @@ pub struct Scenario {
     pub wind: [f64; 3],
     /// Seed of Dryden turbulence about `wind` (None: steady wind).
     pub turbulence_seed: Option<u64>,
+    /// Its intensity (MIL-HDBK-1797: W20 = 15, 30, 45 kt); None: W20 = the
+    /// mean wind. Given without a seed, the seed is 0.
+    pub turbulence: Option<crate::wind::Turbulence>,
+    /// Discrete gusts on top of the wind ([`crate::wind::Gust`]).
+    pub gusts: Vec<crate::wind::Gust>,
     /// Land when the stabilizer cannot hold ([`cannot_hold`]); None: keep
     /// trying, as the thesis's loop does.
     pub landing: Option<Landing>,
@@ -176,6 +183,22 @@ pub struct Scenario {
     pub land_at: Option<f64>,
     /// Wrenches on the `disturbance` path, in time (none by default).
     pub disturbances: Vec<TimedWrench>,
+    /// Disturbance rejection ([`crate::rejection`]): the disturbance
+    /// observer on translation and tilt, and the position loop's tilt limit
+    /// from the operating point's margin. Only with altitude hold (the
+    /// thesis's rotation-only loop stays as printed); None: the loop without
+    /// integral action.
+    pub rejection: Option<RejectionParams>,
+    /// How the plant differs from the frame everything else assumes
+    /// ([`crate::mismatch`]); the default is none.
+    pub mismatch: Mismatch,
+    /// The controller sees the state this late (s, whole steps); 0: at once.
+    pub state_delay: f64,
+    /// The controller runs every `command_period` s and its command is held
+    /// in between (whole steps); 0: every step.
+    pub command_period: f64,
+    /// `position_error_max` and `_mean` of the report from this time (s).
+    pub stats_from: f64,
 }
 
 impl Scenario {
@@ -196,12 +219,19 @@ impl Scenario {
             ground: Some(Ground::default()),
             wind: [0.0; 3],
             turbulence_seed: None,
+            turbulence: None,
+            gusts: Vec::new(),
             landing: Some(Landing::default()),
             recovery: Some(RecoveryConfig::default()),
             position: None,
             goals: Vec::new(),
             land_at: None,
             disturbances: Vec::new(),
+            rejection: Some(RejectionParams::default()),
+            mismatch: Mismatch::default(),
+            state_delay: 0.0,
+            command_period: 0.0,
+            stats_from: 0.0,
         }
     }
 }
@@ -256,6 +286,10 @@ pub struct Report {
     /// Where it held at the end and the distance to it (m), with position hold.
     pub hold_position: Option<[f64; 3]>,
     pub position_error: Option<f64>,
+    /// Largest and mean distance (m) from the held position from
+    /// `stats_from` to the end (true state, every step), with position hold.
+    pub position_error_max: Option<f64>,
+    pub position_error_mean: Option<f64>,
     /// Landed by a `land_at` (on the ground, motors at u_min).
     pub landed: bool,
     /// Goals refused: (time, reason).
@@ -271,6 +305,8 @@ struct Controller {
     recovery: Option<Recovery>,
     /// The position loop (None without position hold; the reason when it cannot fly).
     position: Option<Result<PositionLoop, String>>,
+    /// The disturbance observer (with `rejection`, altitude hold and a law that holds).
+    observer: Option<DisturbanceObserver>,
 }
 
 fn controller(
@@ -315,11 +351,18 @@ fn controller(
         (Some(_), Some(_), Some(_)) if hold => Some(Err(
             "cannot hold the operating point: landing, no position hold".to_string(),
         )),
-        (Some(p), Some(_), Some(l)) => {
-            Some(PositionLoop::new(&dynamics, l, *p).map_err(|e| e.to_string()))
-        }
+        (Some(p), Some(_), Some(l)) => Some(
+            PositionLoop::for_law(&dynamics, l, *p, sc.rejection.as_ref())
+                .map_err(|e| e.to_string()),
+        ),
         (Some(_), _, _) => Some(Err("position hold needs the stabilizer's law".to_string())),
         (None, _, _) => None,
+    };
+    let observer = match (&sc.rejection, &sc.stabilizer, &law) {
+        (Some(r), Some(cfg), Some(_)) if cfg.altitude_hold && !hold => {
+            Some(DisturbanceObserver::new(*r, dynamics.clone()))
+        }
+        _ => None,
     };
     Ok(Controller {
         allocation,
@@ -329,6 +372,7 @@ fn controller(
         cannot_hold: hold,
         recovery,
         position,
+        observer,
     })
 }
 
@@ -378,7 +422,8 @@ pub fn run(sc: &Scenario, mut observe: impl FnMut(&Sample)) -> Result<Report, Mo
         fs.phi + sc.initial_offset[2],
     ];
     let state0 = State::at_rest(x0, sc.initial_position);
-    let dynamics0 = Dynamics::new(sc.frame.clone(), initial_faults)?;
+    // the plant's truth ([`Mismatch`]); the controller keeps `sc.frame`
+    let dynamics0 = sc.mismatch.truth_dynamics(&sc.frame, initial_faults)?;
     let plant0 = if sc.initial_body_rates == [0.0; 3] {
         Plant::new(dynamics0, state0, ctl.u_ff)?
     } else {
@@ -395,9 +440,12 @@ pub fn run(sc: &Scenario, mut observe: impl FnMut(&Sample)) -> Result<Report, Mo
         )?
     };
     let mut plant = plant0.with_ground(sc.ground)?;
-    match sc.turbulence_seed {
-        Some(seed) => plant.set_turbulent_wind(sc.wind, seed)?,
-        None => plant.set_wind(sc.wind)?,
+    match (sc.turbulence_seed, sc.turbulence) {
+        (None, None) => plant.set_wind(sc.wind)?,
+        (seed, t) => plant.set_turbulent_wind_of(sc.wind, t, seed.unwrap_or(0))?,
+    }
+    for g in &sc.gusts {
+        plant.add_gust(*g)?;
     }
     let steps = (sc.duration / sc.step).round() as usize;
     let r3_0 = sc.initial_position[2];
@@ -421,6 +469,30 @@ pub fn run(sc: &Scenario, mut observe: impl FnMut(&Sample)) -> Result<Report, Mo
     let mut next_goal = 0;
     let mut land_pending = sc.land_at;
     let mut refused_goals = Vec::new();
+    // the state the controller sees (state_delay late) and when it runs
+    let whole_steps = |name: &str, v: f64| -> Result<usize, ModelError> {
+        if !(v.is_finite() && (0.0..=10.0).contains(&v)) {
+            return Err(ModelError::InvalidParameter {
+                name: name.into(),
+                reason: format!("must be finite and in [0, 10] s, got {v}"),
+            });
+        }
+        Ok((v / sc.step).round() as usize)
+    };
+    let delay_steps = whole_steps("state_delay", sc.state_delay)?;
+    let command_every = whole_steps("command_period", sc.command_period)?.max(1);
+    if !(sc.stats_from.is_finite() && sc.stats_from >= 0.0) {
+        return Err(ModelError::InvalidParameter {
+            name: "stats_from".into(),
+            reason: format!("must be finite and ≥ 0, got {}", sc.stats_from),
+        });
+    }
+    let mut seen: std::collections::VecDeque<(f64, StateVector, Upset, bool)> =
+        std::collections::VecDeque::with_capacity(delay_steps + 1);
+    let mut held: Option<(crate::feedback::Command, bool)> = None;
+    let mut r3_ref = r3_0;
+    let mut mission_landing = false;
+    let (mut err_max, mut err_sum, mut err_n) = (0.0f64, 0.0f64, 0usize);
     for n in 0..=steps {
         let t = n as f64 * sc.step;
         if !faults_active && sc.fail_at.is_some_and(|tf| t >= tf) {
@@ -428,77 +500,130 @@ pub fn run(sc: &Scenario, mut observe: impl FnMut(&Sample)) -> Result<Report, Mo
             plant.set_fault_set(sc.fault_set)?;
             ctl = controller(&sc.frame, sc.fault_set, sc, ctl.u_ff)?;
             cannot |= ctl.cannot_hold;
+            held = None;
         }
         if ctl.cannot_hold && landing.is_none() && sc.landing.is_some() {
             landing = Some((t, plant.state_vector()[8]));
         }
         let s = *plant.state_vector();
-        let (mut r3_ref, mut r3dot_ref) = (r3_0 + 0.5 * fs.c * t * t, fs.c * t);
-        if let (Some((t0, z0)), Some(l)) = (landing, &sc.landing) {
-            (r3_ref, r3dot_ref) = landing_reference(l, t0, z0, t);
+        seen.push_back((t, s, Upset::of_plant(&plant), plant.on_ground()));
+        while seen.len() > delay_steps + 1 {
+            seen.pop_front();
         }
-        // goals, landing and take-off
-        let pos = [s[6], s[7], s[8]];
-        let mut position_ref = None;
-        if let Some(m) = mission.as_mut() {
-            while next_goal < goals.len() && goals[next_goal].0 <= t {
-                let done = match &ctl.position {
-                    Some(Ok(pl)) => m.goal(t, pos, goals[next_goal].1, &pl.move_limits()),
-                    Some(Err(e)) => Err(format!("no position hold: {e}")),
-                    None => Err("no position hold".into()),
-                };
-                if let Err(e) = done {
-                    refused_goals.push((t, e));
+        let due = n % command_every == 0 || held.is_none();
+        if due {
+            // what the controller sees
+            let (t_m, s_m, upset_m, ground_m) = seen[0];
+            r3_ref = r3_0 + 0.5 * fs.c * t * t;
+            let mut r3dot_ref = fs.c * t;
+            if let (Some((t0, z0)), Some(l)) = (landing, &sc.landing) {
+                (r3_ref, r3dot_ref) = landing_reference(l, t0, z0, t);
+            }
+            if let Some(o) = ctl.observer.as_mut() {
+                o.observe(t_m, &s_m);
+            }
+            // goals, landing and take-off
+            let pos = [s_m[6], s_m[7], s_m[8]];
+            let mut position_ref = None;
+            let mut mission_landed = false;
+            if let Some(m) = mission.as_mut() {
+                while next_goal < goals.len() && goals[next_goal].0 <= t {
+                    let done = match &ctl.position {
+                        Some(Ok(pl)) => m.goal(t, pos, goals[next_goal].1, &pl.move_limits()),
+                        Some(Err(e)) => Err(format!("no position hold: {e}")),
+                        None => Err("no position hold".into()),
+                    };
+                    if let Err(e) = done {
+                        refused_goals.push((t, e));
+                    }
+                    next_goal += 1;
                 }
-                next_goal += 1;
+                if land_pending.is_some_and(|tl| tl <= t) {
+                    m.land(t, pos);
+                    land_pending = None;
+                }
+                m.update(ground_m);
+                if let (Some(Ok(pl)), None) = (&ctl.position, landing) {
+                    let sp = m.setpoint(t);
+                    (r3_ref, r3dot_ref) = (sp.p[2], sp.v[2]);
+                    position_ref = Some(match ctl.observer.as_mut() {
+                        Some(o) => o.position_reference(pl, t_m, &s_m, &sp, ground_m),
+                        None => pl.reference(&s_m, &sp, ground_m),
+                    });
+                }
+                mission_landed = position_ref.is_some() && m.landed();
+                // a landing begins: the observer starts again
+                if m.landing() != mission_landing {
+                    mission_landing = m.landing();
+                    if let Some(o) = ctl.observer.as_mut() {
+                        o.reset();
+                    }
+                }
             }
-            if land_pending.is_some_and(|tl| tl <= t) {
-                m.land(t, pos);
-                land_pending = None;
+            let mut recovering = false;
+            let cmd = match ctl.law.as_mut() {
+                // landed: motors off
+                _ if (landing.is_some() && ground_m) || mission_landed => {
+                    crate::feedback::Command {
+                        u: MotorVector::zeros(),
+                        saturated: false,
+                        degraded: false,
+                    }
+                }
+                Some(law) => {
+                    let rec = ctl
+                        .recovery
+                        .as_mut()
+                        .and_then(|r| r.command(t_m, &upset_m, law, r3_ref, r3dot_ref).0);
+                    recovering = rec.is_some();
+                    let observer = ctl.observer.as_mut().filter(|_| !recovering && !ground_m);
+                    match (rec, observer) {
+                        (Some(c), _) => c,
+                        (None, Some(o)) => {
+                            let r = position_ref
+                                .unwrap_or_else(|| Reference::altitude(r3_ref, r3dot_ref));
+                            let c = law.command_to(&s_m, &o.compensate(law, &s_m, r));
+                            o.sent(&s_m, &c.u);
+                            c
+                        }
+                        // position hold gives the linear law its reference
+                        (None, None) => match &position_ref {
+                            Some(r) => law.command_to(&s_m, r),
+                            None => law.command(&s_m, r3_ref, r3dot_ref),
+                        },
+                    }
+                }
+                None => crate::feedback::Command {
+                    u: ctl.u_ff,
+                    saturated: false,
+                    degraded: false,
+                },
+            };
+            // recovery flying or on the ground: the observer starts again after
+            if recovering || ground_m || mission_landed {
+                if let Some(o) = ctl.observer.as_mut() {
+                    o.reset();
+                }
             }
-            m.update(plant.on_ground());
-            if let (Some(Ok(pl)), None) = (&ctl.position, landing) {
-                let sp = m.setpoint(t);
-                (r3_ref, r3dot_ref) = (sp.p[2], sp.v[2]);
-                position_ref = Some(pl.reference(&s, &sp, plant.on_ground()));
-            }
+            held = Some((cmd, recovering));
         }
-        let mission_landed =
-            position_ref.is_some() && mission.as_ref().is_some_and(Mission::landed);
+        let Some((cmd, recovering)) = held else {
+            unreachable!("a command is computed when none is held")
+        };
         let mut dev = (s[1] - fs.theta).abs().max((s[2] - fs.phi).abs());
         if yaw_counts(&ctl.allocation) {
             dev = dev.max(crate::linearize::wrap_angle(s[0]).abs());
         }
         max_att = max_att.max(dev);
         max_alt = max_alt.max((s[8] - r3_ref).abs());
-        let mut recovering = false;
-        let cmd = match ctl.law.as_mut() {
-            // landed: motors off
-            _ if (landing.is_some() && plant.on_ground()) || mission_landed => {
-                crate::feedback::Command {
-                    u: MotorVector::zeros(),
-                    saturated: false,
-                    degraded: false,
-                }
+        if let (Some(m), Some(Ok(_)), None) = (&mission, &ctl.position, landing) {
+            if t >= sc.stats_from - 0.5 * sc.step {
+                let e = m.distance_to_go([s[6], s[7], s[8]]);
+                err_max = err_max.max(e);
+                err_sum += e;
+                err_n += 1;
             }
-            Some(law) => {
-                let rec = ctl.recovery.as_mut().and_then(|r| {
-                    r.command(t, &Upset::of_plant(&plant), law, r3_ref, r3dot_ref)
-                        .0
-                });
-                recovering = rec.is_some();
-                // position hold gives the linear law its reference
-                rec.unwrap_or_else(|| match &position_ref {
-                    Some(r) => law.command_to(&s, r),
-                    None => law.command(&s, r3_ref, r3dot_ref),
-                })
-            }
-            None => crate::feedback::Command {
-                u: ctl.u_ff,
-                saturated: false,
-                degraded: false,
-            },
-        };
+        }
         observe(&Sample {
             t,
             plant: &plant,
@@ -541,6 +666,8 @@ pub fn run(sc: &Scenario, mut observe: impl FnMut(&Sample)) -> Result<Report, Mo
             .as_ref()
             .filter(|_| position_hold)
             .map(|m| m.distance_to_go([end[6], end[7], end[8]])),
+        position_error_max: (position_hold && err_n > 0).then_some(err_max),
+        position_error_mean: (position_hold && err_n > 0).then(|| err_sum / err_n as f64),
         landed: position_hold && mission.as_ref().is_some_and(Mission::landed),
         refused_goals,
         final_state: plant.state(),

@@ -11,7 +11,8 @@
 //! `H_u(s) = σ_u √(2L_u/(πV)) / (1 + (L_u/V) s)`,
 //! `H_v(s) = σ_v √(L_v/(πV)) (1 + √3 (L_v/V) s) / (1 + (L_v/V) s)²` (and `H_w` alike),
 //! driven by unit white noise. u is along the mean wind, v across it, w up.
-//! Here W20 is the mean wind's speed and V = max(W20, 1 m/s) (a hovering
+//! Here W20 is the mean wind's speed, or the intensity's ([`Turbulence`]:
+//! light, moderate, severe = 15, 30, 45 kt), and V = max(mean speed, 1 m/s) (a hovering
 //! vehicle's airspeed is the wind's); the noise is a seeded xorshift64* with
 //! Box–Muller, so a run is reproducible.
 
@@ -55,6 +56,94 @@ impl Normal {
     }
 }
 
+/// The turbulence intensities of MIL-HDBK-1797's low-altitude model: the
+/// wind speed at 20 ft, W20 = 15, 30 and 45 kt (MIL-F-8785C, 3.7.3.4).
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Turbulence {
+    Light,
+    Moderate,
+    Severe,
+}
+
+/// A knot in m/s.
+const KNOT: f64 = 0.514_444;
+
+impl Turbulence {
+    /// W20 (m/s).
+    pub fn w20(self) -> f64 {
+        KNOT * match self {
+            Turbulence::Light => 15.0,
+            Turbulence::Moderate => 30.0,
+            Turbulence::Severe => 45.0,
+        }
+    }
+
+    pub fn label(self) -> &'static str {
+        match self {
+            Turbulence::Light => "light",
+            Turbulence::Moderate => "moderate",
+            Turbulence::Severe => "severe",
+        }
+    }
+}
+
+impl std::str::FromStr for Turbulence {
+    type Err = ModelError;
+    fn from_str(s: &str) -> Result<Self, ModelError> {
+        match s {
+            "light" => Ok(Turbulence::Light),
+            "moderate" => Ok(Turbulence::Moderate),
+            "severe" => Ok(Turbulence::Severe),
+            other => Err(ModelError::InvalidParameter {
+                name: "turbulence".into(),
+                reason: format!("unknown `{other}` (expected light, moderate or severe)"),
+            }),
+        }
+    }
+}
+
+/// A discrete gust of the "1 − cosine" shape (MIL-F-8785C, 3.7.3.3; here
+/// the full pulse, up and back down): from `start` (s) for `duration` (s)
+/// the wind gains `peak/2 · (1 − cos(2π (t − start)/duration))` (m/s,
+/// world frame), `peak` at the middle, nothing before or after.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Gust {
+    pub start: f64,
+    pub duration: f64,
+    pub peak: [f64; 3],
+}
+
+impl Gust {
+    /// Refuse a gust that is not finite, starts before 0 or lasts no time.
+    pub fn validate(&self) -> Result<(), ModelError> {
+        let ok = self.start.is_finite()
+            && self.start >= 0.0
+            && self.duration.is_finite()
+            && self.duration > 0.0
+            && self.peak.iter().all(|v| v.is_finite());
+        if ok {
+            Ok(())
+        } else {
+            Err(ModelError::InvalidParameter {
+                name: "gust".into(),
+                reason: format!(
+                    "needs a start ≥ 0 s, a duration > 0 s and a finite peak, got {self:?}"
+                ),
+            })
+        }
+    }
+
+    /// The gust's wind (m/s, world frame) at `t`.
+    pub fn at(&self, t: f64) -> [f64; 3] {
+        let tau = (t - self.start) / self.duration;
+        if !(0.0..=1.0).contains(&tau) {
+            return [0.0; 3];
+        }
+        let k = 0.5 * (1.0 - (std::f64::consts::TAU * tau).cos());
+        self.peak.map(|p| p * k)
+    }
+}
+
 /// Dryden turbulence about a mean wind (see the module docs).
 #[derive(Debug, Clone)]
 pub struct Dryden {
@@ -73,20 +162,32 @@ pub struct Dryden {
 impl Dryden {
     /// Turbulence for the mean wind `mean` (m/s, inertial) at `altitude` (m), seeded.
     pub fn new(mean: [f64; 3], altitude: f64, seed: u64) -> Result<Self, ModelError> {
+        Self::with_intensity(mean, altitude, None, seed)
+    }
+
+    /// Turbulence of an intensity ([`Turbulence`]: W20 given) about the mean
+    /// wind `mean` (its direction and airspeed); None: W20 = the mean wind's speed.
+    pub fn with_intensity(
+        mean: [f64; 3],
+        altitude: f64,
+        intensity: Option<Turbulence>,
+        seed: u64,
+    ) -> Result<Self, ModelError> {
         for v in mean {
             crate::error::finite("wind", v)?;
         }
         crate::error::finite("altitude", altitude)?;
-        let w20 = (mean[0] * mean[0] + mean[1] * mean[1]).sqrt();
+        let speed = (mean[0] * mean[0] + mean[1] * mean[1]).sqrt();
+        let w20 = intensity.map_or(speed, Turbulence::w20);
         let h = (altitude.max(0.5) / FT).min(1000.0);
         let sigma_w = 0.1 * w20;
         let ratio = (0.177 + 0.000823 * h).powf(0.4);
         let sigma_uv = sigma_w / ratio;
         let l_w = h * FT;
         let l_uv = h / (0.177 + 0.000823 * h).powf(1.2) * FT;
-        let v = w20.max(1.0);
-        let along = if w20 > 0.0 {
-            [mean[0] / w20, mean[1] / w20, 0.0]
+        let v = speed.max(1.0);
+        let along = if speed > 0.0 {
+            [mean[0] / speed, mean[1] / speed, 0.0]
         } else {
             [1.0, 0.0, 0.0]
         };
@@ -145,6 +246,22 @@ impl Dryden {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn a_gust_rises_to_its_peak_at_the_middle_and_is_gone_after() {
+        let g = Gust {
+            start: 1.0,
+            duration: 2.0,
+            peak: [4.0, 0.0, -1.0],
+        };
+        assert!(g.validate().is_ok());
+        assert_eq!(g.at(0.99), [0.0; 3]);
+        assert_eq!(g.at(3.01), [0.0; 3]);
+        let m = g.at(2.0);
+        assert!((m[0] - 4.0).abs() < 1e-12 && (m[2] + 1.0).abs() < 1e-12);
+        assert!((g.at(1.5)[0] - 2.0).abs() < 1e-12);
+        assert!(Gust { duration: 0.0, ..g }.validate().is_err());
+    }
 
     #[test]
     fn turbulence_is_seeded_and_has_the_dryden_intensity() {
