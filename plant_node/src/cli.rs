@@ -10,7 +10,8 @@ use multirotor_cli::{Calculator, FlightArgs, FrameArgs, GainArgs, NodeCli};
 use multirotor_model::{
     chart,
     scenario::{run, Scenario, StabilizerConfig},
-    AttitudeChart, FaultType, ModelError, PolePair, PositionParams, Saturation,
+    wind::Turbulence,
+    AttitudeChart, FaultType, Mismatch, ModelError, PolePair, PositionParams, Saturation,
 };
 use serde_json::{json, Value};
 
@@ -18,6 +19,8 @@ use serde_json::{json, Value};
 pub type Cli = NodeCli<Command>;
 
 /// The one-shot calculators.
+// parsed once per process: the size of a variant does not matter
+#[allow(clippy::large_enum_variant)]
 #[derive(Debug, Subcommand)]
 pub enum Command {
     /// Integrate the whole loop in one process and print the final state (no DDS).
@@ -139,6 +142,14 @@ pub struct SimulateArgs {
     /// Seed of Dryden turbulence about the wind (none: steady wind).
     #[arg(long)]
     pub turbulence_seed: Option<u64>,
+    /// Turbulence intensity (MIL-HDBK-1797: W20 = 15, 30, 45 kt) about the
+    /// wind; without it W20 is the wind's speed. Seed 0 unless given.
+    #[arg(long, value_enum)]
+    pub turbulence: Option<TurbulenceArg>,
+    /// A "1 − cos" gust on top of the wind: from T (s) for DURATION (s),
+    /// peak X,Y,Z (m/s, world frame) at the middle; repeat for more.
+    #[arg(long, allow_hyphen_values = true, value_name = "T,DURATION,X,Y,Z")]
+    pub gust: Vec<String>,
     /// Keep trying when the stabilizer cannot hold (no landing).
     #[arg(long)]
     pub no_landing: bool,
@@ -170,6 +181,82 @@ pub struct SimulateArgs {
     /// Land where it is at this time (s): descend at 0.3 m/s, motors at u_min on the ground.
     #[arg(long)]
     pub land_at: Option<f64>,
+    /// No disturbance rejection: the loop without integral action (no
+    /// disturbance observer, the fixed 0.15 rad tilt limit), as before
+    /// issue 23 (docs/disturbance.md).
+    #[arg(long)]
+    pub no_integral: bool,
+    /// Bandwidths (rad/s) of the disturbance observer: translation, tilt (default 6,10).
+    #[arg(long, value_delimiter = ',', value_name = "L_XYZ,L_TILT")]
+    pub rejection_bandwidth: Vec<f64>,
+    #[command(flatten)]
+    pub truth: TruthArgs,
+    /// The stabilizer sees the state this late (s, whole steps).
+    #[arg(long, default_value_t = 0.0)]
+    pub state_delay: f64,
+    /// The stabilizer runs every this many seconds, holding its command in
+    /// between (whole steps; 0: every `--step`).
+    #[arg(long, default_value_t = 0.0)]
+    pub command_period: f64,
+    /// `position_error_max` and `position_error_mean` from this time (s) to the end.
+    #[arg(long, default_value_t = 0.0)]
+    pub stats_from: f64,
+}
+
+/// How the plant differs from the vehicle the controller assumes
+/// (docs/disturbance.md; defaults: no difference).
+#[derive(Debug, Clone, Args, Default)]
+pub struct TruthArgs {
+    /// The plant's mass is this times the frame's.
+    #[arg(long)]
+    pub mass_scale: Option<f64>,
+    /// The plant's I11, I22, I33 are these times the frame's.
+    #[arg(long, value_delimiter = ',', value_name = "X,Y,Z")]
+    pub inertia_scale: Vec<f64>,
+    /// Each motor's thrust and moment are this times the model's (one value per motor).
+    #[arg(long, value_delimiter = ',', value_name = "A,B,...")]
+    pub thrust_scale: Vec<f64>,
+    /// Every motor's moment coefficient k_M is this times the frame's.
+    #[arg(long)]
+    pub moment_scale: Option<f64>,
+    /// The centre of mass is here from the geometric centre (m, body frame).
+    #[arg(
+        long,
+        value_delimiter = ',',
+        allow_hyphen_values = true,
+        value_name = "X,Y,Z"
+    )]
+    pub cog_offset: Vec<f64>,
+    /// Every drag coefficient is this times the frame's.
+    #[arg(long)]
+    pub drag_scale: Option<f64>,
+}
+
+impl TruthArgs {
+    /// The model error asked for (validated when the plant is built).
+    pub fn mismatch(&self) -> Result<Mismatch, ModelError> {
+        let mut m = Mismatch::default();
+        if let Some(v) = self.mass_scale {
+            m.mass_scale = v;
+        }
+        m.inertia_scale = triple("inertia-scale", &self.inertia_scale, m.inertia_scale)?;
+        m.thrust_scale = self.thrust_scale.clone();
+        if let Some(v) = self.moment_scale {
+            m.moment_scale = v;
+        }
+        m.cog_offset = triple("cog-offset", &self.cog_offset, m.cog_offset)?;
+        if let Some(v) = self.drag_scale {
+            m.drag_scale = v;
+        }
+        Ok(m)
+    }
+}
+
+#[derive(Debug, Clone, Copy, clap::ValueEnum)]
+pub enum TurbulenceArg {
+    Light,
+    Moderate,
+    Severe,
 }
 
 #[derive(Debug, Clone, Copy, clap::ValueEnum)]
@@ -240,6 +327,34 @@ pub fn simulate(
         }
     }
     sc.turbulence_seed = sim.turbulence_seed;
+    for g in &sim.gust {
+        let v: Vec<f64> = g
+            .split(',')
+            .map(|x| x.trim().parse::<f64>())
+            .collect::<Result<_, _>>()
+            .map_err(|e| ModelError::InvalidParameter {
+                name: "gust".into(),
+                reason: format!("`{g}`: {e}"),
+            })?;
+        let [start, duration, x, y, z] = v[..] else {
+            return Err(ModelError::InvalidParameter {
+                name: "gust".into(),
+                reason: format!("`{g}`: give T,DURATION,X,Y,Z (5 numbers), got {}", v.len()),
+            });
+        };
+        let gust = multirotor_model::wind::Gust {
+            start,
+            duration,
+            peak: [x, y, z],
+        };
+        gust.validate()?;
+        sc.gusts.push(gust);
+    }
+    sc.turbulence = sim.turbulence.map(|t| match t {
+        TurbulenceArg::Light => Turbulence::Light,
+        TurbulenceArg::Moderate => Turbulence::Moderate,
+        TurbulenceArg::Severe => Turbulence::Severe,
+    });
     if sim.stabilize {
         sc.stabilizer = Some(StabilizerConfig {
             design: gain.design()?,
@@ -252,6 +367,27 @@ pub fn simulate(
         });
     }
     position_args(&mut sc, sim)?;
+    if let Some(r) = sc.rejection.as_mut() {
+        match sim.rejection_bandwidth.as_slice() {
+            [] => {}
+            [a, b] => (r.translation_bandwidth, r.tilt_bandwidth) = (*a, *b),
+            other => {
+                return Err(ModelError::InvalidParameter {
+                    name: "rejection_bandwidth".into(),
+                    reason: format!("needs 2 values, got {}", other.len()),
+                })
+            }
+        }
+        r.validate()?;
+    }
+    if sim.no_integral {
+        sc.rejection = None;
+    }
+    sc.mismatch = sim.truth.mismatch()?;
+    sc.mismatch.validate(&sc.frame)?;
+    sc.state_delay = sim.state_delay;
+    sc.command_period = sim.command_period;
+    sc.stats_from = sim.stats_from;
     // a progress bar for long runs when a person watches stderr
     let steps = (sc.duration / sc.step).round() as u64;
     let bar =
@@ -330,6 +466,10 @@ pub fn simulate(
         "position_hold_error": r.position_hold_error,
         "hold_position": r.hold_position,
         "position_error": r.position_error,
+        "position_error_max": r.position_error_max,
+        "position_error_mean": r.position_error_mean,
+        "stats_from": sim.stats_from,
+        "integral": sc.rejection.is_some(),
         "landed": r.landed,
         "refused_goals": r.refused_goals.iter().map(|(t, e)| json!({"t": t, "reason": e})).collect::<Vec<_>>(),
     }))

@@ -1,6 +1,9 @@
 //! The plant's parameters (`ros2 param` names), validated.
 
-use multirotor_model::{frame::PHYSICAL_MOTOR_TIME_CONSTANT, Frame, Ground, ModelError, State};
+use multirotor_model::{
+    frame::PHYSICAL_MOTOR_TIME_CONSTANT, wind::Turbulence, Frame, Ground, Mismatch, ModelError,
+    State,
+};
 use multirotor_ros::{
     node_params::{drag_spec, frame_spec, frame_with_limits, model_error, motor_limit_specs},
     ParamError, ParamSpec, ParamValues, Parameters,
@@ -42,6 +45,9 @@ pub struct PlantParams {
     pub initial: State,
     /// Seconds of simulated time each disturbance acts (0 = until the next).
     pub disturbance_duration: f64,
+    /// The published `state` is this late (s, whole control periods): its
+    /// content is the state that long ago, its stamp now (an estimator's lag).
+    pub state_delay: f64,
     /// Simulated seconds between `tf`/`pose`/`markers`.
     pub viz_period: f64,
     /// Simulated seconds between `/clock` messages (0 = with every `state`).
@@ -61,6 +67,8 @@ pub struct PlantParams {
     pub wind: [f64; 3],
     /// Seed of Dryden turbulence about the wind; None = steady.
     pub turbulence_seed: Option<u64>,
+    /// Its intensity (W20 = 15, 30, 45 kt); None = W20 the wind's speed.
+    pub turbulence: Option<Turbulence>,
     /// Measured outputs (docs/detection.md): `state` carries a noisy estimate
     /// and the commanded speeds, `imu` the noisy IMU, `state_truth` the exact
     /// state; the seed of their noise. None = the exact state on `state`.
@@ -68,6 +76,9 @@ pub struct PlantParams {
     /// Publish `esc_telemetry` (each motor's measured speed) every control
     /// period (docs/detection.md, "ESC telemetry").
     pub esc_telemetry: bool,
+    /// How the plant's truth differs from the frame the other nodes assume
+    /// (docs/disturbance.md); the default is none.
+    pub mismatch: Mismatch,
 }
 
 /// Default `command_timeout` (s of simulated time): 100 control periods, long
@@ -155,6 +166,9 @@ impl Parameters for PlantParams {
             ParamSpec::integer("turbulence_seed", -1)
                 .read_only()
                 .description("seed of Dryden turbulence about the wind; -1 = steady wind"),
+            ParamSpec::string("turbulence", "")
+                .read_only()
+                .description("Dryden intensity of MIL-HDBK-1797's low-altitude model: light, moderate or severe (W20 = 15, 30, 45 kt); empty = W20 the wind's speed; seed turbulence_seed, 0 if that is -1"),
             ParamSpec::bool("sensor_noise", false)
                 .read_only()
                 .description("publish what a flight controller measures: a noisy estimate and the commanded speeds on state, a BMI088-like imu, the exact state on state_truth (docs/detection.md)"),
@@ -164,6 +178,27 @@ impl Parameters for PlantParams {
             ParamSpec::integer("sensor_seed", 0)
                 .read_only()
                 .description("seed of the sensor noise (≥ 0): the same seed gives the same noise"),
+            ParamSpec::double("state_delay", 0.0)
+                .read_only()
+                .description("the published state is this late (s, whole control periods, ≤ 1 s): the state that long ago, stamped now; not with sensor_noise (docs/disturbance.md)"),
+            ParamSpec::double("mass_scale", 1.0)
+                .read_only()
+                .description("model error: the plant's mass is this times the frame's the other nodes assume (docs/disturbance.md)"),
+            ParamSpec::double_array("inertia_scale", vec![1.0; 3])
+                .read_only()
+                .description("model error: the plant's I11, I22, I33 are these times the frame's"),
+            ParamSpec::double_array("thrust_scale", vec![])
+                .read_only()
+                .description("model error: each motor's thrust and moment are this times the model's (one per motor; empty = all 1)"),
+            ParamSpec::double("moment_scale", 1.0)
+                .read_only()
+                .description("model error: every motor's k_M is this times the frame's"),
+            ParamSpec::double_array("cog_offset", vec![0.0; 3])
+                .read_only()
+                .description("model error: the centre of mass from the geometric centre (m, body frame)"),
+            ParamSpec::double("drag_scale", 1.0)
+                .read_only()
+                .description("model error: every drag coefficient is this times the frame's"),
             ParamSpec::double("disturbance_duration", 0.0)
                 .description("simulated seconds each disturbance message acts (0 = until the next message)"),
             ParamSpec::double("viz_period", 0.02)
@@ -247,7 +282,35 @@ impl Parameters for PlantParams {
             ParamError::invalid("sensor_seed", format!("must be ≥ 0, got {sensor_seed}"))
         })?;
         let sensor_noise = v.bool("sensor_noise")?.then_some(sensor_seed);
+        let turbulence = match v.str("turbulence")? {
+            "" => None,
+            t => Some(
+                t.parse::<Turbulence>()
+                    .map_err(|e| model_err("turbulence", e))?,
+            ),
+        };
+        let state_delay = non_negative(v, "state_delay")?;
+        if state_delay > 1.0 {
+            return Err(ParamError::invalid(
+                "state_delay",
+                format!("must be at most 1 s, got {state_delay}"),
+            ));
+        }
+        let mismatch = Mismatch {
+            mass_scale: v.f64("mass_scale")?,
+            inertia_scale: triple(v, "inertia_scale")?,
+            thrust_scale: v.f64_array("thrust_scale")?,
+            moment_scale: v.f64("moment_scale")?,
+            cog_offset: triple(v, "cog_offset")?,
+            drag_scale: v.f64("drag_scale")?,
+        };
+        mismatch
+            .validate(&frame)
+            .map_err(|e| model_err("mass_scale", e))?;
         Ok(PlantParams {
+            turbulence,
+            state_delay,
+            mismatch,
             sensor_noise,
             esc_telemetry: v.bool("esc_telemetry")?,
             frame,

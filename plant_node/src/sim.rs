@@ -6,7 +6,7 @@ use std::time::Instant;
 
 use log::Level;
 use multirotor_model::{
-    Allocator, Dynamics, FaultSet, FlightState, Frame, ModelError, MotorVector, Plant, Wrench,
+    Allocator, FaultSet, FlightState, Frame, ModelError, MotorVector, Plant, Wrench,
 };
 use multirotor_msgs::{geometry_msgs, msg};
 use multirotor_ros::{convert, StatusLog};
@@ -72,6 +72,10 @@ pub struct Sim {
     /// plant's fault set (same failed motors when it arrived or since).
     latest_allocation: Option<FeedForward>,
     feed_forward: Option<FeedForward>,
+    /// The states of the last `state_delay` control periods, oldest first
+    /// (empty without a delay).
+    delayed: std::collections::VecDeque<msg::MultirotorState>,
+    delay_periods: usize,
 }
 
 impl Sim {
@@ -90,11 +94,12 @@ impl Sim {
                 }
             })
         });
-        let mut plant = Plant::new(Dynamics::new(p.frame.clone(), faults)?, p.initial, u0)?
+        // the plant's truth may differ from the frame the other nodes assume
+        let mut plant = Plant::new(p.mismatch.truth_dynamics(&p.frame, faults)?, p.initial, u0)?
             .with_ground(p.ground)?;
-        match p.turbulence_seed {
-            Some(seed) => plant.set_turbulent_wind(p.wind, seed)?,
-            None => plant.set_wind(p.wind)?,
+        match (p.turbulence_seed, p.turbulence) {
+            (None, None) => plant.set_wind(p.wind)?,
+            (seed, t) => plant.set_turbulent_wind_of(p.wind, t, seed.unwrap_or(0))?,
         }
         let substeps = ((p.control_period / p.step).round() as usize).max(1);
         Ok(Sim {
@@ -117,6 +122,8 @@ impl Sim {
             waiting: p.mode == Mode::Realtime && p.wait_for_command,
             latest_allocation: None,
             feed_forward: None,
+            delayed: std::collections::VecDeque::new(),
+            delay_periods: (p.state_delay / p.control_period).round() as usize,
         })
     }
 
@@ -454,11 +461,31 @@ impl Sim {
             }
         }
         self.periods += 1;
+        if self.delay_periods > 0 {
+            let m = self.true_state_msg();
+            self.delayed.push_back(m);
+            while self.delayed.len() > self.delay_periods + 1 {
+                self.delayed.pop_front();
+            }
+        }
         true
     }
 
-    /// The state message at the current time.
+    /// The state message the plant publishes: the state `state_delay` ago
+    /// (before it, the first state) stamped now; without a delay the state now.
     pub fn state_msg(&self) -> msg::MultirotorState {
+        match self.delayed.front() {
+            Some(old) if self.delay_periods > 0 => {
+                let mut m = old.clone();
+                m.header.stamp = convert::header(self.time(), &m.header.frame_id).stamp;
+                m
+            }
+            _ => self.true_state_msg(),
+        }
+    }
+
+    /// The state message at the current time.
+    pub fn true_state_msg(&self) -> msg::MultirotorState {
         let mut m = convert::state_msg(self.time(), &self.plant.state(), &self.plant.motor_rpm());
         m.on_ground = self.plant.on_ground();
         m.impact_speed = self.plant.last_touchdown().map_or(0.0, |t| t.impact_speed);
@@ -662,6 +689,27 @@ mod tests {
         assert!(!sim.advance());
         assert_eq!(sim.state_msg(), last);
         assert!(last.theta.is_finite(), "{last:?}");
+    }
+
+    #[test]
+    fn a_state_delay_publishes_the_state_that_long_ago_stamped_now() {
+        let mut p = params("lockstep");
+        p.state_delay = 0.005;
+        let mut sim = Sim::new(&p).unwrap();
+        assert!(sim.set_wrench(&geometry_msgs::Wrench {
+            torque: geometry_msgs::Vector3::new(0.1, 0.0, 0.0),
+            ..Default::default()
+        }));
+        let mut truth = Vec::new();
+        for _ in 0..20 {
+            sim.advance();
+            truth.push(sim.true_state_msg());
+        }
+        let m = sim.state_msg();
+        assert!((m.header.stamp.as_secs_f64() - 0.020).abs() < 1e-9);
+        // 5 periods late: the state of t = 15 ms
+        assert_eq!(m.phi_dot, truth[14].phi_dot);
+        assert_ne!(m.phi_dot, truth[19].phi_dot);
     }
 
     #[test]

@@ -349,3 +349,62 @@ fn stabilize_recovers_from_upside_down_and_no_recovery_switches_it_off() {
     assert_eq!(v["recovery_steps"], 0);
     println!("without recovery: {}", v["final"]);
 }
+
+/// Wind, a gust, model error, delay and the statistics of issue 23 through
+/// the command line (docs/disturbance.md): hexa {1} in 5 m/s with a gust,
+/// a heavier plant with its centre of mass forward, 5 ms late states every
+/// 4 ms, step 1 ms.
+#[test]
+fn wind_a_gust_and_model_error_through_the_command_line() {
+    let base = [
+        "--frame",
+        "hexa",
+        "--failed",
+        "1",
+        "--stabilize",
+        "--duration",
+        "12",
+        "--step",
+        "1e-3",
+        "--wind",
+        "5,0,0",
+        "--gust",
+        "6,2,0,2,0",
+        "--mass-scale",
+        "1.1",
+        "--cog-offset",
+        "0.01,0,0",
+        "--state-delay",
+        "0.005",
+        "--command-period",
+        "0.004",
+        "--stats-from",
+        "5",
+    ];
+    let v = simulate(&base);
+    let (max, mean) = (
+        v["position_error_max"].as_f64().unwrap(),
+        v["position_error_mean"].as_f64().unwrap(),
+    );
+    assert_eq!(v["integral"], true);
+    assert!(max < 0.3 && mean < max, "{v}");
+    let mut without = base.to_vec();
+    without.push("--no-integral");
+    let v = simulate(&without);
+    assert!(v["position_error"].as_f64().unwrap() > 5.0, "{v}");
+    // refused with the reason
+    for (flag, value, why) in [
+        ("--thrust-scale", "1,1", "thrust_scale"),
+        ("--gust", "1,0,1,1,1", "gust"),
+        ("--mass-scale", "0", "mass_scale"),
+    ] {
+        let out = Command::new(env!("CARGO_BIN_EXE_plant_node"))
+            .args(["simulate", "--stabilize", flag, value, "--json"])
+            .output()
+            .expect("run plant_node");
+        assert!(!out.status.success());
+        let text = String::from_utf8_lossy(&out.stdout).to_string()
+            + &String::from_utf8_lossy(&out.stderr);
+        assert!(text.contains(why), "{flag} {value}: {text}");
+    }
+}

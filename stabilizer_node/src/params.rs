@@ -1,7 +1,8 @@
 //! The stabilizer's parameters (`ros2 param` names), validated.
 
 use multirotor_model::{
-    GainDesign, PolePair, Poles, PositionParams, RotorDrag, Saturation, StabilizerConfig,
+    GainDesign, PolePair, Poles, PositionParams, RejectionParams, RotorDrag, Saturation,
+    StabilizerConfig,
 };
 use multirotor_ros::{
     node_params::{drag, drag_spec, model_error, motor_limit_specs, motor_limits},
@@ -31,6 +32,12 @@ pub struct StabilizerParams {
     pub position_hold: bool,
     /// The position loop's poles and limits.
     pub position: PositionParams,
+    /// Compute a new command at most every this many seconds of the states'
+    /// time, answering the states in between with the command held (0: every state).
+    pub command_period: f64,
+    /// Disturbance rejection (docs/disturbance.md): the disturbance observer
+    /// and the tilt limit from the margin; None: without integral action.
+    pub rejection: Option<RejectionParams>,
 }
 
 /// The default `poles`: yaw −4, −2; pitch −20, −10; roll −20, −10
@@ -83,6 +90,20 @@ impl Parameters for StabilizerParams {
             .description("closed-loop poles of each horizontal axis of the position loop (2 values)"),
             ParamSpec::double("max_goal_distance", PositionParams::default().max_goal_distance)
                 .description("farthest goal_pose accepted (m, horizontal, from where the vehicle is)"),
+            ParamSpec::double("command_period", 0.0).description(
+                "compute a new command at most every this many seconds of simulated time, answering the states in between with the held command (0: every state; docs/disturbance.md)",
+            ),
+            ParamSpec::bool("integral", true).description(
+                "disturbance rejection: a disturbance observer on translation and tilt (integral action) and the tilt limit from the operating point's margin; false: the loop without integral action (docs/disturbance.md)",
+            ),
+            ParamSpec::double_array(
+                "rejection_bandwidth",
+                vec![
+                    RejectionParams::default().translation_bandwidth,
+                    RejectionParams::default().tilt_bandwidth,
+                ],
+            )
+            .description("bandwidths (rad/s) of the disturbance observer: translation, tilt (2 values in (0, 20])"),
             ParamSpec::double("status_period", 1.0)
                 .description("wall seconds between periodic stabilizer/status messages"),
         ]
@@ -141,7 +162,32 @@ impl Parameters for StabilizerParams {
         position
             .validate()
             .map_err(|e| model_error("position_poles", e))?;
+        let rejection = match v.f64_array("rejection_bandwidth")?.as_slice() {
+            [a, b] => RejectionParams {
+                translation_bandwidth: *a,
+                tilt_bandwidth: *b,
+                ..RejectionParams::default()
+            },
+            other => {
+                return Err(ParamError::invalid(
+                    "rejection_bandwidth",
+                    format!("needs 2 values, got {}", other.len()),
+                ))
+            }
+        };
+        rejection
+            .validate()
+            .map_err(|e| model_error("rejection_bandwidth", e))?;
+        let command_period = v.f64("command_period")?;
+        if !(command_period.is_finite() && (0.0..=1.0).contains(&command_period)) {
+            return Err(ParamError::invalid(
+                "command_period",
+                format!("must be in [0, 1] s, got {command_period}"),
+            ));
+        }
         Ok(StabilizerParams {
+            command_period,
+            rejection: v.bool("integral")?.then_some(rejection),
             config: StabilizerConfig {
                 design,
                 altitude_hold: v.bool("altitude_hold")?,

@@ -6,7 +6,8 @@
 
 use multirotor_model::{
     position::{yaw_of_quaternion, Mission, PositionLoop, PositionParams},
-    Dynamics, FeedbackLaw, FlightState, Reference, StateVector,
+    DisturbanceObserver, Dynamics, FeedbackLaw, FlightState, Reference, RejectionParams,
+    StateVector,
 };
 use multirotor_msgs::{geometry_msgs, msg};
 
@@ -31,6 +32,8 @@ pub struct PositionHold {
     yaw_op: Option<f64>,
     /// The last state's yaw (rad).
     psi: f64,
+    /// Disturbance rejection's tilt limit (docs/disturbance.md); None: the fixed `max_tilt`.
+    rejection: Option<RejectionParams>,
 }
 
 impl PositionHold {
@@ -44,7 +47,18 @@ impl PositionHold {
             flying: false,
             yaw_op: None,
             psi: 0.0,
+            rejection: None,
         }
+    }
+
+    /// Disturbance rejection on (its tilt limit from the next law) or off.
+    pub fn set_rejection(&mut self, rejection: Option<RejectionParams>) {
+        self.rejection = rejection;
+    }
+
+    /// The mission is descending to land.
+    pub fn landing(&self) -> bool {
+        self.mission.as_ref().is_some_and(Mission::landing)
     }
 
     /// New parameters (the mission is kept; its limits change with the next goal).
@@ -86,7 +100,8 @@ impl PositionHold {
                 "position hold needs a hover (c = 0), got c = {}",
                 flight_state.c
             )),
-            (Some(d), Some(l)) => PositionLoop::new(d, l, self.params).map_err(|e| e.to_string()),
+            (Some(d), Some(l)) => PositionLoop::for_law(d, l, self.params, self.rejection.as_ref())
+                .map_err(|e| e.to_string()),
             _ => Err("no law".into()),
         };
     }
@@ -98,12 +113,14 @@ impl PositionHold {
 
     /// The law's reference for a state, and whether the motors are to be
     /// off (landed); None when position is not held (the caller keeps its
-    /// attitude-and-altitude reference).
+    /// attitude-and-altitude reference). With a disturbance `observer` its
+    /// estimate is taken off ([`DisturbanceObserver::position_reference`]).
     pub fn reference(
         &mut self,
         t: f64,
         s: &StateVector,
         on_ground: bool,
+        observer: Option<&mut DisturbanceObserver>,
     ) -> Option<(Reference, bool)> {
         let p = [s[6], s[7], s[8]];
         self.last = Some((t, p));
@@ -120,7 +137,10 @@ impl PositionHold {
         let pl = self.position_loop.as_ref().ok()?;
         self.flying = true;
         let sp = m.setpoint(t);
-        let mut reference = pl.reference(s, &sp, on_ground);
+        let mut reference = match observer {
+            Some(o) => o.position_reference(pl, t, s, &sp, on_ground),
+            None => pl.reference(s, &sp, on_ground),
+        };
         if let (Some(psi_op), Some((psi, psi_dot))) = (self.yaw_op, m.yaw_setpoint(t)) {
             reference.psi = multirotor_model::linearize::wrap_angle(psi - psi_op);
             reference.psi_dot = psi_dot;

@@ -4,8 +4,9 @@ use log::Level;
 use multirotor_model::{
     linearize::{controllability_rank, controlled_states, linearize},
     scenario::{cannot_hold, landing_law, landing_reference, stabilizer_for, Landing},
-    Allocation, Allocator, Dynamics, FaultSet, FeedbackLaw, FlightState, Frame, FrameKind,
-    ModelError, MotorVector, OperatingPoint, Recovery, RecoveryConfig, RecoveryLaw, RowSet,
+    Allocation, Allocator, DisturbanceObserver, Dynamics, FaultSet, FeedbackLaw, FlightState,
+    Frame, FrameKind, ModelError, MotorVector, OperatingPoint, Recovery, RecoveryConfig,
+    RecoveryLaw, Reference as LawReference, RowSet,
 };
 use multirotor_msgs::msg;
 use multirotor_ros::{
@@ -38,6 +39,9 @@ struct Current {
     landing: bool,
     /// Upset recovery for the law (with the `recovery` parameter).
     recovery: Option<Recovery>,
+    /// The disturbance observer of the law (with `integral`, altitude hold
+    /// and a law that holds; docs/disturbance.md).
+    observer: Option<DisturbanceObserver>,
 }
 
 /// The altitude reference of the current flight state.
@@ -72,12 +76,21 @@ pub struct Stabilizer {
     log: StatusLog,
     /// Position hold, goals and landing (crate::position).
     pub(crate) position: PositionHold,
+    /// The position hold's landing when the last command was made (a change resets the observer).
+    mission_landing: bool,
+    /// The last command computed and the state time it answered
+    /// (`command_period`: held until that much later).
+    held: Option<(f64, msg::MotorSpeeds)>,
 }
 
 impl Stabilizer {
     pub fn new(params: StabilizerParams) -> Self {
+        let mut position = PositionHold::new(params.position_hold, params.position);
+        position.set_rejection(params.rejection);
         Stabilizer {
-            position: PositionHold::new(params.position_hold, params.position),
+            position,
+            mission_landing: false,
+            held: None,
             params,
             current: None,
             u_ff: None,
@@ -254,6 +267,7 @@ impl Stabilizer {
             ),
         }
         let recovery = self.recovery_for(kind, faults, &law);
+        let observer = self.observer_for(kind, faults, &law, cannot);
         self.current = Some(Current {
             kind,
             faults,
@@ -264,8 +278,10 @@ impl Stabilizer {
             cannot_hold: cannot,
             landing,
             recovery,
+            observer,
         });
         self.landed = false;
+        self.held = None;
         Ok(true)
     }
 
@@ -276,7 +292,9 @@ impl Stabilizer {
 
     /// New parameters: design K again.
     pub fn on_params(&mut self, p: StabilizerParams) {
+        self.held = None;
         self.position.set_params(p.position_hold, p.position);
+        self.position.set_rejection(p.rejection);
         self.params = p;
         if let Some(c) = &self.current {
             let law = self.design(c.kind, c.faults, &c.allocation);
@@ -288,8 +306,11 @@ impl Stabilizer {
                 self.summary_of(&law, tilt.as_ref())
             );
             let recovery = self.recovery_for(kind, faults, &law);
+            let cannot = law.as_ref().is_ok_and(cannot_hold);
+            let observer = self.observer_for(kind, faults, &law, cannot);
             if let Some(c) = self.current.as_mut() {
-                c.cannot_hold = law.as_ref().is_ok_and(cannot_hold);
+                c.cannot_hold = cannot;
+                c.observer = observer;
                 c.law = law;
                 c.tilt = tilt;
                 c.recovery = recovery;
@@ -338,6 +359,26 @@ impl Stabilizer {
             r.resume(prev);
         }
         Some(r)
+    }
+
+    /// A fresh disturbance observer for a law (docs/disturbance.md): with
+    /// `integral`, altitude hold and a law that can hold its operating point.
+    fn observer_for(
+        &self,
+        kind: FrameKind,
+        faults: FaultSet,
+        law: &Result<FeedbackLaw, NoLaw>,
+        cannot: bool,
+    ) -> Option<DisturbanceObserver> {
+        let r = self.params.rejection?;
+        if !(law.is_ok() && self.params.config.altitude_hold && !cannot) {
+            return None;
+        }
+        let d = self
+            .frame(kind)
+            .and_then(|f| Dynamics::new(f, faults))
+            .ok()?;
+        Some(DisturbanceObserver::new(r, d))
     }
 
     fn tilt_of(&self, law: &Result<FeedbackLaw, NoLaw>) -> Option<TiltVerdict> {
@@ -517,6 +558,14 @@ impl Stabilizer {
             self.position.restart();
         }
         self.time = t;
+        // command_period: the held command answers the states in between
+        if let Some((t0, cmd)) = &self.held {
+            if t >= *t0 && t < t0 + self.params.command_period - 1e-9 {
+                let mut cmd = cmd.clone();
+                cmd.header.stamp = m.header.stamp.clone();
+                return Some((cmd, false));
+            }
+        }
         let Some(c) = &self.current else {
             self.log
                 .report(Level::Info, "waiting for an allocation before commanding");
@@ -545,8 +594,16 @@ impl Stabilizer {
         };
         let active = self.params.active;
         let mut mode_changed = false;
+        // the disturbance observer takes the state (docs/disturbance.md)
+        let mut observer = self.current.as_mut().and_then(|c| c.observer.as_mut());
+        if let Some(o) = observer.as_deref_mut() {
+            o.observe(t, &s);
+        }
         // hook: position hold (crate::position) gives the law its reference
-        let position = self.position.reference(t, &s, m.on_ground);
+        let position = self.position.reference(t, &s, m.on_ground, observer);
+        let mission_landing = self.position.landing();
+        let landing_changed = mission_landing != self.mission_landing;
+        self.mission_landing = mission_landing;
         let c = self.current.as_mut()?;
         let landed = active
             && c.law.is_ok()
@@ -570,10 +627,30 @@ impl Stabilizer {
                     }
                     cmd
                 });
-                let cmd = recovered.unwrap_or_else(|| match &position {
-                    Some((reference, false)) => law.command_to(&s, reference),
-                    _ => law.command(&s, r3_ref, r3dot_ref),
-                });
+                let recovering = recovered.is_some();
+                let observer = c.observer.as_mut().filter(|_| !recovering && !m.on_ground);
+                let cmd = match (recovered, observer) {
+                    (Some(cmd), _) => cmd,
+                    (None, Some(o)) => {
+                        let r = match &position {
+                            Some((reference, false)) => *reference,
+                            _ => LawReference::altitude(r3_ref, r3dot_ref),
+                        };
+                        let cmd = law.command_to(&s, &o.compensate(law, &s, r));
+                        o.sent(&s, &cmd.u);
+                        cmd
+                    }
+                    (None, None) => match &position {
+                        Some((reference, false)) => law.command_to(&s, reference),
+                        _ => law.command(&s, r3_ref, r3dot_ref),
+                    },
+                };
+                // a change of mode: the observer starts again
+                if recovering || m.on_ground || landing_changed {
+                    if let Some(o) = c.observer.as_mut() {
+                        o.reset();
+                    }
+                }
                 (cmd.u, cmd.saturated)
             }
             _ => match self.u_ff {
@@ -593,6 +670,9 @@ impl Stabilizer {
         self.landed = landed;
         let mut cmd = convert::motor_speeds_msg(t, c.kind, &u);
         cmd.header.stamp = m.header.stamp.clone();
+        if self.params.command_period > 0.0 {
+            self.held = Some((t, cmd.clone()));
+        }
         Some((cmd, changed))
     }
 }
@@ -613,6 +693,35 @@ mod tests {
             .solve(&FlightState::hover())
             .unwrap();
         convert::allocation_msg(0.0, &a)
+    }
+
+    #[test]
+    fn a_command_period_holds_the_command_between_periods() {
+        let mut p = defaults();
+        p.command_period = 0.004;
+        let mut s = Stabilizer::new(p);
+        s.on_allocation(&allocation(FrameKind::Hexa, &[1])).unwrap();
+        let at = |t: f64, theta: f64| {
+            convert::state_msg(t, &State::at_rest([0.0, theta, 0.0], [0.0, 0.0, 3.0]), &[])
+        };
+        let (first, _) = s.on_state(&at(0.0, 0.0)).unwrap();
+        // 1, 2, 3 ms later the same command, stamped with each state
+        for k in 1..4 {
+            let st = at(k as f64 * 1e-3, 0.01);
+            let (held, _) = s.on_state(&st).unwrap();
+            assert_eq!(held.rpm, first.rpm);
+            assert_eq!(held.header.stamp, st.header.stamp);
+        }
+        // 4 ms: a new one, for the tilted state
+        let (next, _) = s.on_state(&at(0.004, 0.01)).unwrap();
+        assert_ne!(next.rpm, first.rpm);
+        let mut v = ParamValues::defaults::<StabilizerParams>();
+        v.0.insert(
+            "command_period".into(),
+            multirotor_ros::ParameterValue::Double(-1.0),
+        );
+        let e = StabilizerParams::from_values(&v).unwrap_err().to_string();
+        assert!(e.contains("command_period"), "{e}");
     }
 
     #[test]
