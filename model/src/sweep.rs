@@ -288,6 +288,9 @@ pub struct SweepConfig {
     /// does. Off by default: the map's "held" asks the attitude to settle
     /// within 1 mrad, which a vehicle tilting to fly back does not (yet).
     pub position_hold: bool,
+    /// Disturbance rejection ([`crate::rejection`], on as in `simulate`);
+    /// false: the loop without integral action.
+    pub integral: bool,
 }
 
 impl Default for SweepConfig {
@@ -300,6 +303,7 @@ impl Default for SweepConfig {
             altitude: 2.0,
             stabilizer: StabilizerConfig::default(),
             position_hold: false,
+            integral: true,
         }
     }
 }
@@ -477,6 +481,9 @@ pub fn scenario(flight: &Flight, cfg: &SweepConfig) -> Scenario {
     // as `simulate --stabilize`: position hold on (docs/position.md)
     if cfg.position_hold {
         sc.position = Some(crate::position::PositionParams::default());
+    }
+    if !cfg.integral {
+        sc.rejection = None;
     }
     flight.disturbance.apply(&mut sc);
     sc

@@ -68,6 +68,9 @@ pub struct SweepArgs {
     /// off by default: the map's "held" asks the attitude to settle within 1 mrad.
     #[arg(long)]
     pub position_hold: bool,
+    /// No disturbance rejection: the loop without integral action (docs/disturbance.md).
+    #[arg(long)]
+    pub no_integral: bool,
     /// RK4 step and control period (s).
     #[arg(long, default_value_t = 1e-3)]
     pub step: f64,
@@ -258,6 +261,7 @@ impl SweepArgs {
                 ..StabilizerConfig::default()
             },
             position_hold: self.position_hold,
+            integral: !self.no_integral,
         })
     }
 }
