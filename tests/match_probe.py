@@ -72,11 +72,14 @@ def main(argv=None) -> int:
         deadline = time.monotonic() + args.timeout
         matched_after = None
         first = {}  # topic -> seconds from the start until it reached its expectation
+        steps = {}  # "topic>=k" -> seconds from the start until k endpoints matched
         while True:
             counts = {t: f() for t, f in ends.items()}
             for t, n in expect.items():
                 if t not in first and counts[t] >= n:
                     first[t] = round(time.monotonic() - t0, 4)
+                for k in range(1, counts[t] + 1):
+                    steps.setdefault(f"{t}>={k}", round(time.monotonic() - t0, 4))
             if all(counts[t] >= n for t, n in expect.items()):
                 matched_after = time.monotonic() - t0
                 break
@@ -84,7 +87,8 @@ def main(argv=None) -> int:
                 break
             rclpy.spin_once(node, timeout_sec=0.005)
         print(json.dumps({"matched_after_s": matched_after, "created_after_s": created,
-                          "counts": counts, "topics_after_s": first}), flush=True)
+                          "counts": counts, "topics_after_s": first,
+                          "steps_after_s": steps}), flush=True)
         return 0 if matched_after is not None else 1
     finally:
         rclpy.try_shutdown()

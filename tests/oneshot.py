@@ -15,7 +15,8 @@ later, while it lives (`--keep-alive` 0.1 s), which is what the real
 Used by tests/test_oneshot.py (20 in CI) and scripts/bench_oneshot.sh (50,
 with the latency distribution; `--recorder` runs `bag record` beside;
 `--discovery N` times N fresh participants until they matched every
-endpoint). Opens DDS: inside scripts/netns only.
+endpoint; `ONESHOT_SHOW_MATCHES=1` prints each publisher's matched count at
+the publish and as it grows). Opens DDS: inside scripts/netns only.
 
 The publishers alternate between the two topics a user commands the nodes
 with, and every message changes what the nodes fly, so that its arrival is
@@ -184,6 +185,8 @@ def run(n: int, observer: Observer, spin, env=None, log=None,
         while proc.poll() is None:
             spin(0.02)
         out, err = proc.communicate()
+        if log and os.environ.get("ONESHOT_SHOW_MATCHES"):
+            log("    " + " ".join(out.split()))
         m = re.search(r"published_at=([0-9.]+)", out)
         published_at = float(m.group(1)) if m else None
         applied_after = None

@@ -153,6 +153,9 @@ def start(ros, launch, bins, frame="hexa", **kw):
     procs = start_nodes(launch, bins, frame=frame, mode="realtime", **kw)
     ros.wait_for(lambda: w.allocations and w.samples, 30, what="an allocation and the loop running")
     ros.wait_for(lambda: w.statuses and w.commands, 30, what="the stabilizer to command")
+    # the realtime plant holds t = 0 until the first command: let the flight
+    # (and the allocator's clock, which stamps its refusals) start
+    w.wait_sim(0.05)
     return w, procs
 
 

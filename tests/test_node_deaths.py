@@ -212,7 +212,12 @@ def test_allocator_restarted_republishes_the_current_allocation(ros, launch, bin
     first = allocations[n]
     assert list(first.failed_motors) == [1] and first.flight_state.theta == 0.0873, \
         [(list(m.failed_motors), m.flight_state.theta) for m in allocations[n:]]
-    procs["allocator"].wait_for_output(r"joining a flight: waiting", 5)
+    # both latched inputs heard before the first allocation (at once: the
+    # vendored RustDDS's pre-emptive ACKNACK makes Fast DDS send a late
+    # reader the history now, not at its next heartbeat; else after
+    # "joining a flight: waiting")
+    procs["allocator"].wait_for_output(
+        r"first allocation after [0-9.]+ s \(heard fault_set: true, flight_state: true", 5)
 
     late_node = ros.create_node("late_joiner")
     late = ros.subscribe(Allocation, "allocation", latched(), node=late_node)

@@ -294,7 +294,8 @@ def main(argv=None) -> int:
             t_publish = time.time()
             pub.publish(msg)
             if args.print_publish_time:
-                print(f"published_at={t_publish:.6f}", flush=True)
+                print(f"published_at={t_publish:.6f} matched={pub.get_subscription_count()}",
+                      flush=True)
             sent += 1
             if args.print:
                 print(f"publishing #{sent}: {msg}", flush=True)
@@ -305,8 +306,12 @@ def main(argv=None) -> int:
                 rclpy.spin_once(node, timeout_sec=max(0.0, min(0.05, end - time.monotonic())))
         # Give a reliable writer time to deliver (and answer NACKs) before leaving.
         end = time.monotonic() + args.keep_alive
+        seen = pub.get_subscription_count()
         while time.monotonic() < end:
-            rclpy.spin_once(node, timeout_sec=0.05)
+            rclpy.spin_once(node, timeout_sec=0.005 if args.print_publish_time else 0.05)
+            if args.print_publish_time and pub.get_subscription_count() != seen:
+                seen = pub.get_subscription_count()
+                print(f"matched={seen} at={time.time():.6f}", flush=True)
         return 0
     except KeyboardInterrupt:
         return 0
