@@ -60,9 +60,12 @@ STATUS_PERIOD = float(os.environ.get("SOAK_STATUS_PERIOD", "0.001"))
 # --- the limits the judge applies ----------------------------------------------
 
 # largest tilt max(|theta|, |phi|) of the true state at any time (rad): the
-# pitch command is 0.1, and position hold flies back from the manoeuvre with
-# at most its max_tilt, 0.15
-TILT_LIMIT = float(os.environ.get("SOAK_TILT_LIMIT", "0.2"))
+# pitch command is 0.1, and position hold flies back from the manoeuvre (3 s
+# at 0.1 rad: about 3 m/s to brake) with at most its tilt limit, which with
+# the disturbance observer follows the operating point's margin up to
+# 0.45 rad (docs/disturbance.md; 0.31-0.32 rad measured, 0.15 before);
+# upset recovery engages at 0.6
+TILT_LIMIT = float(os.environ.get("SOAK_TILT_LIMIT", "0.5"))
 # largest |phi| and |theta - theta commanded| of the true state outside the
 # SETTLE_SECONDS after each flight_state change (rad)
 ATTITUDE_LIMIT = float(os.environ.get("SOAK_ATTITUDE_LIMIT", "0.05"))
@@ -261,7 +264,7 @@ def judge(out: Path, duration: float) -> int:
       driver), no `detector/status` with a detected motor or an event, no
       "detected" line in the detector's log, no event in the launcher's summary;
     - the vehicle held, on the true state (`state_truth`): tilt below
-      SOAK_TILT_LIMIT (0.2 rad) at any time; |phi| and |theta - theta
+      SOAK_TILT_LIMIT (0.5 rad) at any time; |phi| and |theta - theta
       commanded| below SOAK_ATTITUDE_LIMIT (0.05 rad) from SETTLE_SECONDS
       (15 s) after each flight_state change on; |z - z0| below
       SOAK_ALTITUDE_LIMIT (0.2 m); back within RETURN_LIMIT (0.5 m) of where

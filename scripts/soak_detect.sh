@@ -20,7 +20,7 @@
 # - zero declarations: no detected_fault_set with a motor, no detector/status
 #   with a detected motor or an event, nothing in the detector's log or the
 #   launcher's summary;
-# - the vehicle held on the true state: tilt < 0.2 rad; once settled (15 s
+# - the vehicle held on the true state: tilt < 0.5 rad (the fly-back after the pitch manoeuvre tilts up to the position loop's limit, at most 0.45); once settled (15 s
 #   after a flight_state change) |phi|, |theta - commanded| < 0.05 rad;
 #   |z - z0| < 0.2 m; back within 0.5 m of the start at the end
 #   (SOAK_TILT_LIMIT, SOAK_ATTITUDE_LIMIT, SOAK_ALTITUDE_LIMIT);
