@@ -2,7 +2,7 @@
 
 use multirotor_model::Frame;
 use multirotor_ros::{
-    node_params::{drag_spec, frame_spec, frame_with_limits, motor_limit_specs},
+    node_params::{drag_spec, frame_spec, frame_with_limits, motor_limit_specs, vehicle_spec},
     ParamError, ParamSpec, ParamValues, Parameters,
 };
 
@@ -20,6 +20,7 @@ impl Parameters for AllocatorParams {
         let [u_min, u_max] = motor_limit_specs();
         vec![
             frame_spec(),
+            vehicle_spec(),
             drag_spec(),
             u_min.read_only(),
             u_max.read_only(),

@@ -73,12 +73,15 @@ pub fn main<C: Subcommand + Calculator>(node: fn(RosArgs) -> ExitCode) -> ExitCo
 /// `--frame`, a parameter file, motor limits and lag.
 #[derive(Debug, Clone, Args)]
 pub struct FrameArgs {
-    /// quad, hexa or octo (Tables 5.1–5.3).
-    #[arg(long, default_value = "hexa")]
-    pub frame: FrameKind,
-    /// JSON file with custom parameters: {"frame": "hexa", "mass": .., "inertia": [..], "arm": .., "k_f": .., "k_m": .., "u_max": ..}.
-    #[arg(long, value_name = "FILE")]
-    pub frame_file: Option<std::path::PathBuf>,
+    /// quad, hexa or octo (Tables 5.1–5.3); default hexa. Not with --vehicle.
+    #[arg(long)]
+    pub frame: Option<FrameKind>,
+    /// A vehicle: a vehicle file (YAML, any rotor layout, docs/vehicle.md),
+    /// a built-in name (quad, hexa, octo, hexa-ppnnpn), or an old JSON frame
+    /// file (`--frame-file` is this flag). The flags below override the
+    /// file's limits and motor lag; not with --frame.
+    #[arg(long, value_name = "FILE|NAME", alias = "frame-file")]
+    pub vehicle: Option<String>,
     /// Smallest motor input (rpm²); -1e12 disables the clamp.
     #[arg(long, allow_hyphen_values = true)]
     pub u_min: Option<f64>,
@@ -105,17 +108,17 @@ pub struct FrameArgs {
 
 impl FrameArgs {
     pub fn frame(&self) -> Result<Frame, ModelError> {
-        let mut frame = match &self.frame_file {
-            Some(path) => {
-                let text =
-                    std::fs::read_to_string(path).map_err(|e| ModelError::InvalidParameter {
-                        name: "frame-file".into(),
-                        reason: format!("{}: {e}", path.display()),
-                    })?;
-                Frame::from_json(&text)?
-            }
-            None => Frame::physical(self.frame),
-        };
+        let mut frame =
+            match (&self.vehicle, self.frame) {
+                (Some(_), Some(_)) => return Err(ModelError::InvalidParameter {
+                    name: "vehicle".into(),
+                    reason:
+                        "give --frame or --vehicle, not both (a vehicle file has its own layout)"
+                            .into(),
+                }),
+                (Some(v), None) => multirotor_model::vehicle::load(v)?,
+                (None, kind) => Frame::physical(kind.unwrap_or(FrameKind::Hexa)),
+            };
         if self.no_drag {
             frame = frame.with_drag(None)?;
         }

@@ -2,7 +2,9 @@
 
 use multirotor_model::{detect::DetectorConfig, frame::PHYSICAL_MOTOR_TIME_CONSTANT, Frame};
 use multirotor_ros::{
-    node_params::{drag_spec, frame_spec, frame_with_limits, model_error, motor_limit_specs},
+    node_params::{
+        drag_spec, frame_spec, frame_with_limits, model_error, motor_limit_specs, vehicle_spec,
+    },
     ParamError, ParamSpec, ParamValues, Parameters,
 };
 
@@ -55,6 +57,7 @@ impl Parameters for DetectorParams {
         let [u_min, u_max] = motor_limit_specs();
         vec![
             frame_spec(),
+            vehicle_spec(),
             u_min.read_only(),
             u_max.read_only(),
             drag_spec(),
@@ -85,9 +88,16 @@ impl Parameters for DetectorParams {
     }
 
     fn from_values(v: &ParamValues) -> Result<Self, ParamError> {
-        let frame = frame_with_limits(v)?
-            .with_motor_time_constant(v.f64("motor_time_constant")?)
-            .map_err(|e| model_error("motor_time_constant", e))?;
+        let frame = frame_with_limits(v)?;
+        // a vehicle file's own lag stands unless the parameter is set to another value
+        let tau = v.f64("motor_time_constant")?;
+        let frame = if frame.is_described() && tau == PHYSICAL_MOTOR_TIME_CONSTANT {
+            frame
+        } else {
+            frame
+                .with_motor_time_constant(tau)
+                .map_err(|e| model_error("motor_time_constant", e))?
+        };
         let config = DetectorConfig {
             window: count(v, "window")?,
             threshold: v.f64("threshold")?,

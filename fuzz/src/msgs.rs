@@ -239,7 +239,7 @@ fn use_state(n: &mut Nodes, m: &msg::MultirotorState) -> Result<(), String> {
 }
 
 fn use_allocation(n: &mut Nodes, m: &msg::Allocation) -> Result<(), String> {
-    let r = convert::allocation_inputs_from_msg(m);
+    let r = convert::allocation_inputs_from_msg(m, None);
     let _ = convert::fault_type_label(m.fault_type);
     if r.is_ok() || n.share(8) {
         let mut s = nodes::stabilizer::Stabilizer::new(n.stabilizer_params.clone());

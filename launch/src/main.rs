@@ -56,6 +56,10 @@ pub struct Args {
     /// quad, hexa or octo.
     #[arg(long, default_value = "hexa")]
     pub frame: FrameKind,
+    /// A vehicle file (docs/vehicle.md) every node flies instead of --frame
+    /// (its own motor lag stands); not with --frame.
+    #[arg(long, value_name = "FILE", conflicts_with = "frame")]
+    pub vehicle: Option<String>,
     /// Motors that fail, 1-based, comma separated.
     #[arg(long, value_delimiter = ',', default_value = "1")]
     pub failed: Vec<u32>,
@@ -120,6 +124,11 @@ fn start_children(
 ) -> Result<Vec<Child>, (Vec<Child>, BoxError)> {
     let config = NodeConfig {
         frame: args.frame,
+        vehicle: args.vehicle.as_ref().map(|v| {
+            std::fs::canonicalize(v)
+                .map(|p| p.to_string_lossy().into_owned())
+                .unwrap_or_else(|_| v.clone())
+        }),
         lockstep: args.is_lockstep(),
         active: !args.passive,
         stabilizer_state: args.is_lockstep().then(|| GATED_STATE.to_string()),
@@ -154,7 +163,11 @@ fn start_children(
 
 /// Fly, stop everything, print the summary; whether the vehicle held.
 async fn run(args: Args) -> Result<bool, BoxError> {
-    let faults = FaultSet::from_list(args.frame, &args.failed)?;
+    let kind = match &args.vehicle {
+        Some(v) => multirotor_model::vehicle::load(v)?.kind(),
+        None => args.frame,
+    };
+    let faults = FaultSet::from_list(kind, &args.failed)?;
     if !(args.fail_at.is_finite() && args.duration.is_finite() && args.duration > 0.0) {
         return Err("--fail-at and --duration must be finite, --duration positive".into());
     }

@@ -69,7 +69,7 @@ pub fn print(
     };
     if args.json {
         let summary = json!({
-            "frame": args.frame.name(),
+            "frame": args.vehicle.clone().unwrap_or_else(|| args.frame.name().to_string()),
             "failed_motors": faults.failed_motors(),
             "fail_at": args.fail_at,
             "duration": args.duration,
@@ -119,7 +119,7 @@ pub fn print(
     };
     println!(
         "multirotor_launch: {}, motors {} fail at t = {} s, stabilizer {}, {mode}, {} s simulated ({} states in {:.1} s wall)",
-        args.frame.name(),
+        args.vehicle.as_deref().unwrap_or(args.frame.name()),
         faults.label(),
         args.fail_at,
         if args.passive { "off" } else { "on" },

@@ -25,7 +25,7 @@ use serde::{Deserialize, Serialize};
 use crate::dynamics::{check_theta, z_matrix};
 use crate::error::{finite, ModelError};
 use crate::fault::FaultSet;
-use crate::frame::{Frame, FrameKind, Mat3x8, MotorVector, MAX_MOTORS};
+use crate::frame::{Frame, FrameKind, Mat3xN, MotorVector, MAX_MOTORS};
 use crate::tilt_margin::{OperatingPoints, TiltMargin};
 
 type Mat8 = SMatrix<f64, MAX_MOTORS, MAX_MOTORS>;
@@ -124,15 +124,24 @@ pub enum Method {
     /// tilt direction out of reach or does not exist with yaw kept; with
     /// `rows = NoYaw` it gives yaw up and spins at ψ̇* (beyond the thesis).
     TiltMargin,
+    /// A described vehicle ([`FrameKind::Custom`]) whose remaining motors
+    /// outnumber the physical rows: the thesis's Q rule is for its symmetric
+    /// frames only, so the realizable input with the largest margin from
+    /// `u_min` and `u_max` among those meeting the physical rows (the same
+    /// linear program as [`Method::LargestMargin`]) is the operating point.
+    /// (With as many motors as rows the solution is unique and
+    /// [`Method::ThesisQ`] is reported, no Q row being needed.)
+    General,
 }
 
 impl Method {
-    /// `thesis_q`, `largest_margin` or `tilt_margin`, as in the JSON of the CLIs.
+    /// `thesis_q`, `largest_margin`, `tilt_margin` or `general`, as in the JSON of the CLIs.
     pub fn label(self) -> &'static str {
         match self {
             Method::ThesisQ => "thesis_q",
             Method::LargestMargin => "largest_margin",
             Method::TiltMargin => "tilt_margin",
+            Method::General => "general",
         }
     }
 }
@@ -141,6 +150,9 @@ impl Method {
 #[derive(Debug, Clone, PartialEq)]
 pub struct Allocation {
     pub frame: FrameKind,
+    /// The vehicle's name on the wire ([`Frame::wire_name`]): `quad`, `hexa`,
+    /// `octo` for the thesis's frames, a described vehicle's own name.
+    pub vehicle: String,
     pub fault_set: FaultSet,
     pub flight_state: FlightState,
     pub fault_type: FaultType,
@@ -263,19 +275,31 @@ pub fn signed_sqrt(u: f64) -> f64 {
 }
 
 /// The constant matrix Q of (5.1) (hexa) and (5.2) (octo); none for the quad.
+/// None for a described vehicle ([`FrameKind::Custom`]): the thesis gives Q
+/// only for its symmetric frames, and the general method decides
+/// ([`Method::General`]).
 pub fn q_matrix(kind: FrameKind) -> &'static [[f64; MAX_MOTORS]] {
+    const fn row(entries: [f64; 8]) -> [f64; MAX_MOTORS] {
+        let mut r = [0.0; MAX_MOTORS];
+        let mut j = 0;
+        while j < 8 {
+            r[j] = entries[j];
+            j += 1;
+        }
+        r
+    }
     const HEXA: [[f64; MAX_MOTORS]; 2] = [
-        [0.0, 1.0, -1.0, 0.0, 0.0, 0.0, 0.0, 0.0],
-        [0.0, 0.0, 0.0, 1.0, -1.0, 0.0, 0.0, 0.0],
+        row([0.0, 1.0, -1.0, 0.0, 0.0, 0.0, 0.0, 0.0]),
+        row([0.0, 0.0, 0.0, 1.0, -1.0, 0.0, 0.0, 0.0]),
     ];
     const OCTO: [[f64; MAX_MOTORS]; 4] = [
-        [0.0, 1.0, -1.0, 0.0, 0.0, 0.0, 0.0, 0.0],
-        [0.0, 0.0, -1.0, 1.0, 0.0, 0.0, 0.0, 0.0],
-        [0.0, 0.0, 0.0, 0.0, 0.0, 1.0, -1.0, 0.0],
-        [0.0, 0.0, 0.0, 0.0, 0.0, 0.0, -1.0, 1.0],
+        row([0.0, 1.0, -1.0, 0.0, 0.0, 0.0, 0.0, 0.0]),
+        row([0.0, 0.0, -1.0, 1.0, 0.0, 0.0, 0.0, 0.0]),
+        row([0.0, 0.0, 0.0, 0.0, 0.0, 1.0, -1.0, 0.0]),
+        row([0.0, 0.0, 0.0, 0.0, 0.0, 0.0, -1.0, 1.0]),
     ];
     match kind {
-        FrameKind::Quad => &[],
+        FrameKind::Quad | FrameKind::Custom(_) => &[],
         FrameKind::Hexa => &HEXA,
         FrameKind::Octo => &OCTO,
     }
@@ -340,7 +364,7 @@ impl QRows {
 pub struct Allocator {
     frame: Frame,
     fault_set: FaultSet,
-    s_rot: Mat3x8,
+    s_rot: Mat3xN,
     remaining: Vec<usize>,
     /// Body torque rows of the remaining motors that are identically zero.
     zero_body_row: [bool; 2],
@@ -422,14 +446,17 @@ impl Allocator {
         let z = z_matrix(&self.frame.inertia(), fs.theta, fs.phi)
             .ok_or(ModelError::SingularAttitude { theta: fs.theta })?;
         let w = z * self.s_rot;
-        let vertical = fs.theta.cos() * fs.phi.cos() * p.k_f / p.mass;
+        let vertical = fs.theta.cos() * fs.phi.cos() / p.mass;
         let mut rows = SMatrix::<f64, 4, MAX_MOTORS>::zeros();
         for j in 0..MAX_MOTORS {
             rows[(0, j)] = w[(0, j)];
             rows[(1, j)] = w[(1, j)];
             rows[(2, j)] = w[(2, j)];
             if j < self.frame.motors() && !self.fault_set.is_failed(j) {
-                rows[(3, j)] = vertical;
+                // the E3 component of the rotor's thrust: k_F for the thesis's
+                // frames (the E3 row of (3.41)); a tilted rotor's lateral
+                // thrust is not in the controller's model (docs/vehicle.md)
+                rows[(3, j)] = vertical * self.frame.s_tra()[(2, j)];
             }
         }
         Ok((rows, [fs.psi_ddot, fs.theta_ddot, fs.phi_ddot, fs.c + p.g]))
@@ -463,6 +490,7 @@ impl Allocator {
         let p = self.frame.params();
         let mut out = Allocation {
             frame: self.frame.kind(),
+            vehicle: self.frame.wire_name(),
             fault_set: self.fault_set,
             flight_state: *fs,
             fault_type: FaultType::Infeasible,
@@ -509,8 +537,13 @@ impl Allocator {
         let keep = rowset.rows();
         let k = self.remaining.len();
         let mut thesis_problem = String::new();
+        // a described vehicle has no Q: the general method when the system is not square
+        let general = !self.frame.kind().is_thesis() && k > keep.len();
         // --- the thesis's rule: square with Q, b' = 0
-        if let Some(q) = q_rows(&self.fault_set, k.saturating_sub(keep.len())) {
+        if general {
+            thesis_problem =
+                "the vehicle is not one of the thesis's frames, whose Q rule (5.1)-(5.2) is the thesis's choice among the inputs".into();
+        } else if let Some(q) = q_rows(&self.fault_set, k.saturating_sub(keep.len())) {
             // the square system over the remaining motors only (k × k)
             let rem = &self.remaining;
             let mut a = Mat8::zeros();
@@ -564,14 +597,21 @@ impl Allocator {
             match largest_margin(&phys, &b, keep, &self.remaining, p.u_min, p.u_max) {
                 Ok(u) => {
                     out.u = Some(u);
-                    out.method = Some(Method::LargestMargin);
                     out.system = Some(SolvedSystem::Physical {
                         p: phys,
                         rows: rowset,
                     });
-                    out.message = format!(
-                        "{thesis_problem}; used the realizable input with the largest margin from u_min and u_max instead"
-                    );
+                    if general {
+                        out.method = Some(Method::General);
+                        out.message = format!(
+                            "{thesis_problem}; the general method: the realizable input with the largest margin from u_min and u_max"
+                        );
+                    } else {
+                        out.method = Some(Method::LargestMargin);
+                        out.message = format!(
+                            "{thesis_problem}; used the realizable input with the largest margin from u_min and u_max instead"
+                        );
+                    }
                 }
                 Err(why) => infeasible = Some(format!("{thesis_problem}; {why}")),
             }
@@ -699,21 +739,40 @@ impl Allocator {
             .map(|&j| u[j].abs())
             .fold(p.u_max.abs().min(1e9), f64::max);
         let tol = 1e-10 * scale;
+        // a described vehicle squares no system with Q: its square system is the unique solution
+        let thesis = self.frame.kind().is_thesis();
+        let rule = if thesis {
+            "the Q rule"
+        } else {
+            "the unique solution (as many remaining motors as rows)"
+        };
         for &j in &self.remaining {
             if !u[j].is_finite() {
-                return Err(format!("the Q rule gives a non-finite u_{}", j + 1));
+                return Err(format!("{rule} gives a non-finite u_{}", j + 1));
             }
             if u[j] < p.u_min - tol {
                 return Err(format!(
-                    "the Q rule gives u_{} = {:.6e} rpm² < u_min = {:.6e}",
+                    "{rule} gives u_{} = {:.6e} rpm² < u_min = {:.6e}",
                     j + 1,
                     u[j],
                     p.u_min
                 ));
             }
             if u[j] > p.u_max + tol {
+                let why = if thesis {
+                    String::new()
+                } else {
+                    // what a designer asks: how far short the motors fall
+                    let vertical: f64 = self.frame.s_tra().row(2).sum();
+                    format!(
+                        " (motor {} would need {:.0} % of its largest thrust; the vehicle's thrust-to-weight ratio is {:.2} with every motor)",
+                        j + 1,
+                        100.0 * u[j] / p.u_max,
+                        vertical * p.u_max / (p.mass * p.g)
+                    )
+                };
                 return Err(format!(
-                    "the Q rule gives u_{} = {:.6e} rpm² > u_max = {:.6e}",
+                    "{rule} gives u_{} = {:.6e} rpm² > u_max = {:.6e}{why}",
                     j + 1,
                     u[j],
                     p.u_max

@@ -12,7 +12,7 @@ use serde::{Deserialize, Serialize};
 use crate::aero::{AeroWrench, DragModel, RPM_TO_RAD_S};
 use crate::error::ModelError;
 use crate::fault::FaultSet;
-use crate::frame::{Frame, Mat3x8, MotorVector, MAX_MOTORS};
+use crate::frame::{Frame, Mat3xN, MotorVector, MAX_MOTORS};
 use crate::kinematics::{b_dot, b_matrix, body_rate_matrix, omega_xdot, omega_xdot_dot};
 
 /// The 12 states `(x, ẋ, r, ṙ)`.
@@ -164,9 +164,12 @@ pub struct Dynamics {
     frame: Frame,
     fault_set: FaultSet,
     /// `S_rot^{i1…in}`: failed columns deleted (zeroed), (4.24).
-    s_rot: Mat3x8,
+    s_rot: Mat3xN,
     /// k_F per motor, zero for failed ones: the E3 row of `S_tra^{i1…in}`, (4.25).
     thrust_row: MotorVector,
+    /// The E1, E2 rows of `S_tra` (failed columns zero) for a described
+    /// vehicle with tilted rotors; None when every axis is body E3 (the thesis).
+    lateral_rows: Option<(MotorVector, MotorVector)>,
     inertia: Vector3<f64>,
     inv_inertia: Vector3<f64>,
     inv_mass: f64,
@@ -191,6 +194,10 @@ impl Dynamics {
             .row(2)
             .transpose()
             .into_owned();
+        let lateral_rows = frame.has_tilted_rotors().then(|| {
+            let s = fault_set.delete_columns(frame.s_tra());
+            (s.row(0).transpose(), s.row(1).transpose())
+        });
         let inertia = frame.inertia();
         let drag = frame.params().drag.map(|coefficients| DragModel {
             coefficients,
@@ -211,6 +218,7 @@ impl Dynamics {
             g: frame.params().g,
             s_rot,
             thrust_row,
+            lateral_rows,
             fault_set,
             frame,
         })
@@ -232,6 +240,10 @@ impl Dynamics {
                 self.s_rot[(r, j)] *= k;
             }
             self.thrust_row[j] *= k;
+            if let Some((x, y)) = &mut self.lateral_rows {
+                x[j] *= k;
+                y[j] *= k;
+            }
         }
         self.motor_scale = motor_scale;
         self.cog_offset = Vector3::from(cog_offset);
@@ -253,7 +265,7 @@ impl Dynamics {
         &self.fault_set
     }
     /// `S_rot` with the failed columns deleted.
-    pub fn s_rot(&self) -> &Mat3x8 {
+    pub fn s_rot(&self) -> &Mat3xN {
         &self.s_rot
     }
     /// The E3 row of `S_tra` with the failed columns deleted.
@@ -367,9 +379,13 @@ impl Dynamics {
         // body torque S_rot u + τ_d (+ drag)
         let tau = self.s_rot * u;
         let thrust = self.thrust_row.dot(u);
+        let (lx, ly) = match &self.lateral_rows {
+            None => (0.0, 0.0),
+            Some((x, y)) => (x.dot(u), y.dot(u)),
+        };
         let (fx, fy, fz) = (
-            wrench.force[0] + aero.force[0],
-            wrench.force[1] + aero.force[1],
+            wrench.force[0] + aero.force[0] + lx,
+            wrench.force[1] + aero.force[1] + ly,
             wrench.force[2] + thrust + aero.force[2],
         );
         // a centre of mass off the geometric centre (model error): −d × f_b

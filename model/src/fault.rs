@@ -13,7 +13,7 @@
 use serde::{Deserialize, Serialize};
 
 use crate::error::ModelError;
-use crate::frame::{FrameKind, Mat3x8, MotorVector, MAX_MOTORS};
+use crate::frame::{FrameKind, Mat3xN, MotorVector, MAX_MOTORS};
 
 /// A validated set of failed motors of one frame. Cannot hold motor 0 or a
 /// motor the frame does not have.
@@ -22,7 +22,7 @@ use crate::frame::{FrameKind, Mat3x8, MotorVector, MAX_MOTORS};
 pub struct FaultSet {
     kind: FrameKind,
     /// Bit i set = motor i+1 failed.
-    mask: u8,
+    mask: u16,
 }
 
 #[derive(Serialize, Deserialize)]
@@ -55,7 +55,7 @@ impl FaultSet {
     /// From 1-based motor numbers. Duplicates are one failure; motor 0 or a
     /// number above 2p is an error.
     pub fn new(kind: FrameKind, failed_motors: &[u32]) -> Result<Self, ModelError> {
-        let mut mask = 0u8;
+        let mut mask = 0u16;
         for &m in failed_motors {
             if m == 0 || m as usize > kind.motors() {
                 return Err(ModelError::UnknownMotor {
@@ -98,10 +98,10 @@ impl FaultSet {
     /// Every fault set of the frame, from none to every motor failed (2^2p).
     pub fn all(kind: FrameKind) -> Vec<FaultSet> {
         let n = kind.motors();
-        let mut sets: Vec<FaultSet> = (0..(1u16 << n))
+        let mut sets: Vec<FaultSet> = (0..(1u32 << n))
             .map(|m| FaultSet {
                 kind,
-                mask: m as u8,
+                mask: m as u16,
             })
             .collect();
         sets.sort_by_key(|f| (f.count(), f.failed_motors()));
@@ -109,15 +109,11 @@ impl FaultSet {
     }
 
     /// From a bit mask (bit i = motor i+1), used to enumerate fault sets.
-    pub fn from_mask(kind: FrameKind, mask: u8) -> Result<Self, ModelError> {
-        let allowed = if kind.motors() == 8 {
-            0xFF
-        } else {
-            (1u8 << kind.motors()) - 1
-        };
+    pub fn from_mask(kind: FrameKind, mask: u16) -> Result<Self, ModelError> {
+        let allowed = ((1u32 << kind.motors()) - 1) as u16;
         if mask & !allowed != 0 {
             return Err(ModelError::UnknownMotor {
-                motor: (8 - (mask & !allowed).leading_zeros()),
+                motor: (16 - (mask & !allowed).leading_zeros()),
                 frame: kind.name(),
                 motors: kind.motors(),
             });
@@ -129,10 +125,10 @@ impl FaultSet {
     /// including the empty one, in order of n then index.
     pub fn all_in_thesis(kind: FrameKind) -> Vec<FaultSet> {
         let n = kind.motors();
-        let mut sets: Vec<FaultSet> = (0..(1u16 << n))
+        let mut sets: Vec<FaultSet> = (0..(1u32 << n))
             .map(|m| FaultSet {
                 kind,
-                mask: m as u8,
+                mask: m as u16,
             })
             .filter(|f| f.count() <= kind.max_failures_in_thesis())
             .collect();
@@ -143,7 +139,7 @@ impl FaultSet {
     pub fn kind(&self) -> FrameKind {
         self.kind
     }
-    pub fn mask(&self) -> u8 {
+    pub fn mask(&self) -> u16 {
         self.mask
     }
     /// Number of failures n.
@@ -177,7 +173,7 @@ impl FaultSet {
 
     /// `S^{i1…in}`: the matrix with the failed columns zeroed (the column
     /// deletion of (4.24)–(4.25), kept in place so indices stay 1-based motor numbers).
-    pub fn delete_columns(&self, s: &Mat3x8) -> Mat3x8 {
+    pub fn delete_columns(&self, s: &Mat3xN) -> Mat3xN {
         let mut out = *s;
         for j in 0..MAX_MOTORS {
             if self.is_failed(j) || j >= self.kind.motors() {

@@ -1,7 +1,14 @@
 //! Frames: quad, hexa, octo with the parameters of Tables 5.1–5.3 and the
 //! matrices `S_rot`, `S_tra` exactly as printed in (3.32)–(3.41).
 //!
-//! Matrices are stored with 8 columns (the octo's count); a frame with fewer
+//! Beyond the thesis, a frame may be any vehicle of up to [`MAX_MOTORS`]
+//! rotors described by each rotor's position, thrust axis and spin direction
+//! ([`FrameKind::Custom`], [`crate::vehicle`], docs/vehicle.md): its
+//! matrices are derived from that geometry, `S_rot` column j =
+//! `r_j × k_F a_j ∓ k_M a_j` and `S_tra` column j = `k_F a_j`, which is what
+//! (3.32)–(3.41) are for the thesis's frames (a test checks it to 1e-15).
+//!
+//! Matrices are stored with [`MAX_MOTORS`] columns; a frame with fewer
 //! motors leaves the trailing columns zero, so every hot-path product is the
 //! same fixed-size operation.
 
@@ -11,15 +18,17 @@ use serde::{Deserialize, Serialize};
 use crate::aero::RotorDrag;
 use crate::error::ModelError;
 
-/// The largest motor count a frame has (octo, p = 4).
-pub const MAX_MOTORS: usize = 8;
+/// The largest motor count a vehicle may have (the thesis's largest, the
+/// octo, has 8; a vehicle file up to 12).
+pub const MAX_MOTORS: usize = 12;
 
-/// A 3 × 8 matrix: `S_rot` or `S_tra` padded to eight columns.
-pub type Mat3x8 = SMatrix<f64, 3, MAX_MOTORS>;
-/// A vector of motor inputs `u = (ω1², …, ω2p²)` in rpm², padded to eight entries.
+/// A 3 × [`MAX_MOTORS`] matrix: `S_rot` or `S_tra` padded with zero columns.
+pub type Mat3xN = SMatrix<f64, 3, MAX_MOTORS>;
+/// A vector of motor inputs `u = (ω1², …, ω2p²)` in rpm², padded to [`MAX_MOTORS`] entries.
 pub type MotorVector = SVector<f64, MAX_MOTORS>;
 
-/// The standard symmetric frames of §3.2 (Figures 3.1–3.3).
+/// The standard symmetric frames of §3.2 (Figures 3.1–3.3), and any other
+/// vehicle by its motor count.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, Serialize, Deserialize)]
 #[serde(rename_all = "lowercase")]
 pub enum FrameKind {
@@ -29,6 +38,10 @@ pub enum FrameKind {
     Hexa,
     /// p = 4, eight motors.
     Octo,
+    /// A vehicle described by its rotors ([`crate::vehicle`]) with this many
+    /// motors (2..=[`MAX_MOTORS`]): the thesis's Q rule (5.1)–(5.2) does not
+    /// apply to it; the general method does ([`crate::allocation::Method::General`]).
+    Custom(u8),
 }
 
 impl FrameKind {
@@ -41,25 +54,35 @@ impl FrameKind {
             FrameKind::Quad => 4,
             FrameKind::Hexa => 6,
             FrameKind::Octo => 8,
+            FrameKind::Custom(n) => n as usize,
         }
     }
 
-    /// The name used on the command line and in messages.
+    /// The name used on the command line and in messages (`vehicle` for a
+    /// described one: its own name is [`Frame::label`]).
     pub fn name(self) -> &'static str {
         match self {
             FrameKind::Quad => "quad",
             FrameKind::Hexa => "hexa",
             FrameKind::Octo => "octo",
+            FrameKind::Custom(_) => "vehicle",
         }
     }
 
-    /// The largest number of failures the thesis admits (n ≤ 2p − 2; hexa n ≤ 3, §4.2 Note).
+    /// The largest number of failures the thesis admits (n ≤ 2p − 2; hexa n ≤ 3,
+    /// §4.2 Note); for a described vehicle the general bound n ≤ motors − 2.
     pub fn max_failures_in_thesis(self) -> usize {
         match self {
             FrameKind::Quad => 2,
             FrameKind::Hexa => 3,
             FrameKind::Octo => 6,
+            FrameKind::Custom(n) => (n as usize).saturating_sub(2),
         }
+    }
+
+    /// One of the thesis's three frames (its printed matrices and Q rule apply)?
+    pub fn is_thesis(self) -> bool {
+        !matches!(self, FrameKind::Custom(_))
     }
 }
 
@@ -80,7 +103,10 @@ impl std::str::FromStr for FrameKind {
 
 impl std::fmt::Display for FrameKind {
     fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
-        f.write_str(self.name())
+        match self {
+            FrameKind::Custom(n) => write!(f, "{n}-rotor vehicle"),
+            _ => f.write_str(self.name()),
+        }
     }
 }
 
@@ -146,11 +172,12 @@ pub const ARM: f64 = 0.365;
 pub const PHYSICAL_MOTOR_TIME_CONSTANT: f64 = 0.03;
 
 impl FrameParams {
-    /// The printed parameters of Table 5.1 (quad), 5.2 (hexa) or 5.3 (octo).
+    /// The printed parameters of Table 5.1 (quad), 5.2 (hexa) or 5.3 (octo)
+    /// (a described vehicle brings its own; asked for one, the hexa's).
     pub fn thesis(kind: FrameKind) -> Self {
         let (mass, inertia) = match kind {
             FrameKind::Quad => (1.656, [0.01982, 0.01954, 0.03221]),
-            FrameKind::Hexa => (2.0, [0.02973, 0.02931, 0.048315]),
+            FrameKind::Hexa | FrameKind::Custom(_) => (2.0, [0.02973, 0.02931, 0.048315]),
             FrameKind::Octo => (3.5, [0.03964, 0.03908, 0.06442]),
         };
         FrameParams {
@@ -246,7 +273,7 @@ impl FrameParams {
 #[serde(try_from = "String", into = "String")]
 pub struct SpinPattern {
     /// Bit j set: motor j+1 is a P motor.
-    p_mask: u8,
+    p_mask: u16,
     motors: u8,
 }
 
@@ -255,8 +282,22 @@ impl SpinPattern {
     pub fn alternating(kind: FrameKind) -> Self {
         let motors = kind.motors();
         SpinPattern {
-            p_mask: 0x55 & (((1u16 << motors) - 1) as u8),
+            p_mask: 0x5555 & ((1u16 << motors) - 1),
             motors: motors as u8,
+        }
+    }
+
+    /// The pattern of a described vehicle: `p[j]` true for a P motor.
+    pub fn from_directions(p: &[bool]) -> Self {
+        let mut p_mask = 0u16;
+        for (j, &is_p) in p.iter().enumerate().take(MAX_MOTORS) {
+            if is_p {
+                p_mask |= 1 << j;
+            }
+        }
+        SpinPattern {
+            p_mask,
+            motors: p.len().min(MAX_MOTORS) as u8,
         }
     }
 
@@ -297,10 +338,10 @@ impl std::str::FromStr for SpinPattern {
         };
         if !(2..=MAX_MOTORS).contains(&letters.chars().count()) {
             return Err(bad(format!(
-                "'{letters}': give one letter P or N per motor (4, 6 or 8)"
+                "'{letters}': give one letter P or N per motor (4, 6 or 8 for the thesis's frames)"
             )));
         }
-        let mut p_mask = 0u8;
+        let mut p_mask = 0u16;
         for (j, c) in letters.chars().enumerate() {
             match c.to_ascii_uppercase() {
                 'P' => p_mask |= 1 << j,
@@ -365,13 +406,45 @@ pub fn parse_frame_name(name: &str) -> Result<(FrameKind, Option<SpinPattern>), 
     Ok((kind, pattern))
 }
 
+/// One rotor of a described vehicle (beyond the thesis, docs/vehicle.md).
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+pub struct Rotor {
+    /// Hub position r (m, body frame of the thesis: E1 forward, E3 up) from
+    /// the centre of mass.
+    pub position: [f64; 3],
+    /// Unit thrust direction a (body frame); [0, 0, 1] for the thesis's rotors.
+    pub axis: [f64; 3],
+    /// A P motor turns as the thesis's motor 1 (its drag moment −k_M u a).
+    pub p: bool,
+}
+
+impl Rotor {
+    /// Is the thrust axis body E3 (within 1e-12)?
+    pub fn is_vertical(&self) -> bool {
+        self.axis[0].abs() < 1e-12 && self.axis[1].abs() < 1e-12 && self.axis[2] > 0.0
+    }
+}
+
+/// What a described vehicle adds to its parameters: a name and its rotors.
+#[derive(Debug, Clone, PartialEq)]
+struct Described {
+    name: String,
+    rotors: Vec<Rotor>,
+    /// The description it was read from (a vehicle file's text), kept for
+    /// the recorder; None when built in code.
+    source: Option<String>,
+}
+
 /// A multirotor frame: its kind, parameters and the matrices `S_rot`, `S_tra`.
 #[derive(Debug, Clone, PartialEq)]
 pub struct Frame {
     kind: FrameKind,
     params: FrameParams,
-    s_rot: Mat3x8,
-    s_tra: Mat3x8,
+    s_rot: Mat3xN,
+    s_tra: Mat3xN,
+    /// The rotors of a described vehicle ([`FrameKind::Custom`]); None for
+    /// the thesis's frames, whose geometry is that of §3.2.
+    described: Option<std::sync::Arc<Described>>,
 }
 
 impl Frame {
@@ -382,6 +455,13 @@ impl Frame {
 
     /// A standard frame with custom parameters, validated.
     pub fn with_params(kind: FrameKind, params: FrameParams) -> Result<Self, ModelError> {
+        if let FrameKind::Custom(_) = kind {
+            return Err(ModelError::InvalidParameter {
+                name: "frame".into(),
+                reason: "a described vehicle needs its rotors (a vehicle file, Frame::from_rotors)"
+                    .into(),
+            });
+        }
         params.validate()?;
         let spin = match params.spin_pattern {
             Some(p) => {
@@ -395,12 +475,159 @@ impl Frame {
             params,
             s_rot: s_rot(kind, params.arm, params.k_f, params.k_m, spin),
             s_tra: s_tra(kind, params.k_f),
+            described: None,
         })
     }
 
+    /// A vehicle described by its rotors (motor 1 first), with one k_F, k_M
+    /// and one pair of limits for every rotor in `params`; `params.arm` and
+    /// `params.spin_pattern` are set from the rotors (the largest hub
+    /// distance from the E3 axis; their directions). The matrices are
+    /// `S_rot` column j = `r_j × k_F a_j − k_M a_j` for a P rotor (`+k_M a_j`
+    /// for an N rotor) and `S_tra` column j = `k_F a_j`: for the thesis's
+    /// geometry exactly (3.32)–(3.41).
+    pub fn from_rotors(
+        name: &str,
+        params: FrameParams,
+        rotors: &[Rotor],
+    ) -> Result<Self, ModelError> {
+        let bad = |name: String, reason: String| Err(ModelError::InvalidParameter { name, reason });
+        let n = rotors.len();
+        if !(2..=MAX_MOTORS).contains(&n) {
+            return bad(
+                "rotors".into(),
+                format!("a vehicle has 2 to {MAX_MOTORS} rotors, got {n}"),
+            );
+        }
+        let mut clean = Vec::with_capacity(n);
+        for (j, r) in rotors.iter().enumerate() {
+            if r.position.iter().any(|v| !v.is_finite()) {
+                return bad(
+                    format!("rotors[{j}].position"),
+                    format!("must be three finite numbers, got {:?}", r.position),
+                );
+            }
+            let a = Vector3::from(r.axis);
+            let norm = a.norm();
+            if !(norm.is_finite() && norm > 1e-9) {
+                return bad(
+                    format!("rotors[{j}].axis"),
+                    format!("must be a finite non-zero vector, got {:?}", r.axis),
+                );
+            }
+            if a.z / norm <= 0.0 {
+                return bad(
+                    format!("rotors[{j}].axis"),
+                    format!("must point up (a positive E3 component), got {:?}", r.axis),
+                );
+            }
+            let axis = if r.axis == [0.0, 0.0, 1.0] {
+                r.axis
+            } else {
+                (a / norm).into()
+            };
+            for (i, earlier) in clean.iter().enumerate() {
+                let e: &Rotor = earlier;
+                if e.position == r.position {
+                    return bad(
+                        format!("rotors[{j}].position"),
+                        format!(
+                            "{:?} is rotor {}'s position too (coaxial rotors differ in z)",
+                            r.position,
+                            i + 1
+                        ),
+                    );
+                }
+            }
+            clean.push(Rotor {
+                position: r.position,
+                axis,
+                p: r.p,
+            });
+        }
+        let arm = clean
+            .iter()
+            .map(|r| r.position[0].hypot(r.position[1]))
+            .fold(0.0, f64::max);
+        let directions: Vec<bool> = clean.iter().map(|r| r.p).collect();
+        let params = FrameParams {
+            arm: if arm > 0.0 { arm } else { f64::NAN },
+            spin_pattern: Some(SpinPattern::from_directions(&directions)),
+            ..params
+        };
+        if arm <= 0.0 {
+            return bad(
+                "rotors".into(),
+                "every hub is on the E3 axis: no rotor can make a roll or pitch torque".into(),
+            );
+        }
+        params.validate()?;
+        let (s_rot, s_tra) = matrices_of(&clean, params.k_f, params.k_m);
+        Ok(Frame {
+            kind: FrameKind::Custom(n as u8),
+            params,
+            s_rot,
+            s_tra,
+            described: Some(std::sync::Arc::new(Described {
+                name: name.to_string(),
+                rotors: clean,
+                source: None,
+            })),
+        })
+    }
+
+    /// The same frame with the description it was read from kept (a vehicle
+    /// file's text, which the recorder stores with a bag).
+    pub fn with_source(mut self, text: String) -> Self {
+        if let Some(d) = &self.described {
+            let mut d = (**d).clone();
+            d.source = Some(text);
+            self.described = Some(std::sync::Arc::new(d));
+        }
+        self
+    }
+
+    /// The vehicle file text this frame was read from, if any.
+    pub fn source(&self) -> Option<&str> {
+        self.described.as_ref().and_then(|d| d.source.as_deref())
+    }
+
+    /// Is this a vehicle described by its rotors (not one of the thesis's frames)?
+    pub fn is_described(&self) -> bool {
+        self.described.is_some()
+    }
+
+    /// The same frame (and geometry) with other parameters, validated: what
+    /// a plant that differs from its description uses ([`crate::mismatch`]).
+    pub fn with_frame_params(&self, params: FrameParams) -> Result<Self, ModelError> {
+        match &self.described {
+            None => Self::with_params(self.kind, params),
+            Some(d) => {
+                let f = Self::from_rotors(&d.name, params, &d.rotors)?;
+                Ok(match &d.source {
+                    Some(s) => f.with_source(s.clone()),
+                    None => f,
+                })
+            }
+        }
+    }
+
     /// The same frame with other motor spin directions (None = the thesis's
-    /// alternating pattern); only the third row of `S_rot` changes.
+    /// alternating pattern); only the third row of `S_rot` changes. A
+    /// described vehicle's directions are those of its rotors.
     pub fn with_spin_pattern(self, pattern: Option<SpinPattern>) -> Result<Self, ModelError> {
+        if self.described.is_some() {
+            if pattern.is_none() || pattern == self.params.spin_pattern {
+                return Ok(self);
+            }
+            return Err(ModelError::InvalidParameter {
+                name: "spin_pattern".into(),
+                reason: format!(
+                    "the vehicle '{}' gives each rotor's direction in its file; a spin pattern does not apply",
+                    self.label()
+                ),
+            });
+        }
         let params = FrameParams {
             spin_pattern: pattern,
             ..self.params
@@ -416,8 +643,12 @@ impl Frame {
     }
 
     /// The frame's name with its spin pattern when that is not the thesis's:
-    /// `hexa`, `hexa-ppnnpn` ([`parse_frame_name`] reads it back).
+    /// `hexa`, `hexa-ppnnpn` ([`parse_frame_name`] reads it back); a
+    /// described vehicle's own name.
     pub fn label(&self) -> String {
+        if let Some(d) = &self.described {
+            return d.name.clone();
+        }
         let p = self.spin_pattern();
         if p == SpinPattern::alternating(self.kind) {
             self.kind.name().to_string()
@@ -427,6 +658,16 @@ impl Frame {
                 self.kind.name(),
                 p.to_string().to_ascii_lowercase()
             )
+        }
+    }
+
+    /// The name messages carry (`Allocation.frame`): the kind's (`quad`,
+    /// `hexa`, `octo`, whatever the spin pattern, as before vehicles) or a
+    /// described vehicle's own name.
+    pub fn wire_name(&self) -> String {
+        match &self.described {
+            Some(d) => d.name.clone(),
+            None => self.kind.name().to_string(),
         }
     }
 
@@ -492,29 +733,74 @@ impl Frame {
     pub fn params(&self) -> &FrameParams {
         &self.params
     }
-    /// `S_rot2p`, (3.32), (3.35), (3.38), padded to 8 columns.
-    pub fn s_rot(&self) -> &Mat3x8 {
+    /// `S_rot2p`, (3.32), (3.35), (3.38), padded to [`MAX_MOTORS`] columns.
+    pub fn s_rot(&self) -> &Mat3xN {
         &self.s_rot
     }
-    /// `S_tra2p`, (3.41), padded to 8 columns.
-    pub fn s_tra(&self) -> &Mat3x8 {
+    /// `S_tra2p`, (3.41), padded to [`MAX_MOTORS`] columns.
+    pub fn s_tra(&self) -> &Mat3xN {
         &self.s_tra
     }
     /// Diagonal of the inertia tensor Î.
     pub fn inertia(&self) -> Vector3<f64> {
         Vector3::from(self.params.inertia)
     }
-
-    /// The input that hovers the intact frame: all motors equal, k_F Σu = m g.
-    pub fn hover_u(&self) -> f64 {
-        self.params.mass * self.params.g / (self.params.k_f * self.motors() as f64)
+    /// Is some rotor's thrust axis off body E3 (a described vehicle with tilted rotors)?
+    pub fn has_tilted_rotors(&self) -> bool {
+        self.described
+            .as_ref()
+            .is_some_and(|d| d.rotors.iter().any(|r| !r.is_vertical()))
     }
 
-    /// Motor geometry implied by the matrices, for drawing only (never used to
-    /// build them): motor i sits at angle 180° + (i−1)·360°/2p counter-clockwise
-    /// from E1, at distance ℓ; a P motor of the [`SpinPattern`] (the thesis's
-    /// odd motors) spins counter-clockwise.
+    /// The input that hovers the intact frame: all motors equal, k_F Σu = m g
+    /// (the E3 components of tilted thrust axes for a described vehicle).
+    pub fn hover_u(&self) -> f64 {
+        let vertical = if self.described.is_some() {
+            self.s_tra.row(2).sum()
+        } else {
+            self.params.k_f * self.motors() as f64
+        };
+        self.params.mass * self.params.g / vertical
+    }
+
+    /// Every rotor: a described vehicle's, or the thesis's geometry
+    /// ([`Frame::motor_geometry`]) with vertical axes.
+    pub fn rotors(&self) -> Vec<Rotor> {
+        match &self.described {
+            Some(d) => d.rotors.clone(),
+            None => self
+                .motor_geometry()
+                .iter()
+                .map(|m| Rotor {
+                    position: m.position,
+                    axis: [0.0, 0.0, 1.0],
+                    p: m.counter_clockwise,
+                })
+                .collect(),
+        }
+    }
+
+    /// Where the motors are and how they spin. For the thesis's frames the
+    /// geometry implied by the matrices (never used to build them): motor i
+    /// sits at angle 180° + (i−1)·360°/2p counter-clockwise from E1, at
+    /// distance ℓ; a P motor of the [`SpinPattern`] (the thesis's odd motors)
+    /// spins counter-clockwise. For a described vehicle its rotors.
     pub fn motor_geometry(&self) -> Vec<MotorGeometry> {
+        if let Some(d) = &self.described {
+            return d
+                .rotors
+                .iter()
+                .enumerate()
+                .map(|(i, r)| MotorGeometry {
+                    number: i + 1,
+                    angle: r.position[1]
+                        .atan2(r.position[0])
+                        .rem_euclid(2.0 * std::f64::consts::PI),
+                    position: r.position,
+                    counter_clockwise: r.p,
+                })
+                .collect();
+        }
         let n = self.motors();
         let spin = self.spin_pattern();
         (0..n)
@@ -548,10 +834,28 @@ pub struct MotorGeometry {
     pub counter_clockwise: bool,
 }
 
+/// `S_rot` and `S_tra` of rotors from their geometry: column j of `S_rot` is
+/// the torque `r_j × (k_F a_j)` plus the drag moment `∓k_M a_j` (− for a P
+/// rotor), column j of `S_tra` the force `k_F a_j` (per unit input u_j).
+/// For the thesis's frames this is (3.32)–(3.41) (test
+/// `geometry_derives_the_printed_matrices`).
+pub fn matrices_of(rotors: &[Rotor], kf: f64, km: f64) -> (Mat3xN, Mat3xN) {
+    let mut s_rot = Mat3xN::zeros();
+    let mut s_tra = Mat3xN::zeros();
+    for (j, r) in rotors.iter().enumerate().take(MAX_MOTORS) {
+        let a = Vector3::from(r.axis);
+        let force = a * kf;
+        let torque = Vector3::from(r.position).cross(&force) + a * if r.p { -km } else { km };
+        s_rot.set_column(j, &torque);
+        s_tra.set_column(j, &force);
+    }
+    (s_rot, s_tra)
+}
+
 /// `S_rot2p` exactly as printed: (3.32) quad, (3.35) hexa, (3.38) octo; the
 /// third row from the spin pattern (the thesis's: −k_M odd, +k_M even motors).
-fn s_rot(kind: FrameKind, l: f64, kf: f64, km: f64, spin: SpinPattern) -> Mat3x8 {
-    let mut s = Mat3x8::zeros();
+fn s_rot(kind: FrameKind, l: f64, kf: f64, km: f64, spin: SpinPattern) -> Mat3xN {
+    let mut s = Mat3xN::zeros();
     let lk = l * kf;
     let (row1, row2): (&[f64], &[f64]) = match kind {
         // (3.32)
@@ -572,8 +876,10 @@ fn s_rot(kind: FrameKind, l: f64, kf: f64, km: f64, spin: SpinPattern) -> Mat3x8
                 &[1.0, R, 0.0, -R, -1.0, -R, 0.0, R],
             )
         }
+        // a described vehicle's matrices come from its rotors ([`matrices_of`])
+        FrameKind::Custom(_) => (&[], &[]),
     };
-    for j in 0..kind.motors() {
+    for j in 0..row1.len() {
         s[(0, j)] = row1[j] * lk;
         s[(1, j)] = row2[j] * lk;
         // third row: −k_M for a P motor (the thesis's odd ones), +k_M for an N motor
@@ -583,8 +889,8 @@ fn s_rot(kind: FrameKind, l: f64, kf: f64, km: f64, spin: SpinPattern) -> Mat3x8
 }
 
 /// `S_tra2p`, (3.41): only the E3 row, k_F for every motor.
-fn s_tra(kind: FrameKind, kf: f64) -> Mat3x8 {
-    let mut s = Mat3x8::zeros();
+fn s_tra(kind: FrameKind, kf: f64) -> Mat3xN {
+    let mut s = Mat3xN::zeros();
     for j in 0..kind.motors() {
         s[(2, j)] = kf;
     }
@@ -629,6 +935,75 @@ mod tests {
                 assert_eq!(m.counter_clockwise, f.s_rot()[(2, j)] < 0.0);
             }
         }
+    }
+
+    #[test]
+    fn geometry_derives_the_printed_matrices() {
+        // (3.32)-(3.41) are r × k_F e3 ∓ k_M e3 of the §3.2 geometry: to 1e-15
+        // relative, for every frame and the PPNNPN hexa
+        let mut frames: Vec<Frame> = FrameKind::ALL.iter().map(|&k| Frame::thesis(k)).collect();
+        frames.push(
+            Frame::thesis(FrameKind::Hexa)
+                .with_spin_pattern(Some("PPNNPN".parse().unwrap()))
+                .unwrap(),
+        );
+        for f in frames {
+            let p = f.params();
+            let (s_rot, s_tra) = matrices_of(&f.rotors(), p.k_f, p.k_m);
+            let scale = f.s_rot().amax();
+            assert!((s_rot - f.s_rot()).amax() <= 1e-15 * scale, "{}", f.label());
+            assert_eq!(s_tra, *f.s_tra(), "{}", f.label());
+            // and the same rotors as a described vehicle fly the same matrices
+            let described = Frame::from_rotors("same", *p, &f.rotors()).unwrap();
+            assert_eq!(described.kind(), FrameKind::Custom(f.motors() as u8));
+            assert!((described.s_rot() - f.s_rot()).amax() <= 1e-15 * scale);
+            assert!((described.params().arm - p.arm).abs() <= 1e-15 * p.arm);
+        }
+    }
+
+    #[test]
+    fn a_tilted_coaxial_vehicle_has_lateral_thrust_and_both_torques() {
+        let p = FrameParams::thesis(FrameKind::Quad);
+        let t = 0.1f64;
+        let rotors = [
+            Rotor {
+                position: [0.2, 0.0, 0.05],
+                axis: [0.0, t.sin(), t.cos()],
+                p: true,
+            },
+            Rotor {
+                position: [0.2, 0.0, -0.05],
+                axis: [0.0, 0.0, 1.0],
+                p: false,
+            },
+            Rotor {
+                position: [-0.2, 0.0, 0.0],
+                axis: [0.0, 0.0, 1.0],
+                p: true,
+            },
+            Rotor {
+                position: [0.0, 0.2, 0.0],
+                axis: [0.0, 0.0, 1.0],
+                p: false,
+            },
+        ];
+        let f = Frame::from_rotors("tilted", p, &rotors).unwrap();
+        assert!(f.has_tilted_rotors());
+        // S_tra column 1 is k_F a: a lateral E2 component
+        assert!((f.s_tra()[(1, 0)] - p.k_f * t.sin()).abs() < 1e-20);
+        assert!((f.s_tra()[(2, 0)] - p.k_f * t.cos()).abs() < 1e-20);
+        // the z offset of a tilted rotor makes a roll torque r × F
+        let torque = Vector3::new(0.2, 0.0, 0.05)
+            .cross(&(Vector3::new(0.0, t.sin(), t.cos()) * p.k_f))
+            - Vector3::new(0.0, t.sin(), t.cos()) * p.k_m;
+        assert!((f.s_rot().column(0) - torque).amax() < 1e-20);
+        // coaxial pair: same x, y, different z, accepted; identical positions refused
+        let mut twice = rotors;
+        twice[1].position = twice[0].position;
+        assert!(Frame::from_rotors("bad", p, &twice).is_err());
+        let mut down = rotors;
+        down[2].axis = [0.0, 0.0, -1.0];
+        assert!(Frame::from_rotors("bad", p, &down).is_err());
     }
 
     #[test]

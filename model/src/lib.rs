@@ -10,7 +10,7 @@
 //! stabilize an operating point (Theorems 7, 8).
 //!
 //! Knows nothing of ROS or DDS. One file per concept:
-//! [`frame`], [`kinematics`], [`chart`] (the attitude through θ = ±π/2), [`dynamics`] (+ [`aero`], drag beyond the thesis), [`fault`], [`allocation`],
+//! [`frame`] (+ [`vehicle`], any rotor layout from a vehicle file), [`kinematics`], [`chart`] (the attitude through θ = ±π/2), [`dynamics`] (+ [`aero`], drag beyond the thesis), [`fault`], [`allocation`],
 //! [`linearize`], [`gain`], [`feedback`] (+ [`tilt_margin`], [`position`] the position loop beyond the thesis, [`rejection`] its disturbance observer), [`integrate`] (+ [`mismatch`], a plant that differs from the model), [`sensitivity`],
 //! [`scenario`], which wires them into one closed loop ([`disturbance`]: wrenches
 //! in time), [`sweep`], which flies every fault set of a frame through it, and
@@ -41,6 +41,7 @@ pub mod sensitivity;
 pub mod sensors;
 pub mod sweep;
 pub mod tilt_margin;
+pub mod vehicle;
 pub mod wind;
 
 pub use aero::RotorDrag;
@@ -50,7 +51,7 @@ pub use dynamics::{Dynamics, State, StateVector, Wrench};
 pub use error::ModelError;
 pub use fault::FaultSet;
 pub use feedback::{FeedbackLaw, Reference, Saturation, TiltDirection};
-pub use frame::{Frame, FrameKind, FrameParams, MotorVector, SpinPattern, MAX_MOTORS};
+pub use frame::{Frame, FrameKind, FrameParams, MotorVector, Rotor, SpinPattern, MAX_MOTORS};
 pub use gain::{Gain, GainDesign, LqrWeights, PolePair, Poles};
 pub use integrate::{Ground, Plant, Touchdown};
 pub use linearize::{Linearization, OperatingPoint};
@@ -59,3 +60,4 @@ pub use position::{Mission, PositionLoop, PositionParams};
 pub use recovery::{Recovery, RecoveryConfig, RecoveryLaw, Upset};
 pub use rejection::{DisturbanceObserver, RejectionParams};
 pub use scenario::{Report, Scenario, StabilizerConfig};
+pub use vehicle::VehicleSpec;

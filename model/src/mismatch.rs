@@ -24,7 +24,7 @@
 use serde::{Deserialize, Serialize};
 
 use crate::error::ModelError;
-use crate::frame::{Frame, FrameParams, MotorVector, MAX_MOTORS};
+use crate::frame::{Frame, FrameParams, MotorVector};
 
 /// How the plant's truth differs from the nominal frame.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
@@ -151,7 +151,7 @@ impl Mismatch {
             drag: p.drag.map(|d| d.times(self.drag_scale)),
             ..*p
         };
-        Frame::with_params(frame.kind(), params)
+        frame.with_frame_params(params)
     }
 
     /// Per-motor thrust (and moment) factors, 1 where none is given.
@@ -200,8 +200,6 @@ impl Mismatch {
         f.join(" ")
     }
 }
-
-const _: () = assert!(MAX_MOTORS == 8);
 
 #[cfg(test)]
 mod tests {

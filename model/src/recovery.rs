@@ -554,9 +554,12 @@ mod tests {
     fn box_least_squares_finds_the_constrained_optimum() {
         // ½|d − c|² with c outside the box: the clamp of c is optimal
         let h = SMatrix::<f64, MAX_MOTORS, MAX_MOTORS>::identity();
-        let c = SVector::<f64, MAX_MOTORS>::from_column_slice(&[
-            1.5, -0.3, 0.4, 0.9, 2.0, -1.0, 0.5, 0.5,
-        ]);
+        let c = SVector::<f64, MAX_MOTORS>::from_fn(|j, _| {
+            [1.5, -0.3, 0.4, 0.9, 2.0, -1.0, 0.5, 0.5]
+                .get(j)
+                .copied()
+                .unwrap_or(0.0)
+        });
         let d = box_least_squares(&h, &(-c), 8, &SVector::zeros());
         for a in 0..8 {
             assert!((d[a] - c[a].clamp(0.0, 1.0)).abs() < 1e-12, "{d}");

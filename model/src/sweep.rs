@@ -424,6 +424,7 @@ fn operating_point_label(m: Option<Method>) -> &'static str {
         Some(Method::ThesisQ) => "thesis",
         Some(Method::LargestMargin) => "margin",
         Some(Method::TiltMargin) => "tilt_margin",
+        Some(Method::General) => "general",
         None => "",
     }
 }

@@ -44,7 +44,7 @@ proptest! {
         c in -3.0f64..3.0,
     ) {
         let n = kind.motors();
-        let mask = if n == 8 { mask } else { mask & ((1u8 << n) - 1) };
+        let mask = u16::from(if n == 8 { mask } else { mask & ((1u8 << n) - 1) });
         let faults = FaultSet::from_mask(kind, mask).unwrap();
         prop_assume!(faults.within_thesis());
         let frame = Frame::thesis(kind);

@@ -32,7 +32,7 @@ proptest! {
         xdot in prop::array::uniform3(-20.0f64..20.0),
         rdot in prop::array::uniform3(-15.0f64..15.0),
         wind in prop::array::uniform3(-10.0f64..10.0),
-        u in prop::array::uniform8(0.0f64..1.0e8),
+        u in prop::array::uniform12(0.0f64..1.0e8),
         factor in 0.1f64..10.0,
     ) {
         let frame = Frame::physical(kind)
@@ -58,7 +58,7 @@ proptest! {
         x in prop::array::uniform3(-1.2f64..1.2),
         xdot in prop::array::uniform3(-20.0f64..20.0),
         rdot in prop::array::uniform3(-15.0f64..15.0),
-        u in prop::array::uniform8(0.0f64..1.0e8),
+        u in prop::array::uniform12(0.0f64..1.0e8),
     ) {
         let off = Frame::physical(kind).with_drag(None).unwrap();
         let thesis = Frame::thesis(kind);

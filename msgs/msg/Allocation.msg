@@ -5,7 +5,7 @@ uint8 TYPE_II=2
 uint8 INFEASIBLE=3
 
 std_msgs/Header header
-# quad, hexa or octo
+# quad, hexa or octo (the thesis's frames), or a described vehicle's name (docs/vehicle.md)
 string frame
 uint8[] failed_motors
 uint8 fault_type
@@ -37,3 +37,6 @@ uint8 OPERATING_POINT_TILT_MARGIN=2
 # Smallest tilt acceleration (rad/s^2) reachable within [u_min, u_max] from the published
 # operating point in each of the four directions +theta, -theta, +phi, -phi (0 = one is out of reach).
 float64 tilt_margin
+# A described vehicle (not one of the thesis's frames, whose Q rule (5.1)-(5.2) is theirs only) with more
+# remaining motors than rows: the realizable input with the largest margin from u_min and u_max (docs/vehicle.md).
+uint8 OPERATING_POINT_GENERAL=3

@@ -40,6 +40,125 @@ pub enum Command {
     /// The fault-tolerance map: fly every fault set of the frames from the
     /// standard disturbances, in parallel; CSV, JSON summary, PNG (no DDS).
     Sweep(crate::sweep::SweepCommand),
+    /// Vehicle files (docs/vehicle.md): import one from a Gazebo SDF model or
+    /// PX4 parameters, or show a vehicle (a built-in one too) as a file (no DDS).
+    #[command(subcommand)]
+    Vehicle(VehicleCommand),
+}
+
+/// `plant_node vehicle …`.
+#[derive(Debug, Clone, Subcommand)]
+pub enum VehicleCommand {
+    /// Import FILE (format told from the content: a Gazebo SDF model with
+    /// MulticopterMotorModel plugins, a PX4 airframe or a QGroundControl
+    /// .params export) and write a vehicle file.
+    Import {
+        /// The SDF, airframe or .params file.
+        file: std::path::PathBuf,
+        /// Where to write the vehicle file (default: stdout).
+        #[arg(short, long)]
+        output: Option<std::path::PathBuf>,
+        /// Mass (kg): required for PX4 parameters, which have none.
+        #[arg(long)]
+        mass: Option<f64>,
+        /// Principal inertia Ixx,Iyy,Izz (kg m²): required for PX4 parameters.
+        #[arg(long, value_delimiter = ',')]
+        inertia: Vec<f64>,
+        /// The rotor speed at full command (rpm): required for PX4 parameters.
+        #[arg(long)]
+        max_rpm: Option<f64>,
+        /// Print a JSON summary (hover speed, u/u_max, thrust-to-weight) instead of the file.
+        #[arg(long)]
+        json: bool,
+    },
+    /// Print a vehicle (a file or a built-in name) as a vehicle file, or with
+    /// --json its summary.
+    Show {
+        /// A vehicle file or a built-in name (quad, hexa, octo, hexa-ppnnpn).
+        vehicle: String,
+        #[arg(long)]
+        json: bool,
+    },
+}
+
+/// A vehicle's figures: motor count, hover input and speed, thrust-to-weight.
+pub fn vehicle_summary(frame: &multirotor_model::Frame) -> Value {
+    let p = frame.params();
+    let u = frame.hover_u();
+    let vertical: f64 = frame.s_tra().row(2).sum();
+    json!({
+        "name": frame.label(),
+        "motors": frame.motors(),
+        "mass": p.mass,
+        "inertia": p.inertia,
+        "k_f": p.k_f,
+        "k_m": p.k_m,
+        "u_max": p.u_max,
+        "hover_u": u,
+        "hover_rpm": u.sqrt(),
+        "hover_rad_s": u.sqrt() * multirotor_model::aero::RPM_TO_RAD_S,
+        "hover_fraction_of_u_max": u / p.u_max,
+        "thrust_to_weight": vertical * p.u_max / (p.mass * p.g),
+        "motor_time_constant": p.motor_time_constant,
+        "drag": p.drag.map(|d| json!({"k_d": d.k_d, "k_z": d.k_z, "c_d": d.c_d})),
+        "spin_pattern": frame.spin_pattern().to_string(),
+        "s_rot": (0..3).map(|i| (0..frame.motors()).map(|j| frame.s_rot()[(i, j)]).collect::<Vec<_>>()).collect::<Vec<_>>(),
+    })
+}
+
+fn run_vehicle(c: &VehicleCommand) -> Result<Value, ModelError> {
+    match c {
+        VehicleCommand::Import {
+            file,
+            output,
+            mass,
+            inertia,
+            max_rpm,
+            json,
+        } => {
+            let inertia = match inertia.as_slice() {
+                [] => None,
+                [a, b, c] => Some([*a, *b, *c]),
+                other => {
+                    return Err(ModelError::InvalidParameter {
+                        name: "--inertia".into(),
+                        reason: format!("give three values Ixx,Iyy,Izz, got {}", other.len()),
+                    })
+                }
+            };
+            let spec = crate::vehicle::import(
+                file,
+                crate::vehicle::px4::Px4Extra {
+                    mass: *mass,
+                    inertia,
+                    max_rpm: *max_rpm,
+                },
+            )?;
+            let text = spec.to_yaml();
+            if let Some(out) = output {
+                std::fs::write(out, &text).map_err(|e| ModelError::InvalidParameter {
+                    name: "--output".into(),
+                    reason: format!("{}: {e}", out.display()),
+                })?;
+            }
+            let frame = spec.frame()?;
+            if *json || output.is_some() {
+                Ok(vehicle_summary(&frame))
+            } else {
+                Ok(Value::String(text))
+            }
+        }
+        VehicleCommand::Show { vehicle, json } => {
+            let frame = multirotor_model::vehicle::load(vehicle)?;
+            if *json {
+                Ok(vehicle_summary(&frame))
+            } else {
+                Ok(Value::String(
+                    multirotor_model::vehicle::VehicleSpec::of_frame(&frame).to_yaml(),
+                ))
+            }
+        }
+    }
 }
 
 impl Calculator for Command {
@@ -50,6 +169,8 @@ impl Calculator for Command {
         match self {
             Command::Simulate { .. } => "plant_node simulate",
             Command::Sweep(_) => "plant_node sweep",
+            Command::Vehicle(VehicleCommand::Import { .. }) => "plant_node vehicle import",
+            Command::Vehicle(VehicleCommand::Show { .. }) => "plant_node vehicle show",
         }
     }
 
@@ -57,6 +178,10 @@ impl Calculator for Command {
         match self {
             Command::Simulate { json, .. } => *json,
             Command::Sweep(s) => s.json(),
+            Command::Vehicle(VehicleCommand::Import { json, output, .. }) => {
+                *json || output.is_some()
+            }
+            Command::Vehicle(VehicleCommand::Show { json, .. }) => *json,
         }
     }
 
@@ -64,6 +189,13 @@ impl Calculator for Command {
     fn report(&self) -> ExitCode {
         match self {
             Command::Sweep(s) => s.report(),
+            Command::Vehicle(_) if !self.json() => match self.run() {
+                Ok(Value::String(text)) => {
+                    print!("{text}");
+                    ExitCode::SUCCESS
+                }
+                other => multirotor_cli::report(other, false, self.label()),
+            },
             _ => multirotor_cli::report(self.run(), self.json(), self.label()),
         }
     }
@@ -78,6 +210,7 @@ impl Calculator for Command {
                 ..
             } => simulate(frame, flight, gain, sim),
             Command::Sweep(s) => s.run(),
+            Command::Vehicle(c) => run_vehicle(c),
         }
     }
 }

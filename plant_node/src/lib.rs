@@ -66,6 +66,7 @@ pub mod params;
 pub mod sensing;
 pub mod sim;
 pub mod sweep;
+pub mod vehicle;
 
 pub use params::{Mode, PlantParams, DEFAULT_COMMAND_TIMEOUT};
 pub use sim::{CommandSource, Sim, WallClock};

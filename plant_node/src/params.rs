@@ -5,7 +5,9 @@ use multirotor_model::{
     State,
 };
 use multirotor_ros::{
-    node_params::{drag_spec, frame_spec, frame_with_limits, model_error, motor_limit_specs},
+    node_params::{
+        drag_spec, frame_spec, frame_with_limits, model_error, motor_limit_specs, vehicle_spec,
+    },
     ParamError, ParamSpec, ParamValues, Parameters,
 };
 
@@ -136,6 +138,7 @@ impl Parameters for PlantParams {
         let [u_min, u_max] = motor_limit_specs();
         vec![
             frame_spec(),
+            vehicle_spec(),
             ParamSpec::string("mode", "realtime")
                 .read_only()
                 .description("realtime (paced to the wall clock) or lockstep (one control period per motor_command)"),
@@ -233,9 +236,16 @@ impl Parameters for PlantParams {
                 ),
             ));
         }
-        let frame = frame_with_limits(v)?
-            .with_motor_time_constant(v.f64("motor_time_constant")?)
-            .map_err(|e| model_err("motor_time_constant", e))?;
+        let frame = frame_with_limits(v)?;
+        // a vehicle file's own lag stands unless the parameter is set to another value
+        let tau = v.f64("motor_time_constant")?;
+        let frame = if frame.is_described() && tau == PHYSICAL_MOTOR_TIME_CONSTANT {
+            frame
+        } else {
+            frame
+                .with_motor_time_constant(tau)
+                .map_err(|e| model_err("motor_time_constant", e))?
+        };
         let ground = v.bool("ground")?.then(Ground::default);
         let wind = triple(v, "wind")?;
         let seed = v.i64("turbulence_seed")?;

@@ -211,7 +211,8 @@ impl Sim {
     /// False (and logged) if it is bad or for another frame.
     pub fn set_allocation(&mut self, m: &msg::Allocation) -> bool {
         let kind = self.frame.kind();
-        let parsed = convert::allocation_inputs_from_msg(m).and_then(|(k, faults, fs)| {
+        let own = self.frame.is_described().then_some(&self.frame);
+        let parsed = convert::allocation_inputs_from_msg(m, own).and_then(|(k, faults, fs)| {
             if k != kind {
                 return Err(ModelError::InvalidParameter {
                     name: "allocation".into(),

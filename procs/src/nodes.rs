@@ -15,6 +15,9 @@ pub const LOCKSTEP_TIMEOUT: f64 = 0.05;
 #[derive(Debug, Clone, PartialEq)]
 pub struct NodeConfig {
     pub frame: FrameKind,
+    /// A vehicle file (docs/vehicle.md) every node is given as `vehicle`
+    /// instead of `frame`; its own motor lag stands.
+    pub vehicle: Option<String>,
     /// Lockstep (one control period per command), else realtime.
     pub lockstep: bool,
     /// The stabilizer feeds back (false: the feed-forward alone, chapter 5).
@@ -42,6 +45,7 @@ impl NodeConfig {
     pub fn lockstep(frame: FrameKind) -> NodeConfig {
         NodeConfig {
             frame,
+            vehicle: None,
             lockstep: true,
             active: true,
             stabilizer_state: None,
@@ -53,7 +57,10 @@ impl NodeConfig {
 
     /// `--ros-args ...` of `node` (one of [`NODES`]).
     pub fn ros_args(&self, node: &str) -> Vec<String> {
-        let frame = format!("frame:={}", self.frame.name());
+        let frame = match &self.vehicle {
+            Some(path) => format!("vehicle:={path}"),
+            None => format!("frame:={}", self.frame.name()),
+        };
         let mut v: Vec<String> = vec!["--ros-args".into()];
         let mut param = |p: String| {
             v.push("-p".into());
@@ -81,8 +88,10 @@ impl NodeConfig {
                 };
                 param(format!("mode:={mode}"));
                 param(format!("lockstep_timeout:={LOCKSTEP_TIMEOUT}"));
-                param(drag);
-                param(format!("motor_time_constant:={tau:?}"));
+                param(drag.clone());
+                if self.vehicle.is_none() || !self.drag {
+                    param(format!("motor_time_constant:={tau:?}"));
+                }
                 if self.detect {
                     param("sensor_noise:=true".into());
                 }
@@ -95,10 +104,15 @@ impl NodeConfig {
             DETECTOR => {
                 param(frame);
                 param(drag);
-                param(format!("motor_time_constant:={tau:?}"));
+                if self.vehicle.is_none() || !self.drag {
+                    param(format!("motor_time_constant:={tau:?}"));
+                }
             }
             "stabilizer_node" => {
                 param(format!("active:={}", self.active));
+                if self.vehicle.is_some() {
+                    param(frame);
+                }
                 param(drag);
                 if !self.position_hold {
                     param("position_hold:=false".into());
@@ -155,11 +169,25 @@ mod tests {
             lockstep: false,
             active: false,
             stabilizer_state: Some("state_gated".into()),
-            ..c
+            ..c.clone()
         };
         assert!(realtime
             .ros_args("plant_node")
             .contains(&"mode:=realtime".to_string()));
+        // a vehicle file: every node gets it instead of frame, its own lag stands
+        let vehicle = NodeConfig {
+            vehicle: Some("/v/y6.yaml".into()),
+            ..c.clone()
+        };
+        for n in ["plant_node", "allocator_node", "stabilizer_node", DETECTOR] {
+            let a = vehicle.ros_args(n);
+            assert!(a.contains(&"vehicle:=/v/y6.yaml".to_string()), "{n}: {a:?}");
+            assert!(
+                !a.iter()
+                    .any(|p| p.starts_with("frame:=") || p.starts_with("motor_time_constant")),
+                "{n}: {a:?}"
+            );
+        }
         // detection: measured outputs, the controller side on detected_fault_set
         let detect = NodeConfig {
             detect: true,

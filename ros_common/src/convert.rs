@@ -484,7 +484,7 @@ pub fn fault_type_label(code: u8) -> &'static str {
 pub fn allocation_msg(t: f64, a: &Allocation) -> msg::Allocation {
     msg::Allocation {
         header: header(t, BODY_FRAME),
-        frame: a.frame.name().to_string(),
+        frame: a.vehicle.clone(),
         failed_motors: a.fault_set.failed_motors(),
         fault_type: fault_type_code(a),
         flight_state: flight_state_msg(&a.flight_state),
@@ -514,6 +514,7 @@ pub fn operating_point_code(a: &Allocation) -> u8 {
     match a.method {
         Some(Method::LargestMargin) => msg::Allocation::OPERATING_POINT_MARGIN,
         Some(Method::TiltMargin) => msg::Allocation::OPERATING_POINT_TILT_MARGIN,
+        Some(Method::General) => msg::Allocation::OPERATING_POINT_GENERAL,
         Some(Method::ThesisQ) | None => msg::Allocation::OPERATING_POINT_THESIS,
     }
 }
@@ -522,10 +523,47 @@ pub fn operating_point_code(a: &Allocation) -> u8 {
 /// state, validated. The model's allocation is deterministic, so solving
 /// these again gives the allocation the message carries (this is how the
 /// stabilizer rebuilds it).
+///
+/// `vehicle` is the node's own described vehicle (its `vehicle` parameter),
+/// None when it flies the thesis's frames: an allocation for a thesis frame
+/// is taken only without one, an allocation for a described vehicle only
+/// when it names the node's own (docs/vehicle.md).
 pub fn allocation_inputs_from_msg(
     m: &msg::Allocation,
+    vehicle: Option<&Frame>,
 ) -> Result<(FrameKind, FaultSet, FlightState), ModelError> {
-    let kind: FrameKind = m.frame.parse()?;
+    let kind = match (m.frame.parse::<FrameKind>(), vehicle) {
+        (Ok(kind), None) => kind,
+        (Ok(kind), Some(v)) => {
+            return Err(ModelError::InvalidParameter {
+                name: "allocation".into(),
+                reason: format!(
+                    "it is for a {kind}, this node flies the vehicle '{}'",
+                    v.wire_name()
+                ),
+            })
+        }
+        (Err(_), Some(v)) if v.wire_name() == m.frame => v.kind(),
+        (Err(_), Some(v)) => {
+            return Err(ModelError::InvalidParameter {
+                name: "allocation".into(),
+                reason: format!(
+                    "it is for the vehicle '{}', this node flies '{}'",
+                    m.frame,
+                    v.wire_name()
+                ),
+            })
+        }
+        (Err(e), None) => {
+            return Err(ModelError::InvalidParameter {
+                name: "allocation".into(),
+                reason: format!(
+                    "it is for '{}', not one of the thesis's frames ({e}); give this node the vehicle's file as its vehicle parameter",
+                    m.frame
+                ),
+            })
+        }
+    };
     let faults = fault_set_from_msg(
         kind,
         &msg::FaultSet {
@@ -849,7 +887,7 @@ mod tests {
         assert_eq!(m.rpm[0], 0.0);
         assert!((m.rpm[1] - 5233.8205).abs() < 1e-3, "{:?}", m.rpm);
         assert!(m.condition_number.is_finite());
-        let (kind, f2, fs) = allocation_inputs_from_msg(&m).unwrap();
+        let (kind, f2, fs) = allocation_inputs_from_msg(&m, None).unwrap();
         assert_eq!(
             (kind, f2, fs),
             (FrameKind::Hexa, faults, FlightState::hover())

@@ -14,6 +14,50 @@ pub fn frame_spec() -> ParamSpec {
         .description("quad, hexa or octo (Tables 5.1-5.3)")
 }
 
+/// `vehicle` (read-only, default empty): a vehicle file (docs/vehicle.md) or
+/// a built-in name (`quad`, `hexa`, `octo`, `hexa-ppnnpn`); empty = the
+/// thesis's frame `frame`. Give `frame` or `vehicle`, not both.
+pub fn vehicle_spec() -> ParamSpec {
+    ParamSpec::string("vehicle", "")
+        .read_only()
+        .description("a vehicle file (docs/vehicle.md) or a built-in name; empty = the frame parameter; the same vehicle on every node")
+}
+
+/// The vehicle the `vehicle` parameter names, with `u_min`, `u_max` and
+/// `drag` applied: the file's limits stand unless the parameters are set
+/// to other values than their defaults (then those, the same on every
+/// node); `drag:=false` takes the drag off. None when `vehicle` is empty.
+/// `frame` set too (to anything but its default) is refused.
+pub fn vehicle_frame(v: &ParamValues) -> Result<Option<Frame>, ParamError> {
+    let name = v.str("vehicle")?.trim().to_string();
+    if name.is_empty() {
+        return Ok(None);
+    }
+    if v.str("frame").map(|f| f != "hexa").unwrap_or(false) {
+        return Err(ParamError::invalid(
+            "vehicle",
+            "give frame or vehicle, not both (a vehicle file has its own layout)",
+        ));
+    }
+    let mut frame =
+        multirotor_model::vehicle::load(&name).map_err(|e| model_error("vehicle", e))?;
+    let (u_min, u_max) = (v.f64("u_min")?, v.f64("u_max")?);
+    let p = *frame.params();
+    let u_min = if u_min == 0.0 { p.u_min } else { u_min };
+    let u_max = if u_max == DEFAULT_U_MAX {
+        p.u_max
+    } else {
+        u_max
+    };
+    frame = frame
+        .with_limits(u_min, u_max)
+        .map_err(|e| model_error("u_min/u_max", e))?;
+    if !v.bool("drag")? {
+        frame = frame.with_drag(None).map_err(|e| model_error("drag", e))?;
+    }
+    Ok(Some(frame))
+}
+
 /// `u_min` and `u_max` (rpm²), the limits every motor input stays within.
 /// They must be the same on every node (the plant flies them, the allocator
 /// and the stabilizer respect them).
@@ -52,7 +96,13 @@ pub fn motor_limits(v: &ParamValues) -> Result<(f64, f64), ParamError> {
 
 /// The thesis's frame `frame` with the limits `u_min`, `u_max` and the drag
 /// `drag` selects.
+/// Or the vehicle of `vehicle` ([`vehicle_frame`]) when it is given.
 pub fn frame_with_limits(v: &ParamValues) -> Result<Frame, ParamError> {
+    if v.0.contains_key("vehicle") {
+        if let Some(f) = vehicle_frame(v)? {
+            return Ok(f);
+        }
+    }
     let kind: FrameKind = v.parse("frame")?;
     let (u_min, u_max) = motor_limits(v)?;
     Frame::thesis(kind)

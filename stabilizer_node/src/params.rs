@@ -5,7 +5,9 @@ use multirotor_model::{
     StabilizerConfig,
 };
 use multirotor_ros::{
-    node_params::{drag, drag_spec, model_error, motor_limit_specs, motor_limits},
+    node_params::{
+        drag, drag_spec, model_error, motor_limit_specs, motor_limits, vehicle_frame, vehicle_spec,
+    },
     ParamError, ParamSpec, ParamValues, Parameters,
 };
 
@@ -21,6 +23,10 @@ pub struct StabilizerParams {
     /// The drag the linearization includes (the plant's `drag`): with it a
     /// type II operating point spins at ψ̇* and is linearized there.
     pub drag: Option<RotorDrag>,
+    /// The described vehicle of the `vehicle` parameter (docs/vehicle.md),
+    /// with the limits and drag applied; None: the thesis's frame the
+    /// allocation names (a built-in name given as `vehicle` is that too).
+    pub vehicle: Option<multirotor_model::Frame>,
     /// Land where it is when the operating point cannot be held (a tilt out
     /// of reach, no spin: the hexa adjacent pairs).
     pub land: bool,
@@ -52,6 +58,7 @@ impl Parameters for StabilizerParams {
         let [u_min, u_max] = motor_limit_specs();
         vec![
             drag_spec(),
+            vehicle_spec(),
             ParamSpec::bool("land_when_cannot_hold", true).description(
                 "land where it is (0.3 m/s, motors off on the ground) when a tilt direction is out of reach and nothing spins",
             ),
@@ -198,6 +205,7 @@ impl Parameters for StabilizerParams {
             u_min,
             u_max,
             drag: drag(v)?,
+            vehicle: vehicle_frame(v)?.filter(|f| f.is_described()),
             land: v.bool("land_when_cannot_hold")?,
             recovery: v.bool("recovery")?,
             status_period,

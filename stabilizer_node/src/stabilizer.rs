@@ -106,7 +106,15 @@ impl Stabilizer {
         }
     }
 
+    /// The frame the law is designed for: the node's own described vehicle
+    /// (its `vehicle` parameter, limits and drag already applied), else the
+    /// thesis's frame of the allocation with the node's limits and drag.
     fn frame(&self, kind: FrameKind) -> Result<Frame, ModelError> {
+        if let Some(v) = &self.params.vehicle {
+            if v.kind() == kind {
+                return Ok(v.clone());
+            }
+        }
         Frame::thesis(kind)
             .with_limits(self.params.u_min, self.params.u_max)?
             .with_drag(self.params.drag)
@@ -194,7 +202,8 @@ impl Stabilizer {
     /// the same as the current one (the allocator republishes).
     pub fn on_allocation(&mut self, m: &msg::Allocation) -> Result<bool, String> {
         let (kind, faults, fs) =
-            convert::allocation_inputs_from_msg(m).map_err(|e| format!("bad allocation: {e}"))?;
+            convert::allocation_inputs_from_msg(m, self.params.vehicle.as_ref())
+                .map_err(|e| format!("bad allocation: {e}"))?;
         if let Some(c) = &self.current {
             if c.kind == kind && c.faults == faults && c.flight_state == fs {
                 return Ok(false);

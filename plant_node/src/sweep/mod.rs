@@ -16,7 +16,6 @@ use std::time::Instant;
 
 use clap::{Args, Subcommand};
 use multirotor_cli::{Calculator, GainArgs};
-use multirotor_model::frame::parse_frame_name;
 use multirotor_model::scenario::StabilizerConfig;
 use multirotor_model::sweep::{self, Disturbance, Flight, FrameSets, Row, SweepConfig};
 use multirotor_model::{FaultSet, Frame, ModelError};
@@ -44,10 +43,15 @@ pub enum SweepSub {
 /// What to sweep and where to write it.
 #[derive(Debug, Clone, Args)]
 pub struct SweepArgs {
-    /// Frames to sweep, repeatable: quad, hexa, octo, or one with a spin
-    /// pattern such as hexa-ppnnpn (default: quad, hexa, octo).
-    #[arg(long = "frame", value_name = "FRAME")]
+    /// Frames to sweep, repeatable: quad, hexa, octo, one with a spin
+    /// pattern such as hexa-ppnnpn, or a vehicle file (`--vehicle FILE`,
+    /// docs/vehicle.md) (default: quad, hexa, octo).
+    #[arg(long = "frame", alias = "vehicle", value_name = "FRAME|FILE")]
     pub frames: Vec<String>,
+    /// Every fault set with at most K failed motors (default: those the
+    /// thesis treats, n ≤ 2p − 2, hexa n ≤ 3; a vehicle file n ≤ motors − 2).
+    #[arg(long, value_name = "K")]
+    pub max_failures: Option<usize>,
     /// A fault set to fly, repeatable, failed motors comma separated
     /// (`--failed 1,2 --failed 3`; `none` = intact); needs exactly one
     /// --frame. Default: every fault set of the thesis (n ≤ 2p − 2, hexa n ≤ 3).
@@ -195,15 +199,21 @@ impl SweepArgs {
         names
             .iter()
             .map(|name| {
-                let (kind, pattern) = parse_frame_name(name)?;
-                let mut f = Frame::physical(kind).with_spin_pattern(pattern)?;
+                let mut f = multirotor_model::vehicle::load(name)?;
                 if self.no_drag {
                     f = f.with_drag(None)?;
                 }
                 if let Some(tau) = self.motor_time_constant {
                     f = f.with_motor_time_constant(tau)?;
                 }
-                let sets = if self.failed.is_empty() {
+                let sets = if let (true, Some(k)) = (self.failed.is_empty(), self.max_failures) {
+                    Some(
+                        FaultSet::all(f.kind())
+                            .into_iter()
+                            .filter(|s| s.count() <= k)
+                            .collect(),
+                    )
+                } else if self.failed.is_empty() {
                     None
                 } else {
                     Some(
