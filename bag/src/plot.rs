@@ -53,6 +53,7 @@ pub fn series(bag: &BagContents) -> Result<Series, BagError> {
         ));
     }
     let mut s = Series::default();
+    // as many motor lines as the vehicle has (every state carries its rpm)
     let motors = states.iter().map(|(_, m)| m.rpm.len()).max().unwrap_or(0);
     s.rpm = vec![Vec::with_capacity(states.len()); motors];
     for (_, m) in &states {
@@ -326,6 +327,17 @@ pub fn plot_bag(bag: &BagContents, dir: &Path, size: (u32, u32)) -> Result<Vec<P
     }
     if let Some(p) = progress {
         p.finish_and_clear();
+    }
+    // the vehicle the bag flew (the plant's latched robot_description carries its file)
+    let descriptions: Vec<(u64, multirotor_msgs::std_msgs::String)> =
+        bag.decode("robot_description").unwrap_or_default();
+    if let Some(file) = descriptions
+        .last()
+        .and_then(|(_, d)| multirotor_ros::convert::vehicle_file_of_urdf(&d.data))
+    {
+        let path = dir.join("vehicle.yaml");
+        std::fs::write(&path, file).map_err(|e| BagError::io(&path, e))?;
+        out.push(path);
     }
     Ok(out)
 }

@@ -211,6 +211,8 @@ pub fn system_topics() -> Vec<KnownTopic> {
         known(topics::POSE),
         known(topics::MARKERS),
         known(topics::DISTURBANCE),
+        known(topics::TF_STATIC),
+        known(topics::ROBOT_DESCRIPTION),
     ]
 }
 

@@ -20,6 +20,9 @@ struct Outputs {
     tf: Publisher<multirotor_msgs::tf2_msgs::TFMessage>,
     pose: Publisher<geometry_msgs::PoseStamped>,
     markers: Publisher<multirotor_msgs::visualization_msgs::MarkerArray>,
+    /// Latched, published once: the URDF and the fixed rotor frames.
+    _robot_description: Publisher<multirotor_msgs::std_msgs::String>,
+    _tf_static: Publisher<multirotor_msgs::tf2_msgs::TFMessage>,
     next_viz: f64,
     viz_period: f64,
     next_clock: f64,
@@ -43,7 +46,20 @@ struct Outputs {
 impl Outputs {
     fn new(node: &mut RosNode, p: &PlantParams) -> Result<Outputs, BoxError> {
         let frame_prefix = convert::frame_prefix(node.namespace());
+        // the vehicle as RViz and Foxglove draw it, latched (robot_state_publisher's way)
+        let vehicle_file = match p.frame.source() {
+            Some(text) => text.to_string(),
+            None => multirotor_model::VehicleSpec::of_frame(&p.frame).to_yaml(),
+        };
+        let robot_description = node.advertise(topics::ROBOT_DESCRIPTION)?;
+        robot_description.publish(multirotor_msgs::std_msgs::String {
+            data: convert::robot_description(&p.frame, &frame_prefix, &vehicle_file),
+        })?;
+        let tf_static = node.advertise(topics::TF_STATIC)?;
+        tf_static.publish(convert::rotor_static_tf(&p.frame, &frame_prefix))?;
         Ok(Outputs {
+            _robot_description: robot_description,
+            _tf_static: tf_static,
             state: node.advertise(topics::STATE)?,
             clock: node.advertise(topics::CLOCK)?,
             tf: node.advertise(topics::TF)?,

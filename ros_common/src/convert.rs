@@ -205,6 +205,108 @@ pub fn tf_msg(t: f64, state: &State) -> TFMessage {
     }
 }
 
+/// The rotation taking body E3 to the unit `axis`, as roll, pitch (URDF's
+/// fixed-axis `rpy` with yaw 0): `Ry(pitch) Rx(roll) e3 = axis`.
+fn axis_rpy(axis: [f64; 3]) -> (f64, f64) {
+    let roll = -axis[1].clamp(-1.0, 1.0).asin();
+    let pitch = axis[0].atan2(axis[2]);
+    (roll, pitch)
+}
+
+fn rpy_quaternion(roll: f64, pitch: f64) -> Quaternion {
+    // q = q_y(pitch) ⊗ q_x(roll)
+    let (sr, cr) = (0.5 * roll).sin_cos();
+    let (sp, cp) = (0.5 * pitch).sin_cos();
+    Quaternion {
+        w: cp * cr,
+        x: cp * sr,
+        y: sp * cr,
+        z: -sp * sr,
+    }
+}
+
+/// The element of the URDF that carries the vehicle file (YAML, docs/vehicle.md).
+const VEHICLE_TAG: &str = "multirotor_vehicle";
+
+fn xml_escape(s: &str) -> String {
+    s.replace('&', "&amp;")
+        .replace('<', "&lt;")
+        .replace('>', "&gt;")
+        .replace('"', "&quot;")
+}
+
+/// The vehicle as URDF for `robot_description`: `base_link` (a small box),
+/// a link `rotor_N` per motor (a disc, blue for P, green for N, as the
+/// markers colour them) on a fixed joint at its position and axis, frame
+/// ids with the namespace `prefix` ([`frame_prefix`]). The vehicle file
+/// (the one read, or the built-in written out) rides along in a
+/// `<multirotor_vehicle>` element, which URDF readers ignore and bags keep.
+pub fn robot_description(frame: &Frame, prefix: &str, vehicle_file: &str) -> String {
+    let rotors = frame.rotors();
+    let arm = frame.params().arm;
+    let radius = (0.5 * ROTOR_DIAMETER).min(arm * (std::f64::consts::PI / rotors.len() as f64).sin());
+    let body = format!("{prefix}{BODY_FRAME}");
+    let mut s = format!(
+        "<?xml version=\"1.0\"?>\n<robot name=\"{}\">\n  <material name=\"p\"><color rgba=\"0.2 0.4 1.0 0.8\"/></material>\n  <material name=\"n\"><color rgba=\"0.2 0.8 0.3 0.8\"/></material>\n  <link name=\"{body}\">\n    <visual><geometry><box size=\"{:.3} {:.3} 0.05\"/></geometry></visual>\n  </link>\n",
+        xml_escape(&frame.label()),
+        0.4 * arm,
+        0.4 * arm
+    );
+    for (i, r) in rotors.iter().enumerate() {
+        let (roll, pitch) = axis_rpy(r.axis);
+        let n = i + 1;
+        s.push_str(&format!(
+            "  <link name=\"{prefix}rotor_{n}\">\n    <visual><geometry><cylinder radius=\"{radius:.4}\" length=\"0.01\"/></geometry><material name=\"{}\"/></visual>\n  </link>\n  <joint name=\"{prefix}rotor_{n}_joint\" type=\"fixed\">\n    <parent link=\"{body}\"/>\n    <child link=\"{prefix}rotor_{n}\"/>\n    <origin xyz=\"{} {} {}\" rpy=\"{roll} {pitch} 0\"/>\n  </joint>\n",
+            if r.p { "p" } else { "n" },
+            r.position[0],
+            r.position[1],
+            r.position[2]
+        ));
+    }
+    s.push_str(&format!(
+        "  <{VEHICLE_TAG}>{}</{VEHICLE_TAG}>\n</robot>\n",
+        xml_escape(vehicle_file)
+    ));
+    s
+}
+
+/// The vehicle file a [`robot_description`] carries, if any.
+pub fn vehicle_file_of_urdf(urdf: &str) -> Option<String> {
+    let open = format!("<{VEHICLE_TAG}>");
+    let close = format!("</{VEHICLE_TAG}>");
+    let start = urdf.find(&open)? + open.len();
+    let end = urdf[start..].find(&close)? + start;
+    Some(
+        urdf[start..end]
+            .replace("&lt;", "<")
+            .replace("&gt;", ">")
+            .replace("&quot;", "\"")
+            .replace("&amp;", "&"),
+    )
+}
+
+/// The fixed transforms `base_link → rotor_N` of every rotor for `/tf_static`.
+pub fn rotor_static_tf(frame: &Frame, prefix: &str) -> TFMessage {
+    TFMessage {
+        transforms: frame
+            .rotors()
+            .iter()
+            .enumerate()
+            .map(|(i, r)| {
+                let (roll, pitch) = axis_rpy(r.axis);
+                TransformStamped {
+                    header: header(0.0, &format!("{prefix}{BODY_FRAME}")),
+                    child_frame_id: format!("{prefix}rotor_{}", i + 1),
+                    transform: Transform {
+                        translation: Vector3::new(r.position[0], r.position[1], r.position[2]),
+                        rotation: rpy_quaternion(roll, pitch),
+                    },
+                }
+            })
+            .collect(),
+    }
+}
+
 /// Marker namespace of the arms.
 pub const MARKER_NS_ARMS: &str = "arms";
 /// Marker namespace of the rotors (id = motor number).
@@ -756,6 +858,30 @@ mod tests {
             .markers
             .iter()
             .all(|x| x.header.frame_id == "uav1/base_link"));
+    }
+
+    #[test]
+    fn robot_description_has_a_link_per_rotor_and_carries_the_vehicle_file() {
+        let frame = multirotor_model::vehicle::load("hexa").unwrap();
+        let file = "name: a & <b>\nmass: 2.0\n";
+        let urdf = robot_description(&frame, "uav1/", file);
+        assert_eq!(urdf.matches("<link name=\"uav1/rotor_").count(), 6);
+        assert!(urdf.contains("<link name=\"uav1/base_link\">"));
+        assert_eq!(vehicle_file_of_urdf(&urdf).as_deref(), Some(file));
+        let tf = rotor_static_tf(&frame, "uav1/");
+        assert_eq!(tf.transforms.len(), 6);
+        // motor 1 of the thesis's hexa is on −E1
+        assert!((tf.transforms[0].transform.translation.x + 0.365).abs() < 1e-12);
+        // a tilted axis: the rotor frame's z is the axis
+        for axis in [[0.0, 0.0, 1.0], [0.3, 0.0, 0.954], [0.0, -0.2, 0.98], [0.1, 0.2, 0.97]] {
+            let n = (axis[0] * axis[0] + axis[1] * axis[1] + axis[2] * axis[2]) as f64;
+            let a = [axis[0] / n.sqrt(), axis[1] / n.sqrt(), axis[2] / n.sqrt()];
+            let (roll, pitch) = axis_rpy(a);
+            let z = rotate(&rpy_quaternion(roll, pitch), [0.0, 0.0, 1.0]);
+            for k in 0..3 {
+                assert!((z[k] - a[k]).abs() < 1e-12, "{a:?} -> {z:?}");
+            }
+        }
     }
 
     #[test]

@@ -13,6 +13,7 @@ use multirotor_msgs::{
     },
     rosgraph_msgs::Clock,
     sensor_msgs::Imu,
+    std_msgs::String as StringMsg,
     tf2_msgs::TFMessage,
     visualization_msgs::MarkerArray,
     RosMessage,
@@ -109,6 +110,13 @@ pub const CLOCK: TopicSpec<Clock> = TopicSpec::volatile("/clock");
 /// vehicle's frame ids carry its namespace instead
 /// ([`crate::convert::frame_prefix`]: `uav1/base_link`).
 pub const TF: TopicSpec<TFMessage> = TopicSpec::volatile("/tf");
+/// The fixed rotor frames `base_link → rotor_N` (plant →), latched as
+/// tf2's static broadcaster does; absolute like `/tf`.
+pub const TF_STATIC: TopicSpec<TFMessage> = TopicSpec::latched("/tf_static");
+/// The vehicle as URDF, a link per rotor (plant →), latched as
+/// robot_state_publisher publishes it; the vehicle file inside it
+/// ([`crate::convert::vehicle_file_of_urdf`]).
+pub const ROBOT_DESCRIPTION: TopicSpec<StringMsg> = TopicSpec::latched("robot_description");
 /// The vehicle pose (plant →).
 pub const POSE: TopicSpec<PoseStamped> = TopicSpec::volatile("pose");
 /// Visualization markers (plant →).
