@@ -244,7 +244,8 @@ fn xml_escape(s: &str) -> String {
 pub fn robot_description(frame: &Frame, prefix: &str, vehicle_file: &str) -> String {
     let rotors = frame.rotors();
     let arm = frame.params().arm;
-    let radius = (0.5 * ROTOR_DIAMETER).min(arm * (std::f64::consts::PI / rotors.len() as f64).sin());
+    let radius =
+        (0.5 * ROTOR_DIAMETER).min(arm * (std::f64::consts::PI / rotors.len() as f64).sin());
     let body = format!("{prefix}{BODY_FRAME}");
     let mut s = format!(
         "<?xml version=\"1.0\"?>\n<robot name=\"{}\">\n  <material name=\"p\"><color rgba=\"0.2 0.4 1.0 0.8\"/></material>\n  <material name=\"n\"><color rgba=\"0.2 0.8 0.3 0.8\"/></material>\n  <link name=\"{body}\">\n    <visual><geometry><box size=\"{:.3} {:.3} 0.05\"/></geometry></visual>\n  </link>\n",
@@ -873,7 +874,12 @@ mod tests {
         // motor 1 of the thesis's hexa is on −E1
         assert!((tf.transforms[0].transform.translation.x + 0.365).abs() < 1e-12);
         // a tilted axis: the rotor frame's z is the axis
-        for axis in [[0.0, 0.0, 1.0], [0.3, 0.0, 0.954], [0.0, -0.2, 0.98], [0.1, 0.2, 0.97]] {
+        for axis in [
+            [0.0, 0.0, 1.0],
+            [0.3, 0.0, 0.954],
+            [0.0, -0.2, 0.98],
+            [0.1, 0.2, 0.97],
+        ] {
             let n = (axis[0] * axis[0] + axis[1] * axis[1] + axis[2] * axis[2]) as f64;
             let a = [axis[0] / n.sqrt(), axis[1] / n.sqrt(), axis[2] / n.sqrt()];
             let (roll, pitch) = axis_rpy(a);

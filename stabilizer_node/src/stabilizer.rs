@@ -705,6 +705,46 @@ mod tests {
     }
 
     #[test]
+    fn the_stabilizer_takes_the_vehicle_by_name_with_the_allocation() {
+        let y6 =
+            std::fs::read_to_string(concat!(env!("CARGO_MANIFEST_DIR"), "/../vehicles/y6.yaml"))
+                .unwrap();
+        let vehicle = multirotor_model::vehicle::from_text(&y6).unwrap();
+        let alloc = |f: &Frame, failed: &[u32]| {
+            let a = Allocator::new(f.clone(), FaultSet::new(f.kind(), failed).unwrap())
+                .unwrap()
+                .solve(&FlightState::hover())
+                .unwrap();
+            convert::allocation_msg(0.0, &a)
+        };
+        let m = alloc(&vehicle, &[2]);
+        assert_eq!(m.frame, "y6");
+        assert_eq!(m.operating_point, msg::Allocation::OPERATING_POINT_GENERAL);
+        // without a vehicle parameter: refused with the reason, nothing designed
+        let mut plain = Stabilizer::new(defaults());
+        let e = plain.on_allocation(&m).unwrap_err();
+        assert!(e.contains("'y6'") && e.contains("vehicle parameter"), "{e}");
+        // with it: designed for its own file
+        let mut p = defaults();
+        p.vehicle = Some(vehicle.clone());
+        let mut s = Stabilizer::new(p);
+        assert_eq!(s.on_allocation(&m), Ok(true));
+        // and an allocation for another vehicle or a thesis frame is refused
+        let e = s
+            .on_allocation(&allocation(FrameKind::Hexa, &[1]))
+            .unwrap_err();
+        assert!(e.contains("this node flies the vehicle 'y6'"), "{e}");
+        let x8 = std::fs::read_to_string(concat!(
+            env!("CARGO_MANIFEST_DIR"),
+            "/../vehicles/x8_coax.yaml"
+        ))
+        .unwrap();
+        let other = alloc(&multirotor_model::vehicle::from_text(&x8).unwrap(), &[]);
+        let e = s.on_allocation(&other).unwrap_err();
+        assert!(e.contains("'x8_coax'") && e.contains("'y6'"), "{e}");
+    }
+
+    #[test]
     fn a_command_period_holds_the_command_between_periods() {
         let mut p = defaults();
         p.command_period = 0.004;
