@@ -880,7 +880,7 @@ mod tests {
             [0.0, -0.2, 0.98],
             [0.1, 0.2, 0.97],
         ] {
-            let n = (axis[0] * axis[0] + axis[1] * axis[1] + axis[2] * axis[2]) as f64;
+            let n: f64 = axis[0] * axis[0] + axis[1] * axis[1] + axis[2] * axis[2];
             let a = [axis[0] / n.sqrt(), axis[1] / n.sqrt(), axis[2] / n.sqrt()];
             let (roll, pitch) = axis_rpy(a);
             let z = rotate(&rpy_quaternion(roll, pitch), [0.0, 0.0, 1.0]);
