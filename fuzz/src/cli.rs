@@ -76,6 +76,9 @@ impl CliTarget {
         let frame_jsons = vec![
             r#"{"frame": "hexa", "mass": 2.0, "inertia": [0.02, 0.02, 0.04], "arm": 0.25, "k_f": 1e-7, "k_m": 2e-9, "u_max": 1e8}"#.to_string(),
             r#"{"frame": "quad", "mass": 1.2, "inertia": [0.01, 0.01, 0.02], "arm": 0.2, "k_f": 1.5e-7, "k_m": 3e-9, "u_max": 1e8, "u_min": 0, "motor_time_constant": 0.02}"#.to_string(),
+            // vehicle files (YAML, docs/vehicle.md): the Y6 and a tilted coaxial quad
+            include_str!("../../vehicles/y6.yaml").to_string(),
+            "name: t\nmass: 1.5\ninertia: [0.01, 0.01, 0.02]\nk_f: 1e-7\nk_m: 2e-9\nu_max: 1e8\nrotors:\n  - {position: [0.2, 0, 0.03], axis: [0.1, 0, 1], direction: P}\n  - {position: [0.2, 0, -0.03], direction: N}\n  - {position: [-0.2, 0, 0], direction: P}\n  - {position: [0, 0.2, 0], direction: N}\ndrag: none\n".to_string(),
         ];
         CliTarget {
             binaries: vec![
@@ -236,14 +239,21 @@ impl Target for CliTarget {
                 }
                 _ => {
                     let flag = rng.pick(&b.flags).clone();
-                    if flag.long == "frame-file" {
+                    if flag.long == "vehicle" {
                         let base = rng.pick(&self.frame_jsons).clone();
                         frame_file = Some(if rng.chance(0.8) {
                             mutate_text(rng, &base)
                         } else {
                             base
                         });
-                        args.push("--frame-file".into());
+                        args.push(
+                            if rng.chance(0.5) {
+                                "--vehicle"
+                            } else {
+                                "--frame-file"
+                            }
+                            .into(),
+                        );
                         args.push(if rng.chance(0.9) {
                             self.frame_file.display().to_string()
                         } else {
