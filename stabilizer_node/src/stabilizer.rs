@@ -498,7 +498,7 @@ impl Stabilizer {
         let recovering = c.recovery.as_ref().filter(|r| r.recovering());
         let text = format!(
             "{} failed {} (type {}): {}{}",
-            c.kind,
+            c.allocation.vehicle,
             c.faults.label(),
             c.allocation.fault_type.label(),
             self.summary_of(&c.law, c.tilt.as_ref()),
@@ -630,7 +630,7 @@ impl Stabilizer {
                 let recovered = c.recovery.as_mut().and_then(|rec| {
                     let (cmd, change) = rec.command(t, &upset, law, r3_ref, r3dot_ref);
                     if let Some(change) = change {
-                        let what = format!("{} failed {}", c.kind, c.faults.label());
+                        let what = format!("{} failed {}", c.allocation.vehicle, c.faults.label());
                         crate::upset::log_transition(t, &change, &what);
                         mode_changed = true;
                     }
