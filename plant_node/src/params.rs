@@ -6,7 +6,8 @@ use multirotor_model::{
 };
 use multirotor_ros::{
     node_params::{
-        drag_spec, frame_spec, frame_with_limits, model_error, motor_limit_specs, vehicle_spec,
+        drag_spec, frame_spec, frame_with_limits_and_lag, model_error, motor_limit_specs,
+        vehicle_spec,
     },
     ParamError, ParamSpec, ParamValues, Parameters,
 };
@@ -236,16 +237,7 @@ impl Parameters for PlantParams {
                 ),
             ));
         }
-        let frame = frame_with_limits(v)?;
-        // a vehicle file's own lag stands unless the parameter is set to another value
-        let tau = v.f64("motor_time_constant")?;
-        let frame = if frame.is_described() && tau == PHYSICAL_MOTOR_TIME_CONSTANT {
-            frame
-        } else {
-            frame
-                .with_motor_time_constant(tau)
-                .map_err(|e| model_err("motor_time_constant", e))?
-        };
+        let frame = frame_with_limits_and_lag(v)?;
         let ground = v.bool("ground")?.then(Ground::default);
         let wind = triple(v, "wind")?;
         let seed = v.i64("turbulence_seed")?;

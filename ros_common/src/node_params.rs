@@ -3,7 +3,10 @@
 //! rotor and body drag, docs/physics.md), and how a model error becomes a
 //! parameter error.
 
-use multirotor_model::{frame::DEFAULT_U_MAX, Frame, FrameKind, ModelError, RotorDrag};
+use multirotor_model::{
+    frame::{DEFAULT_U_MAX, PHYSICAL_MOTOR_TIME_CONSTANT},
+    Frame, FrameKind, ModelError, RotorDrag,
+};
 
 use crate::params::{ParamError, ParamSpec, ParamValues};
 
@@ -110,6 +113,21 @@ pub fn frame_with_limits(v: &ParamValues) -> Result<Frame, ParamError> {
         .map_err(|e| model_error("u_min/u_max", e))?
         .with_drag(drag(v)?)
         .map_err(|e| model_error("drag", e))
+}
+
+/// [`frame_with_limits`] with the motor lag of the `motor_time_constant`
+/// parameter (a node that flies the motors: plant, detector): a vehicle
+/// file's own lag stands unless the parameter is set to another value than
+/// its default ([`PHYSICAL_MOTOR_TIME_CONSTANT`]).
+pub fn frame_with_limits_and_lag(v: &ParamValues) -> Result<Frame, ParamError> {
+    let frame = frame_with_limits(v)?;
+    let tau = v.f64("motor_time_constant")?;
+    if frame.is_described() && tau == PHYSICAL_MOTOR_TIME_CONSTANT {
+        return Ok(frame);
+    }
+    frame
+        .with_motor_time_constant(tau)
+        .map_err(|e| model_error("motor_time_constant", e))
 }
 
 /// A model error as a parameter error: an invalid parameter keeps the name
