@@ -29,11 +29,21 @@ struct RosLogger {
 
 static LOGGER: OnceLock<RosLogger> = OnceLock::new();
 
-/// Targets of the DDS stack's own messages.
+/// Targets of the DDS stack's own messages. `tracing`: the records of span
+/// entries and exits that `tracing`'s `log` feature makes (the Foxglove SDK
+/// turns it on); ros2-client enters a span `rosout_raw` for every `/rosout`
+/// message, which would otherwise go to `/rosout` again, for ever.
 fn is_external(target: &str) -> bool {
-    ["rustdds", "ros2_client", "mio", "cdr_encoding", "speedy"]
-        .iter()
-        .any(|p| target.starts_with(p))
+    [
+        "rustdds",
+        "ros2_client",
+        "mio",
+        "cdr_encoding",
+        "speedy",
+        "tracing",
+    ]
+    .iter()
+    .any(|p| target.starts_with(p))
 }
 
 impl RosLogger {
@@ -238,5 +248,6 @@ mod tests {
         assert!(is_external("rustdds::rtps::writer"));
         assert!(is_external("ros2_client::node"));
         assert!(!is_external("plant_node::node"));
+        assert!(is_external("tracing::span::active"));
     }
 }

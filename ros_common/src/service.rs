@@ -63,3 +63,31 @@ impl RosNode {
             })
     }
 }
+
+/// A `std_srvs/srv/Trigger` client.
+pub type TriggerClient = ros2_client::Client<TriggerRequest, TriggerResponse>;
+
+impl RosNode {
+    /// A `std_srvs/srv/Trigger` client of `name` (resolved as for
+    /// [`RosNode::trigger_server`]).
+    pub fn trigger_client(&mut self, name: &str) -> Result<TriggerClient, RosError> {
+        let full = self.resolve_topic(name)?;
+        let n = Name::parse(&full).map_err(|e| RosError::TopicName {
+            name: full.clone(),
+            reason: e.to_string(),
+        })?;
+        self.ros2_node()
+            .create_client::<TriggerRequest, TriggerResponse>(
+                ServiceMapping::Enhanced,
+                &n,
+                &ServiceTypeName::new("std_srvs", "Trigger"),
+                service_qos(),
+                service_qos(),
+            )
+            .map_err(|e| RosError::Create {
+                what: "service client",
+                topic: full,
+                reason: e.to_string(),
+            })
+    }
+}
