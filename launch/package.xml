@@ -20,6 +20,7 @@
   <exec_depend>stabilizer_node</exec_depend>
   <exec_depend>detector_node</exec_depend>
   <exec_depend>multirotor_bag</exec_depend>
+  <exec_depend>multirotor_foxglove</exec_depend>
 
   <export>
     <build_type>ament_cmake</build_type>

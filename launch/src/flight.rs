@@ -14,6 +14,9 @@ use multirotor_ros::{convert, qos, topics, BoxError, Publisher, RosNode, Shutdow
 
 use crate::Args;
 
+/// How `error` ends when SIGINT/SIGTERM stopped the flight.
+pub const STOPPED_EARLY: &str = ": stopped early";
+
 /// The topic the stabilizer reads states from in lockstep.
 pub const GATED_STATE: &str = "state_gated";
 
@@ -167,7 +170,7 @@ impl Flight {
                 io.gated.publish(held)?;
             }
             let next = tokio::select! {
-                signal = shutdown.recv() => f.stop(format!("{signal:?}: stopped early")),
+                signal = shutdown.recv() => f.stop(format!("{signal:?}{STOPPED_EARLY}")),
                 (i, status) = multirotor_procs::first_exit(children) => {
                     f.child_exited(&children[i], status)
                 }

@@ -95,6 +95,16 @@ pub struct Args {
     /// Record every topic into this MCAP bag with `bag record` (if that binary is built).
     #[arg(long, value_name = "PATH")]
     pub record: Option<PathBuf>,
+    /// Also start the Foxglove bridge (`multirotor_foxglove`) on this port of
+    /// 127.0.0.1 (8765 when no port is given): watch and steer the flight
+    /// from Foxglove or Lichtblick (docs/foxglove.md). SIGINT/SIGTERM then end
+    /// the flight normally (summary, exit code 0 or 3).
+    #[arg(long, value_name = "PORT", num_args = 0..=1, default_missing_value = "8765")]
+    pub foxglove: Option<u16>,
+    /// With `--foxglove`: the bridge also listens on this Unix socket
+    /// (scripts/main_job.sh --foxglove relays to it from outside scripts/netns).
+    #[arg(long, value_name = "PATH", requires = "foxglove")]
+    pub foxglove_socket: Option<PathBuf>,
     /// Where the nodes' logs go (default: a new folder under the temp dir).
     #[arg(long, value_name = "DIR")]
     pub log_dir: Option<PathBuf>,
@@ -109,13 +119,23 @@ impl Args {
     }
 }
 
-/// The three nodes, and the recorder with `--record`.
+/// The bridge's ROS arguments for `--foxglove PORT`.
+fn foxglove_args(port: u16, socket: Option<&std::path::Path>) -> Vec<String> {
+    let mut a = vec!["--ros-args".into(), "-p".into(), format!("port:={port}")];
+    if let Some(s) = socket {
+        a.extend(["-p".into(), format!("unix_socket:={}", s.display())]);
+    }
+    a
+}
+
+/// The three nodes, the recorder with `--record`, the bridge with `--foxglove`.
 /// `exes`: the nodes' executables in the order of `NODES`; `bag`: the
-/// recorder's, if it was found.
+/// recorder's, if it was found; `foxglove`: the bridge's.
 fn start_children(
     args: &Args,
     exes: &[PathBuf],
     bag: Option<&std::path::Path>,
+    foxglove: Option<&std::path::Path>,
     log_dir: &std::path::Path,
 ) -> Result<Vec<Child>, (Vec<Child>, BoxError)> {
     let config = NodeConfig {
@@ -149,6 +169,20 @@ fn start_children(
             log::warn!("the bag tool (multirotor_bag) is not built: not recording");
         }
     }
+    if let (Some(port), Some(exe)) = (args.foxglove, foxglove) {
+        let a = foxglove_args(port, args.foxglove_socket.as_deref());
+        match multirotor_procs::spawn(exe, "multirotor_foxglove", &a, &[], log_dir) {
+            Ok(c) => children.push(c),
+            Err(e) => return Err((children, e)),
+        }
+        eprintln!(
+            "multirotor_launch: Foxglove bridge on ws://127.0.0.1:{port}{}",
+            args.foxglove_socket
+                .as_ref()
+                .map(|s| format!(" and unix:{}", s.display()))
+                .unwrap_or_default()
+        );
+    }
     Ok(children)
 }
 
@@ -171,6 +205,17 @@ async fn run(args: Args) -> Result<bool, BoxError> {
     let bag = multirotor_procs::locate::executables(&[("multirotor_bag", "bag")], "")
         .ok()
         .and_then(|mut v| v.pop());
+    let foxglove = match args.foxglove {
+        Some(_) => Some(
+            multirotor_procs::locate::executables(
+                &[("multirotor_foxglove", "multirotor_foxglove")],
+                "cargo build --release -p multirotor_foxglove",
+            )?
+            .pop()
+            .ok_or("multirotor_foxglove not found")?,
+        ),
+        None => None,
+    };
     let log_dir = multirotor_procs::log_dir(args.log_dir.as_deref(), "multirotor_launch")?;
 
     let mut shutdown = Shutdown::new()?;
@@ -178,13 +223,14 @@ async fn run(args: Args) -> Result<bool, BoxError> {
         .args(RosArgs::default())
         .build::<()>()?;
     let mut io = Topics::new(&mut node, args.detect)?;
-    let mut children = match start_children(&args, &exes, bag.as_deref(), &log_dir) {
-        Ok(c) => c,
-        Err((mut started, e)) => {
-            multirotor_procs::stop(&mut started, Duration::from_secs(5)).await;
-            return Err(e);
-        }
-    };
+    let mut children =
+        match start_children(&args, &exes, bag.as_deref(), foxglove.as_deref(), &log_dir) {
+            Ok(c) => c,
+            Err((mut started, e)) => {
+                multirotor_procs::stop(&mut started, Duration::from_secs(5)).await;
+                return Err(e);
+            }
+        };
     let wall = Instant::now();
     let flown = Flight::fly(
         &args,
@@ -198,7 +244,15 @@ async fn run(args: Args) -> Result<bool, BoxError> {
     let wall_s = wall.elapsed().as_secs_f64();
     let stopped = multirotor_procs::stop(&mut children, Duration::from_secs(5)).await;
     node.shutdown().await;
-    let flight = flown?;
+    let mut flight = flown?;
+    // with the bridge a flight runs until the user stops it: a normal end
+    let stopped_by_user = flight
+        .error
+        .as_deref()
+        .is_some_and(|e| e.ends_with(flight::STOPPED_EARLY));
+    if args.foxglove.is_some() && stopped_by_user {
+        flight.error = None;
+    }
     summary::print(&args, &faults, &flight, wall_s, &stopped, &log_dir);
     if let Some(e) = flight.error {
         eprintln!("multirotor_launch: {e}");
