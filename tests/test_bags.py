@@ -107,6 +107,36 @@ def test_foxglove_layout_is_json():
         assert needle in text, needle
 
 
+def test_foxglove_live_layout_steers_through_the_bridge():
+    """bags/foxglove_live.json (docs/foxglove.md): the 3D panel shows the
+    markers and tf and its pose tool publishes /goal_pose (Foxglove's default
+    is /move_base_simple/goal, which nothing reads); plots of /state; publish
+    panels send /fault_set and /goal_pose messages the bridge decodes (only
+    fields of the types); the land button calls /land."""
+    data = json.loads((ROOT / "bags/foxglove_live.json").read_text())
+    panels = data["configById"]
+    three_d = [c for pid, c in panels.items() if pid.startswith("3D!")]
+    assert len(three_d) == 1
+    v = three_d[0]
+    assert v["publish"]["type"] == "pose" and v["publish"]["poseTopic"] == "/goal_pose", v["publish"]
+    assert v["topics"]["/markers"]["visible"] and v["topics"]["/tf"]["visible"]
+    plotted = {p["value"] for pid, c in panels.items() if pid.startswith("Plot!") for p in c["paths"]}
+    assert {"/state.psi", "/state.position.z", "/state.rpm[0]"} <= plotted, plotted
+    fields = {"/fault_set": ({"failed_motors"}, "multirotor_msgs/msg/FaultSet"),
+              "/goal_pose": ({"header", "pose"}, "geometry_msgs/msg/PoseStamped")}
+    published = {}
+    for pid, c in panels.items():
+        if pid.startswith("Publish!"):
+            keys, datatype = fields[c["topicName"]]
+            value = json.loads(c["value"])
+            assert set(value) <= keys and c["datatype"] == datatype, (pid, value)
+            published.setdefault(c["topicName"], []).append(value)
+    assert any(v["failed_motors"] for v in published["/fault_set"]), published
+    assert [] in [v["failed_motors"] for v in published["/fault_set"]]
+    assert "/goal_pose" in published
+    assert any(c.get("serviceName") == "/land" for pid, c in panels.items() if pid.startswith("CallService!"))
+
+
 # ---------------------------------------------------------------- the layouts
 
 def _is_plain_object(v) -> bool:
