@@ -261,3 +261,50 @@ def test_bridge_during_a_flight_with_both_subprotocols(launch, bins):
     bridge.assert_alive()
     out = bridge.output()
     assert "panicked" not in out, out[-2000:]
+
+
+def free_port():
+    import socket
+    with socket.socket() as s:
+        s.bind(("127.0.0.1", 0))
+        return s.getsockname()[1]
+
+
+def test_launcher_with_the_bridge_through_the_relay_until_interrupted(launch, bins, tmp_path):
+    """`multirotor_launch --realtime --foxglove PORT --foxglove-socket S` as
+    scripts/main_job.sh --foxglove starts it (here with the debug binaries),
+    and scripts/foxglove_relay.py in front of the socket (outside
+    scripts/netns there; in the same namespace here, which changes nothing
+    for a Unix socket): a client through the relay gets serverInfo and
+    states; SIGINT then ends the flight normally (summary, exit 0)."""
+    import sys
+
+    from harness import ROOT
+
+    sock = tmp_path / "foxglove.sock"
+    port, relay_port = free_port(), free_port()
+    launcher = launch([bins / "multirotor_launch", "--realtime", "--duration", "1e9",
+                       "--foxglove", str(port), "--foxglove-socket", str(sock),
+                       "--log-dir", str(tmp_path / "logs")], name="multirotor_launch")
+    relay = launch([sys.executable, ROOT / "scripts/foxglove_relay.py",
+                    "--listen", f"127.0.0.1:{relay_port}", "--unix", str(sock)], name="relay")
+    relay.wait_for_output(r"foxglove_relay: ws://", 10)
+    launcher.wait_for_output(r"failing motors", 30)
+
+    async def through_relay():
+        async with connect(f"ws://127.0.0.1:{relay_port}", subprotocols=["foxglove.websocket.v1"],
+                           open_timeout=10, close_timeout=1) as ws:
+            assert ws.subprotocol == "foxglove.websocket.v1"
+            s = Session(ws)
+            await s.pump(lambda: s.info and "/state" in s.channels, 20, "serverInfo and /state")
+            sub = await s.subscribe("/state")
+            await s.pump(lambda: len(s.data.get(sub, [])) >= 20, 10, "20 states through the relay")
+            t, m = s.decoded(sub, "/state")[-1]
+            assert stamp_ns(m) > 500_000_000, "a state after the fault at 0.5 s"
+
+    asyncio.run(through_relay())
+    assert launcher.stop(sigint_timeout=20) == 0, launcher.tail()
+    out = launcher.stdout()
+    assert "multirotor_foxglove: exit status: 0" in out, out
+    assert "held            yes" in out, out
+    relay.stop()
