@@ -339,6 +339,10 @@ def cmd_smoke(ws: str, spec_path: str) -> None:
     if "multirotor_launch" in spec:
         cmd = [str(exe("multirotor_launch", "multirotor_launch")), "--json", "--duration", "1.5",
                "--log-dir", str(log_dir / "launch")]
+        # and the installed Foxglove bridge beside them (any free port)
+        with_bridge = "multirotor_foxglove" in spec
+        if with_bridge:
+            cmd += ["--foxglove", "0"]
         run = subprocess.run(cmd, capture_output=True, text=True, timeout=180, env=env)
         lines = run.stdout.strip().splitlines()
         if run.returncode != 0 or not lines:
@@ -348,6 +352,13 @@ def cmd_smoke(ws: str, spec_path: str) -> None:
             fail(f"installed multirotor_launch: {summary}")
         ok(f"installed multirotor_launch started the installed nodes: type I, held "
            f"(largest tilt after the fault {summary['max_tilt_after_fault']:.2e} rad)")
+        if with_bridge:
+            logs = "".join(p.read_text(errors="replace")
+                           for p in (log_dir / "launch").glob("multirotor_foxglove*"))
+            port = re.search(r"multirotor_foxglove: port (\d+)", logs)
+            if not port:
+                fail(f"the installed multirotor_foxglove did not start: {logs[-2000:]}")
+            ok(f"installed multirotor_launch --foxglove started the installed bridge (port {port.group(1)})")
     print(f"colcon_check: {len(passed)} passed, 0 failed", flush=True)
 
 
