@@ -119,6 +119,9 @@ def test_foxglove_live_layout_steers_through_the_bridge():
     assert len(three_d) == 1
     v = three_d[0]
     assert v["publish"]["type"] == "pose" and v["publish"]["poseTopic"] == "/goal_pose", v["publish"]
+    # the pose tool stamps its goal with the display frame (followTf), and
+    # the stabilizer takes goals in frame world only
+    assert v["followTf"] == "world", v["followTf"]
     assert v["topics"]["/markers"]["visible"] and v["topics"]["/tf"]["visible"]
     plotted = {p["value"] for pid, c in panels.items() if pid.startswith("Plot!") for p in c["paths"]}
     assert {"/state.psi", "/state.position.z", "/state.rpm[0]"} <= plotted, plotted

@@ -129,6 +129,16 @@ fn merge(base: &mut Value, patch: Value, path: &str) -> Result<(), String> {
                 } else {
                     format!("{path}.{k}")
                 };
+                // what Foxglove's 3D panel sends for a ROS 1 header too:
+                // `seq` (gone in ROS 2) and a time's `nsec` (`nanosec`)
+                let k = if k == "nsec" && b.contains_key("nanosec") {
+                    "nanosec".to_string()
+                } else {
+                    k
+                };
+                if k == "seq" && path.ends_with("header") && !b.contains_key("seq") {
+                    continue;
+                }
                 match b.get_mut(&k) {
                     Some(slot) => merge(slot, v, &here)?,
                     None => return Err(format!("unknown field `{here}`")),
@@ -201,6 +211,32 @@ mod tests {
                 failed_motors: vec![1, 3]
             })
         );
+    }
+
+    /// What Foxglove's 3D panel publishes with its pose tool: a ROS 1
+    /// style header (`seq`, a stamp with `nsec`) in the display frame.
+    #[test]
+    fn the_3d_panel_s_goal_is_taken() {
+        let m = Target::Goal
+            .decode(
+                "json",
+                br#"{"header": {"seq": 0, "stamp": {"sec": 1766412000, "nsec": 250000000}, "frame_id": "world"},
+                     "pose": {"position": {"x": 1.0, "y": 2.0, "z": 0.0},
+                              "orientation": {"x": 0.0, "y": 0.0, "z": 0.38268343, "w": 0.92387953}}}"#,
+            )
+            .unwrap();
+        let Incoming::Goal(g) = m else {
+            panic!("{m:?}")
+        };
+        assert_eq!(g.header.stamp.sec, 1766412000);
+        assert_eq!(g.header.stamp.nanosec, 250000000);
+        assert_eq!((g.pose.position.x, g.pose.position.y), (1.0, 2.0));
+        assert_eq!(g.pose.orientation.w, 0.92387953);
+        // `seq` only where a header is
+        let e = Target::Goal
+            .decode("json", br#"{"pose": {"seq": 1}}"#)
+            .unwrap_err();
+        assert!(e.contains("unknown field `pose.seq`"), "{e}");
     }
 
     #[test]
