@@ -5,7 +5,10 @@ use std::{
     collections::{HashMap, HashSet},
     net::SocketAddr,
     process::ExitCode,
-    sync::{Arc, Mutex, OnceLock},
+    sync::{
+        atomic::{AtomicU64, Ordering},
+        Arc, Mutex, OnceLock,
+    },
     task::Poll,
     time::{Duration, Instant, SystemTime, UNIX_EPOCH},
 };
@@ -140,11 +143,27 @@ enum FromClient {
 struct Listener {
     tx: tokio::sync::mpsc::UnboundedSender<FromClient>,
     topics: Arc<Mutex<HashMap<ChannelId, Arc<Forwarded>>>>,
+    /// Client messages refused so far.
+    refused: AtomicU64,
 }
 
-fn refuse(client: &Client, why: String) {
-    log::warn!("client {}: {why}", u32::from(client.id()));
-    client.send_status(Status::warning(why));
+/// Refusals logged one by one; after them, every [`LOG_EVERY`]-th (a client
+/// sending garbage at 1 kHz must not flood the log and `/rosout`).
+const LOG_FIRST: u64 = 20;
+const LOG_EVERY: u64 = 1000;
+
+impl Listener {
+    /// Say why to the client (a warning status), and to the log.
+    fn refuse(&self, client: &Client, why: String) {
+        let n = self.refused.fetch_add(1, Ordering::Relaxed) + 1;
+        if n <= LOG_FIRST || n.is_multiple_of(LOG_EVERY) {
+            log::warn!(
+                "client {}: {why} ({n} client message(s) refused so far)",
+                u32::from(client.id())
+            );
+        }
+        client.send_status(Status::warning(why));
+    }
 }
 
 impl ServerListener for Listener {
@@ -157,7 +176,7 @@ impl ServerListener for Listener {
                 ch.encoding,
                 t.topic()
             ),
-            Err(why) => refuse(&client, format!("refusing its channel: {why}")),
+            Err(why) => self.refuse(&client, format!("refusing its channel: {why}")),
         }
     }
 
@@ -168,7 +187,7 @@ impl ServerListener for Listener {
             Ok(m) => {
                 let _ = self.tx.send(FromClient::Publish(m));
             }
-            Err(why) => refuse(
+            Err(why) => self.refuse(
                 &client,
                 format!("refusing a message on {}: {why}", ch.topic),
             ),
@@ -417,6 +436,7 @@ pub async fn run(ros: RosArgs) -> Result<(), BoxError> {
         .listener(Arc::new(Listener {
             tx: tx.clone(),
             topics: Arc::clone(&by_channel),
+            refused: AtomicU64::new(0),
         }))
         .services([land_service(tx)])
         .start()
