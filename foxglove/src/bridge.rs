@@ -453,7 +453,8 @@ pub async fn run(ros: RosArgs) -> Result<(), BoxError> {
     let shared = Arc::new(Shared {
         time: TimeBase::new(p.sim_time),
         sim_time: p.sim_time,
-        min_interval: (p.max_rate > 0.0).then(|| Duration::from_secs_f64(1.0 / p.max_rate)),
+        // clamped: a tiny max_rate cannot overflow a Duration
+        min_interval: (p.max_rate > 0.0).then(|| multirotor_ros::runtime::secs(1.0 / p.max_rate)),
         server: OnceLock::new(),
     });
     let _ = shared.server.set(server);
