@@ -43,7 +43,8 @@ def _example_bags():
 
 BAGS = _example_bags()
 SYSTEM_TOPICS = {"/state", "/allocation", "/motor_command", "/fault_set", "/flight_state",
-                 "/stabilizer/status", "/clock", "/tf", "/pose", "/markers"}
+                 "/stabilizer/status", "/clock", "/tf", "/pose", "/markers",
+                 "/robot_description", "/tf_static"}
 
 
 def bag_binary() -> Path:

@@ -34,7 +34,7 @@ from test_nodes_dds import start_nodes  # noqa: E402
 
 OFFERS = (["foxglove.websocket.v1"], ["foxglove.sdk.v1", "foxglove.websocket.v1"])
 WANTED = ("/state", "/allocation", "/tf", "/clock", "/stabilizer/status", "/markers",
-          "/fault_set", "/motor_command")
+          "/fault_set", "/motor_command", "/robot_description", "/tf_static")
 
 
 class Session:
@@ -75,6 +75,8 @@ class Session:
                 self.info = j
             elif op == "advertise":
                 for c in j["channels"]:
+                    # one channel a topic (the plant's /tf_static is a system topic too)
+                    assert c["topic"] not in self.channels or self.channels[c["topic"]]["id"] == c["id"], c
                     self.channels[c["topic"]] = c
             elif op == "advertiseServices":
                 for s in j["services"]:
@@ -151,6 +153,7 @@ async def check_offer(port, offer, goal, encoding, session_extra):
         assert "MSG: builtin_interfaces/Time" in s.channels["/state"]["schema"]
         assert s.channels["/tf"]["schemaName"] == "tf2_msgs/msg/TFMessage"
         assert s.channels["/clock"]["schemaName"] == "rosgraph_msgs/msg/Clock"
+        assert s.channels["/robot_description"]["schemaName"] == "std_msgs/msg/String"
 
         # state: decoded with the advertised schema, logged at its stamp
         state_sub = await s.subscribe("/state")

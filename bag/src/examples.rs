@@ -179,6 +179,22 @@ pub fn write_scenario(
         pose: add(&mut w, topics::POSE)?,
         markers: add(&mut w, topics::MARKERS)?,
     };
+    // the vehicle, latched at t = 0 as the plant publishes it
+    let description = add(&mut w, topics::ROBOT_DESCRIPTION)?;
+    let tf_static = add(&mut w, topics::TF_STATIC)?;
+    let vehicle_file = match sc.frame.source() {
+        Some(text) => text.to_string(),
+        None => multirotor_model::VehicleSpec::of_frame(&sc.frame).to_yaml(),
+    };
+    w.write(
+        description,
+        0,
+        0,
+        &multirotor_msgs::std_msgs::String {
+            data: convert::robot_description(&sc.frame, "", &vehicle_file),
+        },
+    )?;
+    w.write(tf_static, 0, 0, &convert::rotor_static_tf(&sc.frame, ""))?;
     let kind = sc.frame.kind();
     let every = |hz: f64| ((1.0 / hz / sc.step).round() as usize).max(1);
     let (n_state, n_markers, n_status) = (

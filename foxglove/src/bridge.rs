@@ -476,8 +476,11 @@ pub async fn run(ros: RosArgs) -> Result<(), BoxError> {
     for t in system_topics() {
         topics.forward(&t.name, t.type_name, t.latched)?;
     }
-    // tf2's static transforms: none of the nodes publishes them today
-    topics.forward(TF_STATIC, topics::TF.type_name(), true)?;
+    // tf2's static transforms (the plant's rotor frames are among the
+    // system's topics; any other publisher's too)
+    if !topics.known.contains(TF_STATIC) {
+        topics.forward(TF_STATIC, topics::TF.type_name(), true)?;
+    }
     let mut errors = StatusLog::new();
     let mut look = tokio::time::interval(DISCOVERY_PERIOD);
     look.set_missed_tick_behavior(tokio::time::MissedTickBehavior::Delay);
