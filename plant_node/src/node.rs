@@ -62,7 +62,7 @@ impl Outputs {
             },
             sensing: match p.sensor_noise {
                 Some(seed) => Some((
-                    Sensing::new(p.control_period, seed)?,
+                    Sensing::new(p.control_period, seed, Sim::delay_periods(p))?,
                     node.advertise(topics::IMU)?,
                     node.advertise(topics::STATE_TRUTH)?,
                 )),
@@ -82,20 +82,24 @@ impl Outputs {
     /// the detection soak's recorder lose samples in 2 of 2.
     fn publish(&mut self, sim: &Sim, force_viz: bool) -> Time {
         let t = sim.time();
-        let m = sim.state_msg();
-        let stamp = m.header.stamp.clone();
         let errors = &mut self.errors;
-        match &mut self.sensing {
+        let stamp = match &mut self.sensing {
             Some((sensing, imu, truth)) => {
+                // the estimate on `state` is the delayed one; the truth never is
                 let (measured, sample) = sensing.measure(sim, &self.body_frame);
+                let stamp = measured.header.stamp.clone();
                 imu.publish_or_report(sample, errors);
                 self.state.publish_or_report(measured, errors);
-                truth.publish_or_report(m, errors);
+                truth.publish_or_report(sim.true_state_msg(), errors);
+                stamp
             }
             None => {
+                let m = sim.state_msg();
+                let stamp = m.header.stamp.clone();
                 self.state.publish_or_report(m, errors);
+                stamp
             }
-        }
+        };
         // /clock every clock_period of simulated time (the first at t = 0)
         if force_viz || t >= self.next_clock - 1e-12 {
             self.next_clock = t + self.clock_period;

@@ -180,7 +180,7 @@ impl Parameters for PlantParams {
                 .description("seed of the sensor noise (≥ 0): the same seed gives the same noise"),
             ParamSpec::double("state_delay", 0.0)
                 .read_only()
-                .description("the published state is this late (s, whole control periods, ≤ 1 s): the state that long ago, stamped now; not with sensor_noise (docs/disturbance.md)"),
+                .description("the published state is this late (s, whole control periods, ≤ 1 s): the state (with sensor_noise the estimate) that long ago, stamped now; imu and state_truth are not delayed (docs/disturbance.md)"),
             ParamSpec::double("mass_scale", 1.0)
                 .read_only()
                 .description("model error: the plant's mass is this times the frame's the other nodes assume (docs/disturbance.md)"),

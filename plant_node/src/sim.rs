@@ -72,10 +72,65 @@ pub struct Sim {
     /// plant's fault set (same failed motors when it arrived or since).
     latest_allocation: Option<FeedForward>,
     feed_forward: Option<FeedForward>,
-    /// The states of the last `state_delay` control periods, oldest first
-    /// (empty without a delay).
-    delayed: std::collections::VecDeque<msg::MultirotorState>,
-    delay_periods: usize,
+    /// The true states of the last `state_delay` control periods.
+    delayed: DelayLine,
+}
+
+/// The states of the last `periods` control periods and the current one,
+/// oldest first: what the plant publishes on `state` with a `state_delay`
+/// (the true state, or with `sensor_noise` the estimate, [`crate::sensing`]).
+#[derive(Debug, Clone, Default)]
+pub struct DelayLine {
+    periods: usize,
+    states: std::collections::VecDeque<msg::MultirotorState>,
+}
+
+impl DelayLine {
+    /// A delay of `periods` control periods (0: none, nothing is kept).
+    pub fn new(periods: usize) -> Self {
+        DelayLine {
+            periods,
+            states: std::collections::VecDeque::with_capacity(periods + 1),
+        }
+    }
+
+    /// The delay in control periods.
+    pub fn periods(&self) -> usize {
+        self.periods
+    }
+
+    /// Take the state of a control period; one with the same stamp as the
+    /// last taken replaces it (a state published again).
+    pub fn push(&mut self, m: msg::MultirotorState) {
+        if self.periods == 0 {
+            return;
+        }
+        if self
+            .states
+            .back()
+            .is_some_and(|b| b.header.stamp == m.header.stamp)
+        {
+            self.states.pop_back();
+        }
+        self.states.push_back(m);
+        while self.states.len() > self.periods + 1 {
+            self.states.pop_front();
+        }
+    }
+
+    /// What to publish now: the state `periods` ago (before there is one,
+    /// the oldest taken) stamped as `current`; `current` itself without a
+    /// delay.
+    pub fn output(&self, current: msg::MultirotorState) -> msg::MultirotorState {
+        match self.states.front() {
+            Some(old) if self.periods > 0 => {
+                let mut m = old.clone();
+                m.header.stamp = current.header.stamp;
+                m
+            }
+            _ => current,
+        }
+    }
 }
 
 impl Sim {
@@ -102,7 +157,7 @@ impl Sim {
             (seed, t) => plant.set_turbulent_wind_of(p.wind, t, seed.unwrap_or(0))?,
         }
         let substeps = ((p.control_period / p.step).round() as usize).max(1);
-        Ok(Sim {
+        let mut sim = Sim {
             plant,
             frame: p.frame.clone(),
             faults,
@@ -122,9 +177,16 @@ impl Sim {
             waiting: p.mode == Mode::Realtime && p.wait_for_command,
             latest_allocation: None,
             feed_forward: None,
-            delayed: std::collections::VecDeque::new(),
-            delay_periods: (p.state_delay / p.control_period).round() as usize,
-        })
+            delayed: DelayLine::new(Self::delay_periods(p)),
+        };
+        let first = sim.true_state_msg();
+        sim.delayed.push(first);
+        Ok(sim)
+    }
+
+    /// `state_delay` in whole control periods.
+    pub fn delay_periods(p: &PlantParams) -> usize {
+        (p.state_delay / p.control_period).round() as usize
     }
 
     pub fn plant(&self) -> &Plant {
@@ -461,27 +523,18 @@ impl Sim {
             }
         }
         self.periods += 1;
-        if self.delay_periods > 0 {
+        if self.delayed.periods() > 0 {
             let m = self.true_state_msg();
-            self.delayed.push_back(m);
-            while self.delayed.len() > self.delay_periods + 1 {
-                self.delayed.pop_front();
-            }
+            self.delayed.push(m);
         }
         true
     }
 
-    /// The state message the plant publishes: the state `state_delay` ago
-    /// (before it, the first state) stamped now; without a delay the state now.
+    /// The state message the plant publishes without `sensor_noise`: the
+    /// state `state_delay` ago (before it, the first state) stamped now;
+    /// without a delay the state now.
     pub fn state_msg(&self) -> msg::MultirotorState {
-        match self.delayed.front() {
-            Some(old) if self.delay_periods > 0 => {
-                let mut m = old.clone();
-                m.header.stamp = convert::header(self.time(), &m.header.frame_id).stamp;
-                m
-            }
-            _ => self.true_state_msg(),
-        }
+        self.delayed.output(self.true_state_msg())
     }
 
     /// The state message at the current time.
@@ -710,6 +763,60 @@ mod tests {
         // 5 periods late: the state of t = 15 ms
         assert_eq!(m.phi_dot, truth[14].phi_dot);
         assert_ne!(m.phi_dot, truth[19].phi_dot);
+    }
+
+    /// With `sensor_noise` the delay is on the estimate published on
+    /// `state`; `state_truth` (the true state now) is not delayed.
+    #[test]
+    fn with_sensor_noise_the_estimate_is_delayed_and_the_truth_is_not() {
+        let mut p = params("lockstep");
+        p.state_delay = 0.005;
+        p.sensor_noise = Some(3);
+        let mut sim = Sim::new(&p).unwrap();
+        let mut sensing =
+            crate::sensing::Sensing::new(p.control_period, 3, Sim::delay_periods(&p)).unwrap();
+        assert!(sim.set_wrench(&geometry_msgs::Wrench {
+            torque: geometry_msgs::Vector3::new(1.0, 0.0, 0.0),
+            ..Default::default()
+        }));
+        let mut truth = Vec::new();
+        let mut measured = Vec::new();
+        for _ in 0..20 {
+            sim.advance();
+            truth.push(sim.true_state_msg());
+            measured.push(sensing.measure(&sim, "base_link").0);
+        }
+        let m = measured.last().unwrap();
+        assert!((m.header.stamp.as_secs_f64() - 0.020).abs() < 1e-9);
+        // φ̇ grows by τ/I11 · 5 ms over the delay: the estimate is the one of
+        // t = 15 ms (gyro noise well below the growth), the truth is now
+        let growth = truth[19].phi_dot - truth[14].phi_dot;
+        assert!(growth > 0.1, "{growth}");
+        assert!(
+            (m.phi_dot - truth[14].phi_dot).abs() < 0.1 * growth,
+            "{} vs {} (now {})",
+            m.phi_dot,
+            truth[14].phi_dot,
+            truth[19].phi_dot
+        );
+        // the first five estimates are the first one, restamped
+        for (k, e) in measured.iter().enumerate().take(5) {
+            assert_eq!(e.phi_dot, measured[0].phi_dot, "{k}");
+            assert!((e.header.stamp.as_secs_f64() - 0.001 * (k + 1) as f64).abs() < 1e-9);
+        }
+        // without the delay the estimate follows the truth at once
+        let mut sim = Sim::new(&params("lockstep")).unwrap();
+        let mut sensing = crate::sensing::Sensing::new(p.control_period, 3, 0).unwrap();
+        assert!(sim.set_wrench(&geometry_msgs::Wrench {
+            torque: geometry_msgs::Vector3::new(1.0, 0.0, 0.0),
+            ..Default::default()
+        }));
+        for _ in 0..20 {
+            sim.advance();
+        }
+        let now = sensing.measure(&sim, "base_link").0;
+        let t = sim.true_state_msg();
+        assert!((now.phi_dot - t.phi_dot).abs() < 0.1 * growth);
     }
 
     #[test]
