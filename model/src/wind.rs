@@ -21,6 +21,9 @@ use crate::error::ModelError;
 /// Feet → metres.
 const FT: f64 = 0.3048;
 
+/// Mixed into a seed to give the generator's state.
+const SEED_MIX: u64 = 0x9E37_79B9_7F4A_7C15;
+
 /// A small seeded generator of standard normal numbers (xorshift64*, Box–Muller).
 #[derive(Debug, Clone)]
 pub(crate) struct Normal {
@@ -29,11 +32,17 @@ pub(crate) struct Normal {
 }
 
 impl Normal {
+    /// Every seed its own numbers: the state is `seed ^ SEED_MIX`, a
+    /// bijection, except that the one seed it maps to 0 (which xorshift
+    /// cannot take) gives seed 0's numbers. (Until issue 23 the state was
+    /// `seed ^ SEED_MIX | 1`, which dropped the seed's lowest bit: seeds 2k
+    /// and 2k + 1 gave the same numbers. Even seeds keep theirs.)
     pub(crate) fn new(seed: u64) -> Self {
-        Normal {
-            state: seed ^ 0x9E37_79B9_7F4A_7C15 | 1,
-            spare: None,
-        }
+        let state = match seed ^ SEED_MIX {
+            0 => SEED_MIX,
+            s => s,
+        };
+        Normal { state, spare: None }
     }
     fn uniform(&mut self) -> f64 {
         let mut x = self.state;
@@ -294,6 +303,21 @@ mod tests {
             c.step(h),
             Dryden::new([5.0, 0.0, 0.0], 3.0, 7).unwrap().step(h)
         );
+        // every seed its own turbulence: 2k and 2k + 1 too (they were the same)
+        for k in [0u64, 1, 2, 21] {
+            let first = |seed| Dryden::new([5.0, 0.0, 0.0], 3.0, seed).unwrap().step(h);
+            assert_ne!(
+                first(2 * k),
+                first(2 * k + 1),
+                "seeds {} and {}",
+                2 * k,
+                2 * k + 1
+            );
+        }
+        // even seeds keep the numbers they had (state seed ^ SEED_MIX, odd)
+        let mut old = Normal::new(0);
+        old.state = 0x9E37_79B9_7F4A_7C15 | 1;
+        assert_eq!(Normal::new(0).uniform(), old.uniform());
         // no mean wind, no turbulence
         let mut calm = Dryden::new([0.0; 3], 3.0, 1).unwrap();
         assert_eq!(calm.step(h), [0.0; 3]);
