@@ -211,6 +211,7 @@ pub fn system_topics() -> Vec<KnownTopic> {
         known(topics::POSE),
         known(topics::MARKERS),
         known(topics::DISTURBANCE),
+        known(topics::WIND),
     ]
 }
 

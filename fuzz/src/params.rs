@@ -227,6 +227,7 @@ fn resolve_topics(args: &RosArgs, ns: &str, name: &str, original: &str) -> Resul
         topics::STABILIZER_STATUS.name,
         topics::CLOCK.name,
         topics::DISTURBANCE.name,
+        topics::WIND.name,
     ] {
         let full = args
             .resolve_topic(topic, ns, name, original)

@@ -14,6 +14,7 @@
 //! | `fault_set` | `multirotor_msgs/FaultSet` | subscribed (latched): failed motors stop at once, `[]` restores |
 //! | `allocation` | `multirotor_msgs/Allocation` | subscribed (latched): the feed-forward flown when commands stop (realtime) |
 //! | `disturbance` | `geometry_msgs/Wrench` | subscribed: body-frame force (N) and torque (Nm) |
+//! | `wind` | `geometry_msgs/Vector3Stamped` | subscribed (latched): the mean wind (m/s, world frame) from its arrival, in place of the `wind` parameter; non-finite, above 30 m/s or in another frame refused (logged), the last good one kept |
 //!
 //! **Modes** (`mode` parameter):
 //! - `realtime` (default): simulated time follows the wall clock; every

@@ -145,6 +145,7 @@ pub async fn run(ros: RosArgs) -> Result<(), BoxError> {
     let mut commands = node.subscribe(topics::MOTOR_COMMAND)?;
     let mut faults = node.subscribe(topics::FAULT_SET)?;
     let mut disturbances = node.subscribe(topics::DISTURBANCE)?;
+    let mut winds = node.subscribe(topics::WIND)?;
     let mut allocations = node.subscribe(topics::ALLOCATION)?;
     log::info!(
         "{} plant, {:?} mode, RK4 step {} s × {} per control period of {} s, starting at r = {:?} m, \
@@ -236,6 +237,9 @@ pub async fn run(ros: RosArgs) -> Result<(), BoxError> {
             }
             Some(w) = disturbances.recv() => {
                 sim.set_wrench(&w);
+            }
+            Some(w) = winds.recv() => {
+                sim.set_wind(&w);
             }
             Some(a) = allocations.recv() => {
                 sim.set_allocation(&a);

@@ -6,7 +6,8 @@ use std::time::Instant;
 
 use log::Level;
 use multirotor_model::{
-    Allocator, FaultSet, FlightState, Frame, ModelError, MotorVector, Plant, Wrench,
+    wind::Turbulence, Allocator, FaultSet, FlightState, Frame, ModelError, MotorVector, Plant,
+    Wrench,
 };
 use multirotor_msgs::{geometry_msgs, msg};
 use multirotor_ros::{convert, StatusLog};
@@ -74,7 +75,16 @@ pub struct Sim {
     feed_forward: Option<FeedForward>,
     /// The true states of the last `state_delay` control periods.
     delayed: DelayLine,
+    /// The turbulence about the mean wind, kept when a `wind` message moves
+    /// the mean: (intensity, seed), None for a steady wind.
+    turbulence: Option<(Option<Turbulence>, u64)>,
+    /// The mean wind flown (m/s, world): the parameter's, then the last good `wind` message's.
+    wind: [f64; 3],
 }
+
+/// The largest wind a `wind` message may ask for (m/s): storm force
+/// (Beaufort 11 ends at 32.6 m/s); the drag model means nothing beyond.
+pub const MAX_WIND: f64 = 30.0;
 
 /// The states of the last `periods` control periods and the current one,
 /// oldest first: what the plant publishes on `state` with a `state_delay`
@@ -152,9 +162,13 @@ impl Sim {
         // the plant's truth may differ from the frame the other nodes assume
         let mut plant = Plant::new(p.mismatch.truth_dynamics(&p.frame, faults)?, p.initial, u0)?
             .with_ground(p.ground)?;
-        match (p.turbulence_seed, p.turbulence) {
-            (None, None) => plant.set_wind(p.wind)?,
-            (seed, t) => plant.set_turbulent_wind_of(p.wind, t, seed.unwrap_or(0))?,
+        let turbulence = match (p.turbulence_seed, p.turbulence) {
+            (None, None) => None,
+            (seed, t) => Some((t, seed.unwrap_or(0))),
+        };
+        match turbulence {
+            None => plant.set_wind(p.wind)?,
+            Some((t, seed)) => plant.set_turbulent_wind_of(p.wind, t, seed)?,
         }
         let substeps = ((p.control_period / p.step).round() as usize).max(1);
         let mut sim = Sim {
@@ -178,6 +192,8 @@ impl Sim {
             latest_allocation: None,
             feed_forward: None,
             delayed: DelayLine::new(Self::delay_periods(p)),
+            turbulence,
+            wind: p.wind,
         };
         let first = sim.true_state_msg();
         sim.delayed.push(first);
@@ -469,6 +485,62 @@ impl Sim {
             }
         );
         true
+    }
+
+    /// Take a `wind` message: the mean wind (m/s, world frame) from now on,
+    /// in place of the `wind` parameter; the turbulence, if any, goes on
+    /// about the new mean (its filters start again). Refused and logged, the
+    /// last good wind kept, when a component is not finite, the speed is
+    /// above [`MAX_WIND`], or the frame is not the world's (`world` or empty).
+    pub fn set_wind(&mut self, m: &geometry_msgs::Vector3Stamped) -> bool {
+        let w = [m.vector.x, m.vector.y, m.vector.z];
+        let speed = (w[0] * w[0] + w[1] * w[1] + w[2] * w[2]).sqrt();
+        let frame = m.header.frame_id.as_str();
+        let why = if !w.iter().all(|c| c.is_finite()) {
+            Some("a component is not finite".to_string())
+        } else if speed > MAX_WIND {
+            Some(format!(
+                "{speed:.1} m/s is above the largest wind taken, {MAX_WIND} m/s (storm force)"
+            ))
+        } else if !(frame.is_empty() || frame == "world") {
+            Some(format!(
+                "frame `{frame}`: the wind is given in the world frame (`world` or empty)"
+            ))
+        } else {
+            None
+        };
+        if let Some(why) = why {
+            log::warn!(
+                "t = {:.4} s: refusing wind {w:?}: {why}; keeping {:?} m/s",
+                self.time(),
+                self.wind
+            );
+            return false;
+        }
+        let done = match self.turbulence {
+            None => self.plant.set_wind(w),
+            Some((t, seed)) => self.plant.set_turbulent_wind_of(w, t, seed),
+        };
+        if let Err(e) = done {
+            log::warn!("t = {:.4} s: refusing wind {w:?}: {e}", self.time());
+            return false;
+        }
+        self.wind = w;
+        log::info!(
+            "t = {:.4} s: wind {w:?} m/s (world) from the wind topic, in place of the wind parameter{}",
+            self.time(),
+            if self.turbulence.is_some() {
+                ", with the turbulence about it"
+            } else {
+                ""
+            }
+        );
+        true
+    }
+
+    /// The mean wind flown now (m/s, world).
+    pub fn wind(&self) -> [f64; 3] {
+        self.wind
     }
 
     pub fn set_disturbance_duration(&mut self, d: f64) {
@@ -817,6 +889,47 @@ mod tests {
         let now = sensing.measure(&sim, "base_link").0;
         let t = sim.true_state_msg();
         assert!((now.phi_dot - t.phi_dot).abs() < 0.1 * growth);
+    }
+
+    #[test]
+    fn a_wind_message_moves_the_wind_and_a_bad_one_keeps_the_last() {
+        let mut sim = Sim::new(&params("lockstep")).unwrap();
+        let msg = |x: f64, y: f64, z: f64, frame: &str| geometry_msgs::Vector3Stamped {
+            header: multirotor_msgs::std_msgs::Header::new(Default::default(), frame),
+            vector: geometry_msgs::Vector3::new(x, y, z),
+        };
+        assert!(sim.set_wind(&msg(4.0, 0.0, 0.0, "world")));
+        assert_eq!(sim.wind(), [4.0, 0.0, 0.0]);
+        assert_eq!(sim.plant().wind(), [4.0, 0.0, 0.0]);
+        // the air moves the hovering vehicle downwind (no stabilizer here)
+        for _ in 0..200 {
+            sim.advance();
+        }
+        assert!(
+            sim.plant().state().rdot[0] > 0.01,
+            "{:?}",
+            sim.plant().state()
+        );
+        for bad in [
+            msg(f64::NAN, 0.0, 0.0, ""),
+            msg(0.0, f64::INFINITY, 0.0, ""),
+            msg(25.0, 20.0, 0.0, ""),
+            msg(1.0, 0.0, 0.0, "base_link"),
+        ] {
+            assert!(!sim.set_wind(&bad), "{bad:?}");
+            assert_eq!(sim.wind(), [4.0, 0.0, 0.0]);
+            assert_eq!(sim.plant().wind(), [4.0, 0.0, 0.0]);
+        }
+        assert!(sim.set_wind(&msg(0.0, -3.0, 0.5, "")));
+        assert_eq!(sim.plant().wind(), [0.0, -3.0, 0.5]);
+        // with turbulence it goes on about the new mean
+        let mut p = params("lockstep");
+        p.turbulence_seed = Some(2);
+        let mut sim = Sim::new(&p).unwrap();
+        assert!(sim.set_wind(&msg(5.0, 0.0, 0.0, "world")));
+        sim.advance();
+        let w = sim.plant().wind();
+        assert!(w[0] != 5.0 && (w[0] - 5.0).abs() < 3.0, "{w:?}");
     }
 
     #[test]

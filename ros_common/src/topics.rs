@@ -6,7 +6,7 @@
 use std::marker::PhantomData;
 
 use multirotor_msgs::{
-    geometry_msgs::{PoseStamped, Wrench},
+    geometry_msgs::{PoseStamped, Vector3Stamped, Wrench},
     msg::{
         Allocation, DetectorStatus, FaultSet, FlightState, MotorSpeeds, MultirotorState,
         StabilizerStatus,
@@ -102,6 +102,10 @@ pub const STATE: TopicSpec<MultirotorState> = TopicSpec::volatile("state");
 pub const STABILIZER_STATUS: TopicSpec<StabilizerStatus> = TopicSpec::volatile("stabilizer/status");
 /// External force and torque in the body frame (user → plant).
 pub const DISTURBANCE: TopicSpec<Wrench> = TopicSpec::volatile("disturbance");
+/// The wind (m/s, world frame) the plant flies in from its arrival, in place
+/// of its `wind` parameter (user → plant). Latched: a plant started later
+/// still gets the last wind.
+pub const WIND: TopicSpec<Vector3Stamped> = TopicSpec::latched("wind");
 /// Simulated time (plant → all). Absolute: `use_sim_time` nodes, RViz and
 /// Foxglove read `/clock` whatever the plant's namespace (`-r __ns:=/uav1`).
 pub const CLOCK: TopicSpec<Clock> = TopicSpec::volatile("/clock");
