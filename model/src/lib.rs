@@ -13,7 +13,8 @@
 //! [`frame`], [`kinematics`], [`chart`] (the attitude through θ = ±π/2), [`dynamics`] (+ [`aero`], drag beyond the thesis), [`fault`], [`allocation`],
 //! [`linearize`], [`gain`], [`feedback`] (+ [`tilt_margin`], [`position`] the position loop beyond the thesis, [`rejection`] its disturbance observer), [`integrate`] (+ [`mismatch`], a plant that differs from the model), [`sensitivity`],
 //! [`scenario`], which wires them into one closed loop ([`disturbance`]: wrenches
-//! in time), [`sweep`], which flies every fault set of a frame through it, and
+//! in time), [`sweep`], which flies every fault set of a frame through it
+//! ([`uncertainty`]: on plants drawn from ranges of model error and wind), and
 //! [`sensors`], [`detect`], [`detect_flight`]: measuring the flight and finding
 //! failed motors from it.
 
@@ -41,6 +42,7 @@ pub mod sensitivity;
 pub mod sensors;
 pub mod sweep;
 pub mod tilt_margin;
+pub mod uncertainty;
 pub mod wind;
 
 pub use aero::RotorDrag;

@@ -199,6 +199,11 @@ pub struct Scenario {
     pub command_period: f64,
     /// `position_error_max` and `_mean` of the report from this time (s).
     pub stats_from: f64,
+    /// End the flight once it is lost (the robustness map,
+    /// [`crate::uncertainty`]): at a touchdown that is not a landing, or when
+    /// the position error passes this distance (m) after `stats_from`.
+    /// None: fly to the end.
+    pub stop_when_lost: Option<f64>,
 }
 
 impl Scenario {
@@ -232,6 +237,7 @@ impl Scenario {
             state_delay: 0.0,
             command_period: 0.0,
             stats_from: 0.0,
+            stop_when_lost: None,
         }
     }
 }
@@ -292,6 +298,8 @@ pub struct Report {
     pub position_error_mean: Option<f64>,
     /// Landed by a `land_at` (on the ground, motors at u_min).
     pub landed: bool,
+    /// When and why the flight ended early ([`Scenario::stop_when_lost`]).
+    pub stopped: Option<(f64, String)>,
     /// Goals refused: (time, reason).
     pub refused_goals: Vec<(f64, String)>,
 }
@@ -493,6 +501,8 @@ pub fn run(sc: &Scenario, mut observe: impl FnMut(&Sample)) -> Result<Report, Mo
     let mut r3_ref = r3_0;
     let mut mission_landing = false;
     let (mut err_max, mut err_sum, mut err_n) = (0.0f64, 0.0f64, 0usize);
+    let mut stopped: Option<(f64, String)> = None;
+    let mut steps_flown = steps;
     for n in 0..=steps {
         let t = n as f64 * sc.step;
         if !faults_active && sc.fail_at.is_some_and(|tf| t >= tf) {
@@ -622,7 +632,17 @@ pub fn run(sc: &Scenario, mut observe: impl FnMut(&Sample)) -> Result<Report, Mo
                 err_max = err_max.max(e);
                 err_sum += e;
                 err_n += 1;
+                if sc.stop_when_lost.is_some_and(|r| e > r) {
+                    stopped = Some((t, format!("{e:.3} m from the held position")));
+                }
             }
+        }
+        if sc.stop_when_lost.is_some()
+            && plant.touchdowns() > 0
+            && landing.is_none()
+            && !mission_landing
+        {
+            stopped = Some((t, "touched the ground".into()));
         }
         observe(&Sample {
             t,
@@ -634,6 +654,10 @@ pub fn run(sc: &Scenario, mut observe: impl FnMut(&Sample)) -> Result<Report, Mo
             recovering,
         });
         if n == steps {
+            break;
+        }
+        if stopped.is_some() {
+            steps_flown = n;
             break;
         }
         if cmd.saturated {
@@ -669,13 +693,14 @@ pub fn run(sc: &Scenario, mut observe: impl FnMut(&Sample)) -> Result<Report, Mo
         position_error_max: (position_hold && err_n > 0).then_some(err_max),
         position_error_mean: (position_hold && err_n > 0).then(|| err_sum / err_n as f64),
         landed: position_hold && mission.as_ref().is_some_and(Mission::landed),
+        stopped,
         refused_goals,
         final_state: plant.state(),
         t: plant.time(),
         rpm: plant.motor_rpm(),
         max_attitude_deviation: max_att,
         max_altitude_deviation: max_alt,
-        steps,
+        steps: steps_flown,
         saturated_steps,
         degraded_steps,
         gain: ctl.law.as_ref().map(|l| l.gain.clone()),

@@ -445,7 +445,7 @@ pub fn class_of(r: &Report) -> Class {
 
 /// The verdict without flying (for a flight whose integration stopped, so
 /// that there is no report): the same allocation and law [`run`] builds.
-fn verdict(flight: &Flight, cfg: &SweepConfig) -> (FaultType, Class, Option<Method>, f64) {
+pub fn verdict(flight: &Flight, cfg: &SweepConfig) -> (FaultType, Class, Option<Method>, f64) {
     let a = Allocator::new(flight.frame.clone(), flight.fault_set)
         .and_then(|a| a.solve(&FlightState::hover()));
     let Ok(a) = a else {

@@ -201,6 +201,17 @@ pub struct SimulateArgs {
     /// `position_error_max` and `position_error_mean` from this time (s) to the end.
     #[arg(long, default_value_t = 0.0)]
     pub stats_from: f64,
+    /// One of `plant_node sweep`'s standard disturbances, as the sweep flies
+    /// it (docs/sweep.md): pitch+1deg, pitch-1deg, roll+1deg, roll-1deg,
+    /// torque-impulse, force-step, or an upset (upside-down, on-side,
+    /// pitch80-tumbling: from 50 m). Added to the --dtheta0 … offsets.
+    #[arg(long, value_name = "NAME")]
+    pub disturbance: Option<String>,
+    /// End the flight once it is lost, as the robustness map does
+    /// (docs/uncertainty.md): at a touchdown that is not a landing, or when
+    /// the position error passes R (m) after --stats-from.
+    #[arg(long, value_name = "R")]
+    pub stop_when_lost: Option<f64>,
 }
 
 /// How the plant differs from the vehicle the controller assumes
@@ -314,6 +325,10 @@ pub fn simulate(
         sc.initial_position,
     )?;
     sc.initial_body_rates = triple("omega0", &sim.omega0, [0.0; 3])?;
+    if let Some(d) = &sim.disturbance {
+        d.parse::<multirotor_model::sweep::Disturbance>()?
+            .apply(&mut sc);
+    }
     for (name, v) in [
         ("dpsi0", sim.dpsi0),
         ("dtheta0", sim.dtheta0),
@@ -388,6 +403,15 @@ pub fn simulate(
     sc.state_delay = sim.state_delay;
     sc.command_period = sim.command_period;
     sc.stats_from = sim.stats_from;
+    if let Some(r) = sim.stop_when_lost {
+        if !(r.is_finite() && r > 0.0) {
+            return Err(ModelError::InvalidParameter {
+                name: "stop_when_lost".into(),
+                reason: format!("must be positive, got {r}"),
+            });
+        }
+        sc.stop_when_lost = Some(r);
+    }
     // a progress bar for long runs when a person watches stderr
     let steps = (sc.duration / sc.step).round() as u64;
     let bar =
@@ -471,6 +495,7 @@ pub fn simulate(
         "stats_from": sim.stats_from,
         "integral": sc.rejection.is_some(),
         "landed": r.landed,
+        "stopped": r.stopped.as_ref().map(|(t, why)| json!({"t": t, "why": why})),
         "refused_goals": r.refused_goals.iter().map(|(t, e)| json!({"t": t, "reason": e})).collect::<Vec<_>>(),
     }))
 }

@@ -5,13 +5,48 @@ use std::collections::BTreeMap;
 use std::path::{Path, PathBuf};
 
 use multirotor_model::sweep::{summarize, Class, Outcome, Row};
+use multirotor_model::uncertainty::DrawRow;
 use multirotor_model::ModelError;
+use serde::{de::DeserializeOwned, Serialize};
 use serde_json::{json, Value};
 
 use super::file_error;
 
+/// A row of a sweep's CSV: where it is in the whole sweep.
+pub trait Indexed: Serialize + DeserializeOwned {
+    /// Index in the whole sweep.
+    fn flight(&self) -> usize;
+    /// The whole sweep's number of flights.
+    fn flights(&self) -> usize;
+}
+
+impl Indexed for Row {
+    fn flight(&self) -> usize {
+        self.flight
+    }
+    fn flights(&self) -> usize {
+        self.flights
+    }
+}
+
+impl Indexed for DrawRow {
+    fn flight(&self) -> usize {
+        self.flight
+    }
+    fn flights(&self) -> usize {
+        self.flights
+    }
+}
+
+/// Is this CSV a robustness map's (`sweep --uncertainty`: a `replay` column)?
+pub fn is_uncertainty_csv(path: &Path) -> Result<bool, ModelError> {
+    let mut r = csv::Reader::from_path(path).map_err(|e| file_error(path, e))?;
+    let h = r.headers().map_err(|e| file_error(path, e))?;
+    Ok(h.iter().any(|c| c == "replay"))
+}
+
 /// Write the rows as CSV with a header line.
-pub fn write_rows(path: &Path, rows: &[Row]) -> Result<(), ModelError> {
+pub fn write_rows<R: Serialize>(path: &Path, rows: &[R]) -> Result<(), ModelError> {
     let mut w = csv::Writer::from_path(path).map_err(|e| file_error(path, e))?;
     for r in rows {
         w.serialize(r).map_err(|e| file_error(path, e))?;
@@ -21,7 +56,7 @@ pub fn write_rows(path: &Path, rows: &[Row]) -> Result<(), ModelError> {
 
 /// Read the rows of a sweep CSV (the header names the columns; a row that
 /// does not parse is an error naming its line).
-pub fn read_rows(path: &Path) -> Result<Vec<Row>, ModelError> {
+pub fn read_rows<R: DeserializeOwned>(path: &Path) -> Result<Vec<R>, ModelError> {
     let mut r = csv::Reader::from_path(path).map_err(|e| file_error(path, e))?;
     r.deserialize()
         .map(|row| row.map_err(|e| file_error(path, e)))
@@ -31,43 +66,43 @@ pub fn read_rows(path: &Path) -> Result<Vec<Row>, ModelError> {
 /// Join the shards' rows: one sweep (the same `flights` total everywhere),
 /// each flight once, in the sweep's order; missing flights are an error
 /// unless `partial`.
-pub fn merge(inputs: &[PathBuf], partial: bool) -> Result<Vec<Row>, ModelError> {
-    let mut by_index: BTreeMap<usize, (Row, &Path)> = BTreeMap::new();
+pub fn merge<R: Indexed>(inputs: &[PathBuf], partial: bool) -> Result<Vec<R>, ModelError> {
+    let mut by_index: BTreeMap<usize, (R, &Path)> = BTreeMap::new();
     let mut total: Option<(usize, &Path)> = None;
     for path in inputs {
-        for row in read_rows(path)? {
+        for row in read_rows::<R>(path)? {
             match total {
-                None => total = Some((row.flights, path)),
-                Some((n, first)) if n != row.flights => {
+                None => total = Some((row.flights(), path)),
+                Some((n, first)) if n != row.flights() => {
                     return Err(file_error(
                         path,
                         format!(
                             "flight {} belongs to a sweep of {} flights, {} to one of {n}: not shards of one sweep",
-                            row.flight,
-                            row.flights,
+                            row.flight(),
+                            row.flights(),
                             first.display()
                         ),
                     ))
                 }
                 Some(_) => {}
             }
-            if row.flight >= row.flights {
+            if row.flight() >= row.flights() {
                 return Err(file_error(
                     path,
-                    format!("flight {} of a sweep of {}", row.flight, row.flights),
+                    format!("flight {} of a sweep of {}", row.flight(), row.flights()),
                 ));
             }
-            if let Some((_, other)) = by_index.get(&row.flight) {
+            if let Some((_, other)) = by_index.get(&row.flight()) {
                 return Err(file_error(
                     path,
                     format!(
                         "flight {} is also in {} (a shard given twice?)",
-                        row.flight,
+                        row.flight(),
                         other.display()
                     ),
                 ));
             }
-            by_index.insert(row.flight, (row, path));
+            by_index.insert(row.flight(), (row, path));
         }
     }
     let n = total.map_or(0, |(n, _)| n);

@@ -8,6 +8,7 @@
 
 mod files;
 mod map;
+mod uncertain;
 
 use std::path::{Path, PathBuf};
 use std::process::ExitCode;
@@ -106,6 +107,24 @@ pub struct SweepArgs {
     /// Print the JSON summary on stdout instead of the table.
     #[arg(long)]
     pub json: bool,
+    /// The robustness map: fly every fault set on `--draws` plants drawn from
+    /// the ranges in this YAML file, with position hold (docs/uncertainty.md).
+    #[arg(long, value_name = "FILE")]
+    pub uncertainty: Option<PathBuf>,
+    /// With --uncertainty: plants drawn per fault set (default 60).
+    #[arg(long, value_name = "N")]
+    pub draws: Option<usize>,
+    /// With --uncertainty: the seed of the draws (default 0).
+    #[arg(long, value_name = "S")]
+    pub seed: Option<u64>,
+    /// With --uncertainty: the position error counts from this time (s;
+    /// default half the flight).
+    #[arg(long, value_name = "T")]
+    pub stats_from: Option<f64>,
+    /// With --uncertainty: a draw holds when it stays within this distance
+    /// (m, 3-D) of its start from --stats-from on.
+    #[arg(long, default_value_t = multirotor_model::uncertainty::DEFAULT_HOLD_RADIUS)]
+    pub hold_radius: f64,
 }
 
 /// `plant_node sweep merge A.csv B.csv … -o all.csv`.
@@ -357,6 +376,21 @@ fn beside(csv: &Path, given: &Option<PathBuf>, ext: &str) -> PathBuf {
 
 /// Run the sweep: fly, write the CSV, the JSON summary, the map; the summary.
 pub fn run_sweep(a: &SweepArgs) -> Result<Value, ModelError> {
+    if let Some(file) = &a.uncertainty {
+        return uncertain::run(a, file);
+    }
+    for (flag, given) in [
+        ("draws", a.draws.is_some()),
+        ("seed", a.seed.is_some()),
+        ("stats-from", a.stats_from.is_some()),
+    ] {
+        if given {
+            return Err(bad(
+                flag,
+                format!("--{flag} is for the robustness map: give --uncertainty FILE"),
+            ));
+        }
+    }
     let frames = a.frames()?;
     let disturbances = a.disturbances()?;
     let cfg = a.config()?;
@@ -476,7 +510,12 @@ pub fn run_sweep(a: &SweepArgs) -> Result<Value, ModelError> {
 
 /// Join shards: read, check, sort, write the CSV, summary and map.
 pub fn run_merge(m: &MergeArgs) -> Result<Value, ModelError> {
-    let rows = files::merge(&m.inputs, m.partial)?;
+    if let Some(first) = m.inputs.first() {
+        if files::is_uncertainty_csv(first)? {
+            return uncertain::merge(m);
+        }
+    }
+    let rows: Vec<Row> = files::merge(&m.inputs, m.partial)?;
     write_rows(&m.output, &rows)?;
     let png = (!m.no_png).then(|| beside(&m.output, &m.png, "png"));
     if let Some(p) = &png {
@@ -517,6 +556,10 @@ impl SweepCommand {
         match self.run() {
             Ok(v) if self.json() => {
                 println!("{v}");
+                ExitCode::SUCCESS
+            }
+            Ok(v) if v.get("robust_share").is_some() => {
+                print!("{}", uncertain::table(&v));
                 ExitCode::SUCCESS
             }
             Ok(v) => {
