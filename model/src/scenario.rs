@@ -204,6 +204,13 @@ pub struct Scenario {
     /// the position error passes this distance (m) after `stats_from`.
     /// None: fly to the end.
     pub stop_when_lost: Option<f64>,
+    /// A state predictor over the delay: the controller propagates the state
+    /// it sees (`state_delay` late) to now with its own nominal model
+    /// ((3.44)–(3.45), RK4 at `step`) and the commands it sent over that time
+    /// (the motor lag and the wind it does not model), as a Smith predictor
+    /// does (O. J. M. Smith, "Closer control of loops with dead time",
+    /// Chemical Engineering Progress 53(5), 1957). Off: the delayed state.
+    pub predict_delay: bool,
 }
 
 impl Scenario {
@@ -238,6 +245,7 @@ impl Scenario {
             command_period: 0.0,
             stats_from: 0.0,
             stop_when_lost: None,
+            predict_delay: false,
         }
     }
 }
@@ -502,6 +510,11 @@ pub fn run(sc: &Scenario, mut observe: impl FnMut(&Sample)) -> Result<Report, Mo
     let mut mission_landing = false;
     let (mut err_max, mut err_sum, mut err_n) = (0.0f64, 0.0f64, 0usize);
     let mut stopped: Option<(f64, String)> = None;
+    // the commands sent over the last `delay_steps` steps, and the model
+    // the predictor propagates with (the controller's, not the plant's truth)
+    let mut sent: std::collections::VecDeque<MotorVector> =
+        std::collections::VecDeque::with_capacity(delay_steps + 1);
+    let model = Dynamics::new(sc.frame.clone(), sc.fault_set)?;
     let mut steps_flown = steps;
     for n in 0..=steps {
         let t = n as f64 * sc.step;
@@ -523,14 +536,37 @@ pub fn run(sc: &Scenario, mut observe: impl FnMut(&Sample)) -> Result<Report, Mo
         let due = n % command_every == 0 || held.is_none();
         if due {
             // what the controller sees
-            let (t_m, s_m, upset_m, ground_m) = seen[0];
+            let (mut t_m, mut s_m, upset_m, ground_m) = seen[0];
+            // the observer follows what is measured; the law flies the prediction
+            let (t_seen, s_seen) = (t_m, s_m);
             r3_ref = r3_0 + 0.5 * fs.c * t * t;
             let mut r3dot_ref = fs.c * t;
             if let (Some((t0, z0)), Some(l)) = (landing, &sc.landing) {
                 (r3_ref, r3dot_ref) = landing_reference(l, t0, z0, t);
             }
             if let Some(o) = ctl.observer.as_mut() {
-                o.observe(t_m, &s_m);
+                o.observe(t_seen, &s_seen);
+            }
+            if sc.predict_delay && delay_steps > 0 && !ground_m {
+                // the model's accelerations and what the observer estimates
+                // it misses, over the commands sent since the state seen
+                let (d_v, d_tilt) = ctl
+                    .observer
+                    .as_ref()
+                    .map_or(([0.0; 3], [0.0; 2]), |o| (o.translation(), o.tilt()));
+                for u in sent.iter() {
+                    let ui = model.motor_inputs(u);
+                    s_m = crate::integrate::rk4_step(&s_m, sc.step, |_, x| {
+                        let mut d = model.rhs(x, &ui, &crate::dynamics::Wrench::default());
+                        d[4] += d_tilt[0];
+                        d[5] += d_tilt[1];
+                        for k in 0..3 {
+                            d[9 + k] += d_v[k];
+                        }
+                        d
+                    });
+                }
+                t_m = t;
             }
             // goals, landing and take-off
             let pos = [s_m[6], s_m[7], s_m[8]];
@@ -673,6 +709,12 @@ pub fn run(sc: &Scenario, mut observe: impl FnMut(&Sample)) -> Result<Report, Mo
             plant.set_wrench(wrench_at(&sc.disturbances, t, &s))?;
         }
         plant.step(sc.step, &cmd.u)?;
+        if sc.predict_delay {
+            sent.push_back(cmd.u);
+            while sent.len() > delay_steps {
+                sent.pop_front();
+            }
+        }
     }
     let end = plant.state_vector();
     let position_hold = landing.is_none() && matches!(ctl.position, Some(Ok(_)));

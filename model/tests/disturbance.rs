@@ -157,6 +157,32 @@ fn with_a_5_ms_state_delay_and_a_4_ms_command_period_hexa_1_and_octo_2_5_8_hold(
     }
 }
 
+/// The spinning quad {2} does not hold with the 5 ms delay (a saturated
+/// limit cycle, upset recoveries); with the state predictor over the delay
+/// (`predict_delay`) it does, and the other two cases still do.
+#[test]
+fn with_a_5_ms_state_delay_the_spinning_quad_2_holds_with_the_state_predictor() {
+    for (kind, failed, weak) in MODEL_ERROR_CASES {
+        let mut sc = scenario(kind, failed, 10.0);
+        sc.state_delay = 0.005;
+        sc.command_period = 0.004;
+        sc.mismatch = model_error(kind, weak);
+        sc.predict_delay = true;
+        let (tilt, dist) = after_push(&mut sc);
+        eprintln!("{kind} {failed:?}, delay 5 ms, period 4 ms, model error, predictor: tilt {tilt:.4} rad, {dist:.3} m off");
+        assert!(
+            tilt < 0.05 && dist < 0.1,
+            "{kind} {failed:?}: {tilt} rad, {dist} m"
+        );
+        if kind == FrameKind::Quad {
+            sc.predict_delay = false;
+            let (tilt, dist) = after_push(&mut sc);
+            eprintln!("  without the predictor: tilt {tilt:.4} rad, {dist:.3} m off");
+            assert!(dist > 0.5, "{dist} m");
+        }
+    }
+}
+
 #[test]
 fn bad_delay_period_and_model_error_are_refused_with_the_reason() {
     let mut sc = scenario(FrameKind::Hexa, &[1], 0.1);

@@ -212,6 +212,10 @@ pub struct SimulateArgs {
     /// the position error passes R (m) after --stats-from.
     #[arg(long, value_name = "R")]
     pub stop_when_lost: Option<f64>,
+    /// Predict the delayed state over --state-delay with the controller's
+    /// model and the commands it sent (docs/disturbance.md).
+    #[arg(long)]
+    pub predict_delay: bool,
 }
 
 /// How the plant differs from the vehicle the controller assumes
@@ -403,6 +407,7 @@ pub fn simulate(
     sc.state_delay = sim.state_delay;
     sc.command_period = sim.command_period;
     sc.stats_from = sim.stats_from;
+    sc.predict_delay = sim.predict_delay;
     if let Some(r) = sim.stop_when_lost {
         if !(r.is_finite() && r > 0.0) {
             return Err(ModelError::InvalidParameter {
@@ -494,6 +499,7 @@ pub fn simulate(
         "position_error_mean": r.position_error_mean,
         "stats_from": sim.stats_from,
         "integral": sc.rejection.is_some(),
+        "predict_delay": sc.predict_delay,
         "landed": r.landed,
         "stopped": r.stopped.as_ref().map(|(t, why)| json!({"t": t, "why": why})),
         "refused_goals": r.refused_goals.iter().map(|(t, e)| json!({"t": t, "reason": e})).collect::<Vec<_>>(),
