@@ -213,6 +213,7 @@ pub fn system_topics() -> Vec<KnownTopic> {
         known(topics::DISTURBANCE),
         known(topics::TF_STATIC),
         known(topics::ROBOT_DESCRIPTION),
+        known(topics::WIND),
     ]
 }
 

@@ -199,6 +199,18 @@ pub struct Scenario {
     pub command_period: f64,
     /// `position_error_max` and `_mean` of the report from this time (s).
     pub stats_from: f64,
+    /// End the flight once it is lost (the robustness map,
+    /// [`crate::uncertainty`]): at a touchdown that is not a landing, or when
+    /// the position error passes this distance (m) after `stats_from`.
+    /// None: fly to the end.
+    pub stop_when_lost: Option<f64>,
+    /// A state predictor over the delay: the controller propagates the state
+    /// it sees (`state_delay` late) to now with its own nominal model
+    /// ((3.44)–(3.45), RK4 at `step`) and the commands it sent over that time
+    /// (the motor lag and the wind it does not model), as a Smith predictor
+    /// does (O. J. M. Smith, "Closer control of loops with dead time",
+    /// Chemical Engineering Progress 53(5), 1957). Off: the delayed state.
+    pub predict_delay: bool,
 }
 
 impl Scenario {
@@ -232,6 +244,8 @@ impl Scenario {
             state_delay: 0.0,
             command_period: 0.0,
             stats_from: 0.0,
+            stop_when_lost: None,
+            predict_delay: false,
         }
     }
 }
@@ -292,6 +306,8 @@ pub struct Report {
     pub position_error_mean: Option<f64>,
     /// Landed by a `land_at` (on the ground, motors at u_min).
     pub landed: bool,
+    /// When and why the flight ended early ([`Scenario::stop_when_lost`]).
+    pub stopped: Option<(f64, String)>,
     /// Goals refused: (time, reason).
     pub refused_goals: Vec<(f64, String)>,
 }
@@ -493,6 +509,13 @@ pub fn run(sc: &Scenario, mut observe: impl FnMut(&Sample)) -> Result<Report, Mo
     let mut r3_ref = r3_0;
     let mut mission_landing = false;
     let (mut err_max, mut err_sum, mut err_n) = (0.0f64, 0.0f64, 0usize);
+    let mut stopped: Option<(f64, String)> = None;
+    // the commands sent over the last `delay_steps` steps, and the model
+    // the predictor propagates with (the controller's, not the plant's truth)
+    let mut sent: std::collections::VecDeque<MotorVector> =
+        std::collections::VecDeque::with_capacity(delay_steps + 1);
+    let model = Dynamics::new(sc.frame.clone(), sc.fault_set)?;
+    let mut steps_flown = steps;
     for n in 0..=steps {
         let t = n as f64 * sc.step;
         if !faults_active && sc.fail_at.is_some_and(|tf| t >= tf) {
@@ -513,14 +536,37 @@ pub fn run(sc: &Scenario, mut observe: impl FnMut(&Sample)) -> Result<Report, Mo
         let due = n % command_every == 0 || held.is_none();
         if due {
             // what the controller sees
-            let (t_m, s_m, upset_m, ground_m) = seen[0];
+            let (mut t_m, mut s_m, upset_m, ground_m) = seen[0];
+            // the observer follows what is measured; the law flies the prediction
+            let (t_seen, s_seen) = (t_m, s_m);
             r3_ref = r3_0 + 0.5 * fs.c * t * t;
             let mut r3dot_ref = fs.c * t;
             if let (Some((t0, z0)), Some(l)) = (landing, &sc.landing) {
                 (r3_ref, r3dot_ref) = landing_reference(l, t0, z0, t);
             }
             if let Some(o) = ctl.observer.as_mut() {
-                o.observe(t_m, &s_m);
+                o.observe(t_seen, &s_seen);
+            }
+            if sc.predict_delay && delay_steps > 0 && !ground_m {
+                // the model's accelerations and what the observer estimates
+                // it misses, over the commands sent since the state seen
+                let (d_v, d_tilt) = ctl
+                    .observer
+                    .as_ref()
+                    .map_or(([0.0; 3], [0.0; 2]), |o| (o.translation(), o.tilt()));
+                for u in sent.iter() {
+                    let ui = model.motor_inputs(u);
+                    s_m = crate::integrate::rk4_step(&s_m, sc.step, |_, x| {
+                        let mut d = model.rhs(x, &ui, &crate::dynamics::Wrench::default());
+                        d[4] += d_tilt[0];
+                        d[5] += d_tilt[1];
+                        for k in 0..3 {
+                            d[9 + k] += d_v[k];
+                        }
+                        d
+                    });
+                }
+                t_m = t;
             }
             // goals, landing and take-off
             let pos = [s_m[6], s_m[7], s_m[8]];
@@ -622,7 +668,17 @@ pub fn run(sc: &Scenario, mut observe: impl FnMut(&Sample)) -> Result<Report, Mo
                 err_max = err_max.max(e);
                 err_sum += e;
                 err_n += 1;
+                if sc.stop_when_lost.is_some_and(|r| e > r) {
+                    stopped = Some((t, format!("{e:.3} m from the held position")));
+                }
             }
+        }
+        if sc.stop_when_lost.is_some()
+            && plant.touchdowns() > 0
+            && landing.is_none()
+            && !mission_landing
+        {
+            stopped = Some((t, "touched the ground".into()));
         }
         observe(&Sample {
             t,
@@ -634,6 +690,10 @@ pub fn run(sc: &Scenario, mut observe: impl FnMut(&Sample)) -> Result<Report, Mo
             recovering,
         });
         if n == steps {
+            break;
+        }
+        if stopped.is_some() {
+            steps_flown = n;
             break;
         }
         if cmd.saturated {
@@ -649,6 +709,12 @@ pub fn run(sc: &Scenario, mut observe: impl FnMut(&Sample)) -> Result<Report, Mo
             plant.set_wrench(wrench_at(&sc.disturbances, t, &s))?;
         }
         plant.step(sc.step, &cmd.u)?;
+        if sc.predict_delay {
+            sent.push_back(cmd.u);
+            while sent.len() > delay_steps {
+                sent.pop_front();
+            }
+        }
     }
     let end = plant.state_vector();
     let position_hold = landing.is_none() && matches!(ctl.position, Some(Ok(_)));
@@ -669,13 +735,14 @@ pub fn run(sc: &Scenario, mut observe: impl FnMut(&Sample)) -> Result<Report, Mo
         position_error_max: (position_hold && err_n > 0).then_some(err_max),
         position_error_mean: (position_hold && err_n > 0).then(|| err_sum / err_n as f64),
         landed: position_hold && mission.as_ref().is_some_and(Mission::landed),
+        stopped,
         refused_goals,
         final_state: plant.state(),
         t: plant.time(),
         rpm: plant.motor_rpm(),
         max_attitude_deviation: max_att,
         max_altitude_deviation: max_alt,
-        steps,
+        steps: steps_flown,
         saturated_steps,
         degraded_steps,
         gain: ctl.law.as_ref().map(|l| l.gain.clone()),

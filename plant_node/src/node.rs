@@ -78,7 +78,7 @@ impl Outputs {
             },
             sensing: match p.sensor_noise {
                 Some(seed) => Some((
-                    Sensing::new(p.control_period, seed)?,
+                    Sensing::new(p.control_period, seed, Sim::delay_periods(p))?,
                     node.advertise(topics::IMU)?,
                     node.advertise(topics::STATE_TRUTH)?,
                 )),
@@ -98,20 +98,24 @@ impl Outputs {
     /// the detection soak's recorder lose samples in 2 of 2.
     fn publish(&mut self, sim: &Sim, force_viz: bool) -> Time {
         let t = sim.time();
-        let m = sim.state_msg();
-        let stamp = m.header.stamp.clone();
         let errors = &mut self.errors;
-        match &mut self.sensing {
+        let stamp = match &mut self.sensing {
             Some((sensing, imu, truth)) => {
+                // the estimate on `state` is the delayed one; the truth never is
                 let (measured, sample) = sensing.measure(sim, &self.body_frame);
+                let stamp = measured.header.stamp.clone();
                 imu.publish_or_report(sample, errors);
                 self.state.publish_or_report(measured, errors);
-                truth.publish_or_report(m, errors);
+                truth.publish_or_report(sim.true_state_msg(), errors);
+                stamp
             }
             None => {
+                let m = sim.state_msg();
+                let stamp = m.header.stamp.clone();
                 self.state.publish_or_report(m, errors);
+                stamp
             }
-        }
+        };
         // /clock every clock_period of simulated time (the first at t = 0)
         if force_viz || t >= self.next_clock - 1e-12 {
             self.next_clock = t + self.clock_period;
@@ -157,6 +161,7 @@ pub async fn run(ros: RosArgs) -> Result<(), BoxError> {
     let mut commands = node.subscribe(topics::MOTOR_COMMAND)?;
     let mut faults = node.subscribe(topics::FAULT_SET)?;
     let mut disturbances = node.subscribe(topics::DISTURBANCE)?;
+    let mut winds = node.subscribe(topics::WIND)?;
     let mut allocations = node.subscribe(topics::ALLOCATION)?;
     log::info!(
         "{} plant, {:?} mode, RK4 step {} s × {} per control period of {} s, starting at r = {:?} m, \
@@ -248,6 +253,9 @@ pub async fn run(ros: RosArgs) -> Result<(), BoxError> {
             }
             Some(w) = disturbances.recv() => {
                 sim.set_wrench(&w);
+            }
+            Some(w) = winds.recv() => {
+                sim.set_wind(&w);
             }
             Some(a) = allocations.recv() => {
                 sim.set_allocation(&a);

@@ -6,7 +6,8 @@ use std::time::Instant;
 
 use log::Level;
 use multirotor_model::{
-    Allocator, FaultSet, FlightState, Frame, ModelError, MotorVector, Plant, Wrench,
+    wind::Turbulence, Allocator, FaultSet, FlightState, Frame, ModelError, MotorVector, Plant,
+    Wrench,
 };
 use multirotor_msgs::{geometry_msgs, msg};
 use multirotor_ros::{convert, StatusLog};
@@ -72,10 +73,74 @@ pub struct Sim {
     /// plant's fault set (same failed motors when it arrived or since).
     latest_allocation: Option<FeedForward>,
     feed_forward: Option<FeedForward>,
-    /// The states of the last `state_delay` control periods, oldest first
-    /// (empty without a delay).
-    delayed: std::collections::VecDeque<msg::MultirotorState>,
-    delay_periods: usize,
+    /// The true states of the last `state_delay` control periods.
+    delayed: DelayLine,
+    /// The turbulence about the mean wind, kept when a `wind` message moves
+    /// the mean: (intensity, seed), None for a steady wind.
+    turbulence: Option<(Option<Turbulence>, u64)>,
+    /// The mean wind flown (m/s, world): the parameter's, then the last good `wind` message's.
+    wind: [f64; 3],
+}
+
+/// The largest wind a `wind` message may ask for (m/s): storm force
+/// (Beaufort 11 ends at 32.6 m/s); the drag model means nothing beyond.
+pub const MAX_WIND: f64 = 30.0;
+
+/// The states of the last `periods` control periods and the current one,
+/// oldest first: what the plant publishes on `state` with a `state_delay`
+/// (the true state, or with `sensor_noise` the estimate, [`crate::sensing`]).
+#[derive(Debug, Clone, Default)]
+pub struct DelayLine {
+    periods: usize,
+    states: std::collections::VecDeque<msg::MultirotorState>,
+}
+
+impl DelayLine {
+    /// A delay of `periods` control periods (0: none, nothing is kept).
+    pub fn new(periods: usize) -> Self {
+        DelayLine {
+            periods,
+            states: std::collections::VecDeque::with_capacity(periods + 1),
+        }
+    }
+
+    /// The delay in control periods.
+    pub fn periods(&self) -> usize {
+        self.periods
+    }
+
+    /// Take the state of a control period; one with the same stamp as the
+    /// last taken replaces it (a state published again).
+    pub fn push(&mut self, m: msg::MultirotorState) {
+        if self.periods == 0 {
+            return;
+        }
+        if self
+            .states
+            .back()
+            .is_some_and(|b| b.header.stamp == m.header.stamp)
+        {
+            self.states.pop_back();
+        }
+        self.states.push_back(m);
+        while self.states.len() > self.periods + 1 {
+            self.states.pop_front();
+        }
+    }
+
+    /// What to publish now: the state `periods` ago (before there is one,
+    /// the oldest taken) stamped as `current`; `current` itself without a
+    /// delay.
+    pub fn output(&self, current: msg::MultirotorState) -> msg::MultirotorState {
+        match self.states.front() {
+            Some(old) if self.periods > 0 => {
+                let mut m = old.clone();
+                m.header.stamp = current.header.stamp;
+                m
+            }
+            _ => current,
+        }
+    }
 }
 
 impl Sim {
@@ -97,12 +162,16 @@ impl Sim {
         // the plant's truth may differ from the frame the other nodes assume
         let mut plant = Plant::new(p.mismatch.truth_dynamics(&p.frame, faults)?, p.initial, u0)?
             .with_ground(p.ground)?;
-        match (p.turbulence_seed, p.turbulence) {
-            (None, None) => plant.set_wind(p.wind)?,
-            (seed, t) => plant.set_turbulent_wind_of(p.wind, t, seed.unwrap_or(0))?,
+        let turbulence = match (p.turbulence_seed, p.turbulence) {
+            (None, None) => None,
+            (seed, t) => Some((t, seed.unwrap_or(0))),
+        };
+        match turbulence {
+            None => plant.set_wind(p.wind)?,
+            Some((t, seed)) => plant.set_turbulent_wind_of(p.wind, t, seed)?,
         }
         let substeps = ((p.control_period / p.step).round() as usize).max(1);
-        Ok(Sim {
+        let mut sim = Sim {
             plant,
             frame: p.frame.clone(),
             faults,
@@ -122,9 +191,18 @@ impl Sim {
             waiting: p.mode == Mode::Realtime && p.wait_for_command,
             latest_allocation: None,
             feed_forward: None,
-            delayed: std::collections::VecDeque::new(),
-            delay_periods: (p.state_delay / p.control_period).round() as usize,
-        })
+            delayed: DelayLine::new(Self::delay_periods(p)),
+            turbulence,
+            wind: p.wind,
+        };
+        let first = sim.true_state_msg();
+        sim.delayed.push(first);
+        Ok(sim)
+    }
+
+    /// `state_delay` in whole control periods.
+    pub fn delay_periods(p: &PlantParams) -> usize {
+        (p.state_delay / p.control_period).round() as usize
     }
 
     pub fn plant(&self) -> &Plant {
@@ -410,6 +488,62 @@ impl Sim {
         true
     }
 
+    /// Take a `wind` message: the mean wind (m/s, world frame) from now on,
+    /// in place of the `wind` parameter; the turbulence, if any, goes on
+    /// about the new mean (its filters start again). Refused and logged, the
+    /// last good wind kept, when a component is not finite, the speed is
+    /// above [`MAX_WIND`], or the frame is not the world's (`world` or empty).
+    pub fn set_wind(&mut self, m: &geometry_msgs::Vector3Stamped) -> bool {
+        let w = [m.vector.x, m.vector.y, m.vector.z];
+        let speed = (w[0] * w[0] + w[1] * w[1] + w[2] * w[2]).sqrt();
+        let frame = m.header.frame_id.as_str();
+        let why = if !w.iter().all(|c| c.is_finite()) {
+            Some("a component is not finite".to_string())
+        } else if speed > MAX_WIND {
+            Some(format!(
+                "{speed:.1} m/s is above the largest wind taken, {MAX_WIND} m/s (storm force)"
+            ))
+        } else if !(frame.is_empty() || frame == "world") {
+            Some(format!(
+                "frame `{frame}`: the wind is given in the world frame (`world` or empty)"
+            ))
+        } else {
+            None
+        };
+        if let Some(why) = why {
+            log::warn!(
+                "t = {:.4} s: refusing wind {w:?}: {why}; keeping {:?} m/s",
+                self.time(),
+                self.wind
+            );
+            return false;
+        }
+        let done = match self.turbulence {
+            None => self.plant.set_wind(w),
+            Some((t, seed)) => self.plant.set_turbulent_wind_of(w, t, seed),
+        };
+        if let Err(e) = done {
+            log::warn!("t = {:.4} s: refusing wind {w:?}: {e}", self.time());
+            return false;
+        }
+        self.wind = w;
+        log::info!(
+            "t = {:.4} s: wind {w:?} m/s (world) from the wind topic, in place of the wind parameter{}",
+            self.time(),
+            if self.turbulence.is_some() {
+                ", with the turbulence about it"
+            } else {
+                ""
+            }
+        );
+        true
+    }
+
+    /// The mean wind flown now (m/s, world).
+    pub fn wind(&self) -> [f64; 3] {
+        self.wind
+    }
+
     pub fn set_disturbance_duration(&mut self, d: f64) {
         self.disturbance_duration = d;
     }
@@ -462,27 +596,18 @@ impl Sim {
             }
         }
         self.periods += 1;
-        if self.delay_periods > 0 {
+        if self.delayed.periods() > 0 {
             let m = self.true_state_msg();
-            self.delayed.push_back(m);
-            while self.delayed.len() > self.delay_periods + 1 {
-                self.delayed.pop_front();
-            }
+            self.delayed.push(m);
         }
         true
     }
 
-    /// The state message the plant publishes: the state `state_delay` ago
-    /// (before it, the first state) stamped now; without a delay the state now.
+    /// The state message the plant publishes without `sensor_noise`: the
+    /// state `state_delay` ago (before it, the first state) stamped now;
+    /// without a delay the state now.
     pub fn state_msg(&self) -> msg::MultirotorState {
-        match self.delayed.front() {
-            Some(old) if self.delay_periods > 0 => {
-                let mut m = old.clone();
-                m.header.stamp = convert::header(self.time(), &m.header.frame_id).stamp;
-                m
-            }
-            _ => self.true_state_msg(),
-        }
+        self.delayed.output(self.true_state_msg())
     }
 
     /// The state message at the current time.
@@ -711,6 +836,101 @@ mod tests {
         // 5 periods late: the state of t = 15 ms
         assert_eq!(m.phi_dot, truth[14].phi_dot);
         assert_ne!(m.phi_dot, truth[19].phi_dot);
+    }
+
+    /// With `sensor_noise` the delay is on the estimate published on
+    /// `state`; `state_truth` (the true state now) is not delayed.
+    #[test]
+    fn with_sensor_noise_the_estimate_is_delayed_and_the_truth_is_not() {
+        let mut p = params("lockstep");
+        p.state_delay = 0.005;
+        p.sensor_noise = Some(3);
+        let mut sim = Sim::new(&p).unwrap();
+        let mut sensing =
+            crate::sensing::Sensing::new(p.control_period, 3, Sim::delay_periods(&p)).unwrap();
+        assert!(sim.set_wrench(&geometry_msgs::Wrench {
+            torque: geometry_msgs::Vector3::new(1.0, 0.0, 0.0),
+            ..Default::default()
+        }));
+        let mut truth = Vec::new();
+        let mut measured = Vec::new();
+        for _ in 0..20 {
+            sim.advance();
+            truth.push(sim.true_state_msg());
+            measured.push(sensing.measure(&sim, "base_link").0);
+        }
+        let m = measured.last().unwrap();
+        assert!((m.header.stamp.as_secs_f64() - 0.020).abs() < 1e-9);
+        // φ̇ grows by τ/I11 · 5 ms over the delay: the estimate is the one of
+        // t = 15 ms (gyro noise well below the growth), the truth is now
+        let growth = truth[19].phi_dot - truth[14].phi_dot;
+        assert!(growth > 0.1, "{growth}");
+        assert!(
+            (m.phi_dot - truth[14].phi_dot).abs() < 0.1 * growth,
+            "{} vs {} (now {})",
+            m.phi_dot,
+            truth[14].phi_dot,
+            truth[19].phi_dot
+        );
+        // the first five estimates are the first one, restamped
+        for (k, e) in measured.iter().enumerate().take(5) {
+            assert_eq!(e.phi_dot, measured[0].phi_dot, "{k}");
+            assert!((e.header.stamp.as_secs_f64() - 0.001 * (k + 1) as f64).abs() < 1e-9);
+        }
+        // without the delay the estimate follows the truth at once
+        let mut sim = Sim::new(&params("lockstep")).unwrap();
+        let mut sensing = crate::sensing::Sensing::new(p.control_period, 3, 0).unwrap();
+        assert!(sim.set_wrench(&geometry_msgs::Wrench {
+            torque: geometry_msgs::Vector3::new(1.0, 0.0, 0.0),
+            ..Default::default()
+        }));
+        for _ in 0..20 {
+            sim.advance();
+        }
+        let now = sensing.measure(&sim, "base_link").0;
+        let t = sim.true_state_msg();
+        assert!((now.phi_dot - t.phi_dot).abs() < 0.1 * growth);
+    }
+
+    #[test]
+    fn a_wind_message_moves_the_wind_and_a_bad_one_keeps_the_last() {
+        let mut sim = Sim::new(&params("lockstep")).unwrap();
+        let msg = |x: f64, y: f64, z: f64, frame: &str| geometry_msgs::Vector3Stamped {
+            header: multirotor_msgs::std_msgs::Header::new(Default::default(), frame),
+            vector: geometry_msgs::Vector3::new(x, y, z),
+        };
+        assert!(sim.set_wind(&msg(4.0, 0.0, 0.0, "world")));
+        assert_eq!(sim.wind(), [4.0, 0.0, 0.0]);
+        assert_eq!(sim.plant().wind(), [4.0, 0.0, 0.0]);
+        // the air moves the hovering vehicle downwind (no stabilizer here)
+        for _ in 0..200 {
+            sim.advance();
+        }
+        assert!(
+            sim.plant().state().rdot[0] > 0.01,
+            "{:?}",
+            sim.plant().state()
+        );
+        for bad in [
+            msg(f64::NAN, 0.0, 0.0, ""),
+            msg(0.0, f64::INFINITY, 0.0, ""),
+            msg(25.0, 20.0, 0.0, ""),
+            msg(1.0, 0.0, 0.0, "base_link"),
+        ] {
+            assert!(!sim.set_wind(&bad), "{bad:?}");
+            assert_eq!(sim.wind(), [4.0, 0.0, 0.0]);
+            assert_eq!(sim.plant().wind(), [4.0, 0.0, 0.0]);
+        }
+        assert!(sim.set_wind(&msg(0.0, -3.0, 0.5, "")));
+        assert_eq!(sim.plant().wind(), [0.0, -3.0, 0.5]);
+        // with turbulence it goes on about the new mean
+        let mut p = params("lockstep");
+        p.turbulence_seed = Some(2);
+        let mut sim = Sim::new(&p).unwrap();
+        assert!(sim.set_wind(&msg(5.0, 0.0, 0.0, "world")));
+        sim.advance();
+        let w = sim.plant().wind();
+        assert!(w[0] != 5.0 && (w[0] - 5.0).abs() < 3.0, "{w:?}");
     }
 
     #[test]
