@@ -46,7 +46,13 @@ fn scenario_bag_reads_back_plots_and_recovers() {
     let s = plot::series(&bag).unwrap();
     assert_eq!(s.fault_at, Some(0.05));
     assert_eq!(s.rpm.len(), 6);
-    let pngs = plot::plot_bag(&bag, &dir.path().join("plots"), (400, 300)).unwrap();
+    let mut pngs = plot::plot_bag(&bag, &dir.path().join("plots"), (400, 300)).unwrap();
+    // and the vehicle the bag flew, from its robot_description: the hexa written out
+    let vehicle = pngs.pop().unwrap();
+    assert_eq!(vehicle.file_name().unwrap(), "vehicle.yaml");
+    let flown = multirotor_model::vehicle::from_text(&std::fs::read_to_string(&vehicle).unwrap()).unwrap();
+    assert_eq!(flown.motors(), 6);
+    assert_eq!(flown.label(), "hexa");
     assert_eq!(pngs.len(), 5);
     for p in pngs {
         assert_eq!(&std::fs::read(p).unwrap()[..4], b"\x89PNG");
