@@ -50,7 +50,8 @@ fn scenario_bag_reads_back_plots_and_recovers() {
     // and the vehicle the bag flew, from its robot_description: the hexa written out
     let vehicle = pngs.pop().unwrap();
     assert_eq!(vehicle.file_name().unwrap(), "vehicle.yaml");
-    let flown = multirotor_model::vehicle::from_text(&std::fs::read_to_string(&vehicle).unwrap()).unwrap();
+    let flown =
+        multirotor_model::vehicle::from_text(&std::fs::read_to_string(&vehicle).unwrap()).unwrap();
     assert_eq!(flown.motors(), 6);
     assert_eq!(flown.label(), "hexa");
     assert_eq!(pngs.len(), 5);
