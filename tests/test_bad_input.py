@@ -70,7 +70,7 @@ class Watch:
                                   lambda m: [] if self.ignore_commands or _finite(m.rpm)
                                   else ["rpm"], keep=200)
         self.rosout = []
-        ros.node.create_subscription(Log, "/rosout", self.rosout.append, 100)
+        self.rosout_sub = ros.node.create_subscription(Log, "/rosout", self.rosout.append, 100)
 
     def _sample(self, m):
         t = m.header.stamp.sec + m.header.stamp.nanosec * 1e-9
@@ -153,6 +153,11 @@ def start(ros, launch, bins, frame="hexa", **kw):
     procs = start_nodes(launch, bins, frame=frame, mode="realtime", **kw)
     ros.wait_for(lambda: w.allocations and w.samples, 30, what="an allocation and the loop running")
     ros.wait_for(lambda: w.statuses and w.commands, 30, what="the stabilizer to command")
+    # /rosout is matched like any topic: a record logged before the nodes'
+    # /rosout writers matched ours is not seen (the writer keeps only the last
+    # one). The match of every node's writer (and our own node's) before
+    # any bad input, so that each refusal's log line is heard.
+    ros.wait_for_match(w.rosout_sub, len(procs) + 1, 30)
     # the realtime plant holds t = 0 until the first command: let the flight
     # (and the allocator's clock, which stamps its refusals) start
     w.wait_sim(0.05)
