@@ -39,55 +39,60 @@ fn service_qos() -> QosProfile {
         .history(History::KeepLast { depth: 10 })
 }
 
-impl RosNode {
-    /// A `std_srvs/srv/Trigger` server on `name` (relative names go under
-    /// the namespace, remaps apply as for topics).
-    pub fn trigger_server(&mut self, name: &str) -> Result<TriggerServer, RosError> {
-        let full = self.resolve_topic(name)?;
-        let n = Name::parse(&full).map_err(|e| RosError::TopicName {
-            name: full.clone(),
-            reason: e.to_string(),
-        })?;
-        self.ros2_node()
-            .create_server::<TriggerRequest, TriggerResponse>(
-                ServiceMapping::Enhanced,
-                &n,
-                &ServiceTypeName::new("std_srvs", "Trigger"),
-                service_qos(),
-                service_qos(),
-            )
-            .map_err(|e| RosError::Create {
-                what: "service",
-                topic: full,
-                reason: e.to_string(),
-            })
-    }
-}
-
 /// A `std_srvs/srv/Trigger` client.
 pub type TriggerClient = ros2_client::Client<TriggerRequest, TriggerResponse>;
 
 impl RosNode {
-    /// A `std_srvs/srv/Trigger` client of `name` (resolved as for
-    /// [`RosNode::trigger_server`]).
-    pub fn trigger_client(&mut self, name: &str) -> Result<TriggerClient, RosError> {
+    /// `name` resolved (relative names go under the namespace, remaps apply as
+    /// for topics) and parsed; an error names it.
+    fn service_name(&self, name: &str) -> Result<(String, Name), RosError> {
         let full = self.resolve_topic(name)?;
         let n = Name::parse(&full).map_err(|e| RosError::TopicName {
             name: full.clone(),
             reason: e.to_string(),
         })?;
+        Ok((full, n))
+    }
+
+    /// A `std_srvs/srv/Trigger` server on `name` (relative names go under
+    /// the namespace, remaps apply as for topics).
+    pub fn trigger_server(&mut self, name: &str) -> Result<TriggerServer, RosError> {
+        let (full, n) = self.service_name(name)?;
+        self.ros2_node()
+            .create_server::<TriggerRequest, TriggerResponse>(
+                ServiceMapping::Enhanced,
+                &n,
+                &trigger_type(),
+                service_qos(),
+                service_qos(),
+            )
+            .map_err(|e| create_error("service", full, e))
+    }
+
+    /// A `std_srvs/srv/Trigger` client of `name` (resolved as for
+    /// [`RosNode::trigger_server`]).
+    pub fn trigger_client(&mut self, name: &str) -> Result<TriggerClient, RosError> {
+        let (full, n) = self.service_name(name)?;
         self.ros2_node()
             .create_client::<TriggerRequest, TriggerResponse>(
                 ServiceMapping::Enhanced,
                 &n,
-                &ServiceTypeName::new("std_srvs", "Trigger"),
+                &trigger_type(),
                 service_qos(),
                 service_qos(),
             )
-            .map_err(|e| RosError::Create {
-                what: "service client",
-                topic: full,
-                reason: e.to_string(),
-            })
+            .map_err(|e| create_error("service client", full, e))
+    }
+}
+
+fn trigger_type() -> ServiceTypeName {
+    ServiceTypeName::new("std_srvs", "Trigger")
+}
+
+fn create_error(what: &'static str, topic: String, e: impl std::fmt::Display) -> RosError {
+    RosError::Create {
+        what,
+        topic,
+        reason: e.to_string(),
     }
 }

@@ -200,6 +200,17 @@ fn parse_failed(frame: &Frame, s: &str) -> Result<FaultSet, ModelError> {
 }
 
 impl SweepArgs {
+    /// `--threads`, default every core; at least 1.
+    fn threads(&self) -> Result<usize, ModelError> {
+        let threads = self
+            .threads
+            .unwrap_or_else(|| std::thread::available_parallelism().map_or(1, |n| n.get()));
+        if threads == 0 {
+            return Err(bad("threads", "must be at least 1".into()));
+        }
+        Ok(threads)
+    }
+
     fn frames(&self) -> Result<Vec<FrameSets>, ModelError> {
         let names: Vec<String> = if self.frames.is_empty() {
             ["quad", "hexa", "octo"].map(String::from).to_vec()
@@ -322,6 +333,64 @@ fn cpu_seconds() -> Option<f64> {
     Some((utime + stime) / 100.0)
 }
 
+/// What [`fly_all`] flew: the rows in the list's order, and the wall and CPU
+/// seconds the parallel part took (CPU over wall is how many cores the
+/// workers had between them: the machine may be shared).
+pub(crate) struct Flown<R> {
+    pub rows: Vec<R>,
+    pub wall: f64,
+    pub cpu: Option<f64>,
+}
+
+/// Fly every item of `items` with `fly` on a pool of `threads` workers, the
+/// rows in the items' order whatever the threads do, with a progress bar
+/// (`what`, counted in `unit`) when stderr is a terminal. The scaffolding
+/// the fault-set map and the robustness map share.
+pub(crate) fn fly_all<T: Sync, R: Send>(
+    items: &[T],
+    threads: usize,
+    what: &str,
+    unit: &str,
+    fly: impl Fn(&T) -> R + Sync,
+) -> Result<Flown<R>, ModelError> {
+    let pool = rayon::ThreadPoolBuilder::new()
+        .num_threads(threads)
+        .build()
+        .map_err(|e| bad("threads", e.to_string()))?;
+    let done = AtomicUsize::new(0);
+    let bar = std::io::IsTerminal::is_terminal(&std::io::stderr()).then(|| {
+        let b = indicatif::ProgressBar::new(items.len() as u64);
+        b.set_style(
+            indicatif::ProgressStyle::with_template(&format!(
+                "{what} {{bar:40}} {{pos}}/{{len}} {unit}, {{eta}} left"
+            ))
+            .unwrap_or_else(|_| indicatif::ProgressStyle::default_bar()),
+        );
+        b
+    });
+    let cpu_before = cpu_seconds();
+    let t = Instant::now();
+    let rows: Vec<R> = pool.install(|| {
+        items
+            .par_iter()
+            .map(|f| {
+                let r = fly(f);
+                let n = done.fetch_add(1, Ordering::Relaxed) + 1;
+                if let Some(b) = &bar {
+                    b.set_position(n as u64);
+                }
+                r
+            })
+            .collect()
+    });
+    let wall = t.elapsed().as_secs_f64();
+    let cpu = cpu_before.zip(cpu_seconds()).map(|(a, b)| b - a);
+    if let Some(b) = bar {
+        b.finish_and_clear();
+    }
+    Ok(Flown { rows, wall, cpu })
+}
+
 /// The single-threaded reference: `plant_node simulate` itself (the same
 /// closed loop, 1 kHz, hexa with motor 1 failed from a 1° pitch) for 60 s of
 /// flight, best of three; steps/s.
@@ -411,12 +480,7 @@ pub fn run_sweep(a: &SweepArgs) -> Result<Value, ModelError> {
         None => (0, 1),
     };
     let mine = sweep::shard(all, shard_i, shard_n)?;
-    let threads = a
-        .threads
-        .unwrap_or_else(|| std::thread::available_parallelism().map_or(1, |n| n.get()));
-    if threads == 0 {
-        return Err(bad("threads", "must be at least 1".into()));
-    }
+    let threads = a.threads()?;
     let load_before = multirotor_ros::sched::load_average();
     // the single-threaded references, before the sweep and again after it
     // (the machine is shared: the faster of the two is the one core)
@@ -429,41 +493,9 @@ pub fn run_sweep(a: &SweepArgs) -> Result<Value, ModelError> {
         Ok(Some((simulate, command, sample, n)))
     };
     let before = references()?;
-    let pool = rayon::ThreadPoolBuilder::new()
-        .num_threads(threads)
-        .build()
-        .map_err(|e| bad("threads", e.to_string()))?;
-    let done = AtomicUsize::new(0);
-    let bar = std::io::IsTerminal::is_terminal(&std::io::stderr()).then(|| {
-        let b = indicatif::ProgressBar::new(mine.len() as u64);
-        b.set_style(
-            indicatif::ProgressStyle::with_template(
-                "sweep {bar:40} {pos}/{len} flights, {eta} left",
-            )
-            .unwrap_or_else(|_| indicatif::ProgressStyle::default_bar()),
-        );
-        b
-    });
-    let cpu_before = cpu_seconds();
-    let t = Instant::now();
-    let rows: Vec<Row> = pool.install(|| {
-        mine.par_iter()
-            .map(|f| {
-                let r = sweep::fly(f, total, &cfg);
-                let n = done.fetch_add(1, Ordering::Relaxed) + 1;
-                if let Some(b) = &bar {
-                    b.set_position(n as u64);
-                }
-                r
-            })
-            .collect()
-    });
-    let wall = t.elapsed().as_secs_f64();
-    // how many cores the workers had between them (the machine may be shared)
-    let cpu = cpu_before.zip(cpu_seconds()).map(|(a, b)| b - a);
-    if let Some(b) = bar {
-        b.finish_and_clear();
-    }
+    let Flown { rows, wall, cpu }: Flown<Row> = fly_all(&mine, threads, "sweep", "flights", |f| {
+        sweep::fly(f, total, &cfg)
+    })?;
     let steps: usize = rows.iter().map(|r| r.steps).sum();
     let rate = steps as f64 / wall.max(1e-9);
     let load_after = multirotor_ros::sched::load_average();

@@ -7,18 +7,15 @@
 //! docs/sweep.md.
 
 use std::path::{Path, PathBuf};
-use std::sync::atomic::{AtomicUsize, Ordering};
-use std::time::Instant;
 
 use multirotor_model::sweep::Class;
 use multirotor_model::uncertainty::{
     self, DrawOutcome, DrawRow, SetSummary, Uncertainty, UncertaintyConfig, ROBUST_SHARE,
 };
 use multirotor_model::ModelError;
-use rayon::prelude::*;
 use serde_json::{json, Value};
 
-use super::{bad, beside, cpu_seconds, file_error, files, machine, parse_shard, SweepArgs};
+use super::{bad, beside, file_error, files, fly_all, machine, parse_shard, Flown, SweepArgs};
 
 /// The per-set CSV beside the draws' CSV: `map.csv` → `map.sets.csv`.
 pub fn sets_path(csv: &Path) -> PathBuf {
@@ -113,48 +110,12 @@ pub fn run(a: &SweepArgs, file: &Path) -> Result<Value, ModelError> {
         .into_iter()
         .filter(|f| f.index % shard_n == shard_i)
         .collect();
-    let threads = a
-        .threads
-        .unwrap_or_else(|| std::thread::available_parallelism().map_or(1, |n| n.get()));
-    if threads == 0 {
-        return Err(bad("threads", "must be at least 1".into()));
-    }
-    let pool = rayon::ThreadPoolBuilder::new()
-        .num_threads(threads)
-        .build()
-        .map_err(|e| bad("threads", e.to_string()))?;
+    let threads = a.threads()?;
     let load_before = multirotor_ros::sched::load_average();
-    let done = AtomicUsize::new(0);
-    let bar = std::io::IsTerminal::is_terminal(&std::io::stderr()).then(|| {
-        let b = indicatif::ProgressBar::new(mine.len() as u64);
-        b.set_style(
-            indicatif::ProgressStyle::with_template(
-                "robustness map {bar:40} {pos}/{len} draws, {eta} left",
-            )
-            .unwrap_or_else(|_| indicatif::ProgressStyle::default_bar()),
-        );
-        b
-    });
-    let cpu_before = cpu_seconds();
-    let t = Instant::now();
-    // the order of the rows is the list's, whatever the threads do
-    let rows: Vec<DrawRow> = pool.install(|| {
-        mine.par_iter()
-            .map(|f| {
-                let r = uncertainty::fly(f, total, &cfg);
-                let n = done.fetch_add(1, Ordering::Relaxed) + 1;
-                if let Some(b) = &bar {
-                    b.set_position(n as u64);
-                }
-                r
-            })
-            .collect()
-    });
-    let wall = t.elapsed().as_secs_f64();
-    let cpu = cpu_before.zip(cpu_seconds()).map(|(a, b)| b - a);
-    if let Some(b) = bar {
-        b.finish_and_clear();
-    }
+    let Flown { rows, wall, cpu }: Flown<DrawRow> =
+        fly_all(&mine, threads, "robustness map", "draws", |f| {
+            uncertainty::fly(f, total, &cfg)
+        })?;
     let steps: usize = rows.iter().map(|r| r.steps).sum();
     let mut summary = write(&a.output, &a.summary, &rows)?;
     summary["shard"] = json!(format!("{shard_i}/{shard_n}"));
