@@ -25,15 +25,19 @@ step "cargo clippy --all-targets -D warnings"
 cargo clippy --workspace --all-targets --locked -- -D warnings
 
 step "cargo build (tests and the node binaries the rclpy tests start)"
+# One build: the dev-dependencies turn on no feature the binaries lack
+# (ros_common/Cargo.toml, "Feature pins"; scripts/featdiff.py checks), so the
+# plain `cargo build --bins` after the tests' build compiles nothing, and
+# neither does colcon's below.
+if ! python3 scripts/featdiff.py; then
+    echo "the test build turns on features the plain build lacks (above): pin them in ros_common/Cargo.toml" >&2
+    exit 1
+fi
 cargo test --workspace --locked --no-run
 cargo build --workspace --locked --bins
 
 step "cargo test (inside the private network namespace)"
 scripts/netns cargo test --workspace --offline
-# `cargo test` links target/debug/<bin> to its own build of each binary (the
-# dev-dependencies' features); link the plain build's back, which colcon's
-# cargo and the rclpy tests use (nothing is compiled: both builds exist).
-cargo build --workspace --locked --bins --offline
 
 step "Python set-up (started at the beginning)"
 if ! wait "$SETUP_PID"; then
@@ -50,4 +54,4 @@ scripts/colcon_check.sh
 # --- end colcon ---
 
 step "rclpy integration tests (pytest, inside the private network namespace)"
-MULTIROTOR_BIN_DIR="$PWD/target/debug" scripts/run_pytests.sh
+MULTIROTOR_BIN_DIR="$PWD/target/debug" scripts/run_pytests.sh --durations=25
