@@ -8,6 +8,11 @@
 #                     install/lib, install/lib/python3.11/site-packages, install/share)
 #   install/setup.sh  source it to get a shell that can `import rclpy` and
 #                     `from multirotor_msgs.msg import ...`
+#   tests/foxglove_client/node_modules/
+#                     Foxglove's own protocol client for tests/test_foxglove_client.py
+#                     (`npm ci` of its package-lock.json), when the machine has
+#                     node and npm: here, outside scripts/netns, because the
+#                     namespace the tests run in has no route to the registry
 #
 # Idempotent; when nothing changed it only checks stamps (well under a second).
 # Every step is redone when its inputs change (requirements.txt, a .msg file,
@@ -141,5 +146,18 @@ if [ "${SKIP_CHECK:-0}" != 1 ]; then
     # shellcheck disable=SC1090
     (. "$setup" && python -c 'import rclpy; from multirotor_msgs.msg import FaultSet, Allocation; from tf2_msgs.msg import TFMessage') \
         || { log "smoke check failed: cannot import rclpy / multirotor_msgs / tf2_msgs"; exit 1; }
+fi
+# --- 6. Foxglove's client for the tests (npm; opens no DDS) ------------------------
+CLIENT=$ROOT/tests/foxglove_client
+if command -v node >/dev/null && command -v npm >/dev/null; then
+    lock_hash=$(hash_of "$CLIENT/package-lock.json")
+    if [ "$(cat "$CLIENT/node_modules/.setup_stamp" 2>/dev/null || true)" != "$lock_hash" ]; then
+        log "installing Foxglove's client for the tests (npm ci in tests/foxglove_client)"
+        (cd "$CLIENT" && npm ci --no-audit --no-fund --loglevel=error) \
+            || { log "npm ci in tests/foxglove_client failed"; exit 1; }
+        echo "$lock_hash" > "$CLIENT/node_modules/.setup_stamp"
+    fi
+else
+    log "no node/npm: tests/test_foxglove_client.py will be skipped"
 fi
 log "ready: . install/setup.sh   (DDS only inside scripts/netns)"

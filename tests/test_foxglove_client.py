@@ -1,6 +1,6 @@
 """Foxglove's own protocol client against the bridge (issue 25, item 3):
 @foxglove/ws-protocol's FoxgloveClient (npm, pinned in
-tests/foxglove_client/package-lock.json, installed here with `npm ci`),
+tests/foxglove_client/package-lock.json, installed by scripts/setup_python.sh),
 once offering foxglove.websocket.v1 only and once foxglove.sdk.v1 first,
 connects during a lockstep flight, subscribes to state and stabilizer/status,
 decodes them with @foxglove/rosmsg2-serialization, and sends a goal_pose in
@@ -30,9 +30,10 @@ def node_client():
     node, npm = shutil.which("node"), shutil.which("npm")
     if not (node and npm):
         pytest.skip("node and npm are needed for Foxglove's own client (the machine's Node.js)")
-    if not (CLIENT / "node_modules" / "@foxglove" / "ws-protocol").is_dir():
-        subprocess.run([npm, "ci", "--no-audit", "--no-fund", "--loglevel=error"], cwd=CLIENT,
-                       check=True, timeout=300)
+    # installed by scripts/setup_python.sh, outside scripts/netns: the
+    # namespace these tests run in has no route to the npm registry
+    assert (CLIENT / "node_modules" / "@foxglove" / "ws-protocol").is_dir(), \
+        "Foxglove's client is not installed: run scripts/setup_python.sh (npm ci in tests/foxglove_client)"
     return node
 
 
