@@ -34,6 +34,9 @@ use crate::dynamics::{Dynamics, StateVector, Wrench};
 use crate::frame::MotorVector;
 use crate::kinematics::{b_matrix, body_rate_matrix};
 
+/// The rotation of a quaternion is kinematics; the chart uses it throughout.
+pub use crate::kinematics::rotation;
+
 /// Below this |cos θ| the plant leaves the Euler chart for the quaternion
 /// (θ within 5.7° of ±π/2, where 1/cos θ in ψ̇, φ̇ exceeds 10).
 pub const COS_ENTER: f64 = 0.1;
@@ -75,22 +78,6 @@ pub enum AttitudeChart {
 /// The 13 states of the quaternion chart: `q = (w, x, y, z)`, `Ω = (p, q, r)`,
 /// `r`, `ṙ` (inertial, e3 up).
 pub type BodyVector = SVector<f64, 13>;
-
-/// The rotation matrix of a unit quaternion `(w, x, y, z)` (body → inertial).
-pub fn rotation(q: &[f64]) -> Matrix3<f64> {
-    let (w, x, y, z) = (q[0], q[1], q[2], q[3]);
-    Matrix3::new(
-        1.0 - 2.0 * (y * y + z * z),
-        2.0 * (x * y - w * z),
-        2.0 * (x * z + w * y),
-        2.0 * (x * y + w * z),
-        1.0 - 2.0 * (x * x + z * z),
-        2.0 * (y * z - w * x),
-        2.0 * (x * z - w * y),
-        2.0 * (y * z + w * x),
-        1.0 - 2.0 * (x * x + y * y),
-    )
-}
 
 /// The Euler state `(x, ẋ, r, ṙ)` in the quaternion chart's 13 states
 /// (q from B(x) (2.6), Ω = E(η) ẋ (2.15)). Valid for any angles.

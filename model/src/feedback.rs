@@ -16,6 +16,10 @@ use crate::frame::{MotorVector, MAX_MOTORS};
 use crate::gain::Gain;
 use crate::linearize::{Linearization, OperatingPoint, NX};
 
+/// The tilt directions live with the tilt margin (the allocation's operating
+/// points); the law names them too.
+pub use crate::tilt_margin::TiltDirection;
+
 /// What to do when `u_op − K δX` leaves `[u_min, u_max]`.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize, Default)]
 #[serde(rename_all = "snake_case")]
@@ -36,28 +40,6 @@ pub struct Command {
     /// Even so, the thrust, pitch and roll accelerations asked for were not all
     /// delivered (yaw alone may be given up without this).
     pub degraded: bool,
-}
-
-/// A direction of tilt acceleration at the operating point (θ̈ or φ̈, either
-/// sign), for [`FeedbackLaw::unreachable_tilt_directions`].
-#[derive(Debug, Clone, Copy, PartialEq, Eq)]
-pub enum TiltDirection {
-    ThetaPositive,
-    ThetaNegative,
-    PhiPositive,
-    PhiNegative,
-}
-
-impl TiltDirection {
-    /// `+θ̈`, `−θ̈`, `+φ̈` or `−φ̈`.
-    pub fn label(self) -> &'static str {
-        match self {
-            TiltDirection::ThetaPositive => "+θ̈",
-            TiltDirection::ThetaNegative => "−θ̈",
-            TiltDirection::PhiPositive => "+φ̈",
-            TiltDirection::PhiNegative => "−φ̈",
-        }
-    }
 }
 
 /// What the law steers to: the altitude reference and offsets of θ, φ (and

@@ -224,6 +224,20 @@ impl Plant {
         }
     }
 
+    /// What the upset-recovery law sees of the plant ([`crate::recovery::Upset`]):
+    /// the exact rotation and body rates in either chart, ψ of the Euler
+    /// view, the altitude and its rate.
+    pub fn upset(&self) -> crate::recovery::Upset {
+        let s = self.state_vector();
+        crate::recovery::Upset {
+            rotation: self.rotation(),
+            body_rates: nalgebra::Vector3::from(self.body_rates()),
+            psi: s[0],
+            r3: s[8],
+            r3dot: s[11],
+        }
+    }
+
     /// Put the vehicle at a 12-state in whichever chart describes it: the
     /// Euler chart when θ is in (−π/2, π/2) with |cos θ| ≥ the margin (or
     /// switching is off), else the quaternion of the same rotation and body rates.

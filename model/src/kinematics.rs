@@ -113,6 +113,23 @@ pub fn attitude_quaternion(x: &[f64; 3]) -> [f64; 4] {
     [s * q.w, s * q.i, s * q.j, s * q.k]
 }
 
+/// The rotation matrix of a unit quaternion `(w, x, y, z)` (body → inertial):
+/// the inverse of [`attitude_quaternion`], B of (2.6) for any attitude.
+pub fn rotation(q: &[f64]) -> Matrix3<f64> {
+    let (w, x, y, z) = (q[0], q[1], q[2], q[3]);
+    Matrix3::new(
+        1.0 - 2.0 * (y * y + z * z),
+        2.0 * (x * y - w * z),
+        2.0 * (x * z + w * y),
+        2.0 * (x * y + w * z),
+        1.0 - 2.0 * (x * x + z * z),
+        2.0 * (y * z - w * x),
+        2.0 * (x * z - w * y),
+        2.0 * (y * z + w * x),
+        1.0 - 2.0 * (x * x + y * y),
+    )
+}
+
 /// The body angular velocity `Ω = (p, q, r) = B(x)ᵀ ω_ẋ(ψ, θ) ẋ` (rad/s):
 /// the inertial angular velocity ω = ω_ẋ ẋ of (3.10)–(3.11) in body
 /// coordinates, B of (2.6)–(2.9).

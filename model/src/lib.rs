@@ -43,6 +43,7 @@ pub mod sensors;
 pub mod sweep;
 pub mod tilt_margin;
 pub mod uncertainty;
+pub mod upset;
 pub mod vehicle;
 pub mod wind;
 

@@ -420,27 +420,6 @@ impl PositionLoop {
         })
     }
 
-    /// [`PositionLoop::new`], with the tilt limit of
-    /// [`tilt_limit_from_margin`] when disturbance rejection is on
-    /// ([`crate::rejection`]; `params.max_tilt` is then the floor).
-    pub fn for_law(
-        dynamics: &Dynamics,
-        law: &FeedbackLaw,
-        params: PositionParams,
-        rejection: Option<&crate::rejection::RejectionParams>,
-    ) -> Result<Self, ModelError> {
-        let pl = PositionLoop::new(dynamics, law, params)?;
-        match rejection {
-            Some(r) => pl.with_max_tilt(tilt_limit_from_margin(
-                law,
-                r.tilt_margin_kept,
-                r.max_tilt,
-                params.max_tilt,
-            )),
-            None => Ok(pl),
-        }
-    }
-
     pub fn params(&self) -> &PositionParams {
         &self.params
     }

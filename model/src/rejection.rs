@@ -52,7 +52,32 @@ use crate::dynamics::{Dynamics, Wrench};
 use crate::error::ModelError;
 use crate::feedback::{FeedbackLaw, Reference};
 use crate::frame::MotorVector;
-use crate::position::{PositionLoop, Setpoint};
+use crate::position::{tilt_limit_from_margin, PositionLoop, PositionParams, Setpoint};
+
+/// The position loop with the rejection's tilt limit: here rather than in
+/// [`crate::position`], so that the position loop does not depend on the observer.
+impl PositionLoop {
+    /// [`PositionLoop::new`], with the tilt limit of
+    /// [`tilt_limit_from_margin`] when disturbance rejection is on
+    /// (`params.max_tilt` is then the floor).
+    pub fn for_law(
+        dynamics: &Dynamics,
+        law: &FeedbackLaw,
+        params: PositionParams,
+        rejection: Option<&RejectionParams>,
+    ) -> Result<Self, ModelError> {
+        let pl = PositionLoop::new(dynamics, law, params)?;
+        match rejection {
+            Some(r) => pl.with_max_tilt(tilt_limit_from_margin(
+                law,
+                r.tilt_margin_kept,
+                r.max_tilt,
+                params.max_tilt,
+            )),
+            None => Ok(pl),
+        }
+    }
+}
 
 /// A gap (s) between two states beyond which the observer starts again.
 pub const MAX_GAP: f64 = 0.1;

@@ -529,7 +529,7 @@ pub fn run(sc: &Scenario, mut observe: impl FnMut(&Sample)) -> Result<Report, Mo
             landing = Some((t, plant.state_vector()[8]));
         }
         let s = *plant.state_vector();
-        seen.push_back((t, s, Upset::of_plant(&plant), plant.on_ground()));
+        seen.push_back((t, s, plant.upset(), plant.on_ground()));
         while seen.len() > delay_steps + 1 {
             seen.pop_front();
         }

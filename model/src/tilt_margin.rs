@@ -44,8 +44,30 @@
 
 use nalgebra::SMatrix;
 
-use crate::feedback::TiltDirection;
 use crate::frame::{MotorVector, MAX_MOTORS};
+
+/// A direction of tilt acceleration at the operating point (θ̈ or φ̈, either
+/// sign), for [`OperatingPoints::reach`] and the feedback law's
+/// `unreachable_tilt_directions`.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum TiltDirection {
+    ThetaPositive,
+    ThetaNegative,
+    PhiPositive,
+    PhiNegative,
+}
+
+impl TiltDirection {
+    /// `+θ̈`, `−θ̈`, `+φ̈` or `−φ̈`.
+    pub fn label(self) -> &'static str {
+        match self {
+            TiltDirection::ThetaPositive => "+θ̈",
+            TiltDirection::ThetaNegative => "−θ̈",
+            TiltDirection::PhiPositive => "+φ̈",
+            TiltDirection::PhiNegative => "−φ̈",
+        }
+    }
+}
 
 /// The four directions in the order of [`TiltMargin::reach`].
 pub const DIRECTIONS: [TiltDirection; 4] = [
