@@ -37,7 +37,8 @@ ROOT = Path(__file__).resolve().parent.parent
 MSGS = "multirotor_msgs"
 # Workspace members that are no ROS 2 package: libraries and development tools.
 NOT_ROS = {
-    "multirotor_model", "multirotor_ros", "multirotor_cli", "multirotor_procs",
+    "multirotor_model", "multirotor_thesis", "multirotor_control", "multirotor_sim",
+    "multirotor_detection", "multirotor_ros", "multirotor_cli", "multirotor_procs",
     "loop_bench", "multirotor_fuzz",
 }
 

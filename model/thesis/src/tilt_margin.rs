@@ -22,8 +22,8 @@
 //! one way can never be taken back (the hexa adjacent pairs: hover puts
 //! motors 4 and 5 at u_min). Yaw is free in δu, also where the point keeps
 //! yaw: the feedback gives yaw up before thrust, pitch and roll when the
-//! limits bind ([`crate::feedback::Saturation::Prioritized`]), and
-//! [`crate::feedback::FeedbackLaw::unreachable_tilt_directions`] asks the same
+//! limits bind (`multirotor_control::feedback::Saturation::Prioritized`), and
+//! `multirotor_control::feedback::FeedbackLaw::unreachable_tilt_directions` asks the same
 //! question of the linearization. (Holding yaw in δu as well would call even
 //! hexa {1} margin 0: hover puts its motor 4 at u_min, so its yaw authority is
 //! one-sided, yet its law holds every tilt; [`OperatingPoints::reach`] can
@@ -182,7 +182,7 @@ impl<'a> OperatingPoints<'a> {
 
     /// Margins at or below this are 0 (rad/s²): 1e-6 of the tilt rows' scale
     /// over the span of the limits, as
-    /// [`crate::feedback::FeedbackLaw::unreachable_tilt_directions`] judges.
+    /// `multirotor_control::feedback::FeedbackLaw::unreachable_tilt_directions` judges.
     pub fn tolerance(&self) -> f64 {
         self.span().map_or(0.0, |s| 1e-6 * self.tilt_scale(s))
     }

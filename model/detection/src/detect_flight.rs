@@ -1,20 +1,20 @@
 //! A hover flight in which the controller side is not told the fault set:
 //! the plant obeys the true failures, the allocator (Theorems 4–6) and the
 //! stabilizer (Theorems 7, 8) are re-designed for the set the
-//! [`crate::detect::Detector`] reports, from noisy [`crate::sensors`]
+//! [`crate::detect::Detector`] reports, from noisy [`multirotor_sim::sensors`]
 //! measurements only. No DDS; `detector_node` runs the same detector.
 
-use crate::allocation::{Allocator, FlightState};
 use crate::detect::{Detector, DetectorConfig, Event};
-use crate::dynamics::{Dynamics, State, Wrench};
-use crate::error::ModelError;
-use crate::fault::FaultSet;
-use crate::feedback::FeedbackLaw;
-use crate::frame::FrameKind;
-use crate::frame::{Frame, MotorVector};
-use crate::integrate::Plant;
-use crate::scenario::{stabilizer_for, StabilizerConfig};
-use crate::sensors::{plant_imu, EstimatorNoise, ImuSpec, Sensors};
+use multirotor_control::feedback::FeedbackLaw;
+use multirotor_sim::integrate::Plant;
+use multirotor_sim::scenario::{stabilizer_for, StabilizerConfig};
+use multirotor_sim::sensors::{plant_imu, EstimatorNoise, ImuSpec, Sensors};
+use multirotor_thesis::allocation::{Allocator, FlightState};
+use multirotor_thesis::dynamics::{Dynamics, State, Wrench};
+use multirotor_thesis::error::ModelError;
+use multirotor_thesis::fault::FaultSet;
+use multirotor_thesis::frame::FrameKind;
+use multirotor_thesis::frame::{Frame, MotorVector};
 
 /// One motor failing (or coming back) at a time.
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -154,7 +154,7 @@ pub fn fly_observed(
         &Plant,
         &Detector,
         &crate::detect::Detection,
-        &crate::sensors::ImuSample,
+        &multirotor_sim::sensors::ImuSample,
     ),
 ) -> Result<DetectionRun, ModelError> {
     let kind = frame.kind();

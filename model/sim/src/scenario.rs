@@ -4,20 +4,20 @@
 
 use serde::{Deserialize, Serialize};
 
-use crate::allocation::{Allocation, Allocator, FaultType, FlightState};
 use crate::disturbance::{wrench_at, TimedWrench};
-use crate::dynamics::{Dynamics, State, StateVector};
-use crate::error::ModelError;
-use crate::fault::FaultSet;
-use crate::feedback::{FeedbackLaw, Reference, Saturation};
-use crate::frame::{Frame, MotorVector};
-use crate::gain::{design, Gain, GainDesign, PolePair, Poles};
 use crate::integrate::{Ground, Plant, Touchdown};
-use crate::linearize::{linearize, OperatingPoint};
 use crate::mismatch::Mismatch;
-use crate::position::{Mission, PositionLoop, PositionParams};
-use crate::recovery::{Recovery, RecoveryConfig, RecoveryLaw, Upset};
-use crate::rejection::{DisturbanceObserver, RejectionParams};
+use multirotor_control::feedback::{FeedbackLaw, Reference, Saturation};
+use multirotor_control::position::{Mission, PositionLoop, PositionParams};
+use multirotor_control::recovery::{Recovery, RecoveryConfig, RecoveryLaw, Upset};
+use multirotor_control::rejection::{DisturbanceObserver, RejectionParams};
+use multirotor_thesis::allocation::{Allocation, Allocator, FaultType, FlightState};
+use multirotor_thesis::dynamics::{Dynamics, State, StateVector};
+use multirotor_thesis::error::ModelError;
+use multirotor_thesis::fault::FaultSet;
+use multirotor_thesis::frame::{Frame, MotorVector};
+use multirotor_thesis::gain::{design, Gain, GainDesign, PolePair, Poles};
+use multirotor_thesis::linearize::{linearize, OperatingPoint};
 
 /// How the stabilizer is set up.
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
@@ -171,10 +171,10 @@ pub struct Scenario {
     /// Land when the stabilizer cannot hold ([`cannot_hold`]); None: keep
     /// trying, as the thesis's loop does.
     pub landing: Option<Landing>,
-    /// Upset recovery outside the linear law's region ([`crate::recovery`]);
+    /// Upset recovery outside the linear law's region ([`multirotor_control::recovery`]);
     /// None: Theorem 8's law everywhere.
     pub recovery: Option<RecoveryConfig>,
-    /// Hold the position too ([`crate::position`], needs the stabilizer with
+    /// Hold the position too ([`multirotor_control::position`], needs the stabilizer with
     /// altitude hold and a hover); None: attitude and altitude only.
     pub position: Option<PositionParams>,
     /// Goals (world, m) and when they are given (s): z > 0 the altitude, z = 0 keeps it.
@@ -183,7 +183,7 @@ pub struct Scenario {
     pub land_at: Option<f64>,
     /// Wrenches on the `disturbance` path, in time (none by default).
     pub disturbances: Vec<TimedWrench>,
-    /// Disturbance rejection ([`crate::rejection`]): the disturbance
+    /// Disturbance rejection ([`multirotor_control::rejection`]): the disturbance
     /// observer on translation and tilt, and the position loop's tilt limit
     /// from the operating point's margin. Only with altitude hold (the
     /// thesis's rotation-only loop stays as printed); None: the loop without
@@ -260,7 +260,7 @@ pub struct Sample<'a> {
     pub saturated: bool,
     pub fault_active: bool,
     pub allocation: &'a Allocation,
-    /// The recovery law flies this step ([`crate::recovery`]).
+    /// The recovery law flies this step ([`multirotor_control::recovery`]).
     pub recovering: bool,
 }
 
@@ -444,11 +444,11 @@ pub fn run(sc: &Scenario, mut observe: impl FnMut(&Sample)) -> Result<Report, Mo
         Plant::new(dynamics0, state0, ctl.u_ff)?
     } else {
         for v in sc.initial_body_rates {
-            crate::error::finite("initial body rates", v)?;
+            multirotor_thesis::error::finite("initial body rates", v)?;
         }
         Plant::from_body(
             dynamics0,
-            crate::kinematics::attitude_quaternion(&x0),
+            multirotor_thesis::kinematics::attitude_quaternion(&x0),
             sc.initial_body_rates,
             sc.initial_position,
             [0.0; 3],
@@ -505,7 +505,7 @@ pub fn run(sc: &Scenario, mut observe: impl FnMut(&Sample)) -> Result<Report, Mo
     }
     let mut seen: std::collections::VecDeque<(f64, StateVector, Upset, bool)> =
         std::collections::VecDeque::with_capacity(delay_steps + 1);
-    let mut held: Option<(crate::feedback::Command, bool)> = None;
+    let mut held: Option<(multirotor_control::feedback::Command, bool)> = None;
     let mut r3_ref = r3_0;
     let mut mission_landing = false;
     let (mut err_max, mut err_sum, mut err_n) = (0.0f64, 0.0f64, 0usize);
@@ -557,7 +557,8 @@ pub fn run(sc: &Scenario, mut observe: impl FnMut(&Sample)) -> Result<Report, Mo
                 for u in sent.iter() {
                     let ui = model.motor_inputs(u);
                     s_m = crate::integrate::rk4_step(&s_m, sc.step, |_, x| {
-                        let mut d = model.rhs(x, &ui, &crate::dynamics::Wrench::default());
+                        let mut d =
+                            model.rhs(x, &ui, &multirotor_thesis::dynamics::Wrench::default());
                         d[4] += d_tilt[0];
                         d[5] += d_tilt[1];
                         for k in 0..3 {
@@ -610,7 +611,7 @@ pub fn run(sc: &Scenario, mut observe: impl FnMut(&Sample)) -> Result<Report, Mo
             let cmd = match ctl.law.as_mut() {
                 // landed: motors off
                 _ if (landing.is_some() && ground_m) || mission_landed => {
-                    crate::feedback::Command {
+                    multirotor_control::feedback::Command {
                         u: MotorVector::zeros(),
                         saturated: false,
                         degraded: false,
@@ -639,7 +640,7 @@ pub fn run(sc: &Scenario, mut observe: impl FnMut(&Sample)) -> Result<Report, Mo
                         },
                     }
                 }
-                None => crate::feedback::Command {
+                None => multirotor_control::feedback::Command {
                     u: ctl.u_ff,
                     saturated: false,
                     degraded: false,
@@ -658,7 +659,7 @@ pub fn run(sc: &Scenario, mut observe: impl FnMut(&Sample)) -> Result<Report, Mo
         };
         let mut dev = (s[1] - fs.theta).abs().max((s[2] - fs.phi).abs());
         if yaw_counts(&ctl.allocation) {
-            dev = dev.max(crate::linearize::wrap_angle(s[0]).abs());
+            dev = dev.max(multirotor_thesis::linearize::wrap_angle(s[0]).abs());
         }
         max_att = max_att.max(dev);
         max_alt = max_alt.max((s[8] - r3_ref).abs());

@@ -11,14 +11,14 @@
 use nalgebra::SMatrix;
 use serde::{Deserialize, Serialize};
 
-use crate::dynamics::StateVector;
-use crate::frame::{MotorVector, MAX_MOTORS};
-use crate::gain::Gain;
-use crate::linearize::{Linearization, OperatingPoint, NX};
+use multirotor_thesis::dynamics::StateVector;
+use multirotor_thesis::frame::{MotorVector, MAX_MOTORS};
+use multirotor_thesis::gain::Gain;
+use multirotor_thesis::linearize::{Linearization, OperatingPoint, NX};
 
 /// The tilt directions live with the tilt margin (the allocation's operating
 /// points); the law names them too.
-pub use crate::tilt_margin::TiltDirection;
+pub use multirotor_thesis::tilt_margin::TiltDirection;
 
 /// What to do when `u_op − K δX` leaves `[u_min, u_max]`.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize, Default)]
@@ -288,7 +288,7 @@ impl FeedbackLaw {
     /// and the other tilt row held and yaw free: the LPs of
     /// [`FeedbackLaw::unreachable_tilt_directions`], one per direction, on the
     /// rows of G (0 where a direction is out of reach or an LP fails). Their
-    /// smallest is the operating point's tilt margin ([`crate::tilt_margin`]).
+    /// smallest is the operating point's tilt margin ([`multirotor_thesis::tilt_margin`]).
     pub fn tilt_reach(&self) -> [f64; 4] {
         use microlp::OptimizationDirection::{Maximize, Minimize};
         let reach = |row: usize, dir, sign: f64| {
@@ -352,7 +352,7 @@ impl FeedbackLaw {
             dx[4 + i] -= reference.tilt_rate[i];
         }
         if reference.psi != 0.0 || reference.psi_dot != 0.0 {
-            dx[0] = crate::linearize::wrap_angle(dx[0] - reference.psi);
+            dx[0] = multirotor_thesis::linearize::wrap_angle(dx[0] - reference.psi);
             dx[3] -= reference.psi_dot;
         }
         if !self.gain.altitude_hold {

@@ -5,9 +5,9 @@
 
 use nalgebra::Vector3;
 
-use crate::dynamics::{StateVector, Wrench};
-use crate::error::ModelError;
-use crate::kinematics::b_matrix;
+use multirotor_thesis::dynamics::{StateVector, Wrench};
+use multirotor_thesis::error::ModelError;
+use multirotor_thesis::kinematics::b_matrix;
 
 /// A wrench that acts from `start` for `duration` seconds (None: to the end).
 #[derive(Debug, Clone, Copy, PartialEq)]

@@ -2,7 +2,7 @@
 //! on N plants drawn from ranges of model error, delay and wind, each with
 //! one seeded standard disturbance, with position hold. A draw counts when
 //! the drawn plant still has an operating point with margin (the LP of
-//! [`crate::tilt_margin`] on the drawn parameters, [`truth_margin`]); the map
+//! [`multirotor_thesis::tilt_margin`] on the drawn parameters, [`truth_margin`]); the map
 //! is the share of those that held. Every draw is written as the
 //! `plant_node simulate` command line that flies it again ([`replay`]).
 //!
@@ -31,16 +31,16 @@
 
 use serde::{Deserialize, Serialize};
 
-use crate::allocation::FaultType;
-use crate::dynamics::z_matrix;
-use crate::error::ModelError;
-use crate::fault::FaultSet;
-use crate::frame::{Frame, MotorVector, SpinPattern, MAX_MOTORS};
 use crate::mismatch::Mismatch;
 use crate::scenario::{run, Scenario};
 use crate::sweep::{self, Class, Disturbance, FrameSets, SweepConfig};
-use crate::tilt_margin::OperatingPoints;
 use crate::wind::Turbulence;
+use multirotor_thesis::allocation::FaultType;
+use multirotor_thesis::dynamics::z_matrix;
+use multirotor_thesis::error::ModelError;
+use multirotor_thesis::fault::FaultSet;
+use multirotor_thesis::frame::{Frame, MotorVector, SpinPattern, MAX_MOTORS};
+use multirotor_thesis::tilt_margin::OperatingPoints;
 
 /// A closed range `[low, high]` drawn uniformly.
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
@@ -442,7 +442,7 @@ fn drawn_frame(frame: &Frame, d: &Draw) -> Result<Frame, ModelError> {
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct TruthPoint {
     /// The tilt margin (rad/s²) of its best static operating point (keeping
-    /// yaw or giving it up, the larger; [`crate::tilt_margin`]); None when
+    /// yaw or giving it up, the larger; [`multirotor_thesis::tilt_margin`]); None when
     /// no point within the motor limits holds the rows.
     pub tilt_margin: Option<f64>,
     /// How much more thrust than the hover's the remaining motors give with
@@ -468,12 +468,12 @@ impl TruthPoint {
     }
 }
 
-/// The operating point of the drawn plant: the LP of [`crate::tilt_margin`]
+/// The operating point of the drawn plant: the LP of [`multirotor_thesis::tilt_margin`]
 /// on the *drawn* parameters — mass, inertia, each motor's thrust and
 /// moment, k_M, the centre-of-mass torque of the thrust — at hover, the
 /// thrust row asking `1/cos δ` of the weight for the tilt δ at which the
 /// drag of the drawn wind is balanced (the rule of
-/// [`crate::position::tilt_limit_from_margin`]), and its thrust headroom.
+/// [`multirotor_control::position::tilt_limit_from_margin`]), and its thrust headroom.
 pub fn truth_point(frame: &Frame, faults: &FaultSet, d: &Draw) -> Result<TruthPoint, ModelError> {
     let mut dynamics = d
         .mismatch
@@ -513,7 +513,7 @@ pub fn truth_point(frame: &Frame, faults: &FaultSet, d: &Draw) -> Result<TruthPo
         let u_hover = p.mass * p.g / total;
         let u = MotorVector::from_fn(|j, _| if faults.is_failed(j) { 0.0 } else { u_hover });
         dynamics.set_wind(d.wind)?;
-        let s = crate::dynamics::State::at_rest([0.0; 3], [0.0, 0.0, 2.0]).to_vector();
+        let s = multirotor_thesis::dynamics::State::at_rest([0.0; 3], [0.0, 0.0, 2.0]).to_vector();
         let drag = dynamics
             .aero_wrench(&s, &u)
             .map_or(0.0, |a| a.force[0].hypot(a.force[1]));
@@ -1105,7 +1105,7 @@ pub const ROBUST_SHARE: f64 = 0.95;
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::frame::FrameKind;
+    use multirotor_thesis::frame::FrameKind;
 
     const DOC: &str = "mass_scale: [0.9, 1.1]\ninertia_scale: [0.85, 1.15]\nthrust_scale: [0.95, 1.05]\ncog_offset: [0, 0.01]\ndrag_scale: [0.5, 2.0]\nmotor_time_constant: [0.02, 0.04]\nstate_delay: [0, 0.005]\nwind_speed: [0, 5]\nturbulence: today\n";
 

@@ -1,7 +1,7 @@
 //! Detecting and isolating failed motors from the flight itself (beyond the
 //! thesis, whose controller is told the fault set): a model-based residual on
 //! what a flight controller measures (the gyro and accelerometer of
-//! [`crate::sensors`]) against what the commanded motor inputs should produce
+//! [`multirotor_sim::sensors`]) against what the commanded motor inputs should produce
 //! by the thesis's model, and the columns of `S_rot`, `S_tra` (3.40)–(3.41)
 //! to tell which motor's loss explains it.
 //!
@@ -20,7 +20,7 @@
 //!    motor's signature: the loss of motor j changes the residual by
 //!    `−a_j c_j`, `c_j` the window mean of what the motor contributes,
 //!    `(Î⁻¹ (S_rot,j u_j + r_j × H_j), (k_F u_j + H_j,3)/m)` with `u_j` its
-//!    predicted input and `H_j` its rotor's drag ([`crate::aero`]), and `a_j`
+//!    predicted input and `H_j` its rotor's drag ([`multirotor_thesis::aero`]), and `a_j`
 //!    the fraction lost (1 = stopped); a motor believed failed that turns
 //!    again gives `+a_j c_j` with its command. The best single motor with
 //!    `a_j` in `[min_fraction, max_fraction]` that leaves at most
@@ -60,11 +60,11 @@
 //! failing at the same instant: a pure thrust loss). The last is reported as
 //! ambiguous and not declared (docs/detection.md).
 
-use crate::dynamics::{Dynamics, StateVector};
-use crate::error::ModelError;
-use crate::fault::FaultSet;
-use crate::frame::{Frame, MotorVector, MAX_MOTORS};
-use crate::sensors::{ImuSample, ImuSpec};
+use multirotor_sim::sensors::{ImuSample, ImuSpec};
+use multirotor_thesis::dynamics::{Dynamics, StateVector};
+use multirotor_thesis::error::ModelError;
+use multirotor_thesis::fault::FaultSet;
+use multirotor_thesis::frame::{Frame, MotorVector, MAX_MOTORS};
 use nalgebra::{Matrix2, Vector2, Vector3, Vector4};
 use std::collections::VecDeque;
 
@@ -287,7 +287,7 @@ impl Detector {
         u_cmd: &MotorVector,
     ) -> Result<Detection, ModelError> {
         for v in imu.gyro.iter().chain(&imu.accel).chain(estimate.iter()) {
-            crate::error::finite("detector input", *v)?;
+            multirotor_thesis::error::finite("detector input", *v)?;
         }
         let frame = self.healthy.frame().clone();
         let p = frame.params();
@@ -323,7 +323,7 @@ impl Detector {
         let inertia = frame.inertia();
         let mut s = *estimate;
         // the drag sees the estimated airspeed and the gyro's rates
-        let rates = crate::kinematics::body_rate_matrix(s[1], s[2])
+        let rates = multirotor_thesis::kinematics::body_rate_matrix(s[1], s[2])
             .try_inverse()
             .map(|inv| inv * omega);
         if let Some(r) = rates.filter(|r| r.iter().all(|v| v.is_finite())) {

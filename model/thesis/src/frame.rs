@@ -598,7 +598,7 @@ impl Frame {
     }
 
     /// The same frame (and geometry) with other parameters, validated: what
-    /// a plant that differs from its description uses ([`crate::mismatch`]).
+    /// a plant that differs from its description uses (`multirotor_sim::mismatch`).
     pub fn with_frame_params(&self, params: FrameParams) -> Result<Self, ModelError> {
         match &self.described {
             None => Self::with_params(self.kind, params),

@@ -7,13 +7,13 @@
 
 use serde::{Deserialize, Serialize};
 
-use crate::allocation::{Allocator, FaultType, FlightState, Method};
 use crate::disturbance::TimedWrench;
-use crate::dynamics::Dynamics;
-use crate::error::ModelError;
-use crate::fault::FaultSet;
-use crate::frame::Frame;
 use crate::scenario::{cannot_hold, run, stabilizer_for, Report, Scenario, StabilizerConfig};
+use multirotor_thesis::allocation::{Allocator, FaultType, FlightState, Method};
+use multirotor_thesis::dynamics::Dynamics;
+use multirotor_thesis::error::ModelError;
+use multirotor_thesis::fault::FaultSet;
+use multirotor_thesis::frame::Frame;
 
 /// 1° in radians: the standard tilt disturbance.
 pub const ONE_DEGREE: f64 = std::f64::consts::PI / 180.0;
@@ -288,7 +288,7 @@ pub struct SweepConfig {
     /// does. Off by default: the map's "held" asks the attitude to settle
     /// within 1 mrad, which a vehicle tilting to fly back does not (yet).
     pub position_hold: bool,
-    /// Disturbance rejection ([`crate::rejection`], on as in `simulate`);
+    /// Disturbance rejection ([`multirotor_control::rejection`], on as in `simulate`);
     /// false: the loop without integral action.
     pub integral: bool,
 }
@@ -481,7 +481,7 @@ pub fn scenario(flight: &Flight, cfg: &SweepConfig) -> Scenario {
     sc.stabilizer = Some(cfg.stabilizer);
     // as `simulate --stabilize`: position hold on (docs/position.md)
     if cfg.position_hold {
-        sc.position = Some(crate::position::PositionParams::default());
+        sc.position = Some(multirotor_control::position::PositionParams::default());
     }
     if !cfg.integral {
         sc.rejection = None;
@@ -726,7 +726,7 @@ pub fn summarize(rows: &[Row]) -> Vec<FrameSummary> {
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::frame::FrameKind;
+    use multirotor_thesis::frame::FrameKind;
 
     fn one(kind: FrameKind, failed: &[u32], d: Disturbance) -> Row {
         one_with(kind, failed, d, &SweepConfig::default())

@@ -44,8 +44,9 @@ pub enum ModelError {
     Infeasible(String),
 }
 
-/// Reject non-finite numbers with their name.
-pub(crate) fn finite(what: &'static str, value: f64) -> Result<f64, ModelError> {
+/// Reject non-finite numbers with their name (every layer checks its inputs
+/// with it).
+pub fn finite(what: &'static str, value: f64) -> Result<f64, ModelError> {
     if value.is_finite() {
         Ok(value)
     } else {

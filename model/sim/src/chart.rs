@@ -29,13 +29,13 @@
 use nalgebra::{Matrix3, SVector, Vector3};
 use serde::{Deserialize, Serialize};
 
-use crate::aero::AeroWrench;
-use crate::dynamics::{Dynamics, StateVector, Wrench};
-use crate::frame::MotorVector;
-use crate::kinematics::{b_matrix, body_rate_matrix};
+use multirotor_thesis::aero::AeroWrench;
+use multirotor_thesis::dynamics::{Dynamics, StateVector, Wrench};
+use multirotor_thesis::frame::MotorVector;
+use multirotor_thesis::kinematics::{b_matrix, body_rate_matrix};
 
 /// The rotation of a quaternion is kinematics; the chart uses it throughout.
-pub use crate::kinematics::rotation;
+pub use multirotor_thesis::kinematics::rotation;
 
 /// Below this |cos θ| the plant leaves the Euler chart for the quaternion
 /// (θ within 5.7° of ±π/2, where 1/cos θ in ψ̇, φ̇ exceeds 10).
@@ -83,7 +83,7 @@ pub type BodyVector = SVector<f64, 13>;
 /// (q from B(x) (2.6), Ω = E(η) ẋ (2.15)). Valid for any angles.
 pub fn euler_to_body(s: &StateVector) -> BodyVector {
     let x = [s[0], s[1], s[2]];
-    let q = crate::kinematics::attitude_quaternion(&x);
+    let q = multirotor_thesis::kinematics::attitude_quaternion(&x);
     let omega = body_rate_matrix(s[1], s[2]) * Vector3::new(s[3], s[4], s[5]);
     let mut b = BodyVector::zeros();
     b.fixed_rows_mut::<4>(0).copy_from_slice(&q);
@@ -228,9 +228,9 @@ pub fn tilt_of_euler(x: &[f64; 3]) -> f64 {
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::dynamics::State;
-    use crate::fault::FaultSet;
-    use crate::frame::{Frame, FrameKind};
+    use multirotor_thesis::dynamics::State;
+    use multirotor_thesis::fault::FaultSet;
+    use multirotor_thesis::frame::{Frame, FrameKind};
 
     /// At a regular state the quaternion chart's right-hand side is the
     /// Euler chart's, drag on: Ω̇ = E ẍ + Ė ẋ, q̇ = ½ q ⊗ (0, Ω), r̈ the same.
@@ -276,7 +276,7 @@ mod tests {
         }
         // q̇ is the derivative of q(B(x)) along ẋ
         let q_at = |t: f64| {
-            crate::kinematics::attitude_quaternion(&[
+            multirotor_thesis::kinematics::attitude_quaternion(&[
                 s[0] + s[3] * t,
                 s[1] + s[4] * t,
                 s[2] + s[5] * t,

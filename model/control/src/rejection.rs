@@ -47,12 +47,12 @@
 
 use serde::{Deserialize, Serialize};
 
-use crate::dynamics::StateVector;
-use crate::dynamics::{Dynamics, Wrench};
-use crate::error::ModelError;
 use crate::feedback::{FeedbackLaw, Reference};
-use crate::frame::MotorVector;
 use crate::position::{tilt_limit_from_margin, PositionLoop, PositionParams, Setpoint};
+use multirotor_thesis::dynamics::StateVector;
+use multirotor_thesis::dynamics::{Dynamics, Wrench};
+use multirotor_thesis::error::ModelError;
+use multirotor_thesis::frame::MotorVector;
 
 /// The position loop with the rejection's tilt limit: here rather than in
 /// [`crate::position`], so that the position loop does not depend on the observer.

@@ -29,7 +29,8 @@ impl PolePair {
     pub fn gains(self) -> (f64, f64) {
         (self.0 * self.1, -(self.0 + self.1))
     }
-    pub(crate) fn validate(self, name: &str) -> Result<(), ModelError> {
+    /// Reject a pair that is not two finite negative poles, naming the parameter.
+    pub fn validate(self, name: &str) -> Result<(), ModelError> {
         if !(self.0.is_finite() && self.1.is_finite() && self.0 < 0.0 && self.1 < 0.0) {
             return Err(ModelError::InvalidParameter {
                 name: name.into(),

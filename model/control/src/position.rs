@@ -47,10 +47,10 @@
 use nalgebra::{Matrix2, Vector2};
 use serde::{Deserialize, Serialize};
 
-use crate::dynamics::{Dynamics, StateVector};
-use crate::error::ModelError;
 use crate::feedback::{FeedbackLaw, Reference};
-use crate::gain::PolePair;
+use multirotor_thesis::dynamics::{Dynamics, StateVector};
+use multirotor_thesis::error::ModelError;
+use multirotor_thesis::gain::PolePair;
 
 /// The position loop's parameters.
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
@@ -547,7 +547,7 @@ impl PositionLoop {
 /// The tilt limit that follows the operating point's margin (beyond the
 /// thesis; docs/disturbance.md): the largest tilt δ ≤ `cap` at which the
 /// point still keeps `kept` (0 < kept ≤ 1) of its tilt margin
-/// ([`crate::tilt_margin`]).
+/// ([`multirotor_thesis::tilt_margin`]).
 ///
 /// Held tilted by δ at its altitude, a hovering vehicle needs `1/cos δ`
 /// times the thrust: its inputs are `u_op / cos δ` (the torque rows are
@@ -599,7 +599,7 @@ pub struct YawMove {
 impl YawMove {
     /// From `from` to `to` (rad), the shorter way round.
     pub fn new(from: f64, to: f64, t0: f64) -> Self {
-        let delta = crate::linearize::wrap_angle(to - from);
+        let delta = multirotor_thesis::linearize::wrap_angle(to - from);
         YawMove {
             from,
             delta,
@@ -610,7 +610,7 @@ impl YawMove {
 
     /// Where the move ends, in (−π, π].
     pub fn to(&self) -> f64 {
-        crate::linearize::wrap_angle(self.from + self.delta)
+        multirotor_thesis::linearize::wrap_angle(self.from + self.delta)
     }
 
     /// `(ψ, ψ̇)` at `t`.
@@ -623,7 +623,7 @@ impl YawMove {
         let s = t2 * tau * (10.0 - 15.0 * tau + 6.0 * t2);
         let sd = 30.0 * t2 * (1.0 - tau) * (1.0 - tau) / self.duration;
         (
-            crate::linearize::wrap_angle(self.from + s * self.delta),
+            multirotor_thesis::linearize::wrap_angle(self.from + s * self.delta),
             sd * self.delta,
         )
     }
@@ -677,7 +677,7 @@ impl Mission {
     pub fn set_yaw(&mut self, t: f64, psi: f64, yaw: f64) -> bool {
         let from = self.yaw_setpoint(t).map_or(psi, |(p, _)| p);
         if let Some(m) = &self.yaw {
-            if crate::linearize::wrap_angle(m.to() - yaw).abs() <= 1e-3 {
+            if multirotor_thesis::linearize::wrap_angle(m.to() - yaw).abs() <= 1e-3 {
                 return false;
             }
         }

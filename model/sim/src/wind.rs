@@ -1,5 +1,5 @@
 //! Wind: a constant mean plus, optionally, seeded Dryden turbulence (beyond
-//! the thesis). It acts only through the drag of [`crate::aero`], on the
+//! the thesis). It acts only through the drag of [`multirotor_thesis::aero`], on the
 //! velocity relative to the air.
 //!
 //! Turbulence is the Dryden model of MIL-HDBK-1797 (low altitude, below
@@ -16,7 +16,7 @@
 //! vehicle's airspeed is the wind's); the noise is a seeded xorshift64* with
 //! Box–Muller, so a run is reproducible.
 
-use crate::error::ModelError;
+use multirotor_thesis::error::ModelError;
 
 /// Feet → metres.
 const FT: f64 = 0.3048;
@@ -183,9 +183,9 @@ impl Dryden {
         seed: u64,
     ) -> Result<Self, ModelError> {
         for v in mean {
-            crate::error::finite("wind", v)?;
+            multirotor_thesis::error::finite("wind", v)?;
         }
-        crate::error::finite("altitude", altitude)?;
+        multirotor_thesis::error::finite("altitude", altitude)?;
         let speed = (mean[0] * mean[0] + mean[1] * mean[1]).sqrt();
         let w20 = intensity.map_or(speed, Turbulence::w20);
         let h = (altitude.max(0.5) / FT).min(1000.0);

@@ -19,10 +19,10 @@
 //! interpolated between them; one step over all 12 states needs no interpolation.)
 
 use crate::chart::{self, AttitudeChart, BodyVector};
-use crate::dynamics::{check_theta, Dynamics, State, StateVector, Wrench};
-use crate::error::ModelError;
-use crate::fault::FaultSet;
-use crate::frame::MotorVector;
+use multirotor_thesis::dynamics::{check_theta, Dynamics, State, StateVector, Wrench};
+use multirotor_thesis::error::ModelError;
+use multirotor_thesis::fault::FaultSet;
+use multirotor_thesis::frame::MotorVector;
 
 /// One classical RK4 step of `ṡ = f(t, s)` from `s` over `h`, with `c` the
 /// stage's fraction of the step (0, ½, ½, 1).
@@ -68,7 +68,7 @@ pub struct Touchdown {
 /// Every state is finite (any angles: the chart takes care of θ = ±π/2).
 fn finite_state(state: &State) -> Result<(), ModelError> {
     for (i, v) in state.to_vector().iter().enumerate() {
-        crate::error::finite(crate::dynamics::STATE_NAMES[i], *v)?;
+        multirotor_thesis::error::finite(multirotor_thesis::dynamics::STATE_NAMES[i], *v)?;
     }
     Ok(())
 }
@@ -187,7 +187,7 @@ impl Plant {
     /// The attitude as a unit quaternion `[w, x, y, z]` (body → inertial), `w ≥ 0`, exact in either chart.
     pub fn orientation(&self) -> [f64; 4] {
         let q = match self.chart {
-            AttitudeChart::Euler => crate::kinematics::attitude_quaternion(&[
+            AttitudeChart::Euler => multirotor_thesis::kinematics::attitude_quaternion(&[
                 self.state[0],
                 self.state[1],
                 self.state[2],
@@ -204,7 +204,7 @@ impl Plant {
     /// The body rates `Ω = (p, q, r)` (rad/s), exact in either chart.
     pub fn body_rates(&self) -> [f64; 3] {
         match self.chart {
-            AttitudeChart::Euler => crate::kinematics::body_rates(
+            AttitudeChart::Euler => multirotor_thesis::kinematics::body_rates(
                 &[self.state[0], self.state[1], self.state[2]],
                 &[self.state[3], self.state[4], self.state[5]],
             ),
@@ -215,21 +215,19 @@ impl Plant {
     /// The rotation B (body → inertial) now.
     pub fn rotation(&self) -> nalgebra::Matrix3<f64> {
         match self.chart {
-            AttitudeChart::Euler => crate::kinematics::b_matrix(&nalgebra::Vector3::new(
-                self.state[0],
-                self.state[1],
-                self.state[2],
-            )),
+            AttitudeChart::Euler => multirotor_thesis::kinematics::b_matrix(
+                &nalgebra::Vector3::new(self.state[0], self.state[1], self.state[2]),
+            ),
             AttitudeChart::Quaternion => chart::rotation(&self.orientation()),
         }
     }
 
-    /// What the upset-recovery law sees of the plant ([`crate::recovery::Upset`]):
+    /// What the upset-recovery law sees of the plant ([`multirotor_control::recovery::Upset`]):
     /// the exact rotation and body rates in either chart, ψ of the Euler
     /// view, the altitude and its rate.
-    pub fn upset(&self) -> crate::recovery::Upset {
+    pub fn upset(&self) -> multirotor_control::recovery::Upset {
         let s = self.state_vector();
-        crate::recovery::Upset {
+        multirotor_control::recovery::Upset {
             rotation: self.rotation(),
             body_rates: nalgebra::Vector3::from(self.body_rates()),
             psi: s[0],
@@ -365,7 +363,7 @@ impl Plant {
     /// Set the external body-frame wrench (held until changed).
     pub fn set_wrench(&mut self, wrench: Wrench) -> Result<(), ModelError> {
         for v in wrench.force.iter().chain(wrench.torque.iter()) {
-            crate::error::finite("disturbance", *v)?;
+            multirotor_thesis::error::finite("disturbance", *v)?;
         }
         self.wrench = wrench;
         Ok(())
@@ -479,7 +477,7 @@ impl Plant {
                 // θ may not cross ±π/2 within a step (3.19): past it the
                 // Euler angles no longer describe the attitude
                 let crossed = next[1].abs() >= std::f64::consts::FRAC_PI_2
-                    || next[1].cos() < crate::dynamics::MIN_COS_THETA;
+                    || next[1].cos() < multirotor_thesis::dynamics::MIN_COS_THETA;
                 if crossed && self.switching {
                     // take the step again in the quaternion chart
                     self.body = chart::euler_to_body(&prev);
@@ -626,7 +624,7 @@ impl Plant {
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::frame::{Frame, FrameKind};
+    use multirotor_thesis::frame::{Frame, FrameKind};
 
     fn tumbling(h: f64, t_end: f64) -> (f64, f64, f64) {
         let mut p = Frame::thesis(FrameKind::Octo).params().to_owned();
@@ -699,7 +697,10 @@ mod tests {
             p.step(1e-3, &MotorVector::zeros()).unwrap();
         }
         let z = p.state().r[2];
-        assert!((z - (3.0 - 0.5 * crate::frame::G)).abs() < 1e-9, "{z}");
+        assert!(
+            (z - (3.0 - 0.5 * multirotor_thesis::frame::G)).abs() < 1e-9,
+            "{z}"
+        );
     }
 
     #[test]

@@ -179,7 +179,7 @@ pub struct Dynamics {
     /// Wind (m/s, inertial): the air moves at `w`, drag acts on `ṙ − w`.
     wind: Vector3<f64>,
     /// Per-motor factors on thrust and moment, already in `s_rot` and
-    /// `thrust_row` (1: the frame's; [`crate::mismatch`]).
+    /// `thrust_row` (1: the frame's; `multirotor_sim::mismatch`).
     motor_scale: MotorVector,
     /// The centre of mass from the geometric centre (m, body frame; 0: the frame's).
     cog_offset: Vector3<f64>,
@@ -228,7 +228,7 @@ impl Dynamics {
         &self.frame
     }
 
-    /// A plant that differs from its frame ([`crate::mismatch`]): motor j
+    /// A plant that differs from its frame (`multirotor_sim::mismatch`): motor j
     /// gives `motor_scale[j]` times its thrust and moment (columns of
     /// `S_rot`, `S_tra` scaled), and the centre of mass sits at `cog_offset`
     /// (m, body frame) from the geometric centre, so the body forces add the

@@ -6,7 +6,7 @@
 //! physical model's drag and lag); the plant may fly another vehicle:
 //!
 //! - `mass_scale`, `inertia_scale` (I11, I22, I33), `drag_scale` (every
-//!   drag coefficient, [`crate::aero::RotorDrag::times`]), `moment_scale`
+//!   drag coefficient, [`multirotor_thesis::aero::RotorDrag::times`]), `moment_scale`
 //!   (k_M of every motor: the yaw row of `S_rot`, (3.32)–(3.38));
 //! - `thrust_scale`, one per motor: motor j gives `thrust_scale[j]` times
 //!   the thrust *and* the moment the model says (the same rotor turning
@@ -23,8 +23,8 @@
 
 use serde::{Deserialize, Serialize};
 
-use crate::error::ModelError;
-use crate::frame::{Frame, FrameParams, MotorVector};
+use multirotor_thesis::error::ModelError;
+use multirotor_thesis::frame::{Frame, FrameParams, MotorVector};
 
 /// How the plant's truth differs from the nominal frame.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
@@ -164,9 +164,9 @@ impl Mismatch {
     pub fn truth_dynamics(
         &self,
         frame: &Frame,
-        faults: crate::fault::FaultSet,
-    ) -> Result<crate::dynamics::Dynamics, ModelError> {
-        let d = crate::dynamics::Dynamics::new(self.truth_frame(frame)?, faults)?;
+        faults: multirotor_thesis::fault::FaultSet,
+    ) -> Result<multirotor_thesis::dynamics::Dynamics, ModelError> {
+        let d = multirotor_thesis::dynamics::Dynamics::new(self.truth_frame(frame)?, faults)?;
         Ok(d.with_truth(self.motor_scale(), self.cog_offset))
     }
 
@@ -204,7 +204,7 @@ impl Mismatch {
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::frame::FrameKind;
+    use multirotor_thesis::frame::FrameKind;
 
     #[test]
     fn bad_values_are_named_and_the_default_is_nominal() {

@@ -45,10 +45,10 @@
 use nalgebra::{Matrix3, SMatrix, SVector, Vector3};
 use serde::{Deserialize, Serialize};
 
-use crate::dynamics::Dynamics;
 use crate::feedback::{Command, FeedbackLaw};
-use crate::frame::{MotorVector, MAX_MOTORS};
-use crate::kinematics::{b_matrix, body_rate_matrix};
+use multirotor_thesis::dynamics::Dynamics;
+use multirotor_thesis::frame::{MotorVector, MAX_MOTORS};
+use multirotor_thesis::kinematics::{b_matrix, body_rate_matrix};
 
 /// Where the linear law is trusted, with hysteresis: recovery engages when
 /// either quantity exceeds its `enter` bound and hands back when both are
@@ -108,8 +108,8 @@ impl Default for RecoveryGains {
             k_yaw: 2.0,
             k_z: 1.0,
             k_vz: 2.0,
-            a_down: 0.5 * crate::frame::G,
-            a_up: crate::frame::G,
+            a_down: 0.5 * multirotor_thesis::frame::G,
+            a_up: multirotor_thesis::frame::G,
         }
     }
 }
@@ -150,7 +150,7 @@ impl Upset {
             return None;
         }
         Some(Upset {
-            rotation: crate::kinematics::rotation(&q.map(|c| c / n)),
+            rotation: multirotor_thesis::kinematics::rotation(&q.map(|c| c / n)),
             body_rates: Vector3::from(body_rates),
             psi,
             r3,
@@ -158,7 +158,7 @@ impl Upset {
         })
     }
     /// From the Euler angles and rates of a 12-state.
-    pub fn of_euler(s: &crate::dynamics::StateVector) -> Self {
+    pub fn of_euler(s: &multirotor_thesis::dynamics::StateVector) -> Self {
         Upset {
             rotation: b_matrix(&Vector3::new(s[0], s[1], s[2])),
             body_rates: body_rate_matrix(s[1], s[2]) * Vector3::new(s[3], s[4], s[5]),
@@ -236,7 +236,7 @@ impl RecoveryLaw {
     fn wanted_axis(&self, x: &Upset) -> Vector3<f64> {
         let b = &x.rotation;
         let heading = b[(1, 0)].atan2(b[(0, 0)]);
-        crate::kinematics::r_psi(heading) * self.axis_op
+        multirotor_thesis::kinematics::r_psi(heading) * self.axis_op
     }
 
     /// Tilt of the thrust axis from the wanted one (rad) and the body rates
@@ -579,6 +579,3 @@ mod tests {
         assert!((d[0] - d[1] - 0.5).abs() < 1e-5, "{d}");
     }
 }
-
-// Transitional: the harness moves to the simulation layer with the split.
-pub use crate::upset::{fly_upset, UpsetOutcome};

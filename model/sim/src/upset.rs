@@ -1,5 +1,5 @@
 //! Upsets flown through the closed loop: the harness half of the upset
-//! recovery (docs/recovery.md). The law itself, [`crate::recovery`], sees the
+//! recovery (docs/recovery.md). The law itself, [`multirotor_control::recovery`], sees the
 //! vehicle only through an `Upset` (of a simulated plant:
 //! [`crate::integrate::Plant::upset`]); [`fly_upset`] flies a whole upset
 //! with [`crate::scenario::run`].
@@ -7,11 +7,11 @@
 use serde::{Deserialize, Serialize};
 
 use crate::chart::tilt_of;
-use crate::error::ModelError;
-use crate::fault::FaultSet;
-use crate::frame::Frame;
-use crate::recovery::RecoveryConfig;
 use crate::scenario::{run, Scenario, StabilizerConfig};
+use multirotor_control::recovery::RecoveryConfig;
+use multirotor_thesis::error::ModelError;
+use multirotor_thesis::fault::FaultSet;
+use multirotor_thesis::frame::Frame;
 
 /// One upset flown from rest-in-the-air ([`fly_upset`]).
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]

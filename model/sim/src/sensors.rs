@@ -25,10 +25,10 @@
 //! (e.g. 49.7 rad/s read for a true 64.8 in a tumbling octo), which a
 //! detector reads as an unexplained torque.
 
-use crate::dynamics::StateVector;
-use crate::error::ModelError;
-use crate::kinematics::{b_matrix, body_rate_matrix};
 use crate::wind::Normal;
+use multirotor_thesis::dynamics::StateVector;
+use multirotor_thesis::error::ModelError;
+use multirotor_thesis::kinematics::{b_matrix, body_rate_matrix};
 use nalgebra::Vector3;
 
 const DEG: f64 = std::f64::consts::PI / 180.0;
@@ -108,7 +108,7 @@ pub fn ideal_imu(s: &StateVector, sdot: &StateVector, g: f64) -> ImuSample {
 /// rates `Ω` the plant integrates and the specific force
 /// `f = Bᵀ (r̈ + g e3) = (S_tra u + f_d + f_drag)/m` (3.45) of the quaternion
 /// chart's right-hand side ([`crate::chart::body_rhs`], the same forces as
-/// [`crate::dynamics::Dynamics::rhs`]) at the plant's quaternion, body rates
+/// [`multirotor_thesis::dynamics::Dynamics::rhs`]) at the plant's quaternion, body rates
 /// and motor inputs. Equal to [`ideal_imu`] of the Euler state wherever
 /// `|cos θ| ≥` [`crate::chart::COS_ENTER`], to rounding (a test); exact
 /// also within the margin of θ = ±π/2, where [`ideal_imu`] of the plant's
@@ -220,10 +220,10 @@ impl Sensors {
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::dynamics::{Dynamics, State, Wrench};
-    use crate::fault::FaultSet;
-    use crate::frame::{Frame, FrameKind, MotorVector};
     use crate::integrate::Plant;
+    use multirotor_thesis::dynamics::{Dynamics, State, Wrench};
+    use multirotor_thesis::fault::FaultSet;
+    use multirotor_thesis::frame::{Frame, FrameKind, MotorVector};
 
     fn octo_plant() -> Plant {
         let frame = Frame::physical(FrameKind::Octo);
