@@ -11,7 +11,7 @@ flight from there too), sets the detector's `status_period` so that
 - the documented pulses on `disturbance` (geometry_msgs/Wrench, body frame):
   0.3 N m for 20 ms about body E1, E2, E3 in turn, alternating sign
   (+E1, -E2, +E3, -E1, +E2, -E3, ...), one every second from 1 s on — the
-  offline unit test `pulses_and_a_pitch` of model/src/detect_flight.rs. The
+  offline unit test `pulses_and_a_pitch` of model/detection/src/detect_flight.rs. The
   plant holds a wrench until the next message unless its
   `disturbance_duration` (default 0) is set; the driver sets it to 0.02 s, so
   that the plant ends each pulse itself after exactly 20 ms of simulated time

@@ -3,7 +3,7 @@
 //! tilted by α from body E3 (azimuth β), at rate Ω, with the body's Euler
 //! equation balanced, `S_rot u + τ_drag(Ω n, ω_i) − Ω n × I Ω n = 0`
 //! (Theorem 1's rotation, (3.20)–(3.22), written in body rates; the drag of
-//! `model/src/aero.rs`), and the weight carried along the spin axis,
+//! `model/thesis/src/aero.rs`), and the weight carried along the spin axis,
 //! `k_F Σ u cos α = m g` (the centre of mass's small circle neglected). For
 //! each (α, β, Ω) on a grid the four inputs of hexa {1,2} solve these four
 //! equations (the drag, which depends on √u, by fixed-point iteration); a
