@@ -18,8 +18,8 @@
 //!   Theorem 8's linear law is trusted (docs/recovery.md); flying an upset
 //!   through the simulation is `multirotor_sim::upset`.
 //!
-//! Within the layer: position uses feedback; rejection uses position and
-//! feedback; recovery uses feedback.
+//! Within the layer, one way: position and recovery use feedback; rejection
+//! uses position and feedback.
 
 pub mod feedback;
 pub mod position;

@@ -24,9 +24,9 @@
 //!   [`uncertainty`]: on plants drawn from ranges of model error and wind
 //!   (docs/uncertainty.md).
 //!
-//! Within the layer: integrate uses chart and wind; sensors uses chart,
-//! integrate and wind; scenario uses them and disturbance and mismatch; upset and sweep use
-//! scenario; uncertainty uses sweep. No circle.
+//! Within the layer, one way: integrate uses chart and wind; sensors uses
+//! chart, integrate and wind; scenario uses integrate, wind, disturbance and
+//! mismatch; upset and sweep use scenario; uncertainty uses sweep.
 
 pub mod chart;
 pub mod disturbance;

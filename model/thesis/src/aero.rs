@@ -85,12 +85,6 @@ impl RotorDrag {
         }
     }
 
-    /// The coefficients for the thesis's rotors (k_F = 1.79e−7 N/rpm², ℓ = 0.365 m):
-    /// k_d = 2.666e−4, k_z = 5.197e−4 kg/rad, c = (0.0230, 0.0230, 0.0461) N/(m/s)².
-    pub fn thesis_scaled() -> Self {
-        Self::scaled(crate::frame::K_F, crate::frame::ARM)
-    }
-
     /// Every coefficient multiplied by `factor` (the 0.5×, 2× studies).
     pub fn times(self, factor: f64) -> Self {
         RotorDrag {

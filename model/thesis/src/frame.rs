@@ -171,6 +171,16 @@ pub const ARM: f64 = 0.365;
 /// so 30 ms. 0 = instantaneous, as in the thesis.
 pub const PHYSICAL_MOTOR_TIME_CONSTANT: f64 = 0.03;
 
+/// Here rather than in [`crate::aero`], which knows no frame: the drag of the
+/// thesis's rotors.
+impl RotorDrag {
+    /// The coefficients for the thesis's rotors (k_F = 1.79e−7 N/rpm², ℓ = 0.365 m):
+    /// k_d = 2.666e−4, k_z = 5.197e−4 kg/rad, c = (0.0230, 0.0230, 0.0461) N/(m/s)².
+    pub fn thesis_scaled() -> Self {
+        Self::scaled(K_F, ARM)
+    }
+}
+
 impl FrameParams {
     /// The printed parameters of Table 5.1 (quad), 5.2 (hexa) or 5.3 (octo)
     /// (a described vehicle brings its own; asked for one, the hexa's).

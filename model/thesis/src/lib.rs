@@ -33,6 +33,11 @@
 //! - [`tilt_margin`]: the static operating points of a flight state and their
 //!   tilt margin, the LP [`allocation::Allocator::solve`] runs when the
 //!   thesis's point leaves a tilt direction out of reach (docs/physics.md).
+//!
+//! Within the layer, one way: frame uses aero; fault, vehicle use frame;
+//! dynamics uses fault, frame, kinematics, aero; allocation uses dynamics and
+//! tilt_margin; linearize uses allocation; gain uses linearize; sensitivity
+//! uses dynamics.
 
 pub mod aero;
 pub mod allocation;
