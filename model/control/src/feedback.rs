@@ -11,10 +11,14 @@
 use nalgebra::SMatrix;
 use serde::{Deserialize, Serialize};
 
-use crate::dynamics::StateVector;
-use crate::frame::{MotorVector, MAX_MOTORS};
-use crate::gain::Gain;
-use crate::linearize::{Linearization, OperatingPoint, NX};
+use multirotor_thesis::dynamics::StateVector;
+use multirotor_thesis::frame::{MotorVector, MAX_MOTORS};
+use multirotor_thesis::gain::Gain;
+use multirotor_thesis::linearize::{Linearization, OperatingPoint, NX};
+
+/// The tilt directions live with the tilt margin (the allocation's operating
+/// points); the law names them too.
+pub use multirotor_thesis::tilt_margin::TiltDirection;
 
 /// What to do when `u_op − K δX` leaves `[u_min, u_max]`.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize, Default)]
@@ -36,28 +40,6 @@ pub struct Command {
     /// Even so, the thrust, pitch and roll accelerations asked for were not all
     /// delivered (yaw alone may be given up without this).
     pub degraded: bool,
-}
-
-/// A direction of tilt acceleration at the operating point (θ̈ or φ̈, either
-/// sign), for [`FeedbackLaw::unreachable_tilt_directions`].
-#[derive(Debug, Clone, Copy, PartialEq, Eq)]
-pub enum TiltDirection {
-    ThetaPositive,
-    ThetaNegative,
-    PhiPositive,
-    PhiNegative,
-}
-
-impl TiltDirection {
-    /// `+θ̈`, `−θ̈`, `+φ̈` or `−φ̈`.
-    pub fn label(self) -> &'static str {
-        match self {
-            TiltDirection::ThetaPositive => "+θ̈",
-            TiltDirection::ThetaNegative => "−θ̈",
-            TiltDirection::PhiPositive => "+φ̈",
-            TiltDirection::PhiNegative => "−φ̈",
-        }
-    }
 }
 
 /// What the law steers to: the altitude reference and offsets of θ, φ (and
@@ -306,7 +288,7 @@ impl FeedbackLaw {
     /// and the other tilt row held and yaw free: the LPs of
     /// [`FeedbackLaw::unreachable_tilt_directions`], one per direction, on the
     /// rows of G (0 where a direction is out of reach or an LP fails). Their
-    /// smallest is the operating point's tilt margin ([`crate::tilt_margin`]).
+    /// smallest is the operating point's tilt margin ([`multirotor_thesis::tilt_margin`]).
     pub fn tilt_reach(&self) -> [f64; 4] {
         use microlp::OptimizationDirection::{Maximize, Minimize};
         let reach = |row: usize, dir, sign: f64| {
@@ -370,7 +352,7 @@ impl FeedbackLaw {
             dx[4 + i] -= reference.tilt_rate[i];
         }
         if reference.psi != 0.0 || reference.psi_dot != 0.0 {
-            dx[0] = crate::linearize::wrap_angle(dx[0] - reference.psi);
+            dx[0] = multirotor_thesis::linearize::wrap_angle(dx[0] - reference.psi);
             dx[3] -= reference.psi_dot;
         }
         if !self.gain.altitude_hold {

@@ -29,10 +29,13 @@
 use nalgebra::{Matrix3, SVector, Vector3};
 use serde::{Deserialize, Serialize};
 
-use crate::aero::AeroWrench;
-use crate::dynamics::{Dynamics, StateVector, Wrench};
-use crate::frame::MotorVector;
-use crate::kinematics::{b_matrix, body_rate_matrix};
+use multirotor_thesis::aero::AeroWrench;
+use multirotor_thesis::dynamics::{Dynamics, StateVector, Wrench};
+use multirotor_thesis::frame::MotorVector;
+use multirotor_thesis::kinematics::{b_matrix, body_rate_matrix};
+
+/// The rotation of a quaternion is kinematics; the chart uses it throughout.
+pub use multirotor_thesis::kinematics::rotation;
 
 /// Below this |cos θ| the plant leaves the Euler chart for the quaternion
 /// (θ within 5.7° of ±π/2, where 1/cos θ in ψ̇, φ̇ exceeds 10).
@@ -76,27 +79,11 @@ pub enum AttitudeChart {
 /// `r`, `ṙ` (inertial, e3 up).
 pub type BodyVector = SVector<f64, 13>;
 
-/// The rotation matrix of a unit quaternion `(w, x, y, z)` (body → inertial).
-pub fn rotation(q: &[f64]) -> Matrix3<f64> {
-    let (w, x, y, z) = (q[0], q[1], q[2], q[3]);
-    Matrix3::new(
-        1.0 - 2.0 * (y * y + z * z),
-        2.0 * (x * y - w * z),
-        2.0 * (x * z + w * y),
-        2.0 * (x * y + w * z),
-        1.0 - 2.0 * (x * x + z * z),
-        2.0 * (y * z - w * x),
-        2.0 * (x * z - w * y),
-        2.0 * (y * z + w * x),
-        1.0 - 2.0 * (x * x + y * y),
-    )
-}
-
 /// The Euler state `(x, ẋ, r, ṙ)` in the quaternion chart's 13 states
 /// (q from B(x) (2.6), Ω = E(η) ẋ (2.15)). Valid for any angles.
 pub fn euler_to_body(s: &StateVector) -> BodyVector {
     let x = [s[0], s[1], s[2]];
-    let q = crate::kinematics::attitude_quaternion(&x);
+    let q = multirotor_thesis::kinematics::attitude_quaternion(&x);
     let omega = body_rate_matrix(s[1], s[2]) * Vector3::new(s[3], s[4], s[5]);
     let mut b = BodyVector::zeros();
     b.fixed_rows_mut::<4>(0).copy_from_slice(&q);
@@ -241,9 +228,9 @@ pub fn tilt_of_euler(x: &[f64; 3]) -> f64 {
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::dynamics::State;
-    use crate::fault::FaultSet;
-    use crate::frame::{Frame, FrameKind};
+    use multirotor_thesis::dynamics::State;
+    use multirotor_thesis::fault::FaultSet;
+    use multirotor_thesis::frame::{Frame, FrameKind};
 
     /// At a regular state the quaternion chart's right-hand side is the
     /// Euler chart's, drag on: Ω̇ = E ẍ + Ė ẋ, q̇ = ½ q ⊗ (0, Ω), r̈ the same.
@@ -289,7 +276,7 @@ mod tests {
         }
         // q̇ is the derivative of q(B(x)) along ẋ
         let q_at = |t: f64| {
-            crate::kinematics::attitude_quaternion(&[
+            multirotor_thesis::kinematics::attitude_quaternion(&[
                 s[0] + s[3] * t,
                 s[1] + s[4] * t,
                 s[2] + s[5] * t,

@@ -45,10 +45,10 @@
 use nalgebra::{Matrix3, SMatrix, SVector, Vector3};
 use serde::{Deserialize, Serialize};
 
-use crate::dynamics::Dynamics;
 use crate::feedback::{Command, FeedbackLaw};
-use crate::frame::{MotorVector, MAX_MOTORS};
-use crate::kinematics::{b_matrix, body_rate_matrix};
+use multirotor_thesis::dynamics::Dynamics;
+use multirotor_thesis::frame::{MotorVector, MAX_MOTORS};
+use multirotor_thesis::kinematics::{b_matrix, body_rate_matrix};
 
 /// Where the linear law is trusted, with hysteresis: recovery engages when
 /// either quantity exceeds its `enter` bound and hands back when both are
@@ -108,8 +108,8 @@ impl Default for RecoveryGains {
             k_yaw: 2.0,
             k_z: 1.0,
             k_vz: 2.0,
-            a_down: 0.5 * crate::frame::G,
-            a_up: crate::frame::G,
+            a_down: 0.5 * multirotor_thesis::frame::G,
+            a_up: multirotor_thesis::frame::G,
         }
     }
 }
@@ -135,17 +135,6 @@ pub struct Upset {
 }
 
 impl Upset {
-    /// From a plant (exact quaternion and body rates in either chart).
-    pub fn of_plant(p: &crate::integrate::Plant) -> Self {
-        let s = p.state_vector();
-        Upset {
-            rotation: p.rotation(),
-            body_rates: Vector3::from(p.body_rates()),
-            psi: s[0],
-            r3: s[8],
-            r3dot: s[11],
-        }
-    }
     /// From a unit quaternion `[w, x, y, z]` (normalized here), body rates,
     /// ψ and the vertical position and speed (a state message). None if the
     /// quaternion is not finite or is zero.
@@ -161,7 +150,7 @@ impl Upset {
             return None;
         }
         Some(Upset {
-            rotation: crate::chart::rotation(&q.map(|c| c / n)),
+            rotation: multirotor_thesis::kinematics::rotation(&q.map(|c| c / n)),
             body_rates: Vector3::from(body_rates),
             psi,
             r3,
@@ -169,7 +158,7 @@ impl Upset {
         })
     }
     /// From the Euler angles and rates of a 12-state.
-    pub fn of_euler(s: &crate::dynamics::StateVector) -> Self {
+    pub fn of_euler(s: &multirotor_thesis::dynamics::StateVector) -> Self {
         Upset {
             rotation: b_matrix(&Vector3::new(s[0], s[1], s[2])),
             body_rates: body_rate_matrix(s[1], s[2]) * Vector3::new(s[3], s[4], s[5]),
@@ -247,7 +236,7 @@ impl RecoveryLaw {
     fn wanted_axis(&self, x: &Upset) -> Vector3<f64> {
         let b = &x.rotation;
         let heading = b[(1, 0)].atan2(b[(0, 0)]);
-        crate::kinematics::r_psi(heading) * self.axis_op
+        multirotor_thesis::kinematics::r_psi(heading) * self.axis_op
     }
 
     /// Tilt of the thrust axis from the wanted one (rad) and the body rates
@@ -589,82 +578,4 @@ mod tests {
         let d = box_least_squares(&h, &g, 2, &start);
         assert!((d[0] - d[1] - 0.5).abs() < 1e-5, "{d}");
     }
-}
-
-/// One upset flown from rest-in-the-air ([`fly_upset`]).
-#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
-pub struct UpsetOutcome {
-    /// From this time (s) on the thrust axis stays within `level` of the
-    /// vertical to the end of the run; None if it is not level at the end.
-    pub level_at: Option<f64>,
-    /// Tilt at the end (rad).
-    pub final_tilt: f64,
-    /// Start altitude less the lowest altitude (m).
-    pub altitude_loss: f64,
-    /// Altitude at the end less the start altitude (m).
-    pub final_altitude_change: f64,
-    /// Time flown by the recovery law (s).
-    pub recovery_time: f64,
-    /// It reached the ground.
-    pub touched_ground: bool,
-    /// Largest |r| (yaw body rate) seen (rad/s).
-    pub max_yaw_rate: f64,
-}
-
-/// Fly the stabilized vehicle (default stabilizer and recovery, the physical
-/// model: drag, motor lag, the ground) from `altitude` m, at the hover
-/// operating point offset by the angles `x0 = (δψ, δθ, δφ)` (any angles),
-/// with body rates `omega0`, for `duration` s in steps of `step` s; "level"
-/// is a tilt below `level` rad. `recovery`: None flies Theorem 8's law alone.
-#[allow(clippy::too_many_arguments)]
-pub fn fly_upset(
-    recovery: Option<RecoveryConfig>,
-    frame: &crate::frame::Frame,
-    faults: crate::fault::FaultSet,
-    x0: [f64; 3],
-    omega0: [f64; 3],
-    altitude: f64,
-    duration: f64,
-    step: f64,
-    level: f64,
-) -> Result<UpsetOutcome, crate::error::ModelError> {
-    use crate::scenario::{run, Scenario, StabilizerConfig};
-    let mut sc = Scenario::new(frame.clone(), faults);
-    sc.initial_offset = x0;
-    sc.initial_body_rates = omega0;
-    sc.initial_position = [0.0, 0.0, altitude];
-    sc.duration = duration;
-    sc.step = step;
-    sc.stabilizer = Some(StabilizerConfig::default());
-    sc.recovery = recovery;
-    let mut level_at = Some(0.0);
-    let mut min_z = altitude;
-    let mut last_tilt = 0.0;
-    let mut last_z = altitude;
-    let mut max_yaw: f64 = 0.0;
-    let mut ground = false;
-    let r = run(&sc, |smp| {
-        let b = smp.plant.rotation();
-        let tilt = crate::chart::tilt_of(&b);
-        if tilt >= level {
-            level_at = None;
-        } else if level_at.is_none() {
-            level_at = Some(smp.t);
-        }
-        let z = smp.plant.state_vector()[8];
-        min_z = min_z.min(z);
-        last_tilt = tilt;
-        last_z = z;
-        max_yaw = max_yaw.max(smp.plant.body_rates()[2].abs());
-        ground |= smp.plant.on_ground() || smp.plant.last_touchdown().is_some();
-    })?;
-    Ok(UpsetOutcome {
-        level_at,
-        final_tilt: last_tilt,
-        altitude_loss: altitude - min_z,
-        final_altitude_change: last_z - altitude,
-        recovery_time: r.recovery_steps as f64 * step,
-        touched_ground: ground,
-        max_yaw_rate: max_yaw,
-    })
 }
