@@ -448,10 +448,10 @@ impl Plant {
                 fraction,
             )
         };
-        if self.switching
-            && self.chart == AttitudeChart::Euler
-            && (prev[1].cos() < chart::COS_ENTER || !turn_ok(prev[1].cos(), self.body_rates(), 1.0))
-        {
+        if self.switching && self.chart == AttitudeChart::Euler && {
+            let cos_theta = prev[1].cos();
+            cos_theta < chart::COS_ENTER || !turn_ok(cos_theta, self.body_rates(), 1.0)
+        } {
             self.body = chart::euler_to_body(&prev);
             self.chart = AttitudeChart::Quaternion;
         }
@@ -459,20 +459,24 @@ impl Plant {
         let w = self.wrench;
         let mut next = match self.chart {
             AttitudeChart::Euler => {
+                // the motors' output once for each input the stages hold
                 let next = if tau > 0.0 {
-                    let (u_half, u_end) = (motor_at(0.5), motor_at(1.0));
+                    let start = d.motor_output(&u0);
+                    let half = d.motor_output(&motor_at(0.5));
+                    let end = d.motor_output(&motor_at(1.0));
                     rk4_step(&prev, h, |c, s| {
-                        let u = if c == 0.0 {
-                            u0
+                        let m = if c == 0.0 {
+                            &start
                         } else if c < 1.0 {
-                            u_half
+                            &half
                         } else {
-                            u_end
+                            &end
                         };
-                        d.rhs(s, &u, &w)
+                        d.rhs_of(s, m, &w)
                     })
                 } else {
-                    rk4_step(&prev, h, |_, s| d.rhs(s, &target, &w))
+                    let m = d.motor_output(&target);
+                    rk4_step(&prev, h, |_, s| d.rhs_of(s, &m, &w))
                 };
                 // θ may not cross ±π/2 within a step (3.19): past it the
                 // Euler angles no longer describe the attitude
@@ -550,6 +554,13 @@ impl Plant {
 
     /// The ground contact after a free step from `prev` to `next` (module docs).
     fn contact(&mut self, g: Ground, prev: &StateVector, next: &mut StateVector, h: f64) {
+        if !self.on_ground {
+            self.hop = self.hop.max(next[8]);
+            if next[8] >= 0.0 {
+                // in the air: nothing to do (and no fifth right-hand side)
+                return;
+            }
+        }
         // free vertical acceleration at the new state with the motors as they are now
         let a = self.dynamics.rhs(next, &self.motor_u, &self.wrench);
         if self.on_ground {
@@ -561,10 +572,6 @@ impl Plant {
                 return;
             }
             self.rest(g, prev, next, h, a[11]);
-            return;
-        }
-        self.hop = self.hop.max(next[8]);
-        if next[8] >= 0.0 {
             return;
         }
         // crossing: interpolate the speed at r3 = 0

@@ -503,7 +503,8 @@ pub fn run(sc: &Scenario, mut observe: impl FnMut(&Sample)) -> Result<Report, Mo
             reason: format!("must be finite and ≥ 0, got {}", sc.stats_from),
         });
     }
-    let mut seen: std::collections::VecDeque<(f64, StateVector, Upset, bool)> =
+    // the upset (rotation, body rates) only for a recovery law, which alone reads it
+    let mut seen: std::collections::VecDeque<(f64, StateVector, Option<Upset>, bool)> =
         std::collections::VecDeque::with_capacity(delay_steps + 1);
     let mut held: Option<(multirotor_control::feedback::Command, bool)> = None;
     let mut r3_ref = r3_0;
@@ -529,7 +530,8 @@ pub fn run(sc: &Scenario, mut observe: impl FnMut(&Sample)) -> Result<Report, Mo
             landing = Some((t, plant.state_vector()[8]));
         }
         let s = *plant.state_vector();
-        seen.push_back((t, s, plant.upset(), plant.on_ground()));
+        let upset = sc.recovery.is_some().then(|| plant.upset());
+        seen.push_back((t, s, upset, plant.on_ground()));
         while seen.len() > delay_steps + 1 {
             seen.pop_front();
         }
@@ -621,7 +623,8 @@ pub fn run(sc: &Scenario, mut observe: impl FnMut(&Sample)) -> Result<Report, Mo
                     let rec = ctl
                         .recovery
                         .as_mut()
-                        .and_then(|r| r.command(t_m, &upset_m, law, r3_ref, r3dot_ref).0);
+                        .zip(upset_m.as_ref())
+                        .and_then(|(r, up)| r.command(t_m, up, law, r3_ref, r3dot_ref).0);
                     recovering = rec.is_some();
                     let observer = ctl.observer.as_mut().filter(|_| !recovering && !ground_m);
                     match (rec, observer) {

@@ -157,6 +157,18 @@ pub fn y_vector_euler(
     w.try_inverse().map(|wi| -wi * (b * gyro + wd * xdot))
 }
 
+/// What the motor inputs give the body whatever the state
+/// ([`Dynamics::motor_output`]): `S_rot u` (N m), the E3 row of `S_tra u`
+/// and its E1, E2 rows for tilted rotors (N), and the rotor speeds ω_i (rad/s)
+/// for the drag (zero without it).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct MotorOutput {
+    torque: Vector3<f64>,
+    thrust: f64,
+    lateral: (f64, f64),
+    rotor_rad_s: [f64; MAX_MOTORS],
+}
+
 /// The dynamics of one frame under one fault set, with everything the
 /// right-hand side needs precomputed.
 #[derive(Debug, Clone, PartialEq)]
@@ -331,6 +343,27 @@ impl Dynamics {
         u
     }
 
+    /// What motor inputs `u` (already passed through [`Dynamics::motor_inputs`])
+    /// give whatever the state: `S_rot u`, the rows of `S_tra u`, and the rotor
+    /// speeds the drag needs. An RK4 step holds `u` over its stages, so the
+    /// plant computes this once a step, not four times ([`Dynamics::rhs_of`]).
+    #[inline]
+    pub fn motor_output(&self, u: &MotorVector) -> MotorOutput {
+        MotorOutput {
+            torque: self.s_rot * u,
+            thrust: self.thrust_row.dot(u),
+            lateral: match &self.lateral_rows {
+                None => (0.0, 0.0),
+                Some((x, y)) => (x.dot(u), y.dot(u)),
+            },
+            rotor_rad_s: if self.drag.is_some() {
+                self.rotor_rad_s(u)
+            } else {
+                [0.0; MAX_MOTORS]
+            },
+        }
+    }
+
     /// The right-hand side of (3.44)–(3.45) / (4.31)–(4.32) for motor inputs `u`
     /// (already passed through [`Dynamics::motor_inputs`]) and a body-frame wrench:
     /// `d/dt (x, ẋ) = (ẋ, Y(η, ẋ) + Z(η)(S_rot u + τ_d))`,
@@ -340,6 +373,13 @@ impl Dynamics {
     /// the literal (3.21)–(3.22) to rounding (see the tests).
     #[inline]
     pub fn rhs(&self, s: &StateVector, u: &MotorVector, wrench: &Wrench) -> StateVector {
+        self.rhs_of(s, &self.motor_output(u), wrench)
+    }
+
+    /// [`Dynamics::rhs`] for the [`MotorOutput`] of the inputs, bit for bit
+    /// the same: the form an integrator uses when the inputs are held.
+    #[inline]
+    pub fn rhs_of(&self, s: &StateVector, motors: &MotorOutput, wrench: &Wrench) -> StateVector {
         // libm's sincos shares the argument reduction of sin and cos
         let (sp, cp) = libm::sincos(s[0]);
         let (st, ct) = libm::sincos(s[1]);
@@ -373,16 +413,13 @@ impl Dynamics {
                     b01 * vx + b11 * vy + b21 * vz,
                     b02 * vx + b12 * vy + b22 * vz,
                 );
-                d.wrench(&v_b, &Vector3::new(p, q, r), &self.rotor_rad_s(u))
+                d.wrench(&v_b, &Vector3::new(p, q, r), &motors.rotor_rad_s)
             }
         };
         // body torque S_rot u + τ_d (+ drag)
-        let tau = self.s_rot * u;
-        let thrust = self.thrust_row.dot(u);
-        let (lx, ly) = match &self.lateral_rows {
-            None => (0.0, 0.0),
-            Some((x, y)) => (x.dot(u), y.dot(u)),
-        };
+        let tau = motors.torque;
+        let thrust = motors.thrust;
+        let (lx, ly) = motors.lateral;
         let (fx, fy, fz) = (
             wrench.force[0] + aero.force[0] + lx,
             wrench.force[1] + aero.force[1] + ly,
