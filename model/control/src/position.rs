@@ -371,6 +371,8 @@ pub struct PositionLoop {
     g: f64,
     /// `J⁻¹`, `J = ∂(sθ cφ, −sφ)/∂(θ, φ)` at the operating point.
     j_inv: Matrix2<f64>,
+    /// `tan(params.max_tilt)`, the limit on the thrust vector's tilt (once, not every step).
+    tan_max_tilt: f64,
 }
 
 impl PositionLoop {
@@ -412,6 +414,7 @@ impl PositionLoop {
             .try_inverse()
             .ok_or(ModelError::SingularAttitude { theta })?;
         Ok(PositionLoop {
+            tan_max_tilt: params.max_tilt.tan(),
             params,
             headroom,
             a_max,
@@ -495,7 +498,7 @@ impl PositionLoop {
         }
         // the tilt of the thrust vector, limited
         let mut t = a_xy / a_z_lim;
-        let tan_max = self.params.max_tilt.tan();
+        let tan_max = self.tan_max_tilt;
         let tn = t.norm();
         if tn > tan_max {
             t *= tan_max / tn;
@@ -540,6 +543,7 @@ impl PositionLoop {
     pub fn with_max_tilt(mut self, max_tilt: f64) -> Result<Self, ModelError> {
         self.params.max_tilt = max_tilt;
         self.params.validate()?;
+        self.tan_max_tilt = max_tilt.tan();
         Ok(self)
     }
 }

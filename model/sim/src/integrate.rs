@@ -440,6 +440,8 @@ impl Plant {
                 target
             }
         };
+        // the motors at the end of the step
+        let u_end = motor_at(1.0);
         let turn_ok = |cos_theta: f64, omega: [f64; 3], fraction: f64| {
             chart::euler_turn_within(
                 cos_theta,
@@ -463,7 +465,7 @@ impl Plant {
                 let next = if tau > 0.0 {
                     let start = d.motor_output(&u0);
                     let half = d.motor_output(&motor_at(0.5));
-                    let end = d.motor_output(&motor_at(1.0));
+                    let end = d.motor_output(&u_end);
                     rk4_step(&prev, h, |c, s| {
                         let m = if c == 0.0 {
                             &start
@@ -503,7 +505,7 @@ impl Plant {
             }
             AttitudeChart::Quaternion => self.quaternion_step(h, &motor_at, &prev)?,
         };
-        self.motor_u = motor_at(1.0);
+        self.motor_u = u_end;
         if let Some(g) = self.ground {
             self.contact(g, &prev, &mut next, h);
             if self.chart == AttitudeChart::Quaternion {
