@@ -8,7 +8,6 @@ use std::process::ExitCode;
 use clap::{Args, Subcommand};
 use multirotor_cli::{Calculator, FlightArgs, FrameArgs, GainArgs, NodeCli};
 use multirotor_model::{
-    chart,
     scenario::{run, Scenario, StabilizerConfig},
     wind::Turbulence,
     AttitudeChart, FaultType, Mismatch, ModelError, PolePair, PositionParams, Saturation,
@@ -564,15 +563,8 @@ pub fn simulate(
             b
         });
     let mut n = 0u64;
-    let mut last = None;
     let mut min_altitude = f64::INFINITY;
     let r = run(&sc, |smp| {
-        last = Some((
-            smp.plant.orientation(),
-            smp.plant.body_rates(),
-            smp.plant.attitude_chart(),
-            chart::tilt_of(&smp.plant.rotation()),
-        ));
         min_altitude = min_altitude.min(smp.plant.state_vector()[8]);
         n += 1;
         if let Some(b) = &bar {
@@ -592,13 +584,13 @@ pub fn simulate(
             "psi_dot": s.xdot[0], "theta_dot": s.xdot[1], "phi_dot": s.xdot[2],
             "position": s.r, "velocity": s.rdot,
             "rpm": r.rpm,
-            "orientation": last.map(|l| l.0),
-            "body_rates": last.map(|l| l.1),
-            "attitude_chart": last.map(|l| match l.2 {
+            "orientation": r.final_orientation,
+            "body_rates": r.final_body_rates,
+            "attitude_chart": match r.final_chart {
                 AttitudeChart::Euler => "euler",
                 AttitudeChart::Quaternion => "quaternion",
-            }),
-            "tilt": last.map(|l| l.3),
+            },
+            "tilt": r.final_tilt,
         },
         "min_altitude": min_altitude,
         "fault_type": r.allocation.fault_type.label(),

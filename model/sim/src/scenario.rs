@@ -4,6 +4,7 @@
 
 use serde::{Deserialize, Serialize};
 
+use crate::chart::AttitudeChart;
 use crate::disturbance::{wrench_at, TimedWrench};
 use crate::integrate::{Ground, Plant, Touchdown};
 use crate::mismatch::Mismatch;
@@ -268,6 +269,13 @@ pub struct Sample<'a> {
 #[derive(Debug, Clone)]
 pub struct Report {
     pub final_state: State,
+    /// The final attitude as the plant holds it (whichever chart): the
+    /// quaternion (w, x, y, z), the body rates Ω (rad/s), the chart, and the
+    /// tilt of the body E3 axis from the vertical (rad).
+    pub final_orientation: [f64; 4],
+    pub final_body_rates: [f64; 3],
+    pub final_chart: AttitudeChart,
+    pub final_tilt: f64,
     pub t: f64,
     pub rpm: Vec<f64>,
     /// Largest |δθ|, |δφ| (and |δψ| when yaw is controlled) from the operating point (rad).
@@ -742,6 +750,10 @@ pub fn run(sc: &Scenario, mut observe: impl FnMut(&Sample)) -> Result<Report, Mo
         stopped,
         refused_goals,
         final_state: plant.state(),
+        final_orientation: plant.orientation(),
+        final_body_rates: plant.body_rates(),
+        final_chart: plant.attitude_chart(),
+        final_tilt: crate::chart::tilt_of(&plant.rotation()),
         t: plant.time(),
         rpm: plant.motor_rpm(),
         max_attitude_deviation: max_att,
