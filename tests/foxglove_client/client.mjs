@@ -9,7 +9,7 @@
 // Subscribes to /state and /stabilizer/status, decodes every message with
 // @foxglove/rosmsg2-serialization from the advertised ros2msg schema, and
 // prints one JSON line a message: topic, header stamp, the CDR payload (hex)
-// and a few decoded fields. With GOAL, once the first state has come, sends a
+// and a few decoded fields. With GOAL, once a state of t >= 1 s has come, sends a
 // geometry_msgs/PoseStamped goal_pose in cdr, written with the library's
 // MessageWriter from the schema the bridge advertises for /pose.
 import wsProtocol from "@foxglove/ws-protocol";
@@ -58,7 +58,11 @@ client.on("message", ({ subscriptionId, data }) => {
   if (s.topic === "/state") line.position = [m.position.x, m.position.y, m.position.z];
   else line.mode = m.mode ?? null;
   out(line);
-  if (goal && s.topic === "/state" && !goalSent && poseSchema) {
+  // the goal once the flight is under way (simulated t >= 1 s, after the
+  // fault at 0.5 s): a goal before the stabilizer has its first state is
+  // refused ("no state yet"), and the first states reach this client first
+  const t = m.header.stamp.sec + m.header.stamp.nanosec * 1e-9;
+  if (goal && s.topic === "/state" && !goalSent && poseSchema && t >= 1.0) {
     goalSent = true;
     const [x, y, z] = goal.split(",").map(Number);
     const writer = new MessageWriter(parse(poseSchema, { ros2: true }));
