@@ -1,12 +1,13 @@
 """Foxglove's own protocol client against the bridge (issue 25, item 3):
 @foxglove/ws-protocol's FoxgloveClient (npm, pinned in
 tests/foxglove_client/package-lock.json, installed by scripts/setup_python.sh),
-once offering foxglove.websocket.v1 only and once foxglove.sdk.v1 first,
-connects during a lockstep flight, subscribes to state and stabilizer/status,
+two at once in one lockstep flight, one offering foxglove.websocket.v1 only
+and one foxglove.sdk.v1 first, connect, subscribes to state and stabilizer/status,
 decodes them with @foxglove/rosmsg2-serialization, and sends a goal_pose in
-cdr (written with the library's MessageWriter). Every state it received is
-byte for byte the recorder's for the same stamp, and the vehicle reaches
-the goal within 0.15 m."""
+cdr (written with the library's MessageWriter; both send the same goal, which
+the stabilizer takes once: a repeated goal does not restart the move). Every
+state each received is byte for byte the recorder's for the same stamp, and
+the vehicle reaches the goal within 0.15 m."""
 
 from __future__ import annotations
 
@@ -56,8 +57,10 @@ def bag_states(path: Path) -> dict[tuple[int, int], set[bytes]]:
     return out
 
 
-@pytest.mark.parametrize("offer", ["websocket", "sdk"])
-def test_foxglove_client_sees_the_bag_and_flies_the_goal(offer, node_client, launch, bins, tmp_path):
+OFFERS = {"websocket": "foxglove.websocket.v1", "sdk": "foxglove.sdk.v1"}
+
+
+def test_foxglove_clients_see_the_bag_and_fly_the_goal(node_client, launch, bins, tmp_path):
     port = free_port()
     bag = tmp_path / "flight.mcap"
     flight = launch([bins / "multirotor_launch", "--json", "--log-dir", tmp_path / "logs",
@@ -71,26 +74,39 @@ def test_foxglove_client_sees_the_bag_and_flies_the_goal(offer, node_client, lau
             assert time.monotonic() < deadline, f"the bridge never listened on {port}:\n{flight.tail()}"
             assert flight.alive(), flight.tail()
             time.sleep(0.1)
-    client = subprocess.run(
-        [node_client, CLIENT / "client.mjs", f"ws://127.0.0.1:{port}", offer, "25",
-         ",".join(map(str, GOAL))],
-        capture_output=True, text=True, timeout=60)
-    assert client.returncode == 0, client.stderr
-    lines = [json.loads(x) for x in client.stdout.splitlines()]
+    # each client's output to a file: a pipe nobody reads while the other
+    # client is waited for fills, and blocks that client
+    clients = {}
+    for offer in OFFERS:
+        out = open(tmp_path / f"{offer}.jsonl", "w")
+        clients[offer] = (out, subprocess.Popen(
+            [node_client, CLIENT / "client.mjs", f"ws://127.0.0.1:{port}", offer, "25",
+             ",".join(map(str, GOAL))],
+            stdout=out, stderr=subprocess.PIPE, text=True))
+    for offer, (out, c) in clients.items():
+        try:
+            _, err = c.communicate(timeout=60)
+        finally:
+            c.kill()
+            out.close()
+        assert c.returncode == 0, (offer, err)
     rc = flight.wait(120)
     summary = json.loads(flight.stdout().strip().splitlines()[-1])
     assert rc in (0, 3), summary  # 3: the move to the goal tilts past the summary's 0.05 rad rule
-    opened = next(x for x in lines if x.get("event") == "open")
-    assert opened["protocol"] == ("foxglove.sdk.v1" if offer == "sdk" else "foxglove.websocket.v1")
-    assert any(x.get("event") == "goal" for x in lines), client.stdout[-2000:]
-    states = [x for x in lines if x.get("topic") == "/state" and "cdr" in x]
-    statuses = [x for x in lines if x.get("topic") == "/stabilizer/status" and "cdr" in x]
-    assert len(states) > 1000 and statuses, (len(states), len(statuses))
     recorded = bag_states(bag)
-    same = [s for s in states if tuple(s["stamp"]) in recorded]
-    assert len(same) > 0.95 * len(states), (len(same), len(states))
-    for s in same:
-        assert bytes.fromhex(s["cdr"]) in recorded[tuple(s["stamp"])], s["stamp"]
+    for offer in OFFERS:
+        text = (tmp_path / f"{offer}.jsonl").read_text()
+        lines = [json.loads(x) for x in text.splitlines()]
+        opened = next(x for x in lines if x.get("event") == "open")
+        assert opened["protocol"] == OFFERS[offer], (offer, opened)
+        assert any(x.get("event") == "goal" for x in lines), (offer, text[-2000:])
+        states = [x for x in lines if x.get("topic") == "/state" and "cdr" in x]
+        statuses = [x for x in lines if x.get("topic") == "/stabilizer/status" and "cdr" in x]
+        assert len(states) > 1000 and statuses, (offer, len(states), len(statuses))
+        same = [s for s in states if tuple(s["stamp"]) in recorded]
+        assert len(same) > 0.95 * len(states), (offer, len(same), len(states))
+        for s in same:
+            assert bytes.fromhex(s["cdr"]) in recorded[tuple(s["stamp"])], (offer, s["stamp"])
     x, y, z = summary["final"]["position"]
     miss = ((x - GOAL[0]) ** 2 + (y - GOAL[1]) ** 2 + (z - GOAL[2]) ** 2) ** 0.5
     assert miss < 0.15, summary["final"]

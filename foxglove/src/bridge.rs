@@ -442,6 +442,7 @@ pub async fn run(ros: RosArgs) -> Result<(), BoxError> {
         .start()
         .await?;
     let backend = SocketAddr::from(([127, 0, 0, 1], server.port()));
+    log::info!("the SDK's server, behind the front: {backend}");
     for f in fronts {
         log::info!("listening on {} (subprotocols foxglove.websocket.v1, foxglove.sdk.v1, foxglove.sdk.v1.1)", f.describe());
         if let Some(port) = f.port() {
