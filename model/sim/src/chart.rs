@@ -30,7 +30,7 @@ use nalgebra::{Matrix3, SVector, Vector3};
 use serde::{Deserialize, Serialize};
 
 use multirotor_thesis::aero::AeroWrench;
-use multirotor_thesis::dynamics::{Dynamics, StateVector, Wrench};
+use multirotor_thesis::dynamics::{Dynamics, MotorOutput, StateVector, Wrench};
 use multirotor_thesis::frame::MotorVector;
 use multirotor_thesis::kinematics::{b_matrix, body_rate_matrix};
 
@@ -150,6 +150,18 @@ pub fn euler_rates(theta: f64, phi: f64, omega: &[f64; 3]) -> [f64; 3] {
 /// the velocity relative to the air), Euler's equations for Ω, `q̇ = ½ q ⊗ (0, Ω)`
 /// and `r̈ = −g e3 + B (S_tra u + f_d + f_drag)/m` (3.29).
 pub fn body_rhs(d: &Dynamics, s: &BodyVector, u: &MotorVector, wrench: &Wrench) -> BodyVector {
+    body_rhs_of(d, s, &d.motor_output(u), wrench)
+}
+
+/// [`body_rhs`] for the [`MotorOutput`] of the inputs (what an RK4 step holds
+/// over its stages, as [`Dynamics::rhs_of`] in the Euler chart): the same
+/// motor torque and body force, the lateral thrust of tilted rotors included.
+pub fn body_rhs_of(
+    d: &Dynamics,
+    s: &BodyVector,
+    motors: &MotorOutput,
+    wrench: &Wrench,
+) -> BodyVector {
     let (w, x, y, z) = (s[0], s[1], s[2], s[3]);
     let omega = Vector3::new(s[4], s[5], s[6]);
     let b = rotation(&[w, x, y, z]);
@@ -158,12 +170,11 @@ pub fn body_rhs(d: &Dynamics, s: &BodyVector, u: &MotorVector, wrench: &Wrench) 
         Some(drag) => {
             let wind = Vector3::from(d.wind());
             let v_b = b.transpose() * (Vector3::new(s[10], s[11], s[12]) - wind);
-            drag.wrench(&v_b, &omega, &d.rotor_rad_s(u))
+            drag.wrench(&v_b, &omega, motors.rotor_rad_s())
         }
     };
-    let force =
-        Vector3::new(0.0, 0.0, d.thrust_row().dot(u)) + Vector3::from(wrench.force) + aero.force;
-    let tau = d.s_rot() * u + Vector3::from(wrench.torque) + aero.torque + d.cog_torque(&force);
+    let force = motors.force() + Vector3::from(wrench.force) + aero.force;
+    let tau = motors.torque() + Vector3::from(wrench.torque) + aero.torque + d.cog_torque(&force);
     let inertia = d.frame().inertia();
     let gyro = omega.cross(&inertia.component_mul(&omega));
     let omega_dot = (tau - gyro).component_div(&inertia);
@@ -198,11 +209,16 @@ pub fn rk4_body(
     u_at: impl Fn(f64) -> MotorVector,
     wrench: &Wrench,
 ) -> BodyVector {
-    let (u0, u_half, u_end) = (u_at(0.0), u_at(0.5), u_at(1.0));
-    let k1 = body_rhs(d, s, &u0, wrench);
-    let k2 = body_rhs(d, &(s + k1 * (0.5 * h)), &u_half, wrench);
-    let k3 = body_rhs(d, &(s + k2 * (0.5 * h)), &u_half, wrench);
-    let k4 = body_rhs(d, &(s + k3 * h), &u_end, wrench);
+    // the motors' output once for each input the stages hold
+    let (start, half, end) = (
+        d.motor_output(&u_at(0.0)),
+        d.motor_output(&u_at(0.5)),
+        d.motor_output(&u_at(1.0)),
+    );
+    let k1 = body_rhs_of(d, s, &start, wrench);
+    let k2 = body_rhs_of(d, &(s + k1 * (0.5 * h)), &half, wrench);
+    let k3 = body_rhs_of(d, &(s + k2 * (0.5 * h)), &half, wrench);
+    let k4 = body_rhs_of(d, &(s + k3 * h), &end, wrench);
     let mut next = s + (k1 + k2 * 2.0 + k3 * 2.0 + k4) * (h / 6.0);
     let n = next.fixed_rows::<4>(0).norm();
     if n > 0.0 {
@@ -252,9 +268,58 @@ mod tests {
             force: [0.3, -0.2, 0.1],
             torque: [0.05, 0.02, -0.03],
         };
-        let fe = d.rhs(&s, &u, &w);
-        let b = euler_to_body(&s);
-        let fb = body_rhs(&d, &b, &u, &w);
+        assert_same_in_both_charts(&d, &s, &u, &w);
+    }
+
+    /// A tilted coaxial Y6 (vehicle file): the lateral thrust of its lower
+    /// rotors is in the quaternion chart's right-hand side as in the Euler one.
+    #[test]
+    fn same_dynamics_in_both_charts_with_tilted_rotors() {
+        let (sn, c) = (0.17365, 0.98481);
+        let text = format!(
+            "name: tilted_y6
+mass: 2.3
+inertia: [0.0265, 0.0262, 0.047]
+k_f: 9.37e-8
+k_m: 1.5e-9
+u_max: 9.1e7
+rotors:
+  - {{position: [0.123, -0.213, 0.05], direction: P}}
+  - {{position: [0.123, 0.213, 0.05], direction: N}}
+  - {{position: [-0.246, 0.0, 0.05], direction: P}}
+  - {{position: [0.123, -0.213, -0.05], axis: [{a}, {b}, {c}], direction: N}}
+  - {{position: [0.123, 0.213, -0.05], axis: [{a}, {d}, {c}], direction: P}}
+  - {{position: [-0.246, 0.0, -0.05], axis: [-{sn}, 0.0, {c}], direction: N}}
+",
+            a = 0.5 * sn,
+            b = -0.866 * sn,
+            d = 0.866 * sn,
+        );
+        let frame = multirotor_thesis::vehicle::from_text(&text).unwrap();
+        assert!(frame.has_tilted_rotors());
+        let kind = frame.kind();
+        let mut d = Dynamics::new(frame, FaultSet::new(kind, &[1]).unwrap()).unwrap();
+        d.set_wind([1.5, -2.0, 0.3]).unwrap();
+        let s = State {
+            x: [0.4, -0.7, 1.1],
+            xdot: [1.3, -0.8, 2.1],
+            r: [1.0, 2.0, 30.0],
+            rdot: [3.0, -1.0, 0.5],
+        }
+        .to_vector();
+        let u = MotorVector::from_fn(|j, _| if j < 6 { 5.0e7 + 3.0e6 * j as f64 } else { 0.0 });
+        let u = d.motor_inputs(&u);
+        // the lateral rows matter here: r̈ differs without them
+        assert!(d.motor_output(&u).force().xy().norm() > 1e-3);
+        assert_same_in_both_charts(&d, &s, &u, &Wrench::default());
+    }
+
+    /// The quaternion chart's right-hand side at the body state of a regular
+    /// Euler state is the Euler chart's: Ω̇ = E ẍ + Ė ẋ, q̇ = ½ q ⊗ (0, Ω), r̈ the same.
+    fn assert_same_in_both_charts(d: &Dynamics, s: &StateVector, u: &MotorVector, w: &Wrench) {
+        let fe = d.rhs(s, u, w);
+        let b = euler_to_body(s);
+        let fb = body_rhs(d, &b, u, w);
         // Ω = E(η) ẋ; Ω̇ by a central difference of E along the Euler trajectory
         let h = 1e-6;
         let omega_at = |t: f64| {

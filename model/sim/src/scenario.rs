@@ -565,10 +565,10 @@ pub fn run(sc: &Scenario, mut observe: impl FnMut(&Sample)) -> Result<Report, Mo
                     .as_ref()
                     .map_or(([0.0; 3], [0.0; 2]), |o| (o.translation(), o.tilt()));
                 for u in sent.iter() {
-                    let ui = model.motor_inputs(u);
+                    let m = model.motor_output(&model.motor_inputs(u));
                     s_m = crate::integrate::rk4_step(&s_m, sc.step, |_, x| {
                         let mut d =
-                            model.rhs(x, &ui, &multirotor_thesis::dynamics::Wrench::default());
+                            model.rhs_of(x, &m, &multirotor_thesis::dynamics::Wrench::default());
                         d[4] += d_tilt[0];
                         d[5] += d_tilt[1];
                         for k in 0..3 {

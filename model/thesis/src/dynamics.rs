@@ -169,6 +169,22 @@ pub struct MotorOutput {
     rotor_rad_s: [f64; MAX_MOTORS],
 }
 
+impl MotorOutput {
+    /// `S_rot u` (N m, body frame).
+    pub fn torque(&self) -> Vector3<f64> {
+        self.torque
+    }
+    /// The motors' body force `S_tra u` (N): the E1, E2 rows of tilted
+    /// rotors (zero when every axis is E3) and the E3 row.
+    pub fn force(&self) -> Vector3<f64> {
+        Vector3::new(self.lateral.0, self.lateral.1, self.thrust)
+    }
+    /// The rotor speeds ω_i (rad/s) the drag takes; zero without drag.
+    pub fn rotor_rad_s(&self) -> &[f64; MAX_MOTORS] {
+        &self.rotor_rad_s
+    }
+}
+
 /// The dynamics of one frame under one fault set, with everything the
 /// right-hand side needs precomputed.
 #[derive(Debug, Clone, PartialEq)]
