@@ -34,8 +34,8 @@
 //!   finding failed motors from the flight.
 
 pub use multirotor_thesis::{
-    aero, allocation, dynamics, error, fault, frame, gain, kinematics, linearize, sensitivity,
-    tilt_margin, vehicle,
+    aero, allocation, dynamics, error, fault, frame, gain, kinematics, linearize, partial,
+    sensitivity, tilt_margin, vehicle,
 };
 
 pub use multirotor_control::{feedback, position, rejection};
@@ -48,7 +48,7 @@ pub mod recovery {
 }
 
 pub use multirotor_sim::{
-    chart, disturbance, integrate, mismatch, scenario, sensors, sweep, uncertainty, wind,
+    chart, disturbance, integrate, mismatch, scenario, sensors, sweep, tolerance, uncertainty, wind,
 };
 
 pub use multirotor_detection::{detect, detect_flight};
@@ -63,6 +63,6 @@ pub use multirotor_sim::{
 pub use multirotor_thesis::{
     Allocation, Allocator, Dynamics, FaultSet, FaultType, FlightState, Frame, FrameKind,
     FrameParams, Gain, GainDesign, Linearization, LqrWeights, Method, ModelError, MotorVector,
-    OperatingPoint, PolePair, Poles, Rotor, RotorDrag, RowSet, SpinPattern, State, StateVector,
-    VehicleSpec, Wrench, MAX_MOTORS,
+    OperatingPoint, PartialFaults, PolePair, Poles, Rotor, RotorDrag, RowSet, SpinPattern, State,
+    StateVector, VehicleSpec, Wrench, MAX_MOTORS,
 };

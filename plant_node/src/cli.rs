@@ -220,6 +220,22 @@ pub struct SimulateArgs {
     /// Time (s) at which the failed motors stop; without it they are failed from t = 0.
     #[arg(long)]
     pub fail_at: Option<f64>,
+    /// Motors that give only part of their thrust and moment: MOTOR:EFFECTIVENESS,…
+    /// with each effectiveness in (0, 1), e.g. 3:0.6,5:0.8 (docs/partial_faults.md).
+    #[arg(long, value_name = "M:ETA,...")]
+    pub degraded: Option<String>,
+    /// Motors stuck at a speed whatever they are commanded: MOTOR:RPM,…, e.g. 2:5130.
+    #[arg(long, value_name = "M:RPM,...")]
+    pub stuck: Option<String>,
+    /// Time (s) from which --degraded and --stuck act (the allocator and
+    /// stabilizer are told then); without it from t = 0.
+    #[arg(long)]
+    pub degraded_at: Option<f64>,
+    /// A failed motor spins down with this time constant (s: from hover speed to
+    /// half of it; 0.15 is the thesis's rotors, docs/partial_faults.md); 0, the
+    /// default, stops it at once.
+    #[arg(long, default_value_t = 0.0)]
+    pub failed_motor_time_constant: f64,
     /// Simulated time (s).
     #[arg(long, default_value_t = 1.0)]
     pub duration: f64,
@@ -441,6 +457,32 @@ pub fn simulate(
     let faults = frame.fault_set(&f)?;
     let mut sc = Scenario::new(f, faults);
     sc.fail_at = sim.fail_at;
+    let pairs = |name: &str, v: &Option<String>| match v {
+        Some(t) => multirotor_model::partial::parse_pairs(name, t),
+        None => Ok(Vec::new()),
+    };
+    sc.partial = multirotor_model::PartialFaults::new(
+        &sc.frame,
+        &sc.fault_set,
+        &pairs("degraded", &sim.degraded)?,
+        &pairs("stuck", &sim.stuck)?,
+    )?;
+    if let Some(t) = sim.degraded_at {
+        if !(t.is_finite() && t >= 0.0) {
+            return Err(ModelError::InvalidParameter {
+                name: "degraded_at".into(),
+                reason: format!("must be a finite time ≥ 0, got {t}"),
+            });
+        }
+        if sc.partial.is_empty() {
+            return Err(ModelError::InvalidParameter {
+                name: "degraded_at".into(),
+                reason: "given without --degraded or --stuck".into(),
+            });
+        }
+    }
+    sc.partial_at = sim.degraded_at;
+    sc.failed_motor_time_constant = sim.failed_motor_time_constant;
     sc.flight_state = flight.flight_state();
     sc.duration = sim.duration;
     sc.step = sim.step;
@@ -564,8 +606,10 @@ pub fn simulate(
         });
     let mut n = 0u64;
     let mut min_altitude = f64::INFINITY;
+    let mut max_tilt: f64 = 0.0;
     let r = run(&sc, |smp| {
         min_altitude = min_altitude.min(smp.plant.state_vector()[8]);
+        max_tilt = max_tilt.max(smp.plant.rotation()[(2, 2)].clamp(-1.0, 1.0).acos());
         n += 1;
         if let Some(b) = &bar {
             if n.is_multiple_of(10_000) {
@@ -593,6 +637,15 @@ pub fn simulate(
             "tilt": r.final_tilt,
         },
         "min_altitude": min_altitude,
+        // the largest tilt of body E3 from the vertical over the flight (rad)
+        "max_tilt": max_tilt,
+        "partial_faults": {
+            "degraded": sc.partial.degraded().iter().map(|(m, e)| json!({"motor": m, "effectiveness": e})).collect::<Vec<_>>(),
+            "stuck": sc.partial.stuck().iter().map(|(m, r)| json!({"motor": m, "rpm": r})).collect::<Vec<_>>(),
+            "at": sc.partial_at,
+            "failed_motor_time_constant": sc.failed_motor_time_constant,
+        },
+        "allocation_assumed": r.allocation.partial.label(),
         "fault_type": r.allocation.fault_type.label(),
         "feasible": r.allocation.fault_type != FaultType::Infeasible,
         "allocation_message": r.allocation.message,

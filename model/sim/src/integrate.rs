@@ -22,7 +22,8 @@ use crate::chart::{self, AttitudeChart, BodyVector};
 use multirotor_thesis::dynamics::{check_theta, Dynamics, State, StateVector, Wrench};
 use multirotor_thesis::error::ModelError;
 use multirotor_thesis::fault::FaultSet;
-use multirotor_thesis::frame::MotorVector;
+use multirotor_thesis::frame::{MotorVector, MAX_MOTORS};
+use multirotor_thesis::partial::PartialFaults;
 
 /// One classical RK4 step of `ṡ = f(t, s)` from `s` over `h`, with `c` the
 /// stage's fraction of the step (0, ½, ½, 1).
@@ -105,7 +106,21 @@ pub struct Plant {
     /// Leave the Euler chart near θ = ±π/2 (false: refuse the step there, the
     /// thesis's chart alone).
     switching: bool,
+    /// The true fault set: the dynamics' own, less the motors still spinning down.
+    fault_set: FaultSet,
+    /// Partial faults of the truth ([`multirotor_thesis::partial`]).
+    partial: PartialFaults,
+    /// How a failed motor spins down ([`Plant::with_failed_motor_time_constant`]; 0: it stops at once).
+    failed_motor_time_constant: f64,
+    /// Failed motors still turning down (bit j = motor j+1): their columns are in the dynamics.
+    spinning_down: u16,
 }
+
+/// The time (s) an unpowered rotor of the thesis's vehicles takes from its
+/// hover speed to half of it (docs/partial_faults.md): `τ = I_r / (k_M ω_h)`
+/// with the rotor's inertia `I_r` and its drag moment `k_M ω²` (the same
+/// coefficient as the reaction moment of (3.32)–(3.38), in SI units).
+pub const PHYSICAL_FAILED_MOTOR_TIME_CONSTANT: f64 = 0.15;
 
 impl Plant {
     /// A plant at `state`, motors at `motor_u` (clamped, failed ones zero).
@@ -117,7 +132,6 @@ impl Plant {
         finite_state(&state)?;
         let motor_u = dynamics.motor_inputs(&motor_u);
         let mut plant = Plant {
-            dynamics,
             state: state.to_vector(),
             motor_u,
             wrench: Wrench::default(),
@@ -133,6 +147,11 @@ impl Plant {
             chart: AttitudeChart::Euler,
             body: BodyVector::zeros(),
             switching: true,
+            fault_set: *dynamics.fault_set(),
+            partial: PartialFaults::none(),
+            failed_motor_time_constant: 0.0,
+            spinning_down: 0,
+            dynamics,
         };
         plant.place(state.to_vector());
         Ok(plant)
@@ -369,14 +388,109 @@ impl Plant {
         Ok(())
     }
 
-    /// Fail motors (or restore them with an empty set): failed motors stop at once.
+    /// Fail motors (or restore them with an empty set): failed motors stop
+    /// at once, or spin down ([`Plant::with_failed_motor_time_constant`]).
+    /// Partial faults of a motor that now fails are dropped.
     pub fn set_fault_set(&mut self, fault_set: FaultSet) -> Result<(), ModelError> {
+        fault_set.check_frame(self.dynamics.frame().kind())?;
+        let newly = fault_set.mask() & !self.fault_set.mask();
+        // motors that keep turning down: newly failed while turning, or still turning down
+        let mut spinning = 0u16;
+        if self.failed_motor_time_constant > 0.0 {
+            for j in 0..self.dynamics.frame().motors() {
+                let bit = 1u16 << j;
+                if fault_set.mask() & bit != 0
+                    && (newly & bit != 0 || self.spinning_down & bit != 0)
+                    && self.motor_u[j] > 0.0
+                {
+                    spinning |= bit;
+                }
+            }
+        }
+        let partial = self.partial_without(&fault_set)?;
+        self.fault_set = fault_set;
+        self.spinning_down = spinning;
+        self.partial = partial;
+        self.rebuild()?;
+        let mut u = fault_set.apply(&self.motor_u);
+        for j in 0..MAX_MOTORS {
+            if spinning & (1 << j) != 0 {
+                u[j] = self.motor_u[j];
+            }
+        }
+        self.motor_u = u;
+        Ok(())
+    }
+
+    /// Partial faults of the truth ([`multirotor_thesis::partial`], validated
+    /// against the frame and the fault set): a degraded motor gives η of its
+    /// thrust and moment from now on, a stuck one its speed whatever it is
+    /// commanded (through the motor lag). Replaces any earlier ones.
+    pub fn set_partial_faults(&mut self, partial: PartialFaults) -> Result<(), ModelError> {
+        self.partial = partial;
+        self.rebuild()
+    }
+
+    /// The true fault set (the dynamics' own less the motors spinning down).
+    pub fn fault_set(&self) -> FaultSet {
+        self.fault_set
+    }
+    /// The true partial faults.
+    pub fn partial_faults(&self) -> &PartialFaults {
+        &self.partial
+    }
+
+    /// Failed motors spin down instead of stopping at once: an unpowered
+    /// rotor slowed by its drag moment, `I_r ω̇ = −k_M ω²`, so
+    /// `ω(t) = ω0 / (1 + t ω0 / (τ ω_h))` with τ the time from the intact
+    /// frame's hover speed ω_h to half of it
+    /// ([`PHYSICAL_FAILED_MOTOR_TIME_CONSTANT`]); 0 (the default) stops them
+    /// at once, as the thesis.
+    pub fn with_failed_motor_time_constant(mut self, tau: f64) -> Result<Self, ModelError> {
+        if !(tau.is_finite() && (0.0..=60.0).contains(&tau)) {
+            return Err(ModelError::InvalidParameter {
+                name: "failed_motor_time_constant".into(),
+                reason: format!("must be within [0, 60] s, got {tau}"),
+            });
+        }
+        self.failed_motor_time_constant = tau;
+        Ok(self)
+    }
+
+    fn partial_without(&self, fault_set: &FaultSet) -> Result<PartialFaults, ModelError> {
+        let frame = self.dynamics.frame();
+        let keep = |m: u8| !fault_set.is_failed(m as usize - 1);
+        let d: Vec<(u32, f64)> = self
+            .partial
+            .degraded()
+            .iter()
+            .filter(|x| keep(x.0))
+            .map(|&(m, e)| (m as u32, e))
+            .collect();
+        let st: Vec<(u32, f64)> = self
+            .partial
+            .stuck()
+            .iter()
+            .filter(|x| keep(x.0))
+            .map(|&(m, r)| (m as u32, r))
+            .collect();
+        PartialFaults::new(frame, fault_set, &d, &st)
+    }
+
+    /// The dynamics of the true fault set (less the motors spinning down),
+    /// the truth's factors, the partial faults and the wind.
+    fn rebuild(&mut self) -> Result<(), ModelError> {
         let wind = self.dynamics.wind();
         let (motor_scale, cog) = self.dynamics.truth();
-        self.dynamics =
-            Dynamics::new(self.dynamics.frame().clone(), fault_set)?.with_truth(motor_scale, cog);
-        self.dynamics.set_wind(wind)?;
-        self.motor_u = fault_set.apply(&self.motor_u);
+        let columns = FaultSet::from_mask(
+            self.fault_set.kind(),
+            self.fault_set.mask() & !self.spinning_down,
+        )?;
+        let mut d = Dynamics::new(self.dynamics.frame().clone(), columns)?
+            .with_truth(motor_scale, cog)
+            .with_partial_faults(&self.partial);
+        d.set_wind(wind)?;
+        self.dynamics = d;
         Ok(())
     }
 
@@ -433,12 +547,34 @@ impl Plant {
         let target = self.dynamics.motor_inputs(u_cmd);
         let tau = self.dynamics.frame().params().motor_time_constant;
         let u0 = self.motor_u;
+        let spinning = self.spinning_down;
+        // a failed motor spinning down: u = ω² with ω = ω0 / (1 + t ω0 / (τ_f ω_h))
+        let rate = if spinning != 0 {
+            1.0 / (self.failed_motor_time_constant * self.dynamics.frame().hover_u().sqrt())
+        } else {
+            0.0
+        };
         let motor_at = |c: f64| {
-            if tau > 0.0 {
+            let mut u = if tau > 0.0 {
                 target + (u0 - target) * (-c * h / tau).exp()
             } else {
                 target
+            };
+            if spinning != 0 {
+                for j in 0..MAX_MOTORS {
+                    if spinning & (1 << j) != 0 {
+                        let w0 = u0[j].max(0.0).sqrt();
+                        let w = w0 / (1.0 + c * h * w0 * rate);
+                        u[j] = w * w;
+                    }
+                }
             }
+            u
+        };
+        let tau = if spinning != 0 {
+            tau.max(f64::MIN_POSITIVE)
+        } else {
+            tau
         };
         // the motors at the end of the step
         let u_end = motor_at(1.0);

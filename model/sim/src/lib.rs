@@ -35,6 +35,7 @@ pub mod mismatch;
 pub mod scenario;
 pub mod sensors;
 pub mod sweep;
+pub mod tolerance;
 pub mod uncertainty;
 pub mod upset;
 pub mod wind;

@@ -19,6 +19,7 @@ use multirotor_thesis::fault::FaultSet;
 use multirotor_thesis::frame::{Frame, MotorVector};
 use multirotor_thesis::gain::{design, Gain, GainDesign, PolePair, Poles};
 use multirotor_thesis::linearize::{linearize, OperatingPoint};
+use multirotor_thesis::partial::{self, PartialFaults};
 
 /// How the stabilizer is set up.
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
@@ -127,7 +128,10 @@ pub fn stabilizer_for(
     let rows = allocation
         .rows
         .ok_or_else(|| ModelError::Infeasible(allocation.message.clone()))?;
-    let lin = linearize(dynamics, &op)?;
+    let mut lin = linearize(dynamics, &op)?;
+    // a stuck motor sits at its speed in the operating point; the gain cannot move it
+    lin.remaining
+        .retain(|&j| allocation.partial.stuck_u(j).is_none());
     let gain: Gain = design(&lin, rows, &cfg.design, cfg.altitude_hold)?;
     let p = dynamics.frame().params();
     Ok(FeedbackLaw::new(
@@ -195,6 +199,14 @@ pub struct Scenario {
     pub mismatch: Mismatch,
     /// The controller sees the state this late (s, whole steps); 0: at once.
     pub state_delay: f64,
+    /// Partial faults of the plant ([`multirotor_thesis::partial`]), from
+    /// `partial_at` (None: from the start); the allocator and the stabilizer
+    /// are told them then, as they are told `fault_set` at `fail_at`.
+    pub partial: PartialFaults,
+    pub partial_at: Option<f64>,
+    /// A failed motor spins down with this time constant
+    /// ([`Plant::with_failed_motor_time_constant`]); 0: it stops at once.
+    pub failed_motor_time_constant: f64,
     /// The controller runs every `command_period` s and its command is held
     /// in between (whole steps); 0: every step.
     pub command_period: f64,
@@ -242,6 +254,9 @@ impl Scenario {
             disturbances: Vec::new(),
             rejection: Some(RejectionParams::default()),
             mismatch: Mismatch::default(),
+            partial: PartialFaults::none(),
+            partial_at: None,
+            failed_motor_time_constant: 0.0,
             state_delay: 0.0,
             command_period: 0.0,
             stats_from: 0.0,
@@ -336,13 +351,18 @@ struct Controller {
 fn controller(
     frame: &Frame,
     faults: FaultSet,
+    partial: &PartialFaults,
     sc: &Scenario,
     last_u: MotorVector,
 ) -> Result<Controller, ModelError> {
-    let allocation = Allocator::new(frame.clone(), faults)?.solve(&sc.flight_state)?;
+    let allocation = if partial.is_empty() {
+        Allocator::new(frame.clone(), faults)?.solve(&sc.flight_state)?
+    } else {
+        partial::allocate(frame, faults, partial, &sc.flight_state, None)?
+    };
     // an infeasible allocation keeps the last good feed-forward
     let u_ff = allocation.u.unwrap_or(last_u);
-    let dynamics = Dynamics::new(frame.clone(), faults)?;
+    let dynamics = partial::controller_dynamics(frame, faults, partial)?;
     let (mut law, error) = match &sc.stabilizer {
         Some(cfg) if allocation.is_feasible() => {
             match stabilizer_for(&dynamics, &allocation, cfg) {
@@ -438,7 +458,16 @@ pub fn run(sc: &Scenario, mut observe: impl FnMut(&Sample)) -> Result<Report, Mo
     } else {
         FaultSet::none(kind)
     };
-    let mut ctl = controller(&sc.frame, initial_faults, sc, MotorVector::zeros())?;
+    let mut partial_active = sc.partial_at.is_none_or(|t| t <= 0.0);
+    let none = PartialFaults::none();
+    let known_partial = |active: bool| if active { &sc.partial } else { &none };
+    let mut ctl = controller(
+        &sc.frame,
+        initial_faults,
+        known_partial(partial_active),
+        sc,
+        MotorVector::zeros(),
+    )?;
     let fs = sc.flight_state;
     let x0 = [
         sc.initial_offset[0],
@@ -463,7 +492,12 @@ pub fn run(sc: &Scenario, mut observe: impl FnMut(&Sample)) -> Result<Report, Mo
             ctl.u_ff,
         )?
     };
-    let mut plant = plant0.with_ground(sc.ground)?;
+    let mut plant = plant0
+        .with_ground(sc.ground)?
+        .with_failed_motor_time_constant(sc.failed_motor_time_constant)?;
+    if partial_active {
+        plant.set_partial_faults(sc.partial.clone())?;
+    }
     match (sc.turbulence_seed, sc.turbulence) {
         (None, None) => plant.set_wind(sc.wind)?,
         (seed, t) => plant.set_turbulent_wind_of(sc.wind, t, seed.unwrap_or(0))?,
@@ -527,10 +561,21 @@ pub fn run(sc: &Scenario, mut observe: impl FnMut(&Sample)) -> Result<Report, Mo
     let mut steps_flown = steps;
     for n in 0..=steps {
         let t = n as f64 * sc.step;
-        if !faults_active && sc.fail_at.is_some_and(|tf| t >= tf) {
-            faults_active = true;
-            plant.set_fault_set(sc.fault_set)?;
-            ctl = controller(&sc.frame, sc.fault_set, sc, ctl.u_ff)?;
+        let fails_now = !faults_active && sc.fail_at.is_some_and(|tf| t >= tf);
+        let degrades_now = !partial_active && sc.partial_at.is_some_and(|tp| t >= tp);
+        if fails_now || degrades_now {
+            faults_active |= fails_now;
+            partial_active |= degrades_now;
+            let faults = if faults_active {
+                sc.fault_set
+            } else {
+                FaultSet::none(kind)
+            };
+            // validated against the whole fault set, so against any part of it
+            let partial = known_partial(partial_active);
+            plant.set_fault_set(faults)?;
+            plant.set_partial_faults(partial.clone())?;
+            ctl = controller(&sc.frame, faults, partial, sc, ctl.u_ff)?;
             cannot |= ctl.cannot_hold;
             held = None;
         }

@@ -9,11 +9,11 @@ use serde::{Deserialize, Serialize};
 
 use crate::disturbance::TimedWrench;
 use crate::scenario::{cannot_hold, run, stabilizer_for, Report, Scenario, StabilizerConfig};
-use multirotor_thesis::allocation::{Allocator, FaultType, FlightState, Method};
-use multirotor_thesis::dynamics::Dynamics;
+use multirotor_thesis::allocation::{FaultType, FlightState, Method};
 use multirotor_thesis::error::ModelError;
 use multirotor_thesis::fault::FaultSet;
 use multirotor_thesis::frame::Frame;
+use multirotor_thesis::partial::PartialFaults;
 
 /// 1° in radians: the standard tilt disturbance.
 pub const ONE_DEGREE: f64 = std::f64::consts::PI / 180.0;
@@ -316,6 +316,10 @@ pub struct Flight {
     pub frame: Frame,
     pub fault_set: FaultSet,
     pub disturbance: Disturbance,
+    /// Partial faults from the start, known to the controller
+    /// ([`multirotor_thesis::partial`]; none in the map, the tolerance table's
+    /// flights in [`crate::tolerance`]).
+    pub partial: PartialFaults,
 }
 
 /// A frame and the fault sets to fly on it (None: the thesis's).
@@ -338,6 +342,7 @@ pub fn flights(frames: &[FrameSets], disturbances: &[Disturbance]) -> Vec<Flight
                     frame: frame.clone(),
                     fault_set: f,
                     disturbance: d,
+                    partial: PartialFaults::none(),
                 });
             }
         }
@@ -447,16 +452,25 @@ pub fn class_of(r: &Report) -> Class {
 /// The verdict without flying (for a flight whose integration stopped, so
 /// that there is no report): the same allocation and law [`run`] builds.
 pub fn verdict(flight: &Flight, cfg: &SweepConfig) -> (FaultType, Class, Option<Method>, f64) {
-    let a = Allocator::new(flight.frame.clone(), flight.fault_set)
-        .and_then(|a| a.solve(&FlightState::hover()));
+    let a = multirotor_thesis::partial::allocate(
+        &flight.frame,
+        flight.fault_set,
+        &flight.partial,
+        &FlightState::hover(),
+        None,
+    );
     let Ok(a) = a else {
         return (FaultType::Infeasible, Class::NoLaw, None, 0.0);
     };
     if a.fault_type == FaultType::Infeasible {
         return (a.fault_type, Class::Infeasible, a.method, 0.0);
     }
-    let law = Dynamics::new(flight.frame.clone(), flight.fault_set)
-        .and_then(|d| stabilizer_for(&d, &a, &cfg.stabilizer));
+    let law = multirotor_thesis::partial::controller_dynamics(
+        &flight.frame,
+        flight.fault_set,
+        &flight.partial,
+    )
+    .and_then(|d| stabilizer_for(&d, &a, &cfg.stabilizer));
     let class = match law {
         Err(_) => Class::NoLaw,
         Ok(l) if cannot_hold(&l) => Class::Land,
@@ -475,6 +489,7 @@ pub fn verdict(flight: &Flight, cfg: &SweepConfig) -> (FaultType, Class, Option<
 /// --duration 10 --step 0.001` with the disturbance would).
 pub fn scenario(flight: &Flight, cfg: &SweepConfig) -> Scenario {
     let mut sc = Scenario::new(flight.frame.clone(), flight.fault_set);
+    sc.partial = flight.partial.clone();
     sc.duration = cfg.duration;
     sc.step = cfg.step;
     sc.initial_position = [0.0, 0.0, cfg.altitude];
@@ -738,6 +753,7 @@ mod tests {
             frame: Frame::physical(kind),
             fault_set: FaultSet::new(kind, failed).unwrap(),
             disturbance: d,
+            partial: PartialFaults::none(),
         };
         fly(&f, 1, cfg)
     }

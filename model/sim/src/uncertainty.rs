@@ -40,6 +40,7 @@ use multirotor_thesis::dynamics::z_matrix;
 use multirotor_thesis::error::ModelError;
 use multirotor_thesis::fault::FaultSet;
 use multirotor_thesis::frame::{Frame, MotorVector, SpinPattern, MAX_MOTORS};
+use multirotor_thesis::partial::PartialFaults;
 use multirotor_thesis::tilt_margin::OperatingPoints;
 
 /// A closed range `[low, high]` drawn uniformly.
@@ -678,6 +679,7 @@ pub fn scenario(
         frame: drawn_frame(&flight.frame, d)?,
         fault_set: flight.fault_set,
         disturbance: d.disturbance,
+        partial: PartialFaults::none(),
     };
     let on = SweepConfig {
         position_hold: true,
@@ -942,6 +944,7 @@ pub fn fly(flight: &UncertainFlight, total: usize, cfg: &UncertaintyConfig) -> D
         frame: flight.frame.clone(),
         fault_set: flight.fault_set,
         disturbance: d.disturbance,
+        partial: PartialFaults::none(),
     };
     // how the nominal vehicle is flown (the controller's verdict)
     row.class = sweep::verdict(&nominal, &cfg.sweep).1;

@@ -179,6 +179,8 @@ pub struct Allocation {
     pub tilt_margin: f64,
     /// Why infeasible, or what was done instead of the thesis's rule.
     pub message: String,
+    /// The partial faults this allocation assumed known ([`crate::partial::allocate`]); empty from [`Allocator::solve`].
+    pub partial: crate::partial::PartialFaults,
     /// The system that was solved, kept for the condition number (computed on demand).
     system: Option<SolvedSystem>,
 }
@@ -221,7 +223,13 @@ impl Allocation {
     /// 2-norm condition number of the row-equilibrated system solved
     /// (∞ when there is none).
     pub fn condition_number(&self) -> f64 {
-        let remaining = self.fault_set.remaining_motors();
+        // the motors the system was solved for: a stuck one is not among them
+        let remaining: Vec<usize> = self
+            .fault_set
+            .remaining_motors()
+            .into_iter()
+            .filter(|&j| self.partial.stuck_u(j).is_none())
+            .collect();
         let matrix = match &self.system {
             Some(SolvedSystem::Square { a, rows }) => {
                 Some(DMatrix::from_fn(*rows, *rows, |i, j| a[(i, j)]))
@@ -502,6 +510,7 @@ impl Allocator {
             margin: 0.0,
             tilt_margin: 0.0,
             message: String::new(),
+            partial: crate::partial::PartialFaults::none(),
             system: None,
         };
         if self.remaining.is_empty() {
@@ -537,12 +546,17 @@ impl Allocator {
         let keep = rowset.rows();
         let k = self.remaining.len();
         let mut thesis_problem = String::new();
-        // a described vehicle has no Q: the general method when the system is not square
-        let general = !self.frame.kind().is_thesis() && k > keep.len();
+        // a described vehicle has no Q, nor has a frame with a known partial
+        // fault (asymmetric): the general method when the system is not square
+        let general =
+            (!self.frame.kind().is_thesis() || self.frame.is_degraded()) && k > keep.len();
         // --- the thesis's rule: square with Q, b' = 0
         if general {
-            thesis_problem =
-                "the vehicle is not one of the thesis's frames, whose Q rule (5.1)-(5.2) is the thesis's choice among the inputs".into();
+            thesis_problem = if self.frame.kind().is_thesis() {
+                "a motor's known loss of effectiveness makes the frame asymmetric: the Q rule (5.1)-(5.2) is the thesis's choice for its symmetric frames".into()
+            } else {
+                "the vehicle is not one of the thesis's frames, whose Q rule (5.1)-(5.2) is the thesis's choice among the inputs".into()
+            };
         } else if let Some(q) = q_rows(&self.fault_set, k.saturating_sub(keep.len())) {
             // the square system over the remaining motors only (k × k)
             let rem = &self.remaining;

@@ -211,6 +211,12 @@ pub struct Dynamics {
     motor_scale: MotorVector,
     /// The centre of mass from the geometric centre (m, body frame; 0: the frame's).
     cog_offset: Vector3<f64>,
+    /// Partial faults of the plant ([`Dynamics::with_partial_faults`]): the
+    /// effectiveness, already in `s_rot` and `thrust_row` like `motor_scale`,
+    /// and the stuck motors' inputs (bit j of `stuck_mask`: motor j+1 stuck at `stuck_u[j]`).
+    effectiveness: MotorVector,
+    stuck_u: MotorVector,
+    stuck_mask: u16,
 }
 
 impl Dynamics {
@@ -240,6 +246,9 @@ impl Dynamics {
             wind: Vector3::zeros(),
             motor_scale: MotorVector::repeat(1.0),
             cog_offset: Vector3::zeros(),
+            effectiveness: MotorVector::repeat(1.0),
+            stuck_u: MotorVector::zeros(),
+            stuck_mask: 0,
             inv_inertia: inertia.map(|i| 1.0 / i),
             inertia,
             inv_mass: 1.0 / frame.params().mass,
@@ -276,6 +285,42 @@ impl Dynamics {
         self.motor_scale = motor_scale;
         self.cog_offset = Vector3::from(cog_offset);
         self
+    }
+
+    /// A plant with partial faults ([`crate::partial`]): motor j gives
+    /// `effectiveness` η_j of its thrust and moment (on top of any
+    /// [`Dynamics::with_truth`] factor: they multiply), and a stuck motor
+    /// produces its stuck speed whatever it is commanded. Replaces any earlier
+    /// ones. The partial faults are validated against this dynamics' frame
+    /// and fault set by [`crate::partial::PartialFaults::new`].
+    pub fn with_partial_faults(mut self, partial: &crate::partial::PartialFaults) -> Self {
+        let eta = partial.effectiveness();
+        for j in 0..MAX_MOTORS {
+            let k = eta[j] / self.effectiveness[j];
+            for r in 0..3 {
+                self.s_rot[(r, j)] *= k;
+            }
+            self.thrust_row[j] *= k;
+            if let Some((x, y)) = &mut self.lateral_rows {
+                x[j] *= k;
+                y[j] *= k;
+            }
+        }
+        self.effectiveness = eta;
+        self.stuck_mask = 0;
+        self.stuck_u = MotorVector::zeros();
+        for j in 0..self.frame.motors() {
+            if let Some(u) = partial.stuck_u(j) {
+                self.stuck_mask |= 1 << j;
+                self.stuck_u[j] = u;
+            }
+        }
+        self
+    }
+
+    /// The effectiveness per motor of [`Dynamics::with_partial_faults`] (1 = healthy).
+    pub fn effectiveness(&self) -> &MotorVector {
+        &self.effectiveness
     }
 
     /// The per-motor thrust factors and the centre-of-mass offset of [`Dynamics::with_truth`].
@@ -346,7 +391,7 @@ impl Dynamics {
     }
 
     /// What the motors produce for a command: clamped to `[u_min, u_max]`,
-    /// failed and absent motors zero.
+    /// failed and absent motors zero, stuck ones at their speed ([`Dynamics::with_partial_faults`]).
     pub fn motor_inputs(&self, u_cmd: &MotorVector) -> MotorVector {
         let p = self.frame.params();
         let mut u = MotorVector::zeros();
@@ -354,6 +399,13 @@ impl Dynamics {
             if !self.fault_set.is_failed(j) {
                 // NaN commands map to u_min rather than propagating
                 u[j] = u_cmd[j].max(p.u_min).min(p.u_max);
+            }
+        }
+        if self.stuck_mask != 0 {
+            for j in 0..self.frame.motors() {
+                if self.stuck_mask & (1 << j) != 0 && !self.fault_set.is_failed(j) {
+                    u[j] = self.stuck_u[j];
+                }
             }
         }
         u

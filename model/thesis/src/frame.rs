@@ -455,6 +455,9 @@ pub struct Frame {
     /// The rotors of a described vehicle ([`FrameKind::Custom`]); None for
     /// the thesis's frames, whose geometry is that of §3.2.
     described: Option<std::sync::Arc<Described>>,
+    /// Known loss of effectiveness per motor ([`Frame::with_effectiveness`]):
+    /// None = every motor as described (the thesis's frames).
+    effectiveness: Option<MotorVector>,
 }
 
 impl Frame {
@@ -486,6 +489,7 @@ impl Frame {
             s_rot: s_rot(kind, params.arm, params.k_f, params.k_m, spin),
             s_tra: s_tra(kind, params.k_f),
             described: None,
+            effectiveness: None,
         })
     }
 
@@ -583,6 +587,7 @@ impl Frame {
                 rotors: clean,
                 source: None,
             })),
+            effectiveness: None,
         })
     }
 
@@ -610,15 +615,19 @@ impl Frame {
     /// The same frame (and geometry) with other parameters, validated: what
     /// a plant that differs from its description uses (`multirotor_sim::mismatch`).
     pub fn with_frame_params(&self, params: FrameParams) -> Result<Self, ModelError> {
-        match &self.described {
-            None => Self::with_params(self.kind, params),
+        let rebuilt = match &self.described {
+            None => Self::with_params(self.kind, params)?,
             Some(d) => {
                 let f = Self::from_rotors(&d.name, params, &d.rotors)?;
-                Ok(match &d.source {
+                match &d.source {
                     Some(s) => f.with_source(s.clone()),
                     None => f,
-                })
+                }
             }
+        };
+        match &self.effectiveness {
+            Some(e) => rebuilt.with_effectiveness(e),
+            None => Ok(rebuilt),
         }
     }
 
@@ -642,7 +651,61 @@ impl Frame {
             spin_pattern: pattern,
             ..self.params
         };
-        Self::with_params(self.kind, params)
+        let f = Self::with_params(self.kind, params)?;
+        match &self.effectiveness {
+            Some(e) => f.with_effectiveness(e),
+            None => Ok(f),
+        }
+    }
+
+    /// The same frame with motor j giving `effectiveness[j]` of the thrust and
+    /// rotor moment it is described with (beyond the thesis, which knows
+    /// complete failures only; docs/partial_faults.md): column j of `S_rot`
+    /// and `S_tra` (3.32)–(3.41) scaled by it. What the allocator, the
+    /// stabilizer and the detector assume of a known partial fault; 1 = as
+    /// described, and it replaces any earlier one. Each value must be in
+    /// (0, 1] (a motor that gives nothing is failed: it belongs in the fault
+    /// set); motors beyond the frame's are ignored. An effectiveness other
+    /// than 1 makes the frame asymmetric, so the allocator uses its general
+    /// method, not the thesis's Q rule (5.1)–(5.2).
+    pub fn with_effectiveness(&self, effectiveness: &MotorVector) -> Result<Self, ModelError> {
+        let n = self.motors();
+        let mut eta = MotorVector::repeat(1.0);
+        for j in 0..n {
+            let e = effectiveness[j];
+            if !(e.is_finite() && e > 0.0 && e <= 1.0) {
+                return Err(ModelError::InvalidParameter {
+                    name: "effectiveness".into(),
+                    reason: format!(
+                        "motor {}: must be in (0, 1], got {e} (a motor that gives nothing is failed: name it in failed_motors)",
+                        j + 1
+                    ),
+                });
+            }
+            eta[j] = e;
+        }
+        let old = self.effectiveness();
+        let mut out = self.clone();
+        for j in 0..n {
+            let k = eta[j] / old[j];
+            for r in 0..3 {
+                out.s_rot[(r, j)] *= k;
+                out.s_tra[(r, j)] *= k;
+            }
+        }
+        out.effectiveness = (eta != MotorVector::repeat(1.0)).then_some(eta);
+        Ok(out)
+    }
+
+    /// The known effectiveness per motor ([`Frame::with_effectiveness`]); 1 for every motor when none.
+    pub fn effectiveness(&self) -> MotorVector {
+        self.effectiveness
+            .unwrap_or_else(|| MotorVector::repeat(1.0))
+    }
+
+    /// Is some motor known to give less than described ([`Frame::with_effectiveness`])?
+    pub fn is_degraded(&self) -> bool {
+        self.effectiveness.is_some()
     }
 
     /// The spin directions flown: the parameter, or the thesis's alternating PNPN….

@@ -30,13 +30,15 @@
 //! - [`aero`]: rotor and body drag, a physical term of the right-hand side of
 //!   [`dynamics`] (and so of the linearization and the allocation's spin); a
 //!   frame without drag is the thesis's model exactly;
+//! - [`partial`]: partial faults (a motor that loses effectiveness, one
+//!   stuck at a speed) as the allocation and the linearization take them;
 //! - [`tilt_margin`]: the static operating points of a flight state and their
 //!   tilt margin, the LP [`allocation::Allocator::solve`] runs when the
 //!   thesis's point leaves a tilt direction out of reach (docs/physics.md).
 //!
 //! Within the layer, one way: frame uses aero; fault, vehicle use frame;
 //! dynamics uses fault, frame, kinematics, aero; allocation uses dynamics and
-//! tilt_margin; linearize uses allocation; gain uses linearize; sensitivity
+//! tilt_margin; partial uses allocation and dynamics; linearize uses allocation; gain uses linearize; sensitivity
 //! uses dynamics.
 
 pub mod aero;
@@ -48,6 +50,7 @@ pub mod frame;
 pub mod gain;
 pub mod kinematics;
 pub mod linearize;
+pub mod partial;
 pub mod sensitivity;
 pub mod tilt_margin;
 pub mod vehicle;
@@ -60,5 +63,6 @@ pub use fault::FaultSet;
 pub use frame::{Frame, FrameKind, FrameParams, MotorVector, Rotor, SpinPattern, MAX_MOTORS};
 pub use gain::{Gain, GainDesign, LqrWeights, PolePair, Poles};
 pub use linearize::{Linearization, OperatingPoint};
+pub use partial::PartialFaults;
 pub use tilt_margin::TiltDirection;
 pub use vehicle::VehicleSpec;
