@@ -2,7 +2,7 @@
 //! the last good allocation message, and the last refused input.
 
 use log::Level;
-use multirotor_model::{Allocator, FaultSet, FlightState, Frame};
+use multirotor_model::{partial, Allocator, FaultSet, FlightState, Frame, PartialFaults};
 use multirotor_msgs::msg;
 use multirotor_ros::{
     convert::{self, Rejection},
@@ -14,6 +14,8 @@ use multirotor_ros::{
 pub struct AllocatorState {
     frame: Frame,
     faults: FaultSet,
+    /// The partial faults the last fault set carried (docs/partial_faults.md).
+    partial: PartialFaults,
     flight_state: FlightState,
     /// Simulated time of the last clock received (s).
     pub time: f64,
@@ -39,6 +41,7 @@ impl AllocatorState {
             rejection: None,
             frame,
             faults,
+            partial: PartialFaults::none(),
             flight_state,
             time: 0.0,
         })
@@ -86,13 +89,19 @@ impl AllocatorState {
     /// flight state (a command) whose allocation is infeasible while the
     /// fault set can still hover is refused; a fault set (a fact) is always
     /// taken, infeasible or not.
-    fn solve(&mut self, faults: FaultSet, fs: FlightState, command: bool) -> Result<(), String> {
-        let allocator = Allocator::new(self.frame.clone(), faults).map_err(|e| e.to_string())?;
-        let a = allocator.solve(&fs).map_err(|e| e.to_string())?;
+    fn solve(
+        &mut self,
+        faults: FaultSet,
+        partial: PartialFaults,
+        fs: FlightState,
+        command: bool,
+    ) -> Result<(), String> {
+        let a = partial::allocate(&self.frame, faults, &partial, &fs, None)
+            .map_err(|e| e.to_string())?;
         if command && !a.is_feasible() {
-            let can_hover = allocator
-                .solve(&FlightState::hover())
-                .is_ok_and(|h| h.is_feasible());
+            let can_hover =
+                partial::allocate(&self.frame, faults, &partial, &FlightState::hover(), None)
+                    .is_ok_and(|h| h.is_feasible());
             if can_hover {
                 return Err(format!(
                     "the remaining motors {:?} cannot realize it within [u_min, u_max] ({})",
@@ -106,6 +115,7 @@ impl AllocatorState {
             }
         }
         self.faults = faults;
+        self.partial = partial;
         self.flight_state = fs;
         self.solved = convert::allocation_msg(self.time, &a);
         self.rejection = None;
@@ -118,9 +128,14 @@ impl AllocatorState {
         };
         log::log!(
             level,
-            "allocation for {} with failed motors {}: type {}, rpm {:?}, ψ̈ = {:.4} rad/s², cond {:.3e}{}",
+            "allocation for {} with failed motors {}{}: type {}, rpm {:?}, ψ̈ = {:.4} rad/s², cond {:.3e}{}",
             self.frame.name(),
             faults.label(),
+            if self.partial.is_empty() {
+                String::new()
+            } else {
+                format!(" ({})", self.partial.label())
+            },
             convert::fault_type_label(m.fault_type),
             m.rpm.iter().map(|w| (w * 1e4).round() / 1e4).collect::<Vec<_>>(),
             m.psi_ddot,
@@ -137,9 +152,9 @@ impl AllocatorState {
     /// A new fault set; true if it was taken. Refused (and noted): unknown
     /// or repeated motors, more failures than the frame is treated with.
     pub fn on_fault_set(&mut self, m: &msg::FaultSet) -> bool {
-        let r = convert::fault_set_from_msg(self.frame.kind(), m)
+        let r = convert::faults_from_msg(&self.frame, m)
             .map_err(|e| e.to_string())
-            .and_then(|f| self.solve(f, self.flight_state, false));
+            .and_then(|(f, p)| self.solve(f, p, self.flight_state, false));
         match r {
             Ok(()) => true,
             Err(e) => {
@@ -160,7 +175,7 @@ impl AllocatorState {
     pub fn on_flight_state(&mut self, m: &msg::FlightState) -> bool {
         let r = convert::flight_state_from_msg(m)
             .map_err(|e| e.to_string())
-            .and_then(|fs| self.solve(self.faults, fs, true));
+            .and_then(|fs| self.solve(self.faults, self.partial.clone(), fs, true));
         match r {
             Ok(()) => true,
             Err(e) => {
@@ -191,7 +206,8 @@ mod tests {
         let mut st = AllocatorState::new(Frame::thesis(FrameKind::Hexa)).unwrap();
         assert_eq!(st.allocation().fault_type, msg::Allocation::NONE);
         assert!(st.on_fault_set(&msg::FaultSet {
-            failed_motors: vec![1]
+            failed_motors: vec![1],
+            ..Default::default()
         }));
         let a = st.allocation().clone();
         assert_eq!(a.fault_type, msg::Allocation::TYPE_I);
@@ -203,7 +219,8 @@ mod tests {
         assert!(a.rpm[3].abs() < 1e-3, "{:?}", a.rpm);
         // bad input keeps the last good allocation
         assert!(!st.on_fault_set(&msg::FaultSet {
-            failed_motors: vec![9]
+            failed_motors: vec![9],
+            ..Default::default()
         }));
         assert!(!st.on_flight_state(&msg::FlightState {
             theta: f64::NAN,
@@ -231,7 +248,8 @@ mod tests {
         // motors cannot hold: refused, each with its reason
         for (failed, why) in [(vec![2, 2], "more than once"), (vec![0], "does not exist")] {
             assert!(!st.on_fault_set(&msg::FaultSet {
-                failed_motors: failed.clone()
+                failed_motors: failed.clone(),
+                ..Default::default()
             }));
             assert_eq!(
                 st.allocation().rejected_input,
@@ -300,7 +318,8 @@ mod tests {
         assert_eq!(st.allocation().rejected_stamp, Time::default());
         // a fault set (a fact) is taken even when it leaves nothing realizable
         assert!(st.on_fault_set(&msg::FaultSet {
-            failed_motors: vec![1, 2, 3]
+            failed_motors: vec![1, 2, 3],
+            ..Default::default()
         }));
         assert_eq!(st.allocation().fault_type, msg::Allocation::INFEASIBLE);
         assert!(!st.allocation().message.is_empty());
@@ -309,7 +328,8 @@ mod tests {
         // beyond the thesis's n ≤ 3, up to every motor: still a fact
         for failed in [vec![1, 2, 3, 4], vec![1, 2, 3, 4, 5, 6]] {
             assert!(st.on_fault_set(&msg::FaultSet {
-                failed_motors: failed.clone()
+                failed_motors: failed.clone(),
+                ..Default::default()
             }));
             assert_eq!(st.allocation().failed_motors, failed);
             assert_eq!(st.allocation().fault_type, msg::Allocation::INFEASIBLE);

@@ -371,6 +371,7 @@ mod tests {
             for i in 0..n {
                 let m = FaultSet {
                     failed_motors: vec![(i % 6 + 1) as u8],
+                    ..Default::default()
                 };
                 w.write(c, 1000 + u64::from(i), 0, &m).unwrap();
             }

@@ -437,7 +437,7 @@ mod tests {
         // (rosidl_generator_type_description); the Python test checks them all.
         assert_eq!(
             type_hash(msg::FaultSet::TYPE_NAME).unwrap(),
-            "RIHS01_fff570524f2a28eec74f042d493c5867da8e185085725826c4d16d852bc08ada"
+            "RIHS01_7ffdd1365d479321decac23c9e8e2dceb249dd787b24d8233ff6214d215f41b6"
         );
     }
 

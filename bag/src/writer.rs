@@ -330,6 +330,7 @@ mod tests {
                     i,
                     &FaultSet {
                         failed_motors: vec![(i % 4) as u8 + 1],
+                        ..Default::default()
                     },
                 )
                 .unwrap();

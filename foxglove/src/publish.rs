@@ -208,7 +208,8 @@ mod tests {
         assert_eq!(
             f,
             Incoming::Faults(FaultSet {
-                failed_motors: vec![1, 3]
+                failed_motors: vec![1, 3],
+                ..Default::default()
             })
         );
     }

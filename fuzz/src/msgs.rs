@@ -397,17 +397,34 @@ fn types() -> Vec<MsgType> {
             seeds: seeds_of(vec![
                 msg::FaultSet {
                     failed_motors: vec![1],
+                    ..Default::default()
                 },
                 msg::FaultSet {
                     failed_motors: vec![1, 3],
+                    ..Default::default()
                 },
                 msg::FaultSet {
                     failed_motors: vec![2, 5, 8],
+                    ..Default::default()
+                },
+                msg::FaultSet {
+                    failed_motors: vec![1],
+                    degraded_motors: vec![3],
+                    effectiveness: vec![0.6],
+                    stuck_motors: vec![2],
+                    stuck_rpm: vec![5130.0],
                 },
             ]),
             random: |rng| {
+                let degraded_motors = random_motors(rng);
+                let stuck_motors = random_motors(rng);
+                let (a, b) = (random_len(rng), random_len(rng));
                 enc(&msg::FaultSet {
                     failed_motors: random_motors(rng),
+                    effectiveness: random_floats(rng, a.min(degraded_motors.len() + 1)),
+                    degraded_motors,
+                    stuck_rpm: random_floats(rng, b.min(stuck_motors.len() + 1)),
+                    stuck_motors,
                 })
             },
             check: |n, b| check::<msg::FaultSet>(n, b, use_fault_set),
@@ -510,6 +527,16 @@ fn types() -> Vec<MsgType> {
                     rejected_reason: rng.string(),
                     rejected_stamp: random_header(rng).stamp,
                     tilt_margin: rng.f64(),
+                    degraded_motors: random_motors(rng),
+                    effectiveness: {
+                        let k = rng.below(3);
+                        random_floats(rng, k)
+                    },
+                    stuck_motors: random_motors(rng),
+                    stuck_rpm: {
+                        let k = rng.below(3);
+                        random_floats(rng, k)
+                    },
                 })
             },
             check: |n, b| check::<msg::Allocation>(n, b, use_allocation),

@@ -40,3 +40,10 @@ float64 tilt_margin
 # A described vehicle (not one of the thesis's frames, whose Q rule (5.1)-(5.2) is theirs only) with more
 # remaining motors than rows: the realizable input with the largest margin from u_min and u_max (docs/vehicle.md).
 uint8 OPERATING_POINT_GENERAL=3
+# The partial faults this allocation assumed known (docs/partial_faults.md): the degraded motors'
+# columns of S_rot, S_tra scaled by their effectiveness, the stuck motors held at their speed
+# (as FaultSet carries them; empty = none).
+uint8[] degraded_motors
+float64[] effectiveness
+uint8[] stuck_motors
+float64[] stuck_rpm

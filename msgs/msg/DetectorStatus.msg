@@ -23,3 +23,9 @@ builtin_interfaces/Time last_event_stamp
 # Malformed messages dropped so far on this node's subscriptions.
 uint32 dropped_messages
 string message
+# Partial faults (docs/detection.md, "Partial faults"): each motor's estimated effectiveness (1 healthy,
+# 0 stopped) and its confidence in [0, 1], one per motor; observable is false for a motor whose
+# input is too low (below 10 % of u_max) for its loss to show: its estimate is then the last one.
+float64[] effectiveness
+float64[] effectiveness_confidence
+bool[] effectiveness_observable

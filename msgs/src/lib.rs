@@ -20,7 +20,7 @@
 //!
 //! ```
 //! use multirotor_msgs::{msg::FaultSet, RosMessage, from_cdr_bytes, to_cdr_bytes};
-//! let m = FaultSet { failed_motors: vec![1, 3] };
+//! let m = FaultSet { failed_motors: vec![1, 3], ..Default::default() };
 //! let bytes = to_cdr_bytes(&m).unwrap();
 //! assert_eq!(&bytes[..4], &[0, 1, 0, 0]);
 //! assert_eq!(from_cdr_bytes::<FaultSet>(&bytes).unwrap(), m);

@@ -30,6 +30,7 @@ fn round_trip<M: RosMessage>(m: M) {
 fn every_message_of_ours_round_trips() {
     round_trip(FaultSet {
         failed_motors: vec![1, 4],
+        ..Default::default()
     });
     round_trip(FaultSet::default());
     round_trip(FlightState {
@@ -90,6 +91,10 @@ fn every_message_of_ours_round_trips() {
             nanosec: 250_000_000,
         },
         tilt_margin: 0.75,
+        degraded_motors: vec![3, 5],
+        effectiveness: vec![0.5, 0.875],
+        stuck_motors: vec![2],
+        stuck_rpm: vec![4000.0],
     });
     round_trip(StabilizerStatus {
         header: header(),
@@ -132,9 +137,14 @@ fn every_message_of_ours_round_trips() {
 fn byte_layout_is_plain_little_endian_cdr() {
     let b = to_cdr_bytes(&FaultSet {
         failed_motors: vec![1, 3],
+        ..Default::default()
     })
     .unwrap();
-    assert_eq!(b, [0, 1, 0, 0, 2, 0, 0, 0, 1, 3]);
+    // failed_motors, padding to 4, then the four empty partial-fault lists
+    assert_eq!(
+        b,
+        [0, 1, 0, 0, 2, 0, 0, 0, 1, 3, 0, 0, 0, 0, 0, 0, 0, 0, 0, 0, 0, 0, 0, 0, 0, 0, 0, 0]
+    );
 
     // 8-byte alignment of doubles counts from the start of the body.
     let b = to_cdr_bytes(&MotorSpeeds {
@@ -170,7 +180,9 @@ fn decoding_errors() {
         Err(CdrError::Decode(_))
     ));
     // Big-endian input is accepted too.
-    let be = [0, 0, 0, 0, 0, 0, 0, 2, 1, 3];
+    let be = [
+        0, 0, 0, 0, 0, 0, 0, 2, 1, 3, 0, 0, 0, 0, 0, 0, 0, 0, 0, 0, 0, 0, 0, 0, 0, 0, 0, 0,
+    ];
     assert_eq!(
         from_cdr_bytes::<FaultSet>(&be).unwrap().failed_motors,
         vec![1, 3]

@@ -17,7 +17,16 @@ fn fields<M: RosMessage>() -> Vec<(&'static str, &'static str)> {
 
 #[test]
 fn our_field_lists() {
-    assert_eq!(fields::<FaultSet>(), [("failed_motors", "uint8[]")]);
+    assert_eq!(
+        fields::<FaultSet>(),
+        [
+            ("failed_motors", "uint8[]"),
+            ("degraded_motors", "uint8[]"),
+            ("effectiveness", "float64[]"),
+            ("stuck_motors", "uint8[]"),
+            ("stuck_rpm", "float64[]"),
+        ]
+    );
     assert_eq!(
         fields::<FlightState>(),
         [
@@ -73,6 +82,10 @@ fn our_field_lists() {
             ("rejected_reason", "string"),
             ("rejected_stamp", "builtin_interfaces/Time"),
             ("tilt_margin", "float64"),
+            ("degraded_motors", "uint8[]"),
+            ("effectiveness", "float64[]"),
+            ("stuck_motors", "uint8[]"),
+            ("stuck_rpm", "float64[]"),
         ]
     );
     assert_eq!(

@@ -64,8 +64,12 @@ fn rust_and_rclpy_agree() {
         &f,
         FaultSet {
             failed_motors: vec![1, 4],
+            degraded_motors: vec![2, 5],
+            effectiveness: vec![0.6, 0.75],
+            stuck_motors: vec![3],
+            stuck_rpm: vec![5130.0],
         },
-        true,
+        false,
     );
     check(
         &f,
@@ -139,6 +143,10 @@ fn rust_and_rclpy_agree() {
                 nanosec: 250_000_000,
             },
             tilt_margin: 0.75,
+            degraded_motors: vec![3],
+            effectiveness: vec![0.5],
+            stuck_motors: vec![2],
+            stuck_rpm: vec![4000.0],
         },
         false,
     );
@@ -210,6 +218,9 @@ fn rust_and_rclpy_agree() {
             },
             dropped_messages: 3,
             message: "motor 1 failed".into(),
+            effectiveness: vec![0.0, 0.625],
+            effectiveness_confidence: vec![1.0, 0.5],
+            effectiveness_observable: vec![true, false],
         },
         false,
     );

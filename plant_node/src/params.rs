@@ -66,6 +66,9 @@ pub struct PlantParams {
     pub wait_for_command: bool,
     /// The ground at z = 0; None = free space, as in the thesis.
     pub ground: Option<Ground>,
+    /// A failed motor spins down with this time constant (s, hover speed to
+    /// half of it; docs/partial_faults.md); 0 = it stops at once, as in the thesis.
+    pub failed_motor_time_constant: f64,
     /// Constant wind (m/s, world), acting through the drag.
     pub wind: [f64; 3],
     /// Seed of Dryden turbulence about the wind; None = steady.
@@ -161,6 +164,9 @@ impl Parameters for PlantParams {
                 .read_only()
                 .description("first-order motor lag (s), default 0.03 (docs/physics.md); 0 = instantaneous, as in the thesis"),
             drag_spec(),
+            ParamSpec::double("failed_motor_time_constant", 0.0)
+                .read_only()
+                .description("a failed motor spins down, slowed by its drag, reaching half its hover speed after this time (s); 0.15 is the thesis's rotors (docs/partial_faults.md); 0 = it stops at once, as in the thesis"),
             ParamSpec::bool("ground", true)
                 .read_only()
                 .description("the ground at z = 0 (unilateral contact with friction, touchdown reported); false = free space, as in the thesis"),
@@ -327,6 +333,7 @@ impl Parameters for PlantParams {
             command_timeout: positive(v, "command_timeout")?,
             wait_for_command: v.bool("wait_for_command")?,
             ground,
+            failed_motor_time_constant: non_negative(v, "failed_motor_time_constant")?,
             wind,
             turbulence_seed,
         })

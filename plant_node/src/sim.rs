@@ -161,7 +161,8 @@ impl Sim {
         });
         // the plant's truth may differ from the frame the other nodes assume
         let mut plant = Plant::new(p.mismatch.truth_dynamics(&p.frame, faults)?, p.initial, u0)?
-            .with_ground(p.ground)?;
+            .with_ground(p.ground)?
+            .with_failed_motor_time_constant(p.failed_motor_time_constant)?;
         let turbulence = match (p.turbulence_seed, p.turbulence) {
             (None, None) => None,
             (seed, t) => Some((t, seed.unwrap_or(0))),
@@ -290,7 +291,7 @@ impl Sim {
     pub fn set_allocation(&mut self, m: &msg::Allocation) -> bool {
         let kind = self.frame.kind();
         let own = self.frame.is_described().then_some(&self.frame);
-        let parsed = convert::allocation_inputs_from_msg(m, own).and_then(|(k, faults, fs)| {
+        let parsed = convert::allocation_inputs_from_msg(m, own).and_then(|(k, faults, fs, _)| {
             if k != kind {
                 return Err(ModelError::InvalidParameter {
                     name: "allocation".into(),
@@ -434,17 +435,24 @@ impl Sim {
         self.command_timeout = timeout;
     }
 
-    /// Take a fault set: failed motors stop at once, `[]` restores.
+    /// Take a fault set: failed motors stop at once (or spin down with the
+    /// `failed_motor_time_constant` parameter), `[]` restores; its partial
+    /// faults (degraded, stuck motors) replace the earlier ones.
     pub fn set_faults(&mut self, m: &msg::FaultSet) -> bool {
-        let result = convert::fault_set_from_msg(self.frame.kind(), m)
-            .and_then(|f| self.plant.set_fault_set(f).map(|()| f));
+        let result = convert::faults_from_msg(&self.frame, m).and_then(|(f, p)| {
+            self.plant.set_fault_set(f)?;
+            self.plant.set_partial_faults(p.clone())?;
+            Ok((f, p))
+        });
         match result {
-            Ok(f) => {
+            Ok((f, p)) => {
                 self.faults = f;
                 log::info!(
-                    "t = {:.4} s: fault set {} (failed motors stop at once)",
+                    "t = {:.4} s: fault set {}{}{}",
                     self.time(),
-                    f.label()
+                    f.label(),
+                    if p.is_empty() { "" } else { ", " },
+                    p.label()
                 );
                 self.match_allocation();
                 true
@@ -764,10 +772,12 @@ mod tests {
             ..Default::default()
         }));
         assert!(!sim.set_faults(&msg::FaultSet {
-            failed_motors: vec![7]
+            failed_motors: vec![7],
+            ..Default::default()
         }));
         assert!(sim.set_faults(&msg::FaultSet {
-            failed_motors: vec![1]
+            failed_motors: vec![1],
+            ..Default::default()
         }));
         assert_eq!(sim.plant().motor_rpm()[0], 0.0);
         assert_eq!(sim.state_msg().rpm[0], 0.0);
@@ -981,7 +991,8 @@ mod tests {
         assert_eq!(p.command_timeout, DEFAULT_COMMAND_TIMEOUT);
         let mut sim = Sim::new(&p).unwrap();
         assert!(sim.set_faults(&msg::FaultSet {
-            failed_motors: vec![1]
+            failed_motors: vec![1],
+            ..Default::default()
         }));
         let a1 = allocation(&p, &[1]);
         assert!(sim.set_allocation(&a1));
@@ -1032,7 +1043,8 @@ mod tests {
         assert!(first.waiting_for_command);
         // a fault set meanwhile is applied: the state shows motor 1 stopped
         assert!(sim.set_faults(&msg::FaultSet {
-            failed_motors: vec![1]
+            failed_motors: vec![1],
+            ..Default::default()
         }));
         let m = sim.state_msg();
         assert!(
@@ -1061,7 +1073,8 @@ mod tests {
         let mut sim = Sim::new(&p).unwrap();
         assert!(sim.set_allocation(&allocation(&p, &[])));
         assert!(sim.set_faults(&msg::FaultSet {
-            failed_motors: vec![2]
+            failed_motors: vec![2],
+            ..Default::default()
         }));
         assert!(sim.set_command(&command_msg(&p, 5100.0)));
         for _ in 0..100 {
@@ -1079,7 +1092,8 @@ mod tests {
         assert_eq!(sim.command()[1], 0.0);
         // a fault set it does not cover: the last command again
         assert!(sim.set_faults(&msg::FaultSet {
-            failed_motors: vec![1, 2, 3]
+            failed_motors: vec![1, 2, 3],
+            ..Default::default()
         }));
         assert_eq!(sim.command_source(), CommandSource::LastCommand);
         // and an infeasible allocation for it is not flown

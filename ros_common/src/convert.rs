@@ -19,8 +19,8 @@
 
 use multirotor_model::{
     allocation::signed_sqrt, kinematics, Allocation, FaultSet, FaultType, FlightState, Frame,
-    FrameKind, Gain, Method, ModelError, MotorVector, Plant, State, StateVector, Wrench,
-    MAX_MOTORS,
+    FrameKind, Gain, Method, ModelError, MotorVector, PartialFaults, Plant, State, StateVector,
+    Wrench, MAX_MOTORS,
 };
 use multirotor_msgs::{
     builtin_interfaces::{Duration, Time},
@@ -395,7 +395,84 @@ pub fn markers_msg(t: f64, frame: &Frame, rpm: &[f64], faults: &FaultSet) -> Mar
 pub fn fault_set_msg(f: &FaultSet) -> msg::FaultSet {
     msg::FaultSet {
         failed_motors: f.failed_motors(),
+        ..Default::default()
     }
+}
+
+/// The message of a fault set with its partial faults (docs/partial_faults.md).
+pub fn faults_msg(f: &FaultSet, p: &PartialFaults) -> msg::FaultSet {
+    msg::FaultSet {
+        failed_motors: f.failed_motors(),
+        degraded_motors: p.degraded().iter().map(|d| d.0).collect(),
+        effectiveness: p.degraded().iter().map(|d| d.1).collect(),
+        stuck_motors: p.stuck().iter().map(|d| d.0).collect(),
+        stuck_rpm: p.stuck().iter().map(|d| d.1).collect(),
+    }
+}
+
+/// Partial faults as two parallel lists of a message: (motor, value) pairs,
+/// refused when the lengths differ.
+#[derive(Debug, Clone, Default, PartialEq)]
+pub struct PartialInputs {
+    pub degraded: Vec<(u32, f64)>,
+    pub stuck: Vec<(u32, f64)>,
+}
+
+impl PartialInputs {
+    fn of(
+        degraded_motors: &[u8],
+        effectiveness: &[f64],
+        stuck_motors: &[u8],
+        stuck_rpm: &[f64],
+    ) -> Result<Self, ModelError> {
+        let zip = |mn: &str, m: &[u8], vn: &str, v: &[f64]| {
+            if m.len() != v.len() {
+                return Err(ModelError::InvalidParameter {
+                    name: vn.into(),
+                    reason: format!(
+                        "{mn} has {} entries and {vn} {}: give one {vn} per motor in {mn}",
+                        m.len(),
+                        v.len()
+                    ),
+                });
+            }
+            Ok(m.iter().zip(v).map(|(&a, &b)| (u32::from(a), b)).collect())
+        };
+        Ok(PartialInputs {
+            degraded: zip(
+                "degraded_motors",
+                degraded_motors,
+                "effectiveness",
+                effectiveness,
+            )?,
+            stuck: zip("stuck_motors", stuck_motors, "stuck_rpm", stuck_rpm)?,
+        })
+    }
+
+    /// Validated against a frame and its fault set ([`PartialFaults::new`]).
+    pub fn validate(&self, frame: &Frame, f: &FaultSet) -> Result<PartialFaults, ModelError> {
+        PartialFaults::new(frame, f, &self.degraded, &self.stuck)
+    }
+}
+
+/// The fault set and partial faults of a `FaultSet` message for `frame`,
+/// validated together: failed motors as [`fault_set_from_msg`]; a degraded
+/// or stuck motor the frame lacks, a motor in two kinds or twice, an
+/// effectiveness outside (0, 1), a stuck speed outside the limits or lists
+/// of different lengths are refused with the reason.
+pub fn faults_from_msg(
+    frame: &Frame,
+    m: &msg::FaultSet,
+) -> Result<(FaultSet, PartialFaults), ModelError> {
+    let f = fault_set_from_msg(frame.kind(), m)?;
+    let p = PartialInputs::of(
+        &m.degraded_motors,
+        &m.effectiveness,
+        &m.stuck_motors,
+        &m.stuck_rpm,
+    )?
+    .validate(frame, &f)?;
+    Ok((f, p))
 }
 
 /// A validated fault set of a `kind` frame: a fact, taken up to every motor
@@ -604,6 +681,10 @@ pub fn allocation_msg(t: f64, a: &Allocation) -> msg::Allocation {
         operating_point: operating_point_code(a),
         // finite: 0 when a tilt direction is out of reach or infeasible
         tilt_margin: a.tilt_margin,
+        degraded_motors: a.partial.degraded().iter().map(|d| d.0).collect(),
+        effectiveness: a.partial.degraded().iter().map(|d| d.1).collect(),
+        stuck_motors: a.partial.stuck().iter().map(|d| d.0).collect(),
+        stuck_rpm: a.partial.stuck().iter().map(|d| d.1).collect(),
         ..msg::Allocation::default()
     }
 }
@@ -634,7 +715,7 @@ pub fn operating_point_code(a: &Allocation) -> u8 {
 pub fn allocation_inputs_from_msg(
     m: &msg::Allocation,
     vehicle: Option<&Frame>,
-) -> Result<(FrameKind, FaultSet, FlightState), ModelError> {
+) -> Result<(FrameKind, FaultSet, FlightState, PartialInputs), ModelError> {
     let kind = match (m.frame.parse::<FrameKind>(), vehicle) {
         (Ok(kind), None) => kind,
         (Ok(kind), Some(v)) => {
@@ -671,10 +752,17 @@ pub fn allocation_inputs_from_msg(
         kind,
         &msg::FaultSet {
             failed_motors: m.failed_motors.clone(),
+            ..Default::default()
         },
     )?;
     let fs = flight_state_from_msg(&m.flight_state)?;
-    Ok((kind, faults, fs))
+    let partial = PartialInputs::of(
+        &m.degraded_motors,
+        &m.effectiveness,
+        &m.stuck_motors,
+        &m.stuck_rpm,
+    )?;
+    Ok((kind, faults, fs, partial))
 }
 
 // ---------------------------------------------------------------- refusals
@@ -919,6 +1007,7 @@ mod tests {
                 FrameKind::Hexa,
                 &msg::FaultSet {
                     failed_motors: failed,
+                    ..Default::default()
                 },
             )
         };
@@ -968,7 +1057,8 @@ mod tests {
             fault_set_from_msg(
                 FrameKind::Quad,
                 &msg::FaultSet {
-                    failed_motors: vec![5]
+                    failed_motors: vec![5],
+                    ..Default::default()
                 }
             ),
             Err(ModelError::UnknownMotor { motor: 5, .. })
@@ -1019,11 +1109,12 @@ mod tests {
         assert_eq!(m.rpm[0], 0.0);
         assert!((m.rpm[1] - 5233.8205).abs() < 1e-3, "{:?}", m.rpm);
         assert!(m.condition_number.is_finite());
-        let (kind, f2, fs) = allocation_inputs_from_msg(&m, None).unwrap();
+        let (kind, f2, fs, partial) = allocation_inputs_from_msg(&m, None).unwrap();
         assert_eq!(
             (kind, f2, fs),
             (FrameKind::Hexa, faults, FlightState::hover())
         );
+        assert_eq!(partial, PartialInputs::default());
 
         let quad = Allocator::new(
             Frame::thesis(FrameKind::Quad),
@@ -1102,5 +1193,38 @@ mod tests {
         assert_eq!(m.markers[1].color.g, 0.0);
         assert_eq!(m.markers[1].header.frame_id, "base_link");
         assert_ne!(m.markers[2].color.g, 0.0);
+    }
+
+    #[test]
+    fn partial_faults_cross_the_wire_and_bad_ones_are_refused() {
+        let hexa = Frame::physical(FrameKind::Hexa);
+        let f = FaultSet::new(FrameKind::Hexa, &[1]).unwrap();
+        let p = PartialFaults::new(&hexa, &f, &[(3, 0.6)], &[(2, 5130.0)]).unwrap();
+        let m = faults_msg(&f, &p);
+        assert_eq!(m.degraded_motors, vec![3]);
+        assert_eq!(m.stuck_rpm, vec![5130.0]);
+        assert_eq!(faults_from_msg(&hexa, &m).unwrap(), (f, p.clone()));
+        let a =
+            multirotor_model::partial::allocate(&hexa, f, &p, &FlightState::hover(), None).unwrap();
+        let am = allocation_msg(0.0, &a);
+        assert_eq!(
+            (am.degraded_motors.clone(), am.effectiveness.clone()),
+            (vec![3], vec![0.6])
+        );
+        let (_, _, _, back) = allocation_inputs_from_msg(&am, None).unwrap();
+        assert_eq!(back.validate(&hexa, &f).unwrap(), p);
+        let refused = |m: msg::FaultSet| faults_from_msg(&hexa, &m).unwrap_err().to_string();
+        let mut bad = m.clone();
+        bad.effectiveness.push(0.5);
+        assert!(refused(bad).contains("give one effectiveness per motor"));
+        let mut bad = m.clone();
+        bad.degraded_motors = vec![1];
+        assert!(refused(bad).contains("already failed"));
+        let mut bad = m.clone();
+        bad.effectiveness = vec![1.5];
+        assert!(refused(bad).contains("(0, 1)"));
+        let mut bad = m;
+        bad.stuck_motors = vec![9];
+        assert!(refused(bad).contains("does not exist"));
     }
 }

@@ -58,6 +58,7 @@ async fn latched_topic_reaches_a_late_joiner_once() {
     faults
         .publish(FaultSet {
             failed_motors: vec![2],
+            ..Default::default()
         })
         .unwrap();
 
@@ -77,6 +78,7 @@ async fn latched_topic_reaches_a_late_joiner_once() {
     faults
         .publish(FaultSet {
             failed_motors: vec![1, 3],
+            ..Default::default()
         })
         .unwrap();
     let second = tokio::time::timeout(TIMEOUT, sub.recv()).await.unwrap();

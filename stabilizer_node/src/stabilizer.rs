@@ -3,9 +3,10 @@
 use log::Level;
 use multirotor_model::{
     linearize::{controllability_rank, controlled_states, linearize},
+    partial,
     scenario::{cannot_hold, landing_law, landing_reference, stabilizer_for, Landing},
-    Allocation, Allocator, DisturbanceObserver, Dynamics, FaultSet, FeedbackLaw, FlightState,
-    Frame, FrameKind, ModelError, MotorVector, OperatingPoint, Recovery, RecoveryConfig,
+    Allocation, DisturbanceObserver, Dynamics, FaultSet, FeedbackLaw, FlightState, Frame,
+    FrameKind, ModelError, MotorVector, OperatingPoint, PartialFaults, Recovery, RecoveryConfig,
     RecoveryLaw, Reference as LawReference, RowSet,
 };
 use multirotor_msgs::msg;
@@ -58,6 +59,9 @@ struct Reference {
 pub struct Stabilizer {
     params: StabilizerParams,
     current: Option<Current>,
+    /// The partial faults the current allocation assumed (docs/partial_faults.md):
+    /// the law is designed for them.
+    partial: PartialFaults,
     /// The last good feed-forward and its frame.
     u_ff: Option<(FrameKind, MotorVector)>,
     reference: Option<Reference>,
@@ -93,6 +97,7 @@ impl Stabilizer {
             held: None,
             params,
             current: None,
+            partial: PartialFaults::none(),
             u_ff: None,
             reference: None,
             reference_pending: false,
@@ -120,6 +125,12 @@ impl Stabilizer {
             .with_drag(self.params.drag)
     }
 
+    /// What the law is designed on: the frame with the current allocation's
+    /// partial faults ([`partial::controller_dynamics`]).
+    fn dynamics(&self, kind: FrameKind, faults: FaultSet) -> Result<Dynamics, ModelError> {
+        partial::controller_dynamics(&self.frame(kind)?, faults, &self.partial)
+    }
+
     fn design(
         &self,
         kind: FrameKind,
@@ -143,11 +154,7 @@ impl Stabilizer {
             };
             return Err(NoLaw { rank, reason });
         }
-        let frame = self.frame(kind).map_err(|e| NoLaw {
-            rank: None,
-            reason: e.to_string(),
-        })?;
-        let d = Dynamics::new(frame, faults).map_err(|e| NoLaw {
+        let d = self.dynamics(kind, faults).map_err(|e| NoLaw {
             rank: None,
             reason: e.to_string(),
         })?;
@@ -189,8 +196,7 @@ impl Stabilizer {
             u: MotorVector::zeros(),
         };
         let rank = self
-            .frame(kind)
-            .and_then(|f| Dynamics::new(f, faults))
+            .dynamics(kind, faults)
             .and_then(|d| linearize(&d, &op))
             .map(|lin| controllability_rank(&lin, &states))
             .ok();
@@ -201,18 +207,25 @@ impl Stabilizer {
     /// and the law was designed again (publish the status); `Ok(false)`:
     /// the same as the current one (the allocator republishes).
     pub fn on_allocation(&mut self, m: &msg::Allocation) -> Result<bool, String> {
-        let (kind, faults, fs) =
+        let (kind, faults, fs, partial_inputs) =
             convert::allocation_inputs_from_msg(m, self.params.vehicle.as_ref())
                 .map_err(|e| format!("bad allocation: {e}"))?;
+        let frame = self.frame(kind).map_err(|e| e.to_string())?;
+        let partial = partial_inputs
+            .validate(&frame, &faults)
+            .map_err(|e| format!("bad allocation: {e}"))?;
         if let Some(c) = &self.current {
-            if c.kind == kind && c.faults == faults && c.flight_state == fs {
+            if c.kind == kind
+                && c.faults == faults
+                && c.flight_state == fs
+                && c.allocation.partial == partial
+            {
                 return Ok(false);
             }
         }
-        let frame = self.frame(kind).map_err(|e| e.to_string())?;
-        let a = Allocator::new(frame, faults)
-            .and_then(|al| al.solve(&fs))
+        let a = partial::allocate(&frame, faults, &partial, &fs, None)
             .map_err(|e| format!("cannot solve the allocation again: {e}"))?;
+        self.partial = partial;
         if a.is_feasible() && m.u.len() == kind.motors() {
             let ours = a.u_vec();
             let scale = ours.iter().fold(1.0f64, |s, u| s.max(u.abs()));
@@ -336,7 +349,7 @@ impl Stabilizer {
         cannot_hold: bool,
         fs: &FlightState,
     ) {
-        let d = self.frame(kind).and_then(|f| Dynamics::new(f, faults)).ok();
+        let d = self.dynamics(kind, faults).ok();
         let active_law = law.as_ref().ok().filter(|_| self.params.active);
         self.position.on_law(
             d.as_ref(),
@@ -359,10 +372,7 @@ impl Stabilizer {
             return None;
         }
         let l = law.as_ref().ok()?;
-        let d = self
-            .frame(kind)
-            .and_then(|f| Dynamics::new(f, faults))
-            .ok()?;
+        let d = self.dynamics(kind, faults).ok()?;
         let mut r = Recovery::new(RecoveryLaw::new(&d, l, RecoveryConfig::default()));
         if let Some(prev) = self.current.as_ref().and_then(|c| c.recovery.as_ref()) {
             r.resume(prev);
@@ -383,10 +393,7 @@ impl Stabilizer {
         if !(law.is_ok() && self.params.config.altitude_hold && !cannot) {
             return None;
         }
-        let d = self
-            .frame(kind)
-            .and_then(|f| Dynamics::new(f, faults))
-            .ok()?;
+        let d = self.dynamics(kind, faults).ok()?;
         Some(DisturbanceObserver::new(r, d))
     }
 
@@ -689,7 +696,7 @@ impl Stabilizer {
 #[cfg(test)]
 mod tests {
     use super::*;
-    use multirotor_model::State;
+    use multirotor_model::{Allocator, State};
     use multirotor_ros::{ParamValues, Parameters};
 
     fn defaults() -> StabilizerParams {
