@@ -68,6 +68,15 @@ use multirotor_thesis::frame::{Frame, MotorVector, MAX_MOTORS};
 use nalgebra::{Matrix2, Vector2, Vector3, Vector4};
 use std::collections::VecDeque;
 
+/// A confirmed fit whose fraction grew by more than this over its streak
+/// is a loss still building up in the window, not a settled one.
+const SETTLED_RISE: f64 = 0.1;
+/// A motor whose predicted input is below this share of u_max is not
+/// observable: its loss (or return) leaves no trace above the noise.
+pub const OBSERVABLE_SHARE: f64 = 0.1;
+/// The change of η a motor could hide at which its confidence is 0.
+const CONFIDENCE_SPAN: f64 = 0.5;
+
 /// Thresholds and window of the detector, validated by [`DetectorConfig::validate`].
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct DetectorConfig {
@@ -87,6 +96,17 @@ pub struct DetectorConfig {
     pub floor_angular: f64,
     /// Model floor added to the specific-force noise (m/s²).
     pub floor_force: f64,
+    /// A motor whose estimated effectiveness η̂ is below this is declared
+    /// degraded ([`Event::Degraded`]); at or above it, it counts as healthy.
+    pub degraded_threshold: f64,
+    /// A settled estimate below this is a complete failure ([`Event::Failed`]).
+    pub failed_threshold: f64,
+    /// Smallest fitted fraction of a motor's believed contribution that
+    /// counts as a partial change (below `min_fraction`, the complete failures').
+    pub min_partial_fraction: f64,
+    /// Consecutive samples a partial fit must stay the best, once the window
+    /// lies wholly after the onset, before it is declared (or refines η̂).
+    pub confirm_partial: usize,
 }
 
 impl Default for DetectorConfig {
@@ -100,6 +120,10 @@ impl Default for DetectorConfig {
             max_unexplained: 0.4,
             floor_angular: 0.5,
             floor_force: 0.15,
+            degraded_threshold: 0.85,
+            failed_threshold: 0.15,
+            min_partial_fraction: 0.1,
+            confirm_partial: 40,
         }
     }
 }
@@ -122,6 +146,12 @@ impl DetectorConfig {
             return bad(
                 "confirm",
                 format!("must be 1..=10000 samples, got {}", self.confirm),
+            );
+        }
+        if self.confirm_partial < 1 || self.confirm_partial > 10_000 {
+            return bad(
+                "confirm_partial",
+                format!("must be 1..=10000 samples, got {}", self.confirm_partial),
             );
         }
         for (name, v) in [
@@ -149,17 +179,56 @@ impl DetectorConfig {
                 format!("must be in (0, 1), got {}", self.max_unexplained),
             );
         }
+        if !(self.failed_threshold > 0.0 && self.failed_threshold < 1.0) {
+            return bad(
+                "failed_threshold",
+                format!("must be in (0, 1), got {}", self.failed_threshold),
+            );
+        }
+        if !(self.degraded_threshold > self.failed_threshold && self.degraded_threshold < 1.0) {
+            return bad(
+                "degraded_threshold",
+                format!(
+                    "must be in (failed_threshold, 1), got {}",
+                    self.degraded_threshold
+                ),
+            );
+        }
+        if !(self.min_partial_fraction > 0.0 && self.min_partial_fraction < self.min_fraction) {
+            return bad(
+                "min_partial_fraction",
+                format!(
+                    "must be in (0, min_fraction), got {}",
+                    self.min_partial_fraction
+                ),
+            );
+        }
         Ok(())
     }
 }
 
-/// A change of the detected set.
-#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+/// A change of the detected set, or of a motor's estimated effectiveness.
+#[derive(Debug, Clone, Copy, PartialEq)]
 pub enum Event {
     /// Motor (1-based) found failed.
     Failed(u8),
-    /// Motor (1-based) found turning again.
+    /// Motor (1-based) found turning again, or a degraded one back at or
+    /// above `degraded_threshold` (its estimate is 1 again).
     Restored(u8),
+    /// Motor (1-based) found giving `effectiveness` ∈ [failed_threshold,
+    /// degraded_threshold) of its thrust and moment: a first estimate, or a
+    /// refinement of an earlier one.
+    Degraded { motor: u8, effectiveness: f64 },
+}
+
+impl Event {
+    /// The 1-based motor the event names.
+    pub fn motor(&self) -> u8 {
+        match *self {
+            Event::Failed(m) | Event::Restored(m) => m,
+            Event::Degraded { motor, .. } => motor,
+        }
+    }
 }
 
 /// One motor (or pair) that could explain the residual.
@@ -191,6 +260,11 @@ pub struct Detection {
     pub detected: FaultSet,
     /// The change declared at this sample, if any.
     pub event: Option<Event>,
+    /// The best single-motor partial fit (fraction in [min_partial_fraction,
+    /// min_fraction) of the motor's believed contribution, or a negative one
+    /// for a degraded motor giving more than believed), when the residual is
+    /// above the threshold.
+    pub partial: Option<Candidate>,
 }
 
 #[derive(Debug, Clone, Copy)]
@@ -206,6 +280,19 @@ struct Entry {
     /// predicted input for a motor believed turning, the command for one
     /// believed failed.
     contrib: [Vector4<f64>; MAX_MOTORS],
+    /// The thrust and moment part alone, scaled by the believed
+    /// effectiveness: what a partial loss scales (the rotor still turns at
+    /// √u, its drag stays); zero for a motor believed failed.
+    motor_contrib: [Vector4<f64>; MAX_MOTORS],
+}
+
+/// A partial fit that has stayed the best (module docs, "Partial faults").
+#[derive(Debug, Clone, Copy)]
+struct PartialStreak {
+    motor: usize,
+    count: usize,
+    sum_fraction: f64,
+    sum_unexplained: f64,
 }
 
 /// The detector (module docs).
@@ -218,9 +305,18 @@ pub struct Detector {
     h: f64,
     u_model: MotorVector,
     window: VecDeque<Entry>,
-    streak: Option<(Vec<u8>, usize)>,
+    /// The candidate that stayed the best, for how many samples, and its
+    /// fitted fraction when the streak began.
+    streak: Option<(Vec<u8>, usize, f64)>,
+    partial_streak: Option<PartialStreak>,
     /// Consecutive samples with the residual above the threshold.
     above: usize,
+    /// The believed effectiveness η̂ per motor: 1 healthy, 0 declared failed.
+    eta: MotorVector,
+    /// The unexplained share of the fit that last set η̂ (0: never fitted).
+    eta_unexplained: MotorVector,
+    /// The last clamped command (what a failed motor's return would show).
+    cmd: MotorVector,
     /// The IMU's per-sample white noise (gyro rad/s, accel m/s²).
     noise: (f64, f64),
 }
@@ -243,6 +339,10 @@ impl Detector {
             });
         }
         let kind = frame.kind();
+        let mut eta = MotorVector::zeros();
+        for j in 0..frame.motors() {
+            eta[j] = 1.0;
+        }
         Ok(Detector {
             cfg,
             healthy: Dynamics::new(frame, FaultSet::none(kind))?,
@@ -251,7 +351,11 @@ impl Detector {
             u_model: u0,
             window: VecDeque::with_capacity(cfg.window + 1),
             streak: None,
+            partial_streak: None,
             above: 0,
+            eta,
+            eta_unexplained: MotorVector::zeros(),
+            cmd: u0,
             noise: (
                 imu.gyro_noise_density / h.sqrt(),
                 imu.accel_noise_density / h.sqrt(),
@@ -306,6 +410,7 @@ impl Detector {
                 target[j] = cmd[j];
             }
         }
+        self.cmd = cmd;
         let tau = p.motor_time_constant;
         let u_start = self.u_model;
         self.u_model = if tau > 0.0 {
@@ -337,17 +442,25 @@ impl Detector {
         let (v_b, omega_s) = self.healthy.body_airspeed_and_rates(&s);
         let rotor_mid = self.healthy.rotor_rad_s(&u_mid);
         let rotor_cmd = self.healthy.rotor_rad_s(&cmd);
+        // what the motors give as believed: η̂_j u_j (a failed motor's η̂ is 0
+        // and its predicted input 0 too)
+        let u_eff = u_mid.component_mul(&self.eta);
         let mut contrib = [Vector4::zeros(); MAX_MOTORS];
+        let mut motor_contrib = [Vector4::zeros(); MAX_MOTORS];
         for (j, c) in contrib.iter_mut().enumerate().take(n) {
             let failed = self.detected.is_failed(j);
             let (uj, wj) = if failed {
                 (cmd[j], rotor_cmd[j])
             } else {
-                (u_mid[j], rotor_mid[j])
+                (u_eff[j], rotor_mid[j])
             };
             let col = self.healthy.s_rot().column(j);
             let mut torque = Vector3::new(col[0], col[1], col[2]) * uj;
             let mut force = self.healthy.thrust_row()[j] * uj;
+            if !failed {
+                let a = torque.component_div(&inertia);
+                motor_contrib[j] = Vector4::new(a[0], a[1], a[2], force / p.mass);
+            }
             if let Some(d) = self.healthy.drag() {
                 let r = d.rotor_wrench(j, &v_b, &omega_s, wj);
                 torque += r.torque;
@@ -356,10 +469,10 @@ impl Detector {
             let a = torque.component_div(&inertia);
             *c = Vector4::new(a[0], a[1], a[2], force / p.mass);
         }
-        let tau_b = self.healthy.s_rot() * u_mid + aero.torque;
+        let tau_b = self.healthy.s_rot() * u_eff + aero.torque;
         let gyro_term = omega.cross(&inertia.component_mul(&omega));
         let alpha_pred = (tau_b - gyro_term).component_div(&inertia);
-        let force_pred = (self.healthy.thrust_row().dot(&u_mid) + aero.force[2]) / p.mass;
+        let force_pred = (self.healthy.thrust_row().dot(&u_eff) + aero.force[2]) / p.mass;
         if self.window.len() > self.cfg.window {
             self.window.pop_front();
         }
@@ -370,6 +483,7 @@ impl Detector {
             force_pred,
             u: u_mid,
             contrib,
+            motor_contrib,
         });
         let mut out = Detection {
             residual: [0.0; 4],
@@ -379,6 +493,7 @@ impl Detector {
             ambiguous: false,
             detected: self.detected,
             event: None,
+            partial: None,
         };
         if self.window.len() <= self.cfg.window {
             return Ok(out);
@@ -404,6 +519,7 @@ impl Detector {
         out.residual_norm = r.norm();
         if out.residual_norm < self.cfg.threshold {
             self.streak = None;
+            self.partial_streak = None;
             self.above = 0;
             return Ok(out);
         }
@@ -481,18 +597,46 @@ impl Detector {
         }
         out.confidence = best.as_ref().map_or(0.0, |b| 1.0 - b.unexplained);
         out.candidates = cands;
+        // 4b. the best partial change of a single motor (module docs, "Partial faults")
+        let partial = self.partial_fit(&r, rn, &w);
+        out.partial = partial.clone();
+        // a partial change of one motor that explains the residual better
+        // than the pair found is not taken for the pair
+        let pair_beaten = matches!(
+            (&best, &partial),
+            (Some(b), Some(q)) if b.motors.len() > 1 && q.unexplained < b.unexplained
+        );
         // 5. confirm
-        let Some(best) = best.filter(|_| !out.ambiguous) else {
+        let Some(best) = best.filter(|_| !out.ambiguous && !pair_beaten) else {
             self.streak = None;
+            if let Some(q) = partial {
+                self.confirm_partial(&q, &mut out)?;
+            } else {
+                self.partial_streak = None;
+            }
             return Ok(out);
         };
-        let count = match &self.streak {
-            Some((m, c)) if *m == best.motors => c + 1,
-            _ => 1,
+        self.partial_streak = None;
+        let fraction = best.fractions[0];
+        let (count, first_fraction) = match &self.streak {
+            Some((m, c, f)) if *m == best.motors => (c + 1, *f),
+            _ => (1, fraction),
         };
-        self.streak = Some((best.motors.clone(), count));
+        self.streak = Some((best.motors.clone(), count, first_fraction));
         if count >= self.cfg.confirm {
             let j = best.motors[0] as usize - 1;
+            // a single loss whose fit has settled (the window wholly after
+            // the onset, the fraction no longer growing) and leaves an
+            // effectiveness above failed_threshold is a degradation
+            let estimate = self.eta[j] * (1.0 - fraction);
+            let settled = self.above > self.cfg.window
+                && fraction - first_fraction <= SETTLED_RISE
+                && best.motors.len() == 1
+                && !self.detected.is_failed(j);
+            if settled && estimate >= self.cfg.failed_threshold {
+                self.declare_effectiveness(j, estimate, best.unexplained, &mut out)?;
+                return Ok(out);
+            }
             let mut list: Vec<u32> = self
                 .detected
                 .failed_motors()
@@ -504,20 +648,220 @@ impl Detector {
                 out.event = Some(Event::Restored(j as u8 + 1));
                 // it turns from where the command leaves it
                 self.u_model[j] = 0.0;
+                self.eta[j] = 1.0;
+                self.eta_unexplained[j] = best.unexplained;
             } else {
                 list.extend(best.motors.iter().map(|&m| u32::from(m)));
                 out.event = Some(Event::Failed(j as u8 + 1));
                 for &m in &best.motors {
                     self.u_model[m as usize - 1] = 0.0;
+                    self.eta[m as usize - 1] = 0.0;
+                    self.eta_unexplained[m as usize - 1] = best.unexplained;
                 }
             }
             self.detected = FaultSet::from_list(frame.kind(), &list)?;
             out.detected = self.detected;
             self.window.clear();
             self.streak = None;
+            self.partial_streak = None;
             self.above = 0;
         }
         Ok(out)
+    }
+
+    /// The believed effectiveness η̂ per motor (module docs, "Partial
+    /// faults"): 1 healthy, the declared estimate for a degraded motor, 0
+    /// for one declared failed and for absent motors. An unobservable
+    /// motor's ([`Detector::observable`]) is its last estimate, held.
+    pub fn effectiveness(&self) -> MotorVector {
+        self.eta
+    }
+
+    /// How far η̂ is to be trusted, in [0, 1] per motor (module docs):
+    /// `(1 − e_j)(1 − min(1, b_j / 0.5))`, `e_j` the unexplained share of the
+    /// fit that last set η̂_j (0 if none), `b_j` the largest change of η_j
+    /// the detector could be missing now, `max(η̂_j min_partial_fraction,
+    /// threshold / |c_j|_w)` with `|c_j|_w` the weighted norm of the motor's
+    /// nominal signature at its predicted input (its command if believed
+    /// failed). 0 for an unobservable or absent motor. A heuristic score,
+    /// not a probability.
+    pub fn effectiveness_confidence(&self) -> MotorVector {
+        let mut c = MotorVector::zeros();
+        for j in 0..self.healthy.frame().motors() {
+            if !self.is_observable(j) {
+                continue;
+            }
+            let size = self.signature_norm(j, self.input_seen(j));
+            let unseen = if size > 0.0 {
+                (self.eta[j] * self.cfg.min_partial_fraction).max(self.cfg.threshold / size)
+            } else {
+                f64::INFINITY
+            };
+            c[j] = (1.0 - self.eta_unexplained[j]) * (1.0 - (unseen / CONFIDENCE_SPAN).min(1.0));
+        }
+        c
+    }
+
+    /// Per motor (0-based, the frame's motors): does its loss (or return)
+    /// leave a trace, i.e. is its predicted input (its command if believed
+    /// failed) at least [`OBSERVABLE_SHARE`] of u_max? An unobservable
+    /// motor is not estimated: its η̂ is held and its confidence is 0.
+    pub fn observable(&self) -> Vec<bool> {
+        (0..self.healthy.frame().motors())
+            .map(|j| self.is_observable(j))
+            .collect()
+    }
+
+    fn input_seen(&self, j: usize) -> f64 {
+        if self.detected.is_failed(j) {
+            self.cmd[j]
+        } else {
+            self.u_model[j]
+        }
+    }
+
+    fn is_observable(&self, j: usize) -> bool {
+        j < self.healthy.frame().motors()
+            && self.input_seen(j) >= OBSERVABLE_SHARE * self.healthy.frame().params().u_max
+    }
+
+    /// The weighted norm of motor `j`'s nominal thrust-and-moment signature
+    /// (its columns of (3.40)–(3.41), `Î⁻¹`, `1/m`) at input `u`.
+    fn signature_norm(&self, j: usize, u: f64) -> f64 {
+        let frame = self.healthy.frame();
+        let inertia = frame.inertia();
+        let col = frame.s_rot().column(j);
+        let c = Vector4::new(
+            col[0] / inertia[0],
+            col[1] / inertia[1],
+            col[2] / inertia[2],
+            frame.s_tra()[(2, j)] / frame.params().mass,
+        ) * u;
+        c.component_mul(&self.weights()).norm()
+    }
+
+    /// Step 4b: the best single-motor partial fit of the residual `r`
+    /// (weighted, norm `rn`): `−a_j ĉ_j` with `ĉ_j` the window mean of the
+    /// motor's believed thrust and moment (`motor_contrib`), `a_j` in
+    /// `[min_partial_fraction, min_fraction)` (a partial loss), or `a_j ≤
+    /// −min_partial_fraction` for a degraded motor (it gives more than
+    /// believed), leaving at most `max_unexplained`. Observable motors
+    /// believed turning only.
+    fn partial_fit(&self, r: &Vector4<f64>, rn: f64, w: &Vector4<f64>) -> Option<Candidate> {
+        let nw = self.cfg.window as f64;
+        let mut best: Option<Candidate> = None;
+        for j in 0..self.healthy.frame().motors() {
+            if self.detected.is_failed(j) || !self.is_observable(j) {
+                continue;
+            }
+            let c = self
+                .window
+                .iter()
+                .skip(1)
+                .map(|e| e.motor_contrib[j])
+                .sum::<Vector4<f64>>()
+                / nw;
+            let s = (-c).component_mul(w);
+            let ss = s.norm_squared();
+            if ss < 1e-12 * rn * rn {
+                continue;
+            }
+            let a = s.dot(r) / ss;
+            let e = (r - s * a).norm() / rn;
+            let loss = (self.cfg.min_partial_fraction..self.cfg.min_fraction).contains(&a);
+            let gain = self.eta[j] < 1.0
+                && (-self.cfg.max_fraction..=-self.cfg.min_partial_fraction).contains(&a);
+            if !(loss || gain) || e > self.cfg.max_unexplained {
+                continue;
+            }
+            if best.as_ref().is_none_or(|b| e < b.unexplained) {
+                best = Some(Candidate {
+                    motors: vec![j as u8 + 1],
+                    fractions: vec![a],
+                    unexplained: e,
+                });
+            }
+        }
+        best
+    }
+
+    /// Step 5b: a partial fit `q` confirmed once the window lies wholly
+    /// after the onset (`above ≥ window`, the fraction no longer building
+    /// up) and it stayed the best for `confirm_partial` samples; the
+    /// estimate is `η̂_j (1 − ā)`, ā the mean fraction over the streak.
+    fn confirm_partial(&mut self, q: &Candidate, out: &mut Detection) -> Result<(), ModelError> {
+        if self.above < self.cfg.window {
+            self.partial_streak = None;
+            return Ok(());
+        }
+        let j = q.motors[0] as usize - 1;
+        let (a, e) = (q.fractions[0], q.unexplained);
+        let st = match self.partial_streak {
+            Some(s) if s.motor == j => PartialStreak {
+                count: s.count + 1,
+                sum_fraction: s.sum_fraction + a,
+                sum_unexplained: s.sum_unexplained + e,
+                ..s
+            },
+            _ => PartialStreak {
+                motor: j,
+                count: 1,
+                sum_fraction: a,
+                sum_unexplained: e,
+            },
+        };
+        self.partial_streak = Some(st);
+        if st.count < self.cfg.confirm_partial {
+            return Ok(());
+        }
+        let k = st.count as f64;
+        let estimate = (self.eta[j] * (1.0 - st.sum_fraction / k)).clamp(0.0, 1.0);
+        self.declare_effectiveness(j, estimate, st.sum_unexplained / k, out)
+    }
+
+    /// Take `estimate` as motor `j`'s effectiveness: below failed_threshold
+    /// it is failed; below degraded_threshold degraded (declared, also when
+    /// refined); at or above it healthy again (declared back if it had been
+    /// degraded, else a silent refinement). The window restarts.
+    fn declare_effectiveness(
+        &mut self,
+        j: usize,
+        estimate: f64,
+        unexplained: f64,
+        out: &mut Detection,
+    ) -> Result<(), ModelError> {
+        let motor = j as u8 + 1;
+        let was_degraded = self.eta[j] < self.cfg.degraded_threshold;
+        if estimate < self.cfg.failed_threshold {
+            let mut list: Vec<u32> = self
+                .detected
+                .failed_motors()
+                .iter()
+                .map(|&m| u32::from(m))
+                .collect();
+            list.push(u32::from(motor));
+            self.detected = FaultSet::from_list(self.healthy.frame().kind(), &list)?;
+            self.u_model[j] = 0.0;
+            self.eta[j] = 0.0;
+            out.event = Some(Event::Failed(motor));
+        } else {
+            self.eta[j] = estimate;
+            if estimate < self.cfg.degraded_threshold {
+                out.event = Some(Event::Degraded {
+                    motor,
+                    effectiveness: estimate,
+                });
+            } else if was_degraded {
+                out.event = Some(Event::Restored(motor));
+            }
+        }
+        self.eta_unexplained[j] = unexplained;
+        out.detected = self.detected;
+        self.window.clear();
+        self.streak = None;
+        self.partial_streak = None;
+        self.above = 0;
+        Ok(())
     }
 
     /// How visible the loss of motor `j` (0-based) would be now: the weighted

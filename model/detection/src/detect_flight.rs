@@ -26,6 +26,19 @@ pub struct MotorEvent {
     pub fails: bool,
 }
 
+/// A motor of the plant dropping to `effectiveness` of its thrust and
+/// moment at `t` (a partial fault: its columns of `S_rot`, `S_tra`
+/// (3.40)–(3.41) scaled; 1 is healthy again, 0 is like a failure that still
+/// turns). Unknown to the detector.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct EffectivenessDrop {
+    pub t: f64,
+    /// 1-based motor number.
+    pub motor: u8,
+    /// In [0, 1].
+    pub effectiveness: f64,
+}
+
 /// What a detection flight did.
 #[derive(Debug, Clone, PartialEq)]
 pub struct DetectionRun {
@@ -44,26 +57,74 @@ pub struct DetectionRun {
     /// detector can see ([`Detector::visibility`] < 1, e.g. commanded near
     /// u_min), and returns while commanded at u_min (module docs of [`crate::detect`]).
     pub silent_events: usize,
+    /// The plant's true effectiveness per motor at the end (1 healthy; a
+    /// failed motor's is its factor, the fault set stops it).
+    pub true_effectiveness: MotorVector,
+    /// The detector's estimate η̂, its confidence and which motors it could
+    /// observe, at the end ([`Detector::effectiveness`]).
+    pub effectiveness: MotorVector,
+    pub effectiveness_confidence: MotorVector,
+    pub observable: Vec<bool>,
 }
 
 struct Control {
     law: Option<FeedbackLaw>,
+    /// The allocation's inputs, before `input_scale`.
     u_ff: MotorVector,
+    /// Per motor, what its command is multiplied by ([`controller_side`]).
+    input_scale: MotorVector,
 }
 
-fn control_for(frame: &Frame, faults: FaultSet, fs: &FlightState, last: MotorVector) -> Control {
-    let Ok(allocation) = Allocator::new(frame.clone(), faults).and_then(|a| a.solve(fs)) else {
+/// The controller side (allocator, stabilizer) for the fault set `faults`
+/// and the effectiveness `eta` it is told (declared, or the truth for the oracle).
+fn control_for(
+    frame: &Frame,
+    faults: FaultSet,
+    eta: &MotorVector,
+    fs: &FlightState,
+    last: MotorVector,
+) -> Control {
+    let (design, input_scale) = controller_side(frame, eta);
+    let Ok(allocation) = Allocator::new(design.clone(), faults).and_then(|a| a.solve(fs)) else {
         return Control {
             law: None,
             u_ff: last,
+            input_scale,
         };
     };
     let u_ff = allocation.u.unwrap_or(last);
-    let law = Dynamics::new(frame.clone(), faults)
+    let law = Dynamics::new(design, faults)
         .ok()
         .filter(|_| allocation.is_feasible())
         .and_then(|d| stabilizer_for(&d, &allocation, &StabilizerConfig::default()).ok());
-    Control { law, u_ff }
+    Control {
+        law,
+        u_ff,
+        input_scale,
+    }
+}
+
+/// Where the declared effectiveness `eta` goes on the controller side — the
+/// single place: the frame the allocator and stabilizer are designed on,
+/// and a per-motor factor on their commands.
+///
+/// TODO(effectiveness): once `Frame::with_effectiveness` is on main, design
+/// on `frame.with_effectiveness(eta)` (columns of `S_rot`, `S_tra`
+/// (3.40)–(3.41) scaled; the allocator's general method then shares the
+/// load out) with factors 1. Until then the nominal frame, and a degraded
+/// motor's command divided by its η̂: below saturation it then gives what
+/// the nominal design asks of it (η̂ u/η̂ = u), which the nominal design
+/// alone does not (octo motor 5 at 0.6: tilt 0.10 rad on the stabilizer's
+/// feedback alone, 0.04 rad so). It asks more of the weak motor than a
+/// redistribution would. Failed motors (η̂ = 0) are the fault set's.
+fn controller_side(frame: &Frame, eta: &MotorVector) -> (Frame, MotorVector) {
+    let mut scale = MotorVector::repeat(1.0);
+    for j in 0..frame.motors() {
+        if eta[j] > 0.0 && eta[j] < 1.0 {
+            scale[j] = 1.0 / eta[j];
+        }
+    }
+    (frame.clone(), scale)
 }
 
 /// What else happens in a detection flight, unknown to the detector: body
@@ -74,6 +135,8 @@ pub struct Extras {
     pub pulses: Vec<(f64, f64, Wrench)>,
     /// From this time on, this flight state instead of hover (a manoeuvre).
     pub manoeuvre: Option<(f64, FlightState)>,
+    /// Partial faults of the plant.
+    pub drops: Vec<EffectivenessDrop>,
 }
 
 /// Hover at 3 m for `duration` s with step `h`, the `events` applied to the
@@ -160,7 +223,19 @@ pub fn fly_observed(
     let kind = frame.kind();
     let mut fs = FlightState::hover();
     let imu = ImuSpec::bmi088();
-    let mut ctl = control_for(frame, FaultSet::none(kind), &fs, MotorVector::zeros());
+    let mut true_eta = MotorVector::repeat(1.0);
+    let mut ctl = control_for(
+        frame,
+        FaultSet::none(kind),
+        &true_eta,
+        &fs,
+        MotorVector::zeros(),
+    );
+    let mut drops = extras.drops.clone();
+    drops.sort_by(|a, b| a.t.total_cmp(&b.t));
+    let mut drops = drops.into_iter().peekable();
+    // a rebuilt plant starts its clock at 0: the time before the last rebuild
+    let mut time_offset = 0.0;
     let mut plant = Plant::new(
         Dynamics::new(frame.clone(), FaultSet::none(kind))?,
         State::at_rest([0.0; 3], [0.0, 0.0, 3.0]),
@@ -206,14 +281,48 @@ pub fn fly_observed(
             plant.set_fault_set(truth)?;
             started = true;
             if oracle {
-                ctl = control_for(frame, truth, &fs, ctl.u_ff);
+                ctl = control_for(frame, truth, &true_eta, &fs, ctl.u_ff);
+            }
+        }
+        while let Some(d) = drops.next_if(|d| d.t <= t) {
+            let j = usize::from(d.motor).wrapping_sub(1);
+            if j >= frame.motors() || !(0.0..=1.0).contains(&d.effectiveness) {
+                return Err(ModelError::InvalidParameter {
+                    name: "effectiveness drop".into(),
+                    reason: format!(
+                        "motor {} of {}, effectiveness {} (need [0, 1])",
+                        d.motor,
+                        frame.motors(),
+                        d.effectiveness
+                    ),
+                });
+            }
+            if detector.visibility(j) * (true_eta[j] - d.effectiveness).abs() < 1.0 {
+                silent_events += 1;
+            }
+            true_eta[j] = d.effectiveness;
+            // the plant's truth changes: rebuilt where it is (no ground, no
+            // wind in this harness; the wrench is set every step)
+            time_offset += plant.time();
+            plant = Plant::new(
+                Dynamics::new(frame.clone(), truth)?.with_truth(true_eta, [0.0; 3]),
+                plant.state(),
+                *plant.motor_u(),
+            )?;
+            started = true;
+            if oracle {
+                ctl = control_for(frame, truth, &true_eta, &fs, ctl.u_ff);
             }
         }
         if let Some((tm, m)) = extras.manoeuvre {
             if (t - tm).abs() < 0.5 * h {
                 fs = m;
-                let set = if oracle { truth } else { detector.detected() };
-                ctl = control_for(frame, set, &fs, ctl.u_ff);
+                let (set, eta) = if oracle {
+                    (truth, true_eta)
+                } else {
+                    (detector.detected(), detector.effectiveness())
+                };
+                ctl = control_for(frame, set, &eta, &fs, ctl.u_ff);
             }
         }
         let mut w = Wrench::default();
@@ -235,22 +344,25 @@ pub fn fly_observed(
         let d = detector.update(&sample, &estimate, &u_cmd)?;
         observe(&plant, &detector, &d, &sample);
         if let Some(ev) = d.event {
-            declared.push((plant.time(), ev));
-            let m = match ev {
-                Event::Failed(m) | Event::Restored(m) => m as usize - 1,
+            declared.push((time_offset + plant.time(), ev));
+            let m = ev.motor() as usize - 1;
+            let right = match ev {
+                Event::Failed(_) => truth.is_failed(m),
+                Event::Restored(_) => !truth.is_failed(m) && true_eta[m] >= cfg.degraded_threshold,
+                Event::Degraded { .. } => !truth.is_failed(m) && true_eta[m] < 1.0,
             };
-            let right = matches!(ev, Event::Failed(_)) == truth.is_failed(m);
             if !right {
                 false_alarms += 1;
             }
             if !oracle {
-                ctl = control_for(frame, d.detected, &fs, ctl.u_ff);
+                ctl = control_for(frame, d.detected, &detector.effectiveness(), &fs, ctl.u_ff);
             }
         }
         u_cmd = match &ctl.law {
             Some(law) => law.command(&estimate, 3.0, 0.0).u,
             None => ctl.u_ff,
-        };
+        }
+        .component_mul(&ctl.input_scale);
     }
     Ok(DetectionRun {
         declared,
@@ -260,6 +372,10 @@ pub fn fly_observed(
         max_altitude_loss,
         false_alarms,
         silent_events,
+        true_effectiveness: true_eta,
+        effectiveness: detector.effectiveness(),
+        effectiveness_confidence: detector.effectiveness_confidence(),
+        observable: detector.observable(),
     })
 }
 
@@ -400,6 +516,7 @@ mod tests {
                     ..FlightState::hover()
                 },
             )),
+            drops: Vec::new(),
         }
     }
 
@@ -469,6 +586,64 @@ mod tests {
             assert_eq!(e, Event::Failed(8));
             assert!(t - 3.5 < 0.05, "seed {seed}: declared after {} s", t - 3.5);
         }
+    }
+
+    /// `motor` of a `kind` drops to `eta` at t = 2 s from hover: declared
+    /// degraded within 300 ms, its estimate within ±0.05 of `eta` by 1 s
+    /// after, the tilt < 0.1 rad, no other motor declared.
+    fn a_partial_loss_is_declared_and_estimated(kind: FrameKind, motor: u8, eta: f64, seed: u64) {
+        let frame = Frame::physical(kind);
+        let extras = Extras {
+            drops: vec![EffectivenessDrop {
+                t: 2.0,
+                motor,
+                effectiveness: eta,
+            }],
+            ..Extras::default()
+        };
+        let cfg = DetectorConfig::default();
+        let run = fly_extras(&frame, &[], cfg, 1e-3, 3.0, seed, false, &extras).unwrap();
+        let j = motor as usize - 1;
+        println!(
+            "{kind} motor {motor} to {eta} (seed {seed}): declared {:?}; estimate {:.3}, \
+             confidence {:.2}, max tilt {:.4} rad, observable {:?}",
+            run.declared
+                .iter()
+                .map(|(t, e)| (format!("{:.0} ms", (t - 2.0) * 1e3), *e))
+                .collect::<Vec<_>>(),
+            run.effectiveness[j],
+            run.effectiveness_confidence[j],
+            run.max_tilt,
+            run.observable,
+        );
+        let (t, first) = *run.declared.first().expect("declared");
+        assert!(
+            matches!(first, Event::Degraded { motor: m, .. } if m == motor),
+            "{run:?}"
+        );
+        assert!(t - 2.0 < 0.3, "declared after {} s", t - 2.0);
+        assert!(
+            run.declared.iter().all(|(_, e)| e.motor() == motor),
+            "{run:?}"
+        );
+        assert_eq!(run.false_alarms, 0, "{run:?}");
+        assert!(run.detected.is_empty(), "{run:?}");
+        assert!((run.effectiveness[j] - eta).abs() <= 0.05, "{run:?}");
+        assert!(run.observable[j]);
+        for k in (0..frame.motors()).filter(|&k| k != j) {
+            assert!((run.effectiveness[k] - 1.0).abs() <= 0.05, "{run:?}");
+        }
+        assert!(run.max_tilt < 0.1, "{run:?}");
+    }
+
+    #[test]
+    fn hexa_motor_3_at_60_percent_is_declared_degraded_and_estimated() {
+        a_partial_loss_is_declared_and_estimated(FrameKind::Hexa, 3, 0.6, 1);
+    }
+
+    #[test]
+    fn octo_motor_5_at_60_percent_is_declared_degraded_and_estimated() {
+        a_partial_loss_is_declared_and_estimated(FrameKind::Octo, 5, 0.6, 1);
     }
 
     #[test]
