@@ -70,7 +70,7 @@ use std::collections::VecDeque;
 
 /// A confirmed fit whose fraction grew by more than this over its streak
 /// is a loss still building up in the window, not a settled one.
-const SETTLED_RISE: f64 = 0.1;
+const SETTLED_RISE: f64 = 0.15;
 /// A motor whose predicted input is below this share of u_max is not
 /// observable: its loss (or return) leaves no trace above the noise.
 pub const OBSERVABLE_SHARE: f64 = 0.1;
@@ -107,6 +107,10 @@ pub struct DetectorConfig {
     /// Consecutive samples a partial fit must stay the best, once the window
     /// lies wholly after the onset, before it is declared (or refines η̂).
     pub confirm_partial: usize,
+    /// Weighted residual norm above which partial fits are made (at most
+    /// `threshold`; the long `confirm_partial` keeps noise and short
+    /// disturbances out).
+    pub partial_threshold: f64,
 }
 
 impl Default for DetectorConfig {
@@ -124,6 +128,7 @@ impl Default for DetectorConfig {
             failed_threshold: 0.15,
             min_partial_fraction: 0.1,
             confirm_partial: 40,
+            partial_threshold: 4.0,
         }
     }
 }
@@ -192,6 +197,12 @@ impl DetectorConfig {
                     "must be in (failed_threshold, 1), got {}",
                     self.degraded_threshold
                 ),
+            );
+        }
+        if !(self.partial_threshold > 0.0 && self.partial_threshold <= self.threshold) {
+            return bad(
+                "partial_threshold",
+                format!("must be in (0, threshold], got {}", self.partial_threshold),
             );
         }
         if !(self.min_partial_fraction > 0.0 && self.min_partial_fraction < self.min_fraction) {
@@ -306,11 +317,13 @@ pub struct Detector {
     u_model: MotorVector,
     window: VecDeque<Entry>,
     /// The candidate that stayed the best, for how many samples, and its
-    /// fitted fraction when the streak began.
-    streak: Option<(Vec<u8>, usize, f64)>,
+    /// fitted fractions (first motor) over the last `confirm` samples.
+    streak: Option<(Vec<u8>, usize, VecDeque<f64>)>,
     partial_streak: Option<PartialStreak>,
     /// Consecutive samples with the residual above the threshold.
     above: usize,
+    /// Consecutive samples with the residual above `partial_threshold`.
+    above_partial: usize,
     /// The believed effectiveness η̂ per motor: 1 healthy, 0 declared failed.
     eta: MotorVector,
     /// The unexplained share of the fit that last set η̂ (0: never fitted).
@@ -353,6 +366,7 @@ impl Detector {
             streak: None,
             partial_streak: None,
             above: 0,
+            above_partial: 0,
             eta,
             eta_unexplained: MotorVector::zeros(),
             cmd: u0,
@@ -517,10 +531,21 @@ impl Detector {
         let r = raw.component_mul(&w);
         out.residual = r.into();
         out.residual_norm = r.norm();
-        if out.residual_norm < self.cfg.threshold {
+        if out.residual_norm < self.cfg.partial_threshold {
             self.streak = None;
             self.partial_streak = None;
             self.above = 0;
+            self.above_partial = 0;
+            return Ok(out);
+        }
+        self.above_partial += 1;
+        // 4b. the best partial change of a single motor (module docs, "Partial faults")
+        let partial = self.partial_fit(&r, out.residual_norm, &w);
+        out.partial = partial.clone();
+        if out.residual_norm < self.cfg.threshold {
+            self.streak = None;
+            self.above = 0;
+            self.partial_step(partial.as_ref(), &mut out)?;
             return Ok(out);
         }
         self.above += 1;
@@ -597,9 +622,6 @@ impl Detector {
         }
         out.confidence = best.as_ref().map_or(0.0, |b| 1.0 - b.unexplained);
         out.candidates = cands;
-        // 4b. the best partial change of a single motor (module docs, "Partial faults")
-        let partial = self.partial_fit(&r, rn, &w);
-        out.partial = partial.clone();
         // a partial change of one motor that explains the residual better
         // than the pair found is not taken for the pair
         let pair_beaten = matches!(
@@ -609,32 +631,43 @@ impl Detector {
         // 5. confirm
         let Some(best) = best.filter(|_| !out.ambiguous && !pair_beaten) else {
             self.streak = None;
-            if let Some(q) = partial {
-                self.confirm_partial(&q, &mut out)?;
-            } else {
-                self.partial_streak = None;
-            }
+            self.partial_step(partial.as_ref(), &mut out)?;
             return Ok(out);
         };
-        self.partial_streak = None;
         let fraction = best.fractions[0];
-        let (count, first_fraction) = match &self.streak {
-            Some((m, c, f)) if *m == best.motors => (c + 1, *f),
-            _ => (1, fraction),
+        let (count, mut recent_fractions) = match self.streak.take() {
+            Some((m, c, f)) if m == best.motors => (c + 1, f),
+            _ => (1, VecDeque::with_capacity(self.cfg.confirm + 1)),
         };
-        self.streak = Some((best.motors.clone(), count, first_fraction));
-        if count >= self.cfg.confirm {
+        recent_fractions.push_back(fraction);
+        if recent_fractions.len() > self.cfg.confirm {
+            recent_fractions.pop_front();
+        }
+        let rise = fraction - recent_fractions.front().copied().unwrap_or(fraction);
+        self.streak = Some((best.motors.clone(), count, recent_fractions));
+        // the same single motor's partial fit goes on counting meanwhile
+        let same_motor = |q: &&Candidate| best.motors.len() == 1 && q.motors == best.motors;
+        let partial_same = partial.as_ref().filter(same_motor);
+        if count < self.cfg.confirm {
+            match partial_same {
+                Some(q) => self.partial_step(Some(q), &mut out)?,
+                None => self.partial_streak = None,
+            }
+            return Ok(out);
+        }
+        {
             let j = best.motors[0] as usize - 1;
-            // a single loss whose fit has settled (the window wholly after
-            // the onset, the fraction no longer growing) and leaves an
-            // effectiveness above failed_threshold is a degradation
+            // a single loss whose fit has settled (no longer growing as a
+            // loss within the window does) and leaves an effectiveness above
+            // failed_threshold is a degradation: estimated over the partial
+            // streak, not declared failed
             let estimate = self.eta[j] * (1.0 - fraction);
-            let settled = self.above > self.cfg.window
-                && fraction - first_fraction <= SETTLED_RISE
+            let settled = rise <= SETTLED_RISE
                 && best.motors.len() == 1
-                && !self.detected.is_failed(j);
+                && !self.detected.is_failed(j)
+                && partial_same.is_some();
             if settled && estimate >= self.cfg.failed_threshold {
-                self.declare_effectiveness(j, estimate, best.unexplained, &mut out)?;
+                self.partial_step(partial_same, &mut out)?;
                 return Ok(out);
             }
             let mut list: Vec<u32> = self
@@ -661,12 +694,33 @@ impl Detector {
             }
             self.detected = FaultSet::from_list(frame.kind(), &list)?;
             out.detected = self.detected;
-            self.window.clear();
-            self.streak = None;
-            self.partial_streak = None;
-            self.above = 0;
+            self.restart();
         }
         Ok(out)
+    }
+
+    /// After a declaration: a new window on the new belief.
+    fn restart(&mut self) {
+        self.window.clear();
+        self.streak = None;
+        self.partial_streak = None;
+        self.above = 0;
+        self.above_partial = 0;
+    }
+
+    /// Step 5b on this sample's partial fit, or its absence.
+    fn partial_step(
+        &mut self,
+        q: Option<&Candidate>,
+        out: &mut Detection,
+    ) -> Result<(), ModelError> {
+        match q {
+            Some(q) => self.confirm_partial(q, out),
+            None => {
+                self.partial_streak = None;
+                Ok(())
+            }
+        }
     }
 
     /// The believed effectiveness η̂ per motor (module docs, "Partial
@@ -681,7 +735,7 @@ impl Detector {
     /// `(1 − e_j)(1 − min(1, b_j / 0.5))`, `e_j` the unexplained share of the
     /// fit that last set η̂_j (0 if none), `b_j` the largest change of η_j
     /// the detector could be missing now, `max(η̂_j min_partial_fraction,
-    /// threshold / |c_j|_w)` with `|c_j|_w` the weighted norm of the motor's
+    /// partial_threshold / |c_j|_w)` with `|c_j|_w` the weighted norm of the motor's
     /// nominal signature at its predicted input (its command if believed
     /// failed). 0 for an unobservable or absent motor. A heuristic score,
     /// not a probability.
@@ -693,7 +747,7 @@ impl Detector {
             }
             let size = self.signature_norm(j, self.input_seen(j));
             let unseen = if size > 0.0 {
-                (self.eta[j] * self.cfg.min_partial_fraction).max(self.cfg.threshold / size)
+                (self.eta[j] * self.cfg.min_partial_fraction).max(self.cfg.partial_threshold / size)
             } else {
                 f64::INFINITY
             };
@@ -768,7 +822,7 @@ impl Detector {
             }
             let a = s.dot(r) / ss;
             let e = (r - s * a).norm() / rn;
-            let loss = (self.cfg.min_partial_fraction..self.cfg.min_fraction).contains(&a);
+            let loss = (self.cfg.min_partial_fraction..=self.cfg.max_fraction).contains(&a);
             let gain = self.eta[j] < 1.0
                 && (-self.cfg.max_fraction..=-self.cfg.min_partial_fraction).contains(&a);
             if !(loss || gain) || e > self.cfg.max_unexplained {
@@ -790,7 +844,7 @@ impl Detector {
     /// up) and it stayed the best for `confirm_partial` samples; the
     /// estimate is `η̂_j (1 − ā)`, ā the mean fraction over the streak.
     fn confirm_partial(&mut self, q: &Candidate, out: &mut Detection) -> Result<(), ModelError> {
-        if self.above < self.cfg.window {
+        if self.above_partial < self.cfg.window {
             self.partial_streak = None;
             return Ok(());
         }
@@ -857,10 +911,7 @@ impl Detector {
         }
         self.eta_unexplained[j] = unexplained;
         out.detected = self.detected;
-        self.window.clear();
-        self.streak = None;
-        self.partial_streak = None;
-        self.above = 0;
+        self.restart();
         Ok(())
     }
 
@@ -893,5 +944,123 @@ impl Detector {
         let wa = 1.0 / (s_alpha.hypot(self.cfg.floor_angular));
         let wf = 1.0 / (s_force.hypot(self.cfg.floor_force));
         Vector4::new(wa, wa, wa, wf)
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn field_of(cfg: DetectorConfig) -> Option<String> {
+        match cfg.validate() {
+            Err(ModelError::InvalidParameter { name, .. }) => Some(name),
+            _ => None,
+        }
+    }
+
+    #[test]
+    fn the_partial_fault_settings_are_validated_by_name() {
+        let d = DetectorConfig::default();
+        assert_eq!(field_of(d), None);
+        let cases = [
+            (
+                DetectorConfig {
+                    degraded_threshold: 1.0,
+                    ..d
+                },
+                "degraded_threshold",
+            ),
+            (
+                DetectorConfig {
+                    degraded_threshold: 0.1,
+                    ..d
+                },
+                "degraded_threshold",
+            ),
+            (
+                DetectorConfig {
+                    failed_threshold: 0.0,
+                    ..d
+                },
+                "failed_threshold",
+            ),
+            (
+                DetectorConfig {
+                    failed_threshold: f64::NAN,
+                    ..d
+                },
+                "failed_threshold",
+            ),
+            (
+                DetectorConfig {
+                    min_partial_fraction: 0.0,
+                    ..d
+                },
+                "min_partial_fraction",
+            ),
+            (
+                DetectorConfig {
+                    min_partial_fraction: 0.5,
+                    ..d
+                },
+                "min_partial_fraction",
+            ),
+            (
+                DetectorConfig {
+                    confirm_partial: 0,
+                    ..d
+                },
+                "confirm_partial",
+            ),
+            (
+                DetectorConfig {
+                    partial_threshold: 9.0,
+                    ..d
+                },
+                "partial_threshold",
+            ),
+            (
+                DetectorConfig {
+                    partial_threshold: -1.0,
+                    ..d
+                },
+                "partial_threshold",
+            ),
+        ];
+        for (cfg, name) in cases {
+            assert_eq!(field_of(cfg).as_deref(), Some(name), "{cfg:?}");
+        }
+    }
+
+    #[test]
+    fn a_new_detector_believes_every_motor_whole_and_observes_them_at_hover() {
+        let frame = Frame::physical(multirotor_thesis::frame::FrameKind::Hexa);
+        let mut hover = MotorVector::zeros();
+        for j in 0..6 {
+            hover[j] = frame.hover_u();
+        }
+        let det = Detector::new(
+            frame,
+            DetectorConfig::default(),
+            &ImuSpec::bmi088(),
+            1e-3,
+            hover,
+        )
+        .unwrap();
+        assert_eq!(&det.effectiveness().as_slice()[..6], &[1.0; 6]);
+        assert_eq!(det.effectiveness().as_slice()[6..].iter().sum::<f64>(), 0.0);
+        assert_eq!(det.observable(), vec![true; 6]);
+        let c = det.effectiveness_confidence();
+        assert!(c.iter().take(6).all(|&c| c > 0.5 && c < 1.0), "{c:?}");
+        let idle = Detector::new(
+            Frame::physical(multirotor_thesis::frame::FrameKind::Hexa),
+            DetectorConfig::default(),
+            &ImuSpec::bmi088(),
+            1e-3,
+            MotorVector::zeros(),
+        )
+        .unwrap();
+        assert_eq!(idle.observable(), vec![false; 6]);
+        assert_eq!(idle.effectiveness_confidence(), MotorVector::zeros());
     }
 }

@@ -347,7 +347,7 @@ pub fn fly_observed(
             declared.push((time_offset + plant.time(), ev));
             let m = ev.motor() as usize - 1;
             let right = match ev {
-                Event::Failed(_) => truth.is_failed(m),
+                Event::Failed(_) => truth.is_failed(m) || true_eta[m] < cfg.failed_threshold,
                 Event::Restored(_) => !truth.is_failed(m) && true_eta[m] >= cfg.degraded_threshold,
                 Event::Degraded { .. } => !truth.is_failed(m) && true_eta[m] < 1.0,
             };
@@ -651,5 +651,207 @@ mod tests {
         let frame = Frame::physical(FrameKind::Octo);
         let run = fly(&frame, &[], DetectorConfig::default(), 1e-3, 3.0, 9).unwrap();
         assert!(run.declared.is_empty(), "{run:?}");
+    }
+
+    fn drop(t: f64, motor: u8, effectiveness: f64) -> EffectivenessDrop {
+        EffectivenessDrop {
+            t,
+            motor,
+            effectiveness,
+        }
+    }
+
+    /// The partial-fault twin of `no_alarm_from_pulses_and_a_pitch_manoeuvre`:
+    /// nothing declared, every motor observable, every estimate within ±0.05
+    /// of 1 (seeds 0–2).
+    #[test]
+    fn pulses_and_a_pitch_leave_every_estimate_at_1() {
+        for kind in [FrameKind::Hexa, FrameKind::Octo] {
+            let frame = Frame::physical(kind);
+            for seed in 0..3 {
+                let cfg = DetectorConfig::default();
+                let ex = pulses_and_a_pitch(10.0);
+                let run = fly_extras(&frame, &[], cfg, 1e-3, 10.0, seed, false, &ex).unwrap();
+                let n = frame.motors();
+                println!(
+                    "{kind} seed {seed}: declared {:?}; estimates {:.3?}, confidence {:.2?}",
+                    run.declared,
+                    &run.effectiveness.as_slice()[..n],
+                    &run.effectiveness_confidence.as_slice()[..n],
+                );
+                assert!(run.declared.is_empty(), "{kind} seed {seed}: {run:?}");
+                assert!(run.observable.iter().all(|&o| o), "{run:?}");
+                for j in 0..n {
+                    assert!((run.effectiveness[j] - 1.0).abs() <= 0.05, "{run:?}");
+                    assert!(run.effectiveness_confidence[j] > 0.5, "{run:?}");
+                }
+            }
+        }
+    }
+
+    /// A partial fault while the pulses and the manoeuvre go on: still
+    /// declared, and only it (hexa motor 3 to 0.6 at 2.5 s, between pulses).
+    #[test]
+    fn a_partial_loss_is_found_among_pulses_and_a_pitch() {
+        let frame = Frame::physical(FrameKind::Hexa);
+        let mut ex = pulses_and_a_pitch(6.0);
+        ex.drops = vec![drop(2.5, 3, 0.6)];
+        let run = fly_extras(
+            &frame,
+            &[],
+            DetectorConfig::default(),
+            1e-3,
+            6.0,
+            4,
+            false,
+            &ex,
+        )
+        .unwrap();
+        println!(
+            "among pulses: declared {:?}; estimate {:.3}",
+            run.declared, run.effectiveness[2]
+        );
+        assert_eq!(run.false_alarms, 0, "{run:?}");
+        let (t, e) = *run.declared.first().expect("declared");
+        assert!(matches!(e, Event::Degraded { motor: 3, .. }), "{run:?}");
+        assert!(t - 2.5 < 0.3, "{run:?}");
+        assert!((run.effectiveness[2] - 0.6).abs() <= 0.05, "{run:?}");
+        assert!(run.max_tilt < 0.15, "{run:?}");
+    }
+
+    /// Two steps: octo motor 2 to 0.8 at 1 s, then to 0.5 at 2 s, then
+    /// back to 1 at 3 s: each declared (the second as a refinement from the
+    /// first estimate, the last as a return), estimates within ±0.05.
+    #[test]
+    fn a_second_drop_refines_the_estimate_and_a_recovery_restores_it() {
+        let frame = Frame::physical(FrameKind::Octo);
+        let ex = Extras {
+            drops: vec![drop(1.0, 2, 0.8), drop(2.0, 2, 0.5), drop(3.0, 2, 1.0)],
+            ..Extras::default()
+        };
+        let mut at = Vec::new();
+        let mut k = 0usize;
+        let run = fly_observed(
+            &frame,
+            &[],
+            DetectorConfig::default(),
+            1e-3,
+            4.0,
+            5,
+            false,
+            &ex,
+            &mut |_, d, _, _| {
+                // the plant's own clock restarts where a drop rebuilds it
+                k += 1;
+                if k == 1900 || k == 2900 {
+                    at.push(d.effectiveness()[1]);
+                }
+            },
+        )
+        .unwrap();
+        println!(
+            "two steps and back: declared {:?}; estimate at 1.9 s, 2.9 s: {at:.3?}",
+            run.declared
+        );
+        assert_eq!(run.false_alarms, 0, "{run:?}");
+        let events: Vec<Event> = run.declared.iter().map(|&(_, e)| e).collect();
+        assert!(
+            matches!(
+                events[..],
+                [
+                    Event::Degraded { motor: 2, .. },
+                    Event::Degraded { motor: 2, .. },
+                    Event::Restored(2)
+                ]
+            ),
+            "{run:?}"
+        );
+        for (&(t, _), t0) in run.declared.iter().zip([1.0, 2.0, 3.0]) {
+            assert!(t - t0 < 0.3, "{run:?}");
+        }
+        assert_eq!(at.len(), 2);
+        assert!(
+            (at[0] - 0.8).abs() <= 0.05 && (at[1] - 0.5).abs() <= 0.05,
+            "{at:?}"
+        );
+        assert!((run.effectiveness[1] - 1.0).abs() <= 0.05, "{run:?}");
+    }
+
+    /// A degraded motor that then stops is declared failed (hexa motor 5 to
+    /// 0.6 at 1 s, failing at 2 s), and the set is held.
+    #[test]
+    fn a_degraded_motor_that_stops_is_declared_failed() {
+        let frame = Frame::physical(FrameKind::Hexa);
+        let ex = Extras {
+            drops: vec![drop(1.0, 5, 0.6)],
+            ..Extras::default()
+        };
+        let ev = [MotorEvent {
+            t: 2.0,
+            motor: 5,
+            fails: true,
+        }];
+        let run = fly_extras(
+            &frame,
+            &ev,
+            DetectorConfig::default(),
+            1e-3,
+            3.0,
+            6,
+            false,
+            &ex,
+        )
+        .unwrap();
+        println!("degraded then failed: declared {:?}", run.declared);
+        let events: Vec<Event> = run.declared.iter().map(|&(_, e)| e).collect();
+        assert!(
+            matches!(
+                events[..],
+                [Event::Degraded { motor: 5, .. }, Event::Failed(5)]
+            ),
+            "{run:?}"
+        );
+        assert!(run.declared[1].0 - 2.0 < 0.05, "{run:?}");
+        assert_eq!(run.detected, run.truth);
+        assert_eq!(run.effectiveness[4], 0.0);
+        assert!(run.max_tilt < 0.1, "{run:?}");
+    }
+
+    /// Hexa motor 1 fails; hover then holds motor 4 near u = 0. Its drop to
+    /// 0.6 leaves no trace: not observable, not estimated (held at 1,
+    /// confidence 0), counted silent, nothing declared for it.
+    #[test]
+    fn a_motor_near_zero_input_is_not_observable_and_not_estimated() {
+        let frame = Frame::physical(FrameKind::Hexa);
+        let ev = [MotorEvent {
+            t: 0.5,
+            motor: 1,
+            fails: true,
+        }];
+        let ex = Extras {
+            drops: vec![drop(1.5, 4, 0.6)],
+            ..Extras::default()
+        };
+        let run = fly_extras(
+            &frame,
+            &ev,
+            DetectorConfig::default(),
+            1e-3,
+            2.5,
+            7,
+            false,
+            &ex,
+        )
+        .unwrap();
+        println!(
+            "motor 4 near u = 0: declared {:?}; observable {:?}, estimate {:.3}, confidence {:.2}",
+            run.declared, run.observable, run.effectiveness[3], run.effectiveness_confidence[3]
+        );
+        let events: Vec<Event> = run.declared.iter().map(|&(_, e)| e).collect();
+        assert_eq!(events, [Event::Failed(1)], "{run:?}");
+        assert_eq!(run.observable, [false, true, true, false, true, true]);
+        assert_eq!(run.effectiveness[3], 1.0);
+        assert_eq!(run.effectiveness_confidence[3], 0.0);
+        assert_eq!(run.silent_events, 1, "{run:?}");
     }
 }
