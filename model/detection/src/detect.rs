@@ -9,9 +9,11 @@
 //! 1. runs the motors' first-order lag on the commands in effect (the plant's
 //!    motor model, `docs/physics.md`), with the motors it believes failed at 0:
 //!    the predicted inputs `û`;
-//! 2. predicts the body angular acceleration `Î⁻¹(S_rot û + τ_drag − Ω × ÎΩ)`
+//! 2. predicts the body angular acceleration `Î⁻¹(S_rot (η̂ ∘ û) + τ_drag − Ω × ÎΩ)`
 //!    (Euler's equations behind (3.44), Ω from the gyro) and the specific force
-//!    along body E3 `(k_F Σ û + f_drag,3)/m` (3.45);
+//!    along body E3 `(k_F Σ η̂_j û_j + f_drag,3)/m` (3.45), η̂ the believed
+//!    effectiveness per motor (1 until a partial fault is declared; see
+//!    "Partial faults" below);
 //! 3. forms the residual over a window of N samples: the measured mean angular
 //!    acceleration `(Ω_k − Ω_{k−N})/(N h)` and mean specific force, less the
 //!    predicted means; each component is weighted by its noise (the gyro's
@@ -59,6 +61,79 @@
 //! sum to the same wrench as another pair's (opposite motors of opposite spin
 //! failing at the same instant: a pure thrust loss). The last is reported as
 //! ambiguous and not declared (docs/detection.md).
+//!
+//! # Partial faults (loss of effectiveness)
+//!
+//! A motor that gives η ∈ (0, 1) of its thrust and rotor moment — a damaged
+//! propeller, a weak ESC — scales its columns of `S_rot` and `S_tra`
+//! (3.40)–(3.41) by η (the plant's [`Dynamics::with_truth`]); its rotor
+//! still turns at √u, so its drag stays. The detector keeps a belief η̂_j
+//! per motor (1 healthy, 0 declared failed) and predicts with it (step 2).
+//! A change of motor j from η̂_j to η changes the residual by `−a ĉ_j` with
+//! `ĉ_j` the window mean of its believed thrust and moment,
+//! `(Î⁻¹ S_rot,j, k_F/m) η̂_j û_j` (no drag), and `a = 1 − η/η̂_j`: the
+//! fraction of what the belief predicts that is lost. So
+//!
+//! - **estimate** `η = η̂_j (1 − ā)`, ā the least-squares fraction
+//!   `ĉ_j·r/|ĉ_j|²` (weighted as the residual is) averaged over the
+//!   confirming streak;
+//! - **when**: above `partial_threshold` (4, half the failures' 8: a 20 %
+//!   loss at hover is `0.2 |ĉ_j|_w` ≈ 7.7 for the physical hexa, a 10 % one
+//!   ≈ 3.8 is not seen), the best single motor believed turning and
+//!   observable whose fraction lies in `[min_partial_fraction, max_fraction]`
+//!   (0.1–1.5; or `≤ −0.1` for a degraded motor that gives more than
+//!   believed) with at most `max_unexplained` left, the same motor for
+//!   `confirm_partial` (40) samples, counted only once the residual has been
+//!   above `partial_threshold` for a whole window (the fraction no longer
+//!   building up as a step in the window does). What keeps false alarms at 0:
+//!   in the noisy hover the weighted residual stays above 4 for at most one
+//!   sample, the documented 0.3 N m / 20 ms pulses for at most 23; a pulse
+//!   is pure torque and fits a motor, which always takes thrust as well,
+//!   badly; and 40 + N samples is longer than either. The price: a partial
+//!   fault is declared ~50 ms after it happens (complete failures still
+//!   ~8 ms, by the unchanged path above);
+//! - **what is declared**: the estimate below `failed_threshold` (0.15):
+//!   [`Event::Failed`]; below `degraded_threshold` (0.85):
+//!   [`Event::Degraded`] (again at each refinement); at or above it, η̂ is
+//!   set silently, or [`Event::Restored`] for a motor that was degraded.
+//!   η̂_j takes the estimate and the window restarts; a later change (or a
+//!   first estimate that was off by more than `min_partial_fraction` of it,
+//!   visibly above `partial_threshold`) is a second, smaller step from the
+//!   new belief;
+//! - **failure or degradation**: a full-range fit (fraction ≥ min_fraction)
+//!   confirmed by the failures' path while its fraction still grows (by
+//!   more than 0.15 over the `confirm` samples, as a step within the window
+//!   does) is a complete failure, declared at once as before; one that has
+//!   settled at a fraction leaving η̂ ≥ failed_threshold is handed to the
+//!   partial streak instead. A step to η ≲ 0.3 is therefore declared
+//!   *failed* (its fraction is still growing through 0.5 when confirmed;
+//!   measured, seed = motor number: η ≤ 0.2 for every hexa and octo motor,
+//!   η = 0.3 for 4 of 6 hexa and 5 of 8 octo motors), and a
+//!   failed motor is commanded 0 by the controller, so it is not estimated
+//!   again;
+//! - **confidence** ([`Detector::effectiveness_confidence`]):
+//!   `(1 − e_j)(1 − min(1, b_j/0.5))`, `e_j` the unexplained share of the
+//!   fit that set η̂_j, `b_j = max(η̂_j min_partial_fraction,
+//!   partial_threshold/|c_j|_w)` the largest change of η_j the detector could
+//!   be missing now (`c_j` its nominal signature at its predicted input). A
+//!   score, not a probability: 0.78 for every healthy hexa motor at hover,
+//!   0.80 for a declared 0.6;
+//! - **observable** ([`Detector::observable`]): a motor whose predicted input
+//!   (its command if believed failed) is below [`OBSERVABLE_SHARE`] (10 %) of
+//!   u_max leaves no trace: it is not fitted, its η̂ is held and its
+//!   confidence is 0 (hexa with motor 1 failed holds motor 4 near u = 0).
+//!
+//! What a partial fit cannot tell apart: a weaker motor from a centre-of-mass
+//! offset or a constant disturbance torque plus a thrust deficit that
+//! happen to lie along that motor's column (3.40)–(3.41) — only the
+//! direction of `ĉ_j` in the 4-d residual is seen, and a persistent
+//! disturbance along it is taken for the motor; a loss smaller than
+//! `max(min_partial_fraction, partial_threshold/|c_j|_w)` (≈ 10–15 % at
+//! hover); a motor at u ≈ 0; and, as for failures, which of two motors
+//! whose columns sum alike lost effectiveness together (only single-motor
+//! partial changes are fitted). The partial signature has no rotor drag:
+//! far from hover, where the drag is large and depends on η only through
+//! the rotor speed, the partial fit is not checked.
 
 use multirotor_sim::sensors::{ImuSample, ImuSpec};
 use multirotor_thesis::dynamics::{Dynamics, StateVector};

@@ -3,6 +3,15 @@
 //! stabilizer (Theorems 7, 8) are re-designed for the set the
 //! [`crate::detect::Detector`] reports, from noisy [`multirotor_sim::sensors`]
 //! measurements only. No DDS; `detector_node` runs the same detector.
+//!
+//! Partial faults ([`EffectivenessDrop`] in [`Extras::drops`]): at `t` the
+//! plant is rebuilt where it is with `Dynamics::with_truth(η, 0)` (its
+//! columns of `S_rot`, `S_tra` (3.40)–(3.41) scaled; this harness's plant
+//! has no ground and no wind to carry over, its disturbance wrench is set
+//! every step, and the time of the declarations continues across the
+//! rebuild). The controller side takes the declared η̂ in one place,
+//! `controller_side`: for now the nominal design with a degraded motor's
+//! command divided by η̂ (module docs there).
 
 use crate::detect::{Detector, DetectorConfig, Event};
 use multirotor_control::feedback::FeedbackLaw;
@@ -651,6 +660,56 @@ mod tests {
         let frame = Frame::physical(FrameKind::Octo);
         let run = fly(&frame, &[], DetectorConfig::default(), 1e-3, 3.0, 9).unwrap();
         assert!(run.declared.is_empty(), "{run:?}");
+    }
+
+    /// Every motor of the hexa and the octo dropping to η at 2 s (seed =
+    /// motor number): η from 0.8 to 0.4 declared degraded within 300 ms,
+    /// estimated within ±0.05, nothing else declared, tilt < 0.1 rad; η ≤ 0.2
+    /// declared failed (at most ~10 ms; the controller then stops using it).
+    #[test]
+    fn every_motor_losing_20_to_60_percent_is_declared_and_estimated() {
+        for kind in [FrameKind::Hexa, FrameKind::Octo] {
+            let frame = Frame::physical(kind);
+            for eta in [0.8, 0.7, 0.6, 0.5, 0.4, 0.2] {
+                let (mut worst_delay, mut worst_error, mut worst_tilt) = (0.0f64, 0.0f64, 0.0f64);
+                for motor in 1..=frame.motors() as u8 {
+                    let ex = Extras {
+                        drops: vec![drop(2.0, motor, eta)],
+                        ..Extras::default()
+                    };
+                    let cfg = DetectorConfig::default();
+                    let run =
+                        fly_extras(&frame, &[], cfg, 1e-3, 2.5, motor.into(), false, &ex).unwrap();
+                    let j = motor as usize - 1;
+                    let [(t, e)] = run.declared[..] else {
+                        panic!("{kind} motor {motor} at {eta}: {run:?}");
+                    };
+                    worst_delay = worst_delay.max(t - 2.0);
+                    worst_tilt = worst_tilt.max(run.max_tilt);
+                    if eta < cfg.failed_threshold + 0.1 {
+                        assert_eq!(e, Event::Failed(motor), "{run:?}");
+                        continue;
+                    }
+                    assert!(
+                        matches!(e, Event::Degraded { motor: m, .. } if m == motor),
+                        "{run:?}"
+                    );
+                    worst_error = worst_error.max((run.effectiveness[j] - eta).abs());
+                    assert!(run.max_tilt < 0.1, "{run:?}");
+                }
+                let what = if eta < DetectorConfig::default().failed_threshold + 0.1 {
+                    "failed".to_string()
+                } else {
+                    format!("degraded, estimate within ±{worst_error:.3},")
+                };
+                println!(
+                    "{kind} η = {eta}: declared {what} after at most {:.0} ms, \
+                     tilt at most {worst_tilt:.3} rad",
+                    worst_delay * 1e3
+                );
+                assert!(worst_delay < 0.3 && worst_error <= 0.05);
+            }
+        }
     }
 
     fn drop(t: f64, motor: u8, effectiveness: f64) -> EffectivenessDrop {
