@@ -134,6 +134,26 @@
 //! partial changes are fitted). The partial signature has no rotor drag:
 //! far from hover, where the drag is large and depends on η only through
 //! the rotor speed, the partial fit is not checked.
+//!
+//! # Stuck motors
+//!
+//! A motor whose ESC ignores its command and holds a speed gives its
+//! columns (3.40)–(3.41) times an input `u_s` that is not the predicted
+//! `û_j`. The residual is then `g_j (u_s − û_j)`, `g_j` the motor's
+//! believed thrust and moment per unit input (weighted): the same
+//! direction as a partial loss, with the offset `δ_j = g_j·r/|g_j|²` in
+//! place of a fraction. A loss of effectiveness only ever gives less than
+//! predicted, so a stuck motor is declared only when it gives *more*:
+//! `δ_j ≥ min_partial_fraction · max(ū_j, 0.1 u_max)`, at most
+//! `max_unexplained` left, the same motor for `confirm_partial` samples
+//! once the window lies wholly after the onset, and until the motor's lag
+//! has settled (one window's mean `ū_j + δ_j` within 1 % of the one
+//! before). The speed declared ([`Event::Stuck`]) is where the lag is
+//! going, `ȳ₁ + (ȳ₁ − ȳ₀) ρ/(1 − ρ)`, `ȳ₀`, `ȳ₁` those two window means
+//! and `ρ = e^{−N h/τ}`; from then on the prediction holds the motor there.
+//! A motor stuck *below* its command is indistinguishable from a loss of
+//! effectiveness while the command is steady and is declared degraded.
+//! The controller side does not act on a stuck motor (`detect_flight`).
 
 use multirotor_sim::sensors::{ImuSample, ImuSpec};
 use multirotor_thesis::dynamics::{Dynamics, StateVector};
@@ -149,6 +169,9 @@ const SETTLED_RISE: f64 = 0.15;
 /// A motor whose predicted input is below this share of u_max is not
 /// observable: its loss (or return) leaves no trace above the noise.
 pub const OBSERVABLE_SHARE: f64 = 0.1;
+/// A stuck motor's input has settled when one window's mean is within this
+/// share of the one before.
+const STUCK_SETTLED: f64 = 0.01;
 /// The change of η a motor could hide at which its confidence is 0.
 const CONFIDENCE_SPAN: f64 = 0.5;
 
@@ -305,6 +328,9 @@ pub enum Event {
     /// degraded_threshold) of its thrust and moment: a first estimate, or a
     /// refinement of an earlier one.
     Degraded { motor: u8, effectiveness: f64 },
+    /// Motor (1-based) found turning at `rpm` whatever it is commanded: it
+    /// gives more than its command can (module docs, "Stuck motors").
+    Stuck { motor: u8, rpm: f64 },
 }
 
 impl Event {
@@ -312,7 +338,7 @@ impl Event {
     pub fn motor(&self) -> u8 {
         match *self {
             Event::Failed(m) | Event::Restored(m) => m,
-            Event::Degraded { motor, .. } => motor,
+            Event::Degraded { motor, .. } | Event::Stuck { motor, .. } => motor,
         }
     }
 }
@@ -372,6 +398,15 @@ struct Entry {
     motor_contrib: [Vector4<f64>; MAX_MOTORS],
 }
 
+/// A stuck-motor fit that has stayed the best (module docs, "Stuck motors").
+#[derive(Debug, Clone)]
+struct StuckStreak {
+    motor: usize,
+    count: usize,
+    /// The input the motor gives, `ū_j + δ_j`, over the last 2N samples.
+    inputs: VecDeque<f64>,
+}
+
 /// A partial fit that has stayed the best (module docs, "Partial faults").
 #[derive(Debug, Clone, Copy)]
 struct PartialStreak {
@@ -395,6 +430,9 @@ pub struct Detector {
     /// fitted fractions (first motor) over the last `confirm` samples.
     streak: Option<(Vec<u8>, usize, VecDeque<f64>)>,
     partial_streak: Option<PartialStreak>,
+    stuck_streak: Option<StuckStreak>,
+    /// The input (rpm²) a motor declared stuck gives, whatever its command.
+    stuck: [Option<f64>; MAX_MOTORS],
     /// Consecutive samples with the residual above the threshold.
     above: usize,
     /// Consecutive samples with the residual above `partial_threshold`.
@@ -440,6 +478,8 @@ impl Detector {
             window: VecDeque::with_capacity(cfg.window + 1),
             streak: None,
             partial_streak: None,
+            stuck_streak: None,
+            stuck: [None; MAX_MOTORS],
             above: 0,
             above_partial: 0,
             eta,
@@ -496,7 +536,7 @@ impl Detector {
             };
             cmd[j] = c.clamp(p.u_min, p.u_max);
             if !self.detected.is_failed(j) {
-                target[j] = cmd[j];
+                target[j] = self.stuck[j].unwrap_or(cmd[j]);
             }
         }
         self.cmd = cmd;
@@ -609,6 +649,7 @@ impl Detector {
         if out.residual_norm < self.cfg.partial_threshold {
             self.streak = None;
             self.partial_streak = None;
+            self.stuck_streak = None;
             self.above = 0;
             self.above_partial = 0;
             return Ok(out);
@@ -617,6 +658,10 @@ impl Detector {
         // 4b. the best partial change of a single motor (module docs, "Partial faults")
         let partial = self.partial_fit(&r, out.residual_norm, &w);
         out.partial = partial.clone();
+        // 4c. a motor giving more than its command can: stuck
+        if self.stuck_step(&r, out.residual_norm, &w, &mut out)? {
+            return Ok(out);
+        }
         if out.residual_norm < self.cfg.threshold {
             self.streak = None;
             self.above = 0;
@@ -626,7 +671,13 @@ impl Detector {
         self.above += 1;
         // 4. which motors explain it
         let signature = |j: usize| -> Vector4<f64> {
-            let c = recent().map(|e| e.contrib[j]).sum::<Vector4<f64>>() / nw;
+            let c = self
+                .window
+                .iter()
+                .skip(1)
+                .map(|e| e.contrib[j])
+                .sum::<Vector4<f64>>()
+                / nw;
             // a loss lowers what the motor gave; a return adds what it is commanded
             let s = if self.detected.is_failed(j) { c } else { -c };
             s.component_mul(&w)
@@ -779,8 +830,115 @@ impl Detector {
         self.window.clear();
         self.streak = None;
         self.partial_streak = None;
+        self.stuck_streak = None;
         self.above = 0;
         self.above_partial = 0;
+    }
+
+    /// Steps 4c and 5c (module docs, "Stuck motors"): the best single motor
+    /// believed turning, healthy and not stuck, whose input offset `δ_j`
+    /// (the residual fitted by its believed thrust-and-moment column per unit
+    /// input `g_j`, `δ_j = g_j·r/|g_j|²`) leaves at most `max_unexplained`
+    /// and is positive by at least `min_partial_fraction` of
+    /// `max(ū_j, OBSERVABLE_SHARE u_max)`: more than its command can give,
+    /// which no loss of effectiveness does. The same motor for
+    /// `confirm_partial` samples once the window lies wholly after the
+    /// onset is declared stuck at the mean `ū_j + δ_j`. True if declared.
+    fn stuck_step(
+        &mut self,
+        r: &Vector4<f64>,
+        rn: f64,
+        w: &Vector4<f64>,
+        out: &mut Detection,
+    ) -> Result<bool, ModelError> {
+        let frame = self.healthy.frame();
+        let p = frame.params();
+        let inertia = frame.inertia();
+        let nw = self.cfg.window as f64;
+        let mut best: Option<(usize, f64, f64)> = None;
+        for j in 0..frame.motors() {
+            if self.detected.is_failed(j)
+                || self.stuck[j].is_some()
+                || self.eta[j] < self.cfg.degraded_threshold
+            {
+                continue;
+            }
+            let col = frame.s_rot().column(j);
+            let g = Vector4::new(
+                col[0] / inertia[0],
+                col[1] / inertia[1],
+                col[2] / inertia[2],
+                frame.s_tra()[(2, j)] / p.mass,
+            ) * self.eta[j];
+            let g = g.component_mul(w);
+            let gg = g.norm_squared();
+            if gg < 1e-300 {
+                continue;
+            }
+            let delta = g.dot(r) / gg;
+            let e = (r - g * delta).norm() / rn;
+            let u_mean = self.window.iter().skip(1).map(|x| x.u[j]).sum::<f64>() / nw;
+            let least = self.cfg.min_partial_fraction * u_mean.max(OBSERVABLE_SHARE * p.u_max);
+            if e > self.cfg.max_unexplained || delta < least {
+                continue;
+            }
+            if best.is_none_or(|(_, _, be)| e < be) {
+                best = Some((j, u_mean + delta, e));
+            }
+        }
+        let Some((j, input, _)) = best.filter(|_| self.above_partial >= self.cfg.window) else {
+            self.stuck_streak = None;
+            return Ok(false);
+        };
+        let n = self.cfg.window;
+        let mut st = match self.stuck_streak.take() {
+            Some(s) if s.motor == j => StuckStreak {
+                count: s.count + 1,
+                ..s
+            },
+            _ => StuckStreak {
+                motor: j,
+                count: 1,
+                inputs: VecDeque::with_capacity(2 * n + 1),
+            },
+        };
+        st.inputs.push_back(input);
+        if st.inputs.len() > 2 * n {
+            st.inputs.pop_front();
+        }
+        // the motor follows its lag to where it is stuck: declared once the
+        // last window's mean input is within 1 % of the one before
+        let last = st.inputs.iter().skip(n).sum::<f64>() / n as f64;
+        let before = st.inputs.iter().take(n).sum::<f64>() / n as f64;
+        let settled = st.inputs.len() == 2 * n && (last - before).abs() <= STUCK_SETTLED * last;
+        let count = st.count;
+        self.stuck_streak = Some(st);
+        if count < self.cfg.confirm_partial || !settled {
+            return Ok(false);
+        }
+        // where the lag is going: window means of u_s + (u_0 − u_s) e^{−t/τ}
+        // are ρ = e^{−N h/τ} apart in their distance to u_s
+        let tau = p.motor_time_constant;
+        let u_stuck = if tau > 0.0 {
+            let rho = (-(n as f64) * self.h / tau).exp();
+            last + (last - before) * rho / (1.0 - rho)
+        } else {
+            last
+        }
+        .clamp(p.u_min, p.u_max);
+        self.stuck[j] = Some(u_stuck);
+        self.u_model[j] = last.clamp(p.u_min, p.u_max);
+        out.event = Some(Event::Stuck {
+            motor: j as u8 + 1,
+            rpm: u_stuck.max(0.0).sqrt(),
+        });
+        self.restart();
+        Ok(true)
+    }
+
+    /// Per motor, the input (rpm²) it was declared stuck at, if any.
+    pub fn stuck(&self) -> [Option<f64>; MAX_MOTORS] {
+        self.stuck
     }
 
     /// Step 5b on this sample's partial fit, or its absence.

@@ -12,6 +12,13 @@
 //! rebuild). The controller side takes the declared η̂ in one place,
 //! `controller_side`: for now the nominal design with a degraded motor's
 //! command divided by η̂ (module docs there).
+//!
+//! Stuck motors ([`StuckMotor`] in [`Extras::stuck`]): from `t` the plant
+//! receives the stuck speed for that motor instead of its command (the
+//! motor's lag still applies); the detector sees the commands. The
+//! controller does not act on a declared [`Event::Stuck`] (its thesis
+//! allocator has no input fixed at a value): hexa motors stuck at +21 % rpm
+//! tilt the vehicle up to 0.2 rad on the stabilizer's feedback alone.
 
 use crate::detect::{Detector, DetectorConfig, Event};
 use multirotor_control::feedback::FeedbackLaw;
@@ -146,6 +153,19 @@ pub struct Extras {
     pub manoeuvre: Option<(f64, FlightState)>,
     /// Partial faults of the plant.
     pub drops: Vec<EffectivenessDrop>,
+    /// Motors of the plant that ignore their command from a time on.
+    pub stuck: Vec<StuckMotor>,
+}
+
+/// A motor of the plant turning at `rpm` from `t` on whatever it is
+/// commanded (its ESC stuck; the motor's lag still applies). Unknown to the
+/// detector, which sees the commands.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct StuckMotor {
+    pub t: f64,
+    /// 1-based motor number.
+    pub motor: u8,
+    pub rpm: f64,
 }
 
 /// Hover at 3 m for `duration` s with step `h`, the `events` applied to the
@@ -245,6 +265,7 @@ pub fn fly_observed(
     let mut drops = drops.into_iter().peekable();
     // a rebuilt plant starts its clock at 0: the time before the last rebuild
     let mut time_offset = 0.0;
+    let mut stuck_input: [Option<f64>; multirotor_thesis::frame::MAX_MOTORS] = Default::default();
     let mut plant = Plant::new(
         Dynamics::new(frame.clone(), FaultSet::none(kind))?,
         State::at_rest([0.0; 3], [0.0, 0.0, 3.0]),
@@ -341,7 +362,25 @@ pub fn fly_observed(
             }
         }
         plant.set_wrench(w)?;
-        plant.step(h, &u_cmd)?;
+        for st in extras.stuck.iter().filter(|st| st.t <= t) {
+            let j = usize::from(st.motor).wrapping_sub(1);
+            if j >= frame.motors() || !(st.rpm.is_finite() && st.rpm >= 0.0) {
+                return Err(ModelError::InvalidParameter {
+                    name: "stuck motor".into(),
+                    reason: format!("motor {} of {}, {} rpm", st.motor, frame.motors(), st.rpm),
+                });
+            }
+            stuck_input[j] = Some(st.rpm * st.rpm);
+        }
+        // the ESCs: a stuck one ignores its command; the detector sees the commands
+        let mut u_plant = u_cmd;
+        for (j, s) in stuck_input.iter().enumerate() {
+            if let Some(u) = s {
+                u_plant[j] = *u;
+                started = true;
+            }
+        }
+        plant.step(h, &u_plant)?;
         let s = *plant.state_vector();
         if started {
             max_tilt = max_tilt.max(s[1].abs()).max(s[2].abs());
@@ -359,6 +398,7 @@ pub fn fly_observed(
                 Event::Failed(_) => truth.is_failed(m) || true_eta[m] < cfg.failed_threshold,
                 Event::Restored(_) => !truth.is_failed(m) && true_eta[m] >= cfg.degraded_threshold,
                 Event::Degraded { .. } => !truth.is_failed(m) && true_eta[m] < 1.0,
+                Event::Stuck { .. } => !truth.is_failed(m) && stuck_input[m].is_some(),
             };
             if !right {
                 false_alarms += 1;
@@ -526,6 +566,7 @@ mod tests {
                 },
             )),
             drops: Vec::new(),
+            stuck: Vec::new(),
         }
     }
 
@@ -710,6 +751,43 @@ mod tests {
                 assert!(worst_delay < 0.3 && worst_error <= 0.05);
             }
         }
+    }
+
+    /// Every hexa motor stuck at 5,130 rpm (hover ≈ 4,243 rpm + 21 %) from
+    /// 2 s (seed = motor number; motor 2 is the brief's case): declared
+    /// stuck within 300 ms at that speed within 3 %, nothing else declared.
+    /// The controller does not act on it (module docs): the tilt is printed,
+    /// not bounded.
+    #[test]
+    fn a_motor_stuck_above_its_command_is_declared_stuck() {
+        let frame = Frame::physical(FrameKind::Hexa);
+        let (mut worst_delay, mut worst_error, mut worst_tilt) = (0.0f64, 0.0f64, 0.0f64);
+        for motor in 1..=6 {
+            let ex = Extras {
+                stuck: vec![StuckMotor {
+                    t: 2.0,
+                    motor,
+                    rpm: 5130.0,
+                }],
+                ..Extras::default()
+            };
+            let cfg = DetectorConfig::default();
+            let run = fly_extras(&frame, &[], cfg, 1e-3, 2.5, motor.into(), false, &ex).unwrap();
+            let [(t, Event::Stuck { motor: m, rpm })] = run.declared[..] else {
+                panic!("motor {motor}: {run:?}");
+            };
+            assert_eq!(m, motor, "{run:?}");
+            worst_delay = worst_delay.max(t - 2.0);
+            worst_error = worst_error.max((rpm / 5130.0 - 1.0).abs());
+            worst_tilt = worst_tilt.max(run.max_tilt);
+        }
+        println!(
+            "hexa motors stuck at 5130 rpm: declared after at most {:.0} ms, speed within \
+             {:.1} %, tilt at most {worst_tilt:.3} rad (not acted on)",
+            worst_delay * 1e3,
+            worst_error * 1e2
+        );
+        assert!(worst_delay < 0.3 && worst_error < 0.03);
     }
 
     fn drop(t: f64, motor: u8, effectiveness: f64) -> EffectivenessDrop {
