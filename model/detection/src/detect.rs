@@ -153,7 +153,6 @@
 //! and `ρ = e^{−N h/τ}`; from then on the prediction holds the motor there.
 //! A motor stuck *below* its command is indistinguishable from a loss of
 //! effectiveness while the command is steady and is declared degraded.
-//! The controller side does not act on a stuck motor (`detect_flight`).
 
 use multirotor_sim::sensors::{ImuSample, ImuSpec};
 use multirotor_thesis::dynamics::{Dynamics, StateVector};

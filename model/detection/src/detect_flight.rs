@@ -4,21 +4,17 @@
 //! [`crate::detect::Detector`] reports, from noisy [`multirotor_sim::sensors`]
 //! measurements only. No DDS; `detector_node` runs the same detector.
 //!
-//! Partial faults ([`EffectivenessDrop`] in [`Extras::drops`]): at `t` the
-//! plant is rebuilt where it is with `Dynamics::with_truth(η, 0)` (its
-//! columns of `S_rot`, `S_tra` (3.40)–(3.41) scaled; this harness's plant
-//! has no ground and no wind to carry over, its disturbance wrench is set
-//! every step, and the time of the declarations continues across the
-//! rebuild). The controller side takes the declared η̂ in one place,
-//! `controller_side`: for now the nominal design with a degraded motor's
-//! command divided by η̂ (module docs there).
-//!
-//! Stuck motors ([`StuckMotor`] in [`Extras::stuck`]): from `t` the plant
-//! receives the stuck speed for that motor instead of its command (the
-//! motor's lag still applies); the detector sees the commands. The
-//! controller does not act on a declared [`Event::Stuck`] (its thesis
-//! allocator has no input fixed at a value): hexa motors stuck at +21 % rpm
-//! tilt the vehicle up to 0.2 rad on the stabilizer's feedback alone.
+//! Partial faults ([`EffectivenessDrop`] in [`Extras::drops`]) and stuck
+//! motors ([`StuckMotor`] in [`Extras::stuck`]) are the plant's
+//! `Plant::set_partial_faults` from their time on (a degraded motor's
+//! columns of `S_rot`, `S_tra` (3.40)–(3.41) scaled by η; a stuck one at its
+//! speed through the motor lag, whatever it is commanded); the detector sees
+//! the commands. The controller side is told what the detector declares in
+//! one place, `declared_partial`: η̂ < 1 as degraded, a declared stuck
+//! speed as stuck, and designs on them with [`partial::allocate`]
+//! (`Frame::with_effectiveness`, the allocator's general method; a stuck
+//! motor's wrench moved to the right-hand side) and
+//! [`partial::controller_dynamics`].
 
 use crate::detect::{Detector, DetectorConfig, Event};
 use multirotor_control::feedback::FeedbackLaw;
@@ -31,6 +27,7 @@ use multirotor_thesis::error::ModelError;
 use multirotor_thesis::fault::FaultSet;
 use multirotor_thesis::frame::FrameKind;
 use multirotor_thesis::frame::{Frame, MotorVector};
+use multirotor_thesis::partial::{self, PartialFaults};
 
 /// One motor failing (or coming back) at a time.
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -85,62 +82,83 @@ pub struct DetectionRun {
 
 struct Control {
     law: Option<FeedbackLaw>,
-    /// The allocation's inputs, before `input_scale`.
     u_ff: MotorVector,
-    /// Per motor, what its command is multiplied by ([`controller_side`]).
-    input_scale: MotorVector,
 }
 
 /// The controller side (allocator, stabilizer) for the fault set `faults`
-/// and the effectiveness `eta` it is told (declared, or the truth for the oracle).
+/// and the partial faults `partial` it is told (declared, or the truth for
+/// the oracle): the thesis's design, or with partial faults
+/// [`partial::allocate`] (degraded columns scaled by
+/// `Frame::with_effectiveness`, the general method; a stuck motor's wrench
+/// on the right-hand side) and [`partial::controller_dynamics`].
 fn control_for(
     frame: &Frame,
     faults: FaultSet,
-    eta: &MotorVector,
+    partial: &PartialFaults,
     fs: &FlightState,
     last: MotorVector,
 ) -> Control {
-    let (design, input_scale) = controller_side(frame, eta);
-    let Ok(allocation) = Allocator::new(design.clone(), faults).and_then(|a| a.solve(fs)) else {
+    let allocation = if partial.is_empty() {
+        Allocator::new(frame.clone(), faults).and_then(|a| a.solve(fs))
+    } else {
+        partial::allocate(frame, faults, partial, fs, None)
+    };
+    let Ok(allocation) = allocation else {
         return Control {
             law: None,
             u_ff: last,
-            input_scale,
         };
     };
     let u_ff = allocation.u.unwrap_or(last);
-    let law = Dynamics::new(design, faults)
+    let law = partial::controller_dynamics(frame, faults, partial)
         .ok()
         .filter(|_| allocation.is_feasible())
         .and_then(|d| stabilizer_for(&d, &allocation, &StabilizerConfig::default()).ok());
-    Control {
-        law,
-        u_ff,
-        input_scale,
-    }
+    Control { law, u_ff }
 }
 
-/// Where the declared effectiveness `eta` goes on the controller side — the
-/// single place: the frame the allocator and stabilizer are designed on,
-/// and a per-motor factor on their commands.
-///
-/// TODO(effectiveness): once `Frame::with_effectiveness` is on main, design
-/// on `frame.with_effectiveness(eta)` (columns of `S_rot`, `S_tra`
-/// (3.40)–(3.41) scaled; the allocator's general method then shares the
-/// load out) with factors 1. Until then the nominal frame, and a degraded
-/// motor's command divided by its η̂: below saturation it then gives what
-/// the nominal design asks of it (η̂ u/η̂ = u), which the nominal design
-/// alone does not (octo motor 5 at 0.6: tilt 0.10 rad on the stabilizer's
-/// feedback alone, 0.04 rad so). It asks more of the weak motor than a
-/// redistribution would. Failed motors (η̂ = 0) are the fault set's.
-fn controller_side(frame: &Frame, eta: &MotorVector) -> (Frame, MotorVector) {
-    let mut scale = MotorVector::repeat(1.0);
-    for j in 0..frame.motors() {
-        if eta[j] > 0.0 && eta[j] < 1.0 {
-            scale[j] = 1.0 / eta[j];
+/// What the detector has declared beyond its fault set, as the controller
+/// takes it: every motor believed turning with η̂ < 1 degraded, every motor
+/// declared stuck at its speed. The one place the declared η̂ goes; a set
+/// [`PartialFaults::new`] refuses (it cannot, from a valid detector) is
+/// taken as none.
+fn declared_partial(frame: &Frame, detector: &Detector) -> PartialFaults {
+    let detected = detector.detected();
+    let eta = detector.effectiveness();
+    let stuck = detector.stuck();
+    let mut degraded = Vec::new();
+    let mut stuck_rpm = Vec::new();
+    for j in (0..frame.motors()).filter(|&j| !detected.is_failed(j)) {
+        let m = j as u32 + 1;
+        if let Some(u) = stuck[j] {
+            stuck_rpm.push((m, u.max(0.0).sqrt()));
+        } else if eta[j] > 0.0 && eta[j] < 1.0 {
+            degraded.push((m, eta[j]));
         }
     }
-    (frame.clone(), scale)
+    PartialFaults::new(frame, &detected, &degraded, &stuck_rpm)
+        .unwrap_or_else(|_| PartialFaults::none())
+}
+
+/// The plant's partial faults: `eta` (< 1) and `stuck` (rpm) of the motors
+/// not in `truth`.
+fn true_partial(
+    frame: &Frame,
+    truth: &FaultSet,
+    eta: &MotorVector,
+    stuck: &[Option<f64>],
+) -> Result<PartialFaults, ModelError> {
+    let mut degraded = Vec::new();
+    let mut stuck_rpm = Vec::new();
+    for j in (0..frame.motors()).filter(|&j| !truth.is_failed(j)) {
+        let m = j as u32 + 1;
+        if let Some(rpm) = stuck.get(j).copied().flatten() {
+            stuck_rpm.push((m, rpm));
+        } else if eta[j] < 1.0 {
+            degraded.push((m, eta[j]));
+        }
+    }
+    PartialFaults::new(frame, truth, &degraded, &stuck_rpm)
 }
 
 /// What else happens in a detection flight, unknown to the detector: body
@@ -253,19 +271,20 @@ pub fn fly_observed(
     let mut fs = FlightState::hover();
     let imu = ImuSpec::bmi088();
     let mut true_eta = MotorVector::repeat(1.0);
+    let mut true_stuck = vec![None; frame.motors()];
     let mut ctl = control_for(
         frame,
         FaultSet::none(kind),
-        &true_eta,
+        &PartialFaults::none(),
         &fs,
         MotorVector::zeros(),
     );
     let mut drops = extras.drops.clone();
     drops.sort_by(|a, b| a.t.total_cmp(&b.t));
     let mut drops = drops.into_iter().peekable();
-    // a rebuilt plant starts its clock at 0: the time before the last rebuild
-    let mut time_offset = 0.0;
-    let mut stuck_input: [Option<f64>; multirotor_thesis::frame::MAX_MOTORS] = Default::default();
+    let mut stucks = extras.stuck.clone();
+    stucks.sort_by(|a, b| a.t.total_cmp(&b.t));
+    let mut stucks = stucks.into_iter().peekable();
     let mut plant = Plant::new(
         Dynamics::new(frame.clone(), FaultSet::none(kind))?,
         State::at_rest([0.0; 3], [0.0, 0.0, 3.0]),
@@ -311,16 +330,18 @@ pub fn fly_observed(
             plant.set_fault_set(truth)?;
             started = true;
             if oracle {
-                ctl = control_for(frame, truth, &true_eta, &fs, ctl.u_ff);
+                let known = true_partial(frame, &truth, &true_eta, &true_stuck)?;
+                ctl = control_for(frame, truth, &known, &fs, ctl.u_ff);
             }
         }
+        let mut partial_changed = false;
         while let Some(d) = drops.next_if(|d| d.t <= t) {
             let j = usize::from(d.motor).wrapping_sub(1);
-            if j >= frame.motors() || !(0.0..=1.0).contains(&d.effectiveness) {
+            if j >= frame.motors() || !(d.effectiveness > 0.0 && d.effectiveness <= 1.0) {
                 return Err(ModelError::InvalidParameter {
                     name: "effectiveness drop".into(),
                     reason: format!(
-                        "motor {} of {}, effectiveness {} (need [0, 1])",
+                        "motor {} of {}, effectiveness {} (need (0, 1]; 0 is a MotorEvent failure)",
                         d.motor,
                         frame.motors(),
                         d.effectiveness
@@ -331,28 +352,33 @@ pub fn fly_observed(
                 silent_events += 1;
             }
             true_eta[j] = d.effectiveness;
-            // the plant's truth changes: rebuilt where it is (no ground, no
-            // wind in this harness; the wrench is set every step)
-            time_offset += plant.time();
-            plant = Plant::new(
-                Dynamics::new(frame.clone(), truth)?.with_truth(true_eta, [0.0; 3]),
-                plant.state(),
-                *plant.motor_u(),
-            )?;
+            partial_changed = true;
+        }
+        while let Some(st) = stucks.next_if(|st| st.t <= t) {
+            let j = usize::from(st.motor).wrapping_sub(1);
+            if let Some(s) = true_stuck.get_mut(j) {
+                *s = Some(st.rpm);
+            }
+            partial_changed = true;
+        }
+        if partial_changed {
+            // the plant's truth (validated there: motor, η, speed)
+            let known = true_partial(frame, &truth, &true_eta, &true_stuck)?;
+            plant.set_partial_faults(known.clone())?;
             started = true;
             if oracle {
-                ctl = control_for(frame, truth, &true_eta, &fs, ctl.u_ff);
+                ctl = control_for(frame, truth, &known, &fs, ctl.u_ff);
             }
         }
         if let Some((tm, m)) = extras.manoeuvre {
             if (t - tm).abs() < 0.5 * h {
                 fs = m;
-                let (set, eta) = if oracle {
-                    (truth, true_eta)
+                let (set, known) = if oracle {
+                    (truth, true_partial(frame, &truth, &true_eta, &true_stuck)?)
                 } else {
-                    (detector.detected(), detector.effectiveness())
+                    (detector.detected(), declared_partial(frame, &detector))
                 };
-                ctl = control_for(frame, set, &eta, &fs, ctl.u_ff);
+                ctl = control_for(frame, set, &known, &fs, ctl.u_ff);
             }
         }
         let mut w = Wrench::default();
@@ -362,25 +388,7 @@ pub fn fly_observed(
             }
         }
         plant.set_wrench(w)?;
-        for st in extras.stuck.iter().filter(|st| st.t <= t) {
-            let j = usize::from(st.motor).wrapping_sub(1);
-            if j >= frame.motors() || !(st.rpm.is_finite() && st.rpm >= 0.0) {
-                return Err(ModelError::InvalidParameter {
-                    name: "stuck motor".into(),
-                    reason: format!("motor {} of {}, {} rpm", st.motor, frame.motors(), st.rpm),
-                });
-            }
-            stuck_input[j] = Some(st.rpm * st.rpm);
-        }
-        // the ESCs: a stuck one ignores its command; the detector sees the commands
-        let mut u_plant = u_cmd;
-        for (j, s) in stuck_input.iter().enumerate() {
-            if let Some(u) = s {
-                u_plant[j] = *u;
-                started = true;
-            }
-        }
-        plant.step(h, &u_plant)?;
+        plant.step(h, &u_cmd)?;
         let s = *plant.state_vector();
         if started {
             max_tilt = max_tilt.max(s[1].abs()).max(s[2].abs());
@@ -392,26 +400,26 @@ pub fn fly_observed(
         let d = detector.update(&sample, &estimate, &u_cmd)?;
         observe(&plant, &detector, &d, &sample);
         if let Some(ev) = d.event {
-            declared.push((time_offset + plant.time(), ev));
+            declared.push((plant.time(), ev));
             let m = ev.motor() as usize - 1;
             let right = match ev {
                 Event::Failed(_) => truth.is_failed(m) || true_eta[m] < cfg.failed_threshold,
                 Event::Restored(_) => !truth.is_failed(m) && true_eta[m] >= cfg.degraded_threshold,
                 Event::Degraded { .. } => !truth.is_failed(m) && true_eta[m] < 1.0,
-                Event::Stuck { .. } => !truth.is_failed(m) && stuck_input[m].is_some(),
+                Event::Stuck { .. } => !truth.is_failed(m) && true_stuck[m].is_some(),
             };
             if !right {
                 false_alarms += 1;
             }
             if !oracle {
-                ctl = control_for(frame, d.detected, &detector.effectiveness(), &fs, ctl.u_ff);
+                let known = declared_partial(frame, &detector);
+                ctl = control_for(frame, d.detected, &known, &fs, ctl.u_ff);
             }
         }
         u_cmd = match &ctl.law {
             Some(law) => law.command(&estimate, 3.0, 0.0).u,
             None => ctl.u_ff,
-        }
-        .component_mul(&ctl.input_scale);
+        };
     }
     Ok(DetectionRun {
         declared,
@@ -755,9 +763,8 @@ mod tests {
 
     /// Every hexa motor stuck at 5,130 rpm (hover ≈ 4,243 rpm + 21 %) from
     /// 2 s (seed = motor number; motor 2 is the brief's case): declared
-    /// stuck within 300 ms at that speed within 3 %, nothing else declared.
-    /// The controller does not act on it (module docs): the tilt is printed,
-    /// not bounded.
+    /// stuck within 300 ms at that speed within 3 %, nothing else declared,
+    /// tilt < 0.1 rad (the controller then allocates around it).
     #[test]
     fn a_motor_stuck_above_its_command_is_declared_stuck() {
         let frame = Frame::physical(FrameKind::Hexa);
@@ -783,11 +790,11 @@ mod tests {
         }
         println!(
             "hexa motors stuck at 5130 rpm: declared after at most {:.0} ms, speed within \
-             {:.1} %, tilt at most {worst_tilt:.3} rad (not acted on)",
+             {:.1} %, tilt at most {worst_tilt:.3} rad",
             worst_delay * 1e3,
             worst_error * 1e2
         );
-        assert!(worst_delay < 0.3 && worst_error < 0.03);
+        assert!(worst_delay < 0.3 && worst_error < 0.03 && worst_tilt < 0.1);
     }
 
     fn drop(t: f64, motor: u8, effectiveness: f64) -> EffectivenessDrop {
