@@ -68,7 +68,8 @@ pub struct DetectionRun {
     pub false_alarms: usize,
     /// True failures that left no trace: the motor's loss was below what the
     /// detector can see ([`Detector::visibility`] < 1, e.g. commanded near
-    /// u_min), and returns while commanded at u_min (module docs of [`crate::detect`]).
+    /// u_min), and returns while commanded at u_min (module docs of [`crate::detect`]);
+    /// and effectiveness drops below what the partial fits can see.
     pub silent_events: usize,
     /// The plant's true effectiveness per motor at the end (1 healthy; a
     /// failed motor's is its factor, the fault set stops it).
@@ -348,7 +349,9 @@ pub fn fly_observed(
                     ),
                 });
             }
-            if detector.visibility(j) * (true_eta[j] - d.effectiveness).abs() < 1.0 {
+            // seen by the partial fits, above partial_threshold
+            let seen = detector.visibility(j) * cfg.threshold / cfg.partial_threshold;
+            if seen * (true_eta[j] - d.effectiveness).abs() < 1.0 {
                 silent_events += 1;
             }
             true_eta[j] = d.effectiveness;
@@ -795,6 +798,44 @@ mod tests {
             worst_error * 1e2
         );
         assert!(worst_delay < 0.3 && worst_error < 0.03 && worst_tilt < 0.1);
+    }
+
+    /// A partial loss on top of a failure: motor 1 fails at 0.5 s, then
+    /// hexa motor 3 / octo motor 5 drops to 0.6 at 1.5 s: failed, then
+    /// degraded within 300 ms with η̂ within ±0.05, nothing else, tilt
+    /// < 0.1 rad. The allocation told of it may park motors at u = 0: they
+    /// are reported not observable.
+    #[test]
+    fn a_partial_loss_after_a_failure_is_declared_and_estimated() {
+        for (kind, motor) in [(FrameKind::Hexa, 3u8), (FrameKind::Octo, 5)] {
+            let frame = Frame::physical(kind);
+            let ev = [MotorEvent {
+                t: 0.5,
+                motor: 1,
+                fails: true,
+            }];
+            let ex = Extras {
+                drops: vec![drop(1.5, motor, 0.6)],
+                ..Extras::default()
+            };
+            let cfg = DetectorConfig::default();
+            let run = fly_extras(&frame, &ev, cfg, 1e-3, 2.5, 9, false, &ex).unwrap();
+            let j = motor as usize - 1;
+            println!(
+                "{kind} {{1}} then motor {motor} to 0.6: declared {:?}; estimate {:.3}, \
+                 observable {:?}, tilt {:.3} rad",
+                run.declared, run.effectiveness[j], run.observable, run.max_tilt
+            );
+            let [(_, Event::Failed(1)), (t, Event::Degraded { motor: m, .. })] = run.declared[..]
+            else {
+                panic!("{run:?}");
+            };
+            assert_eq!(m, motor);
+            assert!(t - 1.5 < 0.3, "{run:?}");
+            assert_eq!(run.false_alarms, 0);
+            assert!((run.effectiveness[j] - 0.6).abs() <= 0.05, "{run:?}");
+            assert!(run.max_tilt < 0.1, "{run:?}");
+        }
     }
 
     fn drop(t: f64, motor: u8, effectiveness: f64) -> EffectivenessDrop {
