@@ -3,6 +3,18 @@
 //! stabilizer (Theorems 7, 8) are re-designed for the set the
 //! [`crate::detect::Detector`] reports, from noisy [`multirotor_sim::sensors`]
 //! measurements only. No DDS; `detector_node` runs the same detector.
+//!
+//! Partial faults ([`EffectivenessDrop`] in [`Extras::drops`]) and stuck
+//! motors ([`StuckMotor`] in [`Extras::stuck`]) are the plant's
+//! `Plant::set_partial_faults` from their time on (a degraded motor's
+//! columns of `S_rot`, `S_tra` (3.40)–(3.41) scaled by η; a stuck one at its
+//! speed through the motor lag, whatever it is commanded); the detector sees
+//! the commands. The controller side is told what the detector declares in
+//! one place, `declared_partial`: η̂ < 1 as degraded, a declared stuck
+//! speed as stuck, and designs on them with [`partial::allocate`]
+//! (`Frame::with_effectiveness`, the allocator's general method; a stuck
+//! motor's wrench moved to the right-hand side) and
+//! [`partial::controller_dynamics`].
 
 use crate::detect::{Detector, DetectorConfig, Event};
 use multirotor_control::feedback::FeedbackLaw;
@@ -15,6 +27,7 @@ use multirotor_thesis::error::ModelError;
 use multirotor_thesis::fault::FaultSet;
 use multirotor_thesis::frame::FrameKind;
 use multirotor_thesis::frame::{Frame, MotorVector};
+use multirotor_thesis::partial::{self, PartialFaults};
 
 /// One motor failing (or coming back) at a time.
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -24,6 +37,19 @@ pub struct MotorEvent {
     pub motor: u8,
     /// true: it fails; false: it turns again.
     pub fails: bool,
+}
+
+/// A motor of the plant dropping to `effectiveness` of its thrust and
+/// moment at `t` (a partial fault: its columns of `S_rot`, `S_tra`
+/// (3.40)–(3.41) scaled; 1 is healthy again, 0 is like a failure that still
+/// turns). Unknown to the detector.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct EffectivenessDrop {
+    pub t: f64,
+    /// 1-based motor number.
+    pub motor: u8,
+    /// In [0, 1].
+    pub effectiveness: f64,
 }
 
 /// What a detection flight did.
@@ -42,8 +68,17 @@ pub struct DetectionRun {
     pub false_alarms: usize,
     /// True failures that left no trace: the motor's loss was below what the
     /// detector can see ([`Detector::visibility`] < 1, e.g. commanded near
-    /// u_min), and returns while commanded at u_min (module docs of [`crate::detect`]).
+    /// u_min), and returns while commanded at u_min (module docs of [`crate::detect`]);
+    /// and effectiveness drops below what the partial fits can see.
     pub silent_events: usize,
+    /// The plant's true effectiveness per motor at the end (1 healthy; a
+    /// failed motor's is its factor, the fault set stops it).
+    pub true_effectiveness: MotorVector,
+    /// The detector's estimate η̂, its confidence and which motors it could
+    /// observe, at the end ([`Detector::effectiveness`]).
+    pub effectiveness: MotorVector,
+    pub effectiveness_confidence: MotorVector,
+    pub observable: Vec<bool>,
 }
 
 struct Control {
@@ -51,19 +86,80 @@ struct Control {
     u_ff: MotorVector,
 }
 
-fn control_for(frame: &Frame, faults: FaultSet, fs: &FlightState, last: MotorVector) -> Control {
-    let Ok(allocation) = Allocator::new(frame.clone(), faults).and_then(|a| a.solve(fs)) else {
+/// The controller side (allocator, stabilizer) for the fault set `faults`
+/// and the partial faults `partial` it is told (declared, or the truth for
+/// the oracle): the thesis's design, or with partial faults
+/// [`partial::allocate`] (degraded columns scaled by
+/// `Frame::with_effectiveness`, the general method; a stuck motor's wrench
+/// on the right-hand side) and [`partial::controller_dynamics`].
+fn control_for(
+    frame: &Frame,
+    faults: FaultSet,
+    partial: &PartialFaults,
+    fs: &FlightState,
+    last: MotorVector,
+) -> Control {
+    let allocation = if partial.is_empty() {
+        Allocator::new(frame.clone(), faults).and_then(|a| a.solve(fs))
+    } else {
+        partial::allocate(frame, faults, partial, fs, None)
+    };
+    let Ok(allocation) = allocation else {
         return Control {
             law: None,
             u_ff: last,
         };
     };
     let u_ff = allocation.u.unwrap_or(last);
-    let law = Dynamics::new(frame.clone(), faults)
+    let law = partial::controller_dynamics(frame, faults, partial)
         .ok()
         .filter(|_| allocation.is_feasible())
         .and_then(|d| stabilizer_for(&d, &allocation, &StabilizerConfig::default()).ok());
     Control { law, u_ff }
+}
+
+/// What the detector has declared beyond its fault set, as the controller
+/// takes it: every motor believed turning with η̂ < 1 degraded, every motor
+/// declared stuck at its speed. The one place the declared η̂ goes; a set
+/// [`PartialFaults::new`] refuses (it cannot, from a valid detector) is
+/// taken as none.
+fn declared_partial(frame: &Frame, detector: &Detector) -> PartialFaults {
+    let detected = detector.detected();
+    let eta = detector.effectiveness();
+    let stuck = detector.stuck();
+    let mut degraded = Vec::new();
+    let mut stuck_rpm = Vec::new();
+    for j in (0..frame.motors()).filter(|&j| !detected.is_failed(j)) {
+        let m = j as u32 + 1;
+        if let Some(u) = stuck[j] {
+            stuck_rpm.push((m, u.max(0.0).sqrt()));
+        } else if eta[j] > 0.0 && eta[j] < 1.0 {
+            degraded.push((m, eta[j]));
+        }
+    }
+    PartialFaults::new(frame, &detected, &degraded, &stuck_rpm)
+        .unwrap_or_else(|_| PartialFaults::none())
+}
+
+/// The plant's partial faults: `eta` (< 1) and `stuck` (rpm) of the motors
+/// not in `truth`.
+fn true_partial(
+    frame: &Frame,
+    truth: &FaultSet,
+    eta: &MotorVector,
+    stuck: &[Option<f64>],
+) -> Result<PartialFaults, ModelError> {
+    let mut degraded = Vec::new();
+    let mut stuck_rpm = Vec::new();
+    for j in (0..frame.motors()).filter(|&j| !truth.is_failed(j)) {
+        let m = j as u32 + 1;
+        if let Some(rpm) = stuck.get(j).copied().flatten() {
+            stuck_rpm.push((m, rpm));
+        } else if eta[j] < 1.0 {
+            degraded.push((m, eta[j]));
+        }
+    }
+    PartialFaults::new(frame, truth, &degraded, &stuck_rpm)
 }
 
 /// What else happens in a detection flight, unknown to the detector: body
@@ -74,6 +170,21 @@ pub struct Extras {
     pub pulses: Vec<(f64, f64, Wrench)>,
     /// From this time on, this flight state instead of hover (a manoeuvre).
     pub manoeuvre: Option<(f64, FlightState)>,
+    /// Partial faults of the plant.
+    pub drops: Vec<EffectivenessDrop>,
+    /// Motors of the plant that ignore their command from a time on.
+    pub stuck: Vec<StuckMotor>,
+}
+
+/// A motor of the plant turning at `rpm` from `t` on whatever it is
+/// commanded (its ESC stuck; the motor's lag still applies). Unknown to the
+/// detector, which sees the commands.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct StuckMotor {
+    pub t: f64,
+    /// 1-based motor number.
+    pub motor: u8,
+    pub rpm: f64,
 }
 
 /// Hover at 3 m for `duration` s with step `h`, the `events` applied to the
@@ -160,7 +271,21 @@ pub fn fly_observed(
     let kind = frame.kind();
     let mut fs = FlightState::hover();
     let imu = ImuSpec::bmi088();
-    let mut ctl = control_for(frame, FaultSet::none(kind), &fs, MotorVector::zeros());
+    let mut true_eta = MotorVector::repeat(1.0);
+    let mut true_stuck = vec![None; frame.motors()];
+    let mut ctl = control_for(
+        frame,
+        FaultSet::none(kind),
+        &PartialFaults::none(),
+        &fs,
+        MotorVector::zeros(),
+    );
+    let mut drops = extras.drops.clone();
+    drops.sort_by(|a, b| a.t.total_cmp(&b.t));
+    let mut drops = drops.into_iter().peekable();
+    let mut stucks = extras.stuck.clone();
+    stucks.sort_by(|a, b| a.t.total_cmp(&b.t));
+    let mut stucks = stucks.into_iter().peekable();
     let mut plant = Plant::new(
         Dynamics::new(frame.clone(), FaultSet::none(kind))?,
         State::at_rest([0.0; 3], [0.0, 0.0, 3.0]),
@@ -206,14 +331,57 @@ pub fn fly_observed(
             plant.set_fault_set(truth)?;
             started = true;
             if oracle {
-                ctl = control_for(frame, truth, &fs, ctl.u_ff);
+                let known = true_partial(frame, &truth, &true_eta, &true_stuck)?;
+                ctl = control_for(frame, truth, &known, &fs, ctl.u_ff);
+            }
+        }
+        let mut partial_changed = false;
+        while let Some(d) = drops.next_if(|d| d.t <= t) {
+            let j = usize::from(d.motor).wrapping_sub(1);
+            if j >= frame.motors() || !(d.effectiveness > 0.0 && d.effectiveness <= 1.0) {
+                return Err(ModelError::InvalidParameter {
+                    name: "effectiveness drop".into(),
+                    reason: format!(
+                        "motor {} of {}, effectiveness {} (need (0, 1]; 0 is a MotorEvent failure)",
+                        d.motor,
+                        frame.motors(),
+                        d.effectiveness
+                    ),
+                });
+            }
+            // seen by the partial fits, above partial_threshold
+            let seen = detector.visibility(j) * cfg.threshold / cfg.partial_threshold;
+            if seen * (true_eta[j] - d.effectiveness).abs() < 1.0 {
+                silent_events += 1;
+            }
+            true_eta[j] = d.effectiveness;
+            partial_changed = true;
+        }
+        while let Some(st) = stucks.next_if(|st| st.t <= t) {
+            let j = usize::from(st.motor).wrapping_sub(1);
+            if let Some(s) = true_stuck.get_mut(j) {
+                *s = Some(st.rpm);
+            }
+            partial_changed = true;
+        }
+        if partial_changed {
+            // the plant's truth (validated there: motor, η, speed)
+            let known = true_partial(frame, &truth, &true_eta, &true_stuck)?;
+            plant.set_partial_faults(known.clone())?;
+            started = true;
+            if oracle {
+                ctl = control_for(frame, truth, &known, &fs, ctl.u_ff);
             }
         }
         if let Some((tm, m)) = extras.manoeuvre {
             if (t - tm).abs() < 0.5 * h {
                 fs = m;
-                let set = if oracle { truth } else { detector.detected() };
-                ctl = control_for(frame, set, &fs, ctl.u_ff);
+                let (set, known) = if oracle {
+                    (truth, true_partial(frame, &truth, &true_eta, &true_stuck)?)
+                } else {
+                    (detector.detected(), declared_partial(frame, &detector))
+                };
+                ctl = control_for(frame, set, &known, &fs, ctl.u_ff);
             }
         }
         let mut w = Wrench::default();
@@ -236,15 +404,19 @@ pub fn fly_observed(
         observe(&plant, &detector, &d, &sample);
         if let Some(ev) = d.event {
             declared.push((plant.time(), ev));
-            let m = match ev {
-                Event::Failed(m) | Event::Restored(m) => m as usize - 1,
+            let m = ev.motor() as usize - 1;
+            let right = match ev {
+                Event::Failed(_) => truth.is_failed(m) || true_eta[m] < cfg.failed_threshold,
+                Event::Restored(_) => !truth.is_failed(m) && true_eta[m] >= cfg.degraded_threshold,
+                Event::Degraded { .. } => !truth.is_failed(m) && true_eta[m] < 1.0,
+                Event::Stuck { .. } => !truth.is_failed(m) && true_stuck[m].is_some(),
             };
-            let right = matches!(ev, Event::Failed(_)) == truth.is_failed(m);
             if !right {
                 false_alarms += 1;
             }
             if !oracle {
-                ctl = control_for(frame, d.detected, &fs, ctl.u_ff);
+                let known = declared_partial(frame, &detector);
+                ctl = control_for(frame, d.detected, &known, &fs, ctl.u_ff);
             }
         }
         u_cmd = match &ctl.law {
@@ -260,6 +432,10 @@ pub fn fly_observed(
         max_altitude_loss,
         false_alarms,
         silent_events,
+        true_effectiveness: true_eta,
+        effectiveness: detector.effectiveness(),
+        effectiveness_confidence: detector.effectiveness_confidence(),
+        observable: detector.observable(),
     })
 }
 
@@ -400,6 +576,8 @@ mod tests {
                     ..FlightState::hover()
                 },
             )),
+            drops: Vec::new(),
+            stuck: Vec::new(),
         }
     }
 
@@ -471,10 +649,394 @@ mod tests {
         }
     }
 
+    /// `motor` of a `kind` drops to `eta` at t = 2 s from hover: declared
+    /// degraded within 300 ms, its estimate within ±0.05 of `eta` by 1 s
+    /// after, the tilt < 0.1 rad, no other motor declared.
+    fn a_partial_loss_is_declared_and_estimated(kind: FrameKind, motor: u8, eta: f64, seed: u64) {
+        let frame = Frame::physical(kind);
+        let extras = Extras {
+            drops: vec![EffectivenessDrop {
+                t: 2.0,
+                motor,
+                effectiveness: eta,
+            }],
+            ..Extras::default()
+        };
+        let cfg = DetectorConfig::default();
+        let run = fly_extras(&frame, &[], cfg, 1e-3, 3.0, seed, false, &extras).unwrap();
+        let j = motor as usize - 1;
+        println!(
+            "{kind} motor {motor} to {eta} (seed {seed}): declared {:?}; estimate {:.3}, \
+             confidence {:.2}, max tilt {:.4} rad, observable {:?}",
+            run.declared
+                .iter()
+                .map(|(t, e)| (format!("{:.0} ms", (t - 2.0) * 1e3), *e))
+                .collect::<Vec<_>>(),
+            run.effectiveness[j],
+            run.effectiveness_confidence[j],
+            run.max_tilt,
+            run.observable,
+        );
+        let (t, first) = *run.declared.first().expect("declared");
+        assert!(
+            matches!(first, Event::Degraded { motor: m, .. } if m == motor),
+            "{run:?}"
+        );
+        assert!(t - 2.0 < 0.3, "declared after {} s", t - 2.0);
+        assert!(
+            run.declared.iter().all(|(_, e)| e.motor() == motor),
+            "{run:?}"
+        );
+        assert_eq!(run.false_alarms, 0, "{run:?}");
+        assert!(run.detected.is_empty(), "{run:?}");
+        assert!((run.effectiveness[j] - eta).abs() <= 0.05, "{run:?}");
+        assert!(run.observable[j]);
+        for k in (0..frame.motors()).filter(|&k| k != j) {
+            assert!((run.effectiveness[k] - 1.0).abs() <= 0.05, "{run:?}");
+        }
+        assert!(run.max_tilt < 0.1, "{run:?}");
+    }
+
+    #[test]
+    fn hexa_motor_3_at_60_percent_is_declared_degraded_and_estimated() {
+        a_partial_loss_is_declared_and_estimated(FrameKind::Hexa, 3, 0.6, 1);
+    }
+
+    #[test]
+    fn octo_motor_5_at_60_percent_is_declared_degraded_and_estimated() {
+        a_partial_loss_is_declared_and_estimated(FrameKind::Octo, 5, 0.6, 1);
+    }
+
     #[test]
     fn a_healthy_noisy_hover_raises_no_alarm() {
         let frame = Frame::physical(FrameKind::Octo);
         let run = fly(&frame, &[], DetectorConfig::default(), 1e-3, 3.0, 9).unwrap();
         assert!(run.declared.is_empty(), "{run:?}");
+    }
+
+    /// Every motor of the hexa and the octo dropping to η at 2 s (seed =
+    /// motor number): η from 0.8 to 0.4 declared degraded within 300 ms,
+    /// estimated within ±0.05, nothing else declared, tilt < 0.1 rad; η ≤ 0.2
+    /// declared failed (at most ~10 ms; the controller then stops using it).
+    #[test]
+    fn every_motor_losing_20_to_60_percent_is_declared_and_estimated() {
+        for kind in [FrameKind::Hexa, FrameKind::Octo] {
+            let frame = Frame::physical(kind);
+            for eta in [0.8, 0.7, 0.6, 0.5, 0.4, 0.2] {
+                let (mut worst_delay, mut worst_error, mut worst_tilt) = (0.0f64, 0.0f64, 0.0f64);
+                for motor in 1..=frame.motors() as u8 {
+                    let ex = Extras {
+                        drops: vec![drop(2.0, motor, eta)],
+                        ..Extras::default()
+                    };
+                    let cfg = DetectorConfig::default();
+                    let run =
+                        fly_extras(&frame, &[], cfg, 1e-3, 2.5, motor.into(), false, &ex).unwrap();
+                    let j = motor as usize - 1;
+                    let [(t, e)] = run.declared[..] else {
+                        panic!("{kind} motor {motor} at {eta}: {run:?}");
+                    };
+                    worst_delay = worst_delay.max(t - 2.0);
+                    worst_tilt = worst_tilt.max(run.max_tilt);
+                    if eta < cfg.failed_threshold + 0.1 {
+                        assert_eq!(e, Event::Failed(motor), "{run:?}");
+                        continue;
+                    }
+                    assert!(
+                        matches!(e, Event::Degraded { motor: m, .. } if m == motor),
+                        "{run:?}"
+                    );
+                    worst_error = worst_error.max((run.effectiveness[j] - eta).abs());
+                    assert!(run.max_tilt < 0.1, "{run:?}");
+                }
+                let what = if eta < DetectorConfig::default().failed_threshold + 0.1 {
+                    "failed".to_string()
+                } else {
+                    format!("degraded, estimate within ±{worst_error:.3},")
+                };
+                println!(
+                    "{kind} η = {eta}: declared {what} after at most {:.0} ms, \
+                     tilt at most {worst_tilt:.3} rad",
+                    worst_delay * 1e3
+                );
+                assert!(worst_delay < 0.3 && worst_error <= 0.05);
+            }
+        }
+    }
+
+    /// Every hexa motor stuck at 5,130 rpm (hover ≈ 4,243 rpm + 21 %) from
+    /// 2 s (seed = motor number; motor 2 is the brief's case): declared
+    /// stuck within 300 ms at that speed within 3 %, nothing else declared,
+    /// tilt < 0.1 rad (the controller then allocates around it).
+    #[test]
+    fn a_motor_stuck_above_its_command_is_declared_stuck() {
+        let frame = Frame::physical(FrameKind::Hexa);
+        let (mut worst_delay, mut worst_error, mut worst_tilt) = (0.0f64, 0.0f64, 0.0f64);
+        for motor in 1..=6 {
+            let ex = Extras {
+                stuck: vec![StuckMotor {
+                    t: 2.0,
+                    motor,
+                    rpm: 5130.0,
+                }],
+                ..Extras::default()
+            };
+            let cfg = DetectorConfig::default();
+            let run = fly_extras(&frame, &[], cfg, 1e-3, 2.5, motor.into(), false, &ex).unwrap();
+            let [(t, Event::Stuck { motor: m, rpm })] = run.declared[..] else {
+                panic!("motor {motor}: {run:?}");
+            };
+            assert_eq!(m, motor, "{run:?}");
+            worst_delay = worst_delay.max(t - 2.0);
+            worst_error = worst_error.max((rpm / 5130.0 - 1.0).abs());
+            worst_tilt = worst_tilt.max(run.max_tilt);
+        }
+        println!(
+            "hexa motors stuck at 5130 rpm: declared after at most {:.0} ms, speed within \
+             {:.1} %, tilt at most {worst_tilt:.3} rad",
+            worst_delay * 1e3,
+            worst_error * 1e2
+        );
+        assert!(worst_delay < 0.3 && worst_error < 0.03 && worst_tilt < 0.1);
+    }
+
+    /// A partial loss on top of a failure: motor 1 fails at 0.5 s, then
+    /// hexa motor 3 / octo motor 5 drops to 0.6 at 1.5 s: failed, then
+    /// degraded within 300 ms with η̂ within ±0.05, nothing else, tilt
+    /// < 0.1 rad. The allocation told of it may park motors at u = 0: they
+    /// are reported not observable.
+    #[test]
+    fn a_partial_loss_after_a_failure_is_declared_and_estimated() {
+        for (kind, motor) in [(FrameKind::Hexa, 3u8), (FrameKind::Octo, 5)] {
+            let frame = Frame::physical(kind);
+            let ev = [MotorEvent {
+                t: 0.5,
+                motor: 1,
+                fails: true,
+            }];
+            let ex = Extras {
+                drops: vec![drop(1.5, motor, 0.6)],
+                ..Extras::default()
+            };
+            let cfg = DetectorConfig::default();
+            let run = fly_extras(&frame, &ev, cfg, 1e-3, 2.5, 9, false, &ex).unwrap();
+            let j = motor as usize - 1;
+            println!(
+                "{kind} {{1}} then motor {motor} to 0.6: declared {:?}; estimate {:.3}, \
+                 observable {:?}, tilt {:.3} rad",
+                run.declared, run.effectiveness[j], run.observable, run.max_tilt
+            );
+            let [(_, Event::Failed(1)), (t, Event::Degraded { motor: m, .. })] = run.declared[..]
+            else {
+                panic!("{run:?}");
+            };
+            assert_eq!(m, motor);
+            assert!(t - 1.5 < 0.3, "{run:?}");
+            assert_eq!(run.false_alarms, 0);
+            assert!((run.effectiveness[j] - 0.6).abs() <= 0.05, "{run:?}");
+            assert!(run.max_tilt < 0.1, "{run:?}");
+        }
+    }
+
+    fn drop(t: f64, motor: u8, effectiveness: f64) -> EffectivenessDrop {
+        EffectivenessDrop {
+            t,
+            motor,
+            effectiveness,
+        }
+    }
+
+    /// The partial-fault twin of `no_alarm_from_pulses_and_a_pitch_manoeuvre`:
+    /// nothing declared, every motor observable, every estimate within ±0.05
+    /// of 1 (seeds 0–2).
+    #[test]
+    fn pulses_and_a_pitch_leave_every_estimate_at_1() {
+        for kind in [FrameKind::Hexa, FrameKind::Octo] {
+            let frame = Frame::physical(kind);
+            for seed in 0..3 {
+                let cfg = DetectorConfig::default();
+                let ex = pulses_and_a_pitch(10.0);
+                let run = fly_extras(&frame, &[], cfg, 1e-3, 10.0, seed, false, &ex).unwrap();
+                let n = frame.motors();
+                println!(
+                    "{kind} seed {seed}: declared {:?}; estimates {:.3?}, confidence {:.2?}",
+                    run.declared,
+                    &run.effectiveness.as_slice()[..n],
+                    &run.effectiveness_confidence.as_slice()[..n],
+                );
+                assert!(run.declared.is_empty(), "{kind} seed {seed}: {run:?}");
+                assert!(run.observable.iter().all(|&o| o), "{run:?}");
+                for j in 0..n {
+                    assert!((run.effectiveness[j] - 1.0).abs() <= 0.05, "{run:?}");
+                    assert!(run.effectiveness_confidence[j] > 0.5, "{run:?}");
+                }
+            }
+        }
+    }
+
+    /// A partial fault while the pulses and the manoeuvre go on: still
+    /// declared, and only it (hexa motor 3 to 0.6 at 2.5 s, between pulses).
+    #[test]
+    fn a_partial_loss_is_found_among_pulses_and_a_pitch() {
+        let frame = Frame::physical(FrameKind::Hexa);
+        let mut ex = pulses_and_a_pitch(6.0);
+        ex.drops = vec![drop(2.5, 3, 0.6)];
+        let run = fly_extras(
+            &frame,
+            &[],
+            DetectorConfig::default(),
+            1e-3,
+            6.0,
+            4,
+            false,
+            &ex,
+        )
+        .unwrap();
+        println!(
+            "among pulses: declared {:?}; estimate {:.3}",
+            run.declared, run.effectiveness[2]
+        );
+        assert_eq!(run.false_alarms, 0, "{run:?}");
+        let (t, e) = *run.declared.first().expect("declared");
+        assert!(matches!(e, Event::Degraded { motor: 3, .. }), "{run:?}");
+        assert!(t - 2.5 < 0.3, "{run:?}");
+        assert!((run.effectiveness[2] - 0.6).abs() <= 0.05, "{run:?}");
+        assert!(run.max_tilt < 0.15, "{run:?}");
+    }
+
+    /// Two steps: octo motor 2 to 0.8 at 1 s, then to 0.5 at 2 s, then
+    /// back to 1 at 3 s: each declared (the second as a refinement from the
+    /// first estimate, the last as a return), estimates within ±0.05.
+    #[test]
+    fn a_second_drop_refines_the_estimate_and_a_recovery_restores_it() {
+        let frame = Frame::physical(FrameKind::Octo);
+        let ex = Extras {
+            drops: vec![drop(1.0, 2, 0.8), drop(2.0, 2, 0.5), drop(3.0, 2, 1.0)],
+            ..Extras::default()
+        };
+        let mut at = Vec::new();
+        let mut k = 0usize;
+        let run = fly_observed(
+            &frame,
+            &[],
+            DetectorConfig::default(),
+            1e-3,
+            4.0,
+            5,
+            false,
+            &ex,
+            &mut |_, d, _, _| {
+                // the plant's own clock restarts where a drop rebuilds it
+                k += 1;
+                if k == 1900 || k == 2900 {
+                    at.push(d.effectiveness()[1]);
+                }
+            },
+        )
+        .unwrap();
+        println!(
+            "two steps and back: declared {:?}; estimate at 1.9 s, 2.9 s: {at:.3?}",
+            run.declared
+        );
+        assert_eq!(run.false_alarms, 0, "{run:?}");
+        let events: Vec<Event> = run.declared.iter().map(|&(_, e)| e).collect();
+        assert!(
+            matches!(
+                events[..],
+                [
+                    Event::Degraded { motor: 2, .. },
+                    Event::Degraded { motor: 2, .. },
+                    Event::Restored(2)
+                ]
+            ),
+            "{run:?}"
+        );
+        for (&(t, _), t0) in run.declared.iter().zip([1.0, 2.0, 3.0]) {
+            assert!(t - t0 < 0.3, "{run:?}");
+        }
+        assert_eq!(at.len(), 2);
+        assert!(
+            (at[0] - 0.8).abs() <= 0.05 && (at[1] - 0.5).abs() <= 0.05,
+            "{at:?}"
+        );
+        assert!((run.effectiveness[1] - 1.0).abs() <= 0.05, "{run:?}");
+    }
+
+    /// A degraded motor that then stops is declared failed (hexa motor 5 to
+    /// 0.6 at 1 s, failing at 2 s), and the set is held.
+    #[test]
+    fn a_degraded_motor_that_stops_is_declared_failed() {
+        let frame = Frame::physical(FrameKind::Hexa);
+        let ex = Extras {
+            drops: vec![drop(1.0, 5, 0.6)],
+            ..Extras::default()
+        };
+        let ev = [MotorEvent {
+            t: 2.0,
+            motor: 5,
+            fails: true,
+        }];
+        let run = fly_extras(
+            &frame,
+            &ev,
+            DetectorConfig::default(),
+            1e-3,
+            3.0,
+            6,
+            false,
+            &ex,
+        )
+        .unwrap();
+        println!("degraded then failed: declared {:?}", run.declared);
+        let events: Vec<Event> = run.declared.iter().map(|&(_, e)| e).collect();
+        assert!(
+            matches!(
+                events[..],
+                [Event::Degraded { motor: 5, .. }, Event::Failed(5)]
+            ),
+            "{run:?}"
+        );
+        assert!(run.declared[1].0 - 2.0 < 0.05, "{run:?}");
+        assert_eq!(run.detected, run.truth);
+        assert_eq!(run.effectiveness[4], 0.0);
+        assert!(run.max_tilt < 0.1, "{run:?}");
+    }
+
+    /// Hexa motor 1 fails; hover then holds motor 4 near u = 0. Its drop to
+    /// 0.6 leaves no trace: not observable, not estimated (held at 1,
+    /// confidence 0), counted silent, nothing declared for it.
+    #[test]
+    fn a_motor_near_zero_input_is_not_observable_and_not_estimated() {
+        let frame = Frame::physical(FrameKind::Hexa);
+        let ev = [MotorEvent {
+            t: 0.5,
+            motor: 1,
+            fails: true,
+        }];
+        let ex = Extras {
+            drops: vec![drop(1.5, 4, 0.6)],
+            ..Extras::default()
+        };
+        let run = fly_extras(
+            &frame,
+            &ev,
+            DetectorConfig::default(),
+            1e-3,
+            2.5,
+            7,
+            false,
+            &ex,
+        )
+        .unwrap();
+        println!(
+            "motor 4 near u = 0: declared {:?}; observable {:?}, estimate {:.3}, confidence {:.2}",
+            run.declared, run.observable, run.effectiveness[3], run.effectiveness_confidence[3]
+        );
+        let events: Vec<Event> = run.declared.iter().map(|&(_, e)| e).collect();
+        assert_eq!(events, [Event::Failed(1)], "{run:?}");
+        assert_eq!(run.observable, [false, true, true, false, true, true]);
+        assert_eq!(run.effectiveness[3], 1.0);
+        assert_eq!(run.effectiveness_confidence[3], 0.0);
+        assert_eq!(run.silent_events, 1, "{run:?}");
     }
 }
