@@ -114,3 +114,50 @@ def test_esc_telemetry_reports_a_failed_motor_in_its_first_sample(ros, launch, b
     # the flight controller's own view still has motor 2 commanded
     commanded = [m.rpm[1] for m in states if stamp(m) >= first_stopped]
     assert commanded and min(commanded) > 1000, commanded[:5]
+
+
+@pytest.mark.parametrize("frame,args,motor,kind,value", [
+    ("hexa", ["--degraded", "3:0.6"], 3, "degraded", 0.6),
+    ("octo", ["--degraded", "5:0.6"], 5, "degraded", 0.6),
+    ("hexa", ["--stuck", "2:5130"], 2, "stuck", 5130.0),
+])
+def test_a_partial_fault_is_declared_with_its_estimate_and_held(ros, launch, bins, tmp_path,
+                                                                frame, args, motor, kind, value):
+    """A motor that drops to 60 % (or sticks at hover + 20 %, 5,130 rpm) at 2 s
+    of a lockstep hover with the detector in the loop (docs/partial_faults.md):
+    `detected_fault_set`, read here by rclpy, names it with its estimate
+    within 0.05 (the speed within 3 %) within 300 ms of the fault, nothing
+    else is declared, the allocator and stabilizer fly on it, and the vehicle
+    holds with tilt < 0.1 rad."""
+    from multirotor_msgs.msg import FaultSet
+    from rclpy.qos import DurabilityPolicy, QoSProfile
+
+    detected = ros.subscribe(FaultSet, "detected_fault_set",
+                             QoSProfile(depth=10, durability=DurabilityPolicy.TRANSIENT_LOCAL))
+    p = launch([bins / "multirotor_launch", "--json", "--log-dir", tmp_path / "run",
+                "--frame", frame, *args, "--fail-at", "2", "--detect", "--duration", "3.5"],
+               name=f"{frame}-{kind}")
+    ros.wait_for(lambda: not p.alive(), 120, what="the launcher to end")
+    s = json.loads(p.stdout().strip().splitlines()[-1])
+    d = s["detection"]
+    events = d["events"]
+    assert [(e["motor"], e["kind"]) for e in events][:1] == [(motor, kind)], s
+    assert all(e["motor"] == motor for e in events), s
+    delay = events[0]["t"] - d["fault_published_t"]
+    assert 0.0 < delay <= 0.3, s
+    assert s["held"] is True and s["max_tilt_after_fault"] < 0.1, s
+    ros.wait_for(lambda: any(m.degraded_motors or m.stuck_motors for m in detected), 10,
+                 what="a detected_fault_set with the partial fault")
+    last = detected[-1]
+    assert list(last.failed_motors) == [], last
+    if kind == "degraded":
+        assert list(last.degraded_motors) == [motor] and not last.stuck_motors, last
+        assert abs(last.effectiveness[0] - value) <= 0.05, last
+        assert abs(d["effectiveness"][motor - 1] - value) <= 0.05, d
+        healthy = [e for j, e in enumerate(d["effectiveness"]) if j != motor - 1]
+        assert all(abs(e - 1.0) <= 0.05 for e in healthy), d
+    else:
+        assert list(last.stuck_motors) == [motor] and not last.degraded_motors, last
+        assert abs(last.stuck_rpm[0] - value) <= 0.03 * value, last
+    print(f"{frame} {kind} motor {motor}: declared after {delay * 1e3:.0f} ms, "
+          f"value {events[0]['value']:.3f}, tilt {s['max_tilt_after_fault']:.3f} rad")

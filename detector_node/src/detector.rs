@@ -8,7 +8,7 @@ use multirotor_model::{FaultSet, ModelError, MotorVector, StateVector};
 use multirotor_msgs::{
     builtin_interfaces::Time, msg, sensor_msgs::Imu, std_msgs::Header, RosMessage,
 };
-use multirotor_ros::convert::{fault_set_msg, state_from_msg};
+use multirotor_ros::convert::{faults_msg, state_from_msg};
 
 use crate::params::DetectorParams;
 
@@ -74,9 +74,10 @@ impl DetectorState {
         self.params.status_period = status_period;
     }
 
-    /// The detected set as a message.
+    /// The detected set as a message, with the motors found degraded (their
+    /// estimated effectiveness) or stuck (their speed).
     pub fn detected(&self) -> msg::FaultSet {
-        fault_set_msg(&self.detector.detected())
+        faults_msg(&self.detector.detected(), &self.detector.declared_partial())
     }
 
     pub fn detected_set(&self) -> FaultSet {
@@ -130,7 +131,16 @@ impl DetectorState {
                     self.last_event = Some((e, m.header.stamp.clone()));
                     self.message = match e {
                         Event::Failed(j) => format!("motor {j} failed"),
-                        Event::Restored(j) => format!("motor {j} turns again"),
+                        Event::Restored(j) => {
+                            format!("motor {j} turns again (or is healthy again)")
+                        }
+                        Event::Degraded {
+                            motor,
+                            effectiveness,
+                        } => format!("motor {motor} degraded: effectiveness {effectiveness:.3}"),
+                        Event::Stuck { motor, rpm } => {
+                            format!("motor {motor} stuck at {rpm:.0} rpm")
+                        }
                     };
                     log::warn!(
                         "{}: detected {}",
@@ -172,6 +182,12 @@ impl DetectorState {
             message: self.message.clone(),
             ..Default::default()
         };
+        let n = self.params.frame.motors();
+        let eta = self.detector.effectiveness();
+        let conf = self.detector.effectiveness_confidence();
+        st.effectiveness = (0..n).map(|j| eta[j]).collect();
+        st.effectiveness_confidence = (0..n).map(|j| conf[j]).collect();
+        st.effectiveness_observable = self.detector.observable();
         if let Some(d) = &self.last {
             st.residual = d.residual.to_vec();
             st.residual_norm = d.residual_norm;
@@ -184,9 +200,19 @@ impl DetectorState {
             }
         }
         if let Some((e, t)) = &self.last_event {
+            // a partial fault is a fault: failed = true (the message says which kind)
             (st.last_event_motor, st.last_event_failed) = match *e {
                 Event::Failed(j) => (j, true),
                 Event::Restored(j) => (j, false),
+                Event::Degraded { motor, .. } | Event::Stuck { motor, .. } => (motor, true),
+            };
+            (st.last_event_kind, st.last_event_value) = match *e {
+                Event::Failed(_) => (msg::DetectorStatus::EVENT_FAILED, 0.0),
+                Event::Restored(_) => (msg::DetectorStatus::EVENT_RESTORED, 0.0),
+                Event::Degraded { effectiveness, .. } => {
+                    (msg::DetectorStatus::EVENT_DEGRADED, effectiveness)
+                }
+                Event::Stuck { rpm, .. } => (msg::DetectorStatus::EVENT_STUCK, rpm),
             };
             st.last_event_stamp = t.clone();
         }

@@ -7,7 +7,7 @@ use std::{
     time::{Duration, Instant},
 };
 
-use multirotor_model::FaultSet;
+use multirotor_model::{FaultSet, PartialFaults};
 use multirotor_msgs::msg;
 use multirotor_procs::Child;
 use multirotor_ros::{convert, qos, topics, BoxError, Publisher, RosNode, Shutdown, Subscription};
@@ -97,7 +97,9 @@ pub struct Flight {
     /// (from the start) of the fault's publication and of each detected change.
     pub detection: Option<msg::DetectorStatus>,
     pub fault_t: Option<f64>,
-    pub detected_at: Vec<(f64, u8, bool)>,
+    /// (t, motor, failed, kind, value) of each declared change
+    /// (`DetectorStatus.last_event_*`).
+    pub detected_at: Vec<(f64, u8, bool, u8, f64)>,
     /// Why the flight ended early, if it did.
     pub error: Option<String>,
     ready: bool,
@@ -151,6 +153,7 @@ impl Flight {
     pub async fn fly(
         args: &Args,
         faults: &FaultSet,
+        partial: &PartialFaults,
         io: &mut Topics,
         children: &mut [Child],
         shutdown: &mut Shutdown,
@@ -179,7 +182,7 @@ impl Flight {
                 Some(s) = io.statuses.recv() => f.on_status(s, faults),
                 Some(d) = io.detections.recv() => f.on_detection(d),
                 Some(m) = recv_or_pending(io.truth.as_mut()) => f.on_truth(m),
-                Some(m) = io.states.recv() => f.on_state(m, args, faults, io)?,
+                Some(m) = io.states.recv() => f.on_state(m, args, (faults, partial), io)?,
             };
             if let Next::Done = next {
                 return Ok(f);
@@ -246,11 +249,17 @@ impl Flight {
     fn on_detection(&mut self, d: msg::DetectorStatus) -> Next {
         if d.last_event_motor != 0 {
             let t = d.last_event_stamp.as_secs_f64() - self.track.t0.unwrap_or(0.0);
-            let ev = (t, d.last_event_motor, d.last_event_failed);
+            let ev = (
+                t,
+                d.last_event_motor,
+                d.last_event_failed,
+                d.last_event_kind,
+                d.last_event_value,
+            );
             if !self
                 .detected_at
                 .iter()
-                .any(|e| (e.0 - t).abs() < 1e-9 && e.1 == ev.1)
+                .any(|e| (e.0 - t).abs() < 1e-9 && e.1 == ev.1 && e.3 == ev.3)
             {
                 self.detected_at.push(ev);
             }
@@ -289,7 +298,7 @@ impl Flight {
         &mut self,
         m: msg::MultirotorState,
         args: &Args,
-        faults: &FaultSet,
+        (faults, partial): (&FaultSet, &PartialFaults),
         io: &Topics,
     ) -> Result<Next, BoxError> {
         if !self.ready {
@@ -317,7 +326,7 @@ impl Flight {
         if !self.failed && t - t0 >= args.fail_at - 1e-9 {
             self.failed = true;
             self.fault_t = Some(t - t0);
-            io.fault_set.publish(convert::fault_set_msg(faults))?;
+            io.fault_set.publish(convert::faults_msg(faults, partial))?;
             log::info!("t = {:.4} s: failing motors {}", t - t0, faults.label());
             // with --detect nothing acknowledges the fault on the controller
             // side (it is not told) and the state's rpm are the commanded

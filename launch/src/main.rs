@@ -60,9 +60,17 @@ pub struct Args {
     /// (its own motor lag stands); not with --frame.
     #[arg(long, value_name = "FILE", conflicts_with = "frame")]
     pub vehicle: Option<String>,
-    /// Motors that fail, 1-based, comma separated.
-    #[arg(long, value_delimiter = ',', default_value = "1")]
-    pub failed: Vec<u32>,
+    /// Motors that fail, 1-based, comma separated (default 1; none when
+    /// --degraded or --stuck is given without it).
+    #[arg(long, value_delimiter = ',')]
+    pub failed: Option<Vec<u32>>,
+    /// Motors that lose effectiveness at --fail-at, MOTOR:EFFECTIVENESS,…
+    /// e.g. 3:0.6 (docs/partial_faults.md); published on `fault_set` with the failed ones.
+    #[arg(long, value_name = "M:ETA,...")]
+    pub degraded: Option<String>,
+    /// Motors stuck at a speed from --fail-at, MOTOR:RPM,…, e.g. 2:5130.
+    #[arg(long, value_name = "M:RPM,...")]
+    pub stuck: Option<String>,
     /// Simulated time at which they fail (s).
     #[arg(long, default_value_t = 0.5)]
     pub fail_at: f64,
@@ -197,11 +205,28 @@ fn start_children(
 
 /// Fly, stop everything, print the summary; whether the vehicle held.
 async fn run(args: Args) -> Result<bool, BoxError> {
-    let kind = match &args.vehicle {
-        Some(v) => multirotor_model::vehicle::load(v)?.kind(),
-        None => args.frame,
+    let frame = match &args.vehicle {
+        Some(v) => multirotor_model::vehicle::load(v)?,
+        None => multirotor_model::Frame::physical(args.frame),
     };
-    let faults = FaultSet::from_list(kind, &args.failed)?;
+    let kind = frame.kind();
+    let partial_given = args.degraded.is_some() || args.stuck.is_some();
+    let failed = match &args.failed {
+        Some(f) => f.clone(),
+        None if partial_given => Vec::new(),
+        None => vec![1],
+    };
+    let faults = FaultSet::from_list(kind, &failed)?;
+    let pairs = |name: &str, v: &Option<String>| match v {
+        Some(t) => multirotor_model::partial::parse_pairs(name, t),
+        None => Ok(Vec::new()),
+    };
+    let partial = multirotor_model::PartialFaults::new(
+        &frame,
+        &faults,
+        &pairs("degraded", &args.degraded)?,
+        &pairs("stuck", &args.stuck)?,
+    )?;
     if !(args.fail_at.is_finite() && args.duration.is_finite() && args.duration > 0.0) {
         return Err("--fail-at and --duration must be finite, --duration positive".into());
     }
@@ -248,6 +273,7 @@ async fn run(args: Args) -> Result<bool, BoxError> {
     let flown = Flight::fly(
         &args,
         &faults,
+        &partial,
         &mut io,
         &mut children,
         &mut shutdown,
@@ -266,7 +292,9 @@ async fn run(args: Args) -> Result<bool, BoxError> {
     if args.foxglove.is_some() && stopped_by_user {
         flight.error = None;
     }
-    summary::print(&args, &faults, &flight, wall_s, &stopped, &log_dir);
+    summary::print(
+        &args, &faults, &partial, &flight, wall_s, &stopped, &log_dir,
+    );
     if let Some(e) = flight.error {
         eprintln!("multirotor_launch: {e}");
         return Err(e.into());

@@ -2,7 +2,8 @@
 
 use std::path::Path;
 
-use multirotor_model::FaultSet;
+use multirotor_model::{FaultSet, PartialFaults};
+use multirotor_msgs::msg;
 use multirotor_ros::convert;
 use serde_json::json;
 
@@ -47,6 +48,7 @@ pub fn held(f: &Flight, args: &Args) -> bool {
 pub fn print(
     args: &Args,
     faults: &FaultSet,
+    partial: &PartialFaults,
     f: &Flight,
     wall_s: f64,
     nodes: &[String],
@@ -71,6 +73,7 @@ pub fn print(
         let summary = json!({
             "frame": args.vehicle.clone().unwrap_or_else(|| args.frame.name().to_string()),
             "failed_motors": faults.failed_motors(),
+            "partial_faults": partial.label(),
             "fail_at": args.fail_at,
             "duration": args.duration,
             "mode": mode,
@@ -101,9 +104,20 @@ pub fn print(
             "detection": args.detect.then(|| json!({
                 "detected_motors": f.detection.as_ref().map(|d| d.detected_motors.clone()),
                 "fault_published_t": f.fault_t,
-                "events": f.detected_at.iter().map(|(t, m, failed)| json!({
+                "events": f.detected_at.iter().map(|(t, m, failed, kind, value)| json!({
                     "t": t, "motor": m, "failed": failed,
+                    "kind": match *kind {
+                        msg::DetectorStatus::EVENT_FAILED => "failed",
+                        msg::DetectorStatus::EVENT_RESTORED => "restored",
+                        msg::DetectorStatus::EVENT_DEGRADED => "degraded",
+                        msg::DetectorStatus::EVENT_STUCK => "stuck",
+                        _ => "none",
+                    },
+                    "value": value,
                 })).collect::<Vec<_>>(),
+                "effectiveness": f.detection.as_ref().map(|d| d.effectiveness.clone()),
+                "effectiveness_confidence": f.detection.as_ref().map(|d| d.effectiveness_confidence.clone()),
+                "effectiveness_observable": f.detection.as_ref().map(|d| d.effectiveness_observable.clone()),
             })),
             "error": f.error,
             "logs": log_dir.display().to_string(),

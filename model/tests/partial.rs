@@ -244,14 +244,8 @@ fn tolerance_bounds_are_confirmed_by_flights() {
     .unwrap();
     assert!((e.type_i.unwrap() - 0.549).abs() < 2e-3, "{e:?}");
     assert!((e.held.unwrap() - 0.366).abs() < 2e-3, "{e:?}");
-    for entry in [&e] {
-        assert_eq!(entry.flights.len(), 4);
-        assert!(
-            entry.flights.iter().all(|c| c.agrees),
-            "{:?}",
-            entry.flights
-        );
-    }
+    assert_eq!(e.flights.len(), 4);
+    assert!(e.flights.iter().all(|c| c.agrees), "{:?}", e.flights);
     // a single complete failure of the hexa is held: every entry of its intact set is 0
     let e = entry(&hexa, FaultSet::none(FrameKind::Hexa), 3, 1e-3, 0.02, &cfg).unwrap();
     assert_eq!((e.type_i, e.held), (Some(0.0), Some(0.0)));

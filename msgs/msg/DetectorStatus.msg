@@ -29,3 +29,12 @@ string message
 float64[] effectiveness
 float64[] effectiveness_confidence
 bool[] effectiveness_observable
+# The kind of the last declared change (last_event_motor, last_event_stamp), and its value:
+# the estimated effectiveness when DEGRADED, the speed (rpm) when STUCK, else 0.
+uint8 EVENT_NONE=0
+uint8 EVENT_FAILED=1
+uint8 EVENT_RESTORED=2
+uint8 EVENT_DEGRADED=3
+uint8 EVENT_STUCK=4
+uint8 last_event_kind
+float64 last_event_value

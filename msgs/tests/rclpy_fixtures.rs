@@ -221,6 +221,8 @@ fn rust_and_rclpy_agree() {
             effectiveness: vec![0.0, 0.625],
             effectiveness_confidence: vec![1.0, 0.5],
             effectiveness_observable: vec![true, false],
+            last_event_kind: DetectorStatus::EVENT_DEGRADED,
+            last_event_value: 0.625,
         },
         false,
     );

@@ -159,6 +159,7 @@ use multirotor_thesis::dynamics::{Dynamics, StateVector};
 use multirotor_thesis::error::ModelError;
 use multirotor_thesis::fault::FaultSet;
 use multirotor_thesis::frame::{Frame, MotorVector, MAX_MOTORS};
+use multirotor_thesis::partial::PartialFaults;
 use nalgebra::{Matrix2, Vector2, Vector3, Vector4};
 use std::collections::VecDeque;
 
@@ -938,6 +939,29 @@ impl Detector {
     /// Per motor, the input (rpm²) it was declared stuck at, if any.
     pub fn stuck(&self) -> [Option<f64>; MAX_MOTORS] {
         self.stuck
+    }
+
+    /// What the detector has declared beyond its fault set, as the
+    /// controller takes it (and `detected_fault_set` carries it): every motor
+    /// believed turning with η̂ < 1 degraded, every motor declared stuck at
+    /// its speed. A set [`PartialFaults::new`] refuses (it cannot, from a
+    /// valid detector) is taken as none.
+    pub fn declared_partial(&self) -> PartialFaults {
+        let frame = self.healthy.frame();
+        let detected = self.detected();
+        let eta = self.effectiveness();
+        let mut degraded = Vec::new();
+        let mut stuck_rpm = Vec::new();
+        for j in (0..frame.motors()).filter(|&j| !detected.is_failed(j)) {
+            let m = j as u32 + 1;
+            if let Some(u) = self.stuck[j] {
+                stuck_rpm.push((m, u.max(0.0).sqrt()));
+            } else if eta[j] > 0.0 && eta[j] < 1.0 {
+                degraded.push((m, eta[j]));
+            }
+        }
+        PartialFaults::new(frame, &detected, &degraded, &stuck_rpm)
+            .unwrap_or_else(|_| PartialFaults::none())
     }
 
     /// Step 5b on this sample's partial fit, or its absence.

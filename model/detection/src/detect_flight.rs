@@ -118,29 +118,6 @@ fn control_for(
     Control { law, u_ff }
 }
 
-/// What the detector has declared beyond its fault set, as the controller
-/// takes it: every motor believed turning with η̂ < 1 degraded, every motor
-/// declared stuck at its speed. The one place the declared η̂ goes; a set
-/// [`PartialFaults::new`] refuses (it cannot, from a valid detector) is
-/// taken as none.
-fn declared_partial(frame: &Frame, detector: &Detector) -> PartialFaults {
-    let detected = detector.detected();
-    let eta = detector.effectiveness();
-    let stuck = detector.stuck();
-    let mut degraded = Vec::new();
-    let mut stuck_rpm = Vec::new();
-    for j in (0..frame.motors()).filter(|&j| !detected.is_failed(j)) {
-        let m = j as u32 + 1;
-        if let Some(u) = stuck[j] {
-            stuck_rpm.push((m, u.max(0.0).sqrt()));
-        } else if eta[j] > 0.0 && eta[j] < 1.0 {
-            degraded.push((m, eta[j]));
-        }
-    }
-    PartialFaults::new(frame, &detected, &degraded, &stuck_rpm)
-        .unwrap_or_else(|_| PartialFaults::none())
-}
-
 /// The plant's partial faults: `eta` (< 1) and `stuck` (rpm) of the motors
 /// not in `truth`.
 fn true_partial(
@@ -379,7 +356,7 @@ pub fn fly_observed(
                 let (set, known) = if oracle {
                     (truth, true_partial(frame, &truth, &true_eta, &true_stuck)?)
                 } else {
-                    (detector.detected(), declared_partial(frame, &detector))
+                    (detector.detected(), detector.declared_partial())
                 };
                 ctl = control_for(frame, set, &known, &fs, ctl.u_ff);
             }
@@ -415,7 +392,7 @@ pub fn fly_observed(
                 false_alarms += 1;
             }
             if !oracle {
-                let known = declared_partial(frame, &detector);
+                let known = detector.declared_partial();
                 ctl = control_for(frame, d.detected, &known, &fs, ctl.u_ff);
             }
         }
