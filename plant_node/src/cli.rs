@@ -364,6 +364,17 @@ pub struct SimulateArgs {
     /// model and the commands it sent (docs/disturbance.md).
     #[arg(long)]
     pub predict_delay: bool,
+    /// Fly with the detector in the loop (docs/detection.md): the controller
+    /// is told nothing, the allocator and stabilizer act on what the detector
+    /// declares from noisy IMU samples (1 kHz), as `--detect` does over DDS.
+    /// The detection flight is a hover at 3 m from rest: it takes the frame,
+    /// --failed/--fail-at, --degraded/--stuck/--degraded-at, --duration and
+    /// --seed; other flight options are refused.
+    #[arg(long)]
+    pub detect: bool,
+    /// Seed of the sensor noise with --detect.
+    #[arg(long, default_value_t = 0)]
+    pub seed: u64,
 }
 
 /// How the plant differs from the vehicle the controller assumes
@@ -453,6 +464,9 @@ pub fn simulate(
     gain: &GainArgs,
     sim: &SimulateArgs,
 ) -> Result<Value, ModelError> {
+    if sim.detect {
+        return simulate_detect(frame, sim);
+    }
     let f = frame.frame()?;
     let faults = frame.fault_set(&f)?;
     let mut sc = Scenario::new(f, faults);
@@ -741,4 +755,118 @@ fn position_args(sc: &mut Scenario, sim: &SimulateArgs) -> Result<(), ModelError
 /// The `plant_node` binary.
 pub fn main() -> ExitCode {
     multirotor_cli::main::<Command>(crate::node::main)
+}
+
+/// `simulate --detect`: the detection flight of `multirotor_model::detect_flight`
+/// with the faults of the command line; the JSON's `detection` holds what
+/// was declared (motor, kind, estimate or speed, simulated time) and the
+/// estimates every 10 ms.
+fn simulate_detect(frame: &FrameArgs, sim: &SimulateArgs) -> Result<Value, ModelError> {
+    use multirotor_model::detect::{DetectorConfig, Event};
+    use multirotor_model::detect_flight::{
+        fly_observed, EffectivenessDrop, Extras, MotorEvent, StuckMotor,
+    };
+    let f = frame.frame()?;
+    let faults = frame.fault_set(&f)?;
+    let pairs = |name: &str, v: &Option<String>| match v {
+        Some(t) => multirotor_model::partial::parse_pairs(name, t),
+        None => Ok(Vec::new()),
+    };
+    let degraded = pairs("degraded", &sim.degraded)?;
+    let stuck = pairs("stuck", &sim.stuck)?;
+    // validated as a fault set of this frame (refused with the reason)
+    multirotor_model::PartialFaults::new(&f, &faults, &degraded, &stuck)?;
+    if sim.stabilize || sim.wind.iter().any(|w| *w != 0.0) || sim.disturbance.is_some() {
+        return Err(ModelError::InvalidParameter {
+            name: "detect".into(),
+            reason: "the detection flight has its own stabilizer and still air: give only the frame, the faults, --duration and --seed".into(),
+        });
+    }
+    let h = 1e-3;
+    let t_fail = sim.fail_at.unwrap_or(0.0);
+    let t_partial = sim.degraded_at.unwrap_or(0.0);
+    let events: Vec<MotorEvent> = faults
+        .failed_motors()
+        .iter()
+        .map(|&m| MotorEvent {
+            t: t_fail,
+            motor: m,
+            fails: true,
+        })
+        .collect();
+    let extras = Extras {
+        drops: degraded
+            .iter()
+            .map(|&(m, e)| EffectivenessDrop {
+                t: t_partial,
+                motor: m as u8,
+                effectiveness: e,
+            })
+            .collect(),
+        stuck: stuck
+            .iter()
+            .map(|&(m, r)| StuckMotor {
+                t: t_partial,
+                motor: m as u8,
+                rpm: r,
+            })
+            .collect(),
+        ..Extras::default()
+    };
+    let n = f.motors();
+    let mut estimates: Vec<Value> = Vec::new();
+    let mut k = 0usize;
+    let run = fly_observed(
+        &f,
+        &events,
+        DetectorConfig::default(),
+        h,
+        sim.duration,
+        sim.seed,
+        false,
+        &extras,
+        &mut |_, d, _, _| {
+            if k.is_multiple_of(10) {
+                let e = d.effectiveness();
+                estimates.push(json!([
+                    k as f64 * h,
+                    (0..n).map(|j| e[j]).collect::<Vec<_>>()
+                ]));
+            }
+            k += 1;
+        },
+    )?;
+    let declared: Vec<Value> = run
+        .declared
+        .iter()
+        .map(|(t, e)| match *e {
+            Event::Failed(m) => json!({"motor": m, "kind": "failed", "t": t}),
+            Event::Restored(m) => json!({"motor": m, "kind": "restored", "t": t}),
+            Event::Degraded {
+                motor,
+                effectiveness,
+            } => {
+                json!({"motor": motor, "kind": "degraded", "effectiveness": effectiveness, "t": t})
+            }
+            Event::Stuck { motor, rpm } => {
+                json!({"motor": motor, "kind": "stuck", "rpm": rpm, "t": t})
+            }
+        })
+        .collect();
+    Ok(json!({
+        "detection": {
+            "declared": declared,
+            "estimates": estimates,
+            "final_effectiveness": (0..n).map(|j| run.effectiveness[j]).collect::<Vec<_>>(),
+            "final_confidence": (0..n).map(|j| run.effectiveness_confidence[j]).collect::<Vec<_>>(),
+            "observable": run.observable,
+            "true_effectiveness": (0..n).map(|j| run.true_effectiveness[j]).collect::<Vec<_>>(),
+            "detected_motors": run.detected.failed_motors(),
+            "false_alarms": run.false_alarms,
+            "silent_events": run.silent_events,
+        },
+        "max_tilt": run.max_tilt,
+        "max_altitude_loss": run.max_altitude_loss,
+        "failed_motors": faults.failed_motors(),
+    }))
 }

@@ -408,3 +408,71 @@ fn wind_a_gust_and_model_error_through_the_command_line() {
         assert!(text.contains(why), "{flag} {value}: {text}");
     }
 }
+
+/// Partial faults through the command line (docs/partial_faults.md): a hexa
+/// motor at 60 % from t = 1 s, known to the controller, is held; with
+/// `--detect` the detector declares it with its estimate.
+#[test]
+fn a_degraded_motor_is_flown_and_with_detect_declared() {
+    let v = simulate(&[
+        "--frame",
+        "hexa",
+        "--degraded",
+        "3:0.6",
+        "--degraded-at",
+        "1",
+        "--stabilize",
+        "--duration",
+        "3",
+        "--step",
+        "5e-4",
+    ]);
+    assert!(v["max_tilt"].as_f64().unwrap() < 0.05, "{v}");
+    assert_eq!(v["partial_faults"]["degraded"][0]["motor"], 3);
+    assert_eq!(v["allocation_assumed"], "degraded 3:0.6");
+    // the weak motor turns faster: 1/√0.6 of the others'
+    let rpm: Vec<f64> = v["final"]["rpm"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .map(|x| x.as_f64().unwrap())
+        .collect();
+    assert!(
+        (rpm[2] / rpm[0] - 1.0 / 0.6f64.sqrt()).abs() < 0.01,
+        "{rpm:?}"
+    );
+    let d = simulate(&[
+        "--frame",
+        "hexa",
+        "--degraded",
+        "3:0.6",
+        "--degraded-at",
+        "1",
+        "--detect",
+        "--duration",
+        "2",
+    ]);
+    let declared = d["detection"]["declared"].as_array().unwrap();
+    assert_eq!(declared.len(), 1, "{d}");
+    assert_eq!(declared[0]["kind"], "degraded");
+    assert_eq!(declared[0]["motor"], 3);
+    let t = declared[0]["t"].as_f64().unwrap();
+    assert!(t > 1.0 && t <= 1.3, "{d}");
+    assert!((declared[0]["effectiveness"].as_f64().unwrap() - 0.6).abs() <= 0.05);
+    assert!(d["max_tilt"].as_f64().unwrap() < 0.1);
+    // and a bad one is refused with the reason
+    let out = Command::new(env!("CARGO_BIN_EXE_plant_node"))
+        .args([
+            "simulate",
+            "--frame",
+            "hexa",
+            "--failed",
+            "3",
+            "--degraded",
+            "3:0.6",
+        ])
+        .output()
+        .expect("run plant_node");
+    assert!(!out.status.success());
+    assert!(String::from_utf8_lossy(&out.stderr).contains("already failed"));
+}
