@@ -38,7 +38,7 @@ pub use multirotor_thesis::{
     sensitivity, tilt_margin, vehicle,
 };
 
-pub use multirotor_control::{feedback, position, rejection};
+pub use multirotor_control::{feedback, landing, position, rejection, spin_down};
 
 /// Upset recovery: the law (`multirotor_control::recovery`) and upsets flown
 /// through the simulation (`multirotor_sim::upset`), at one path.

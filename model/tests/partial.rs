@@ -250,3 +250,81 @@ fn tolerance_bounds_are_confirmed_by_flights() {
     let e = entry(&hexa, FaultSet::none(FrameKind::Hexa), 3, 1e-3, 0.02, &cfg).unwrap();
     assert_eq!((e.type_i, e.held), (Some(0.0), Some(0.0)));
 }
+
+fn pair_landing(
+    fail_at: Option<f64>,
+    tau: f64,
+    telemetry: bool,
+    offset: [f64; 3],
+) -> (f64, f64, f64) {
+    let kind = FrameKind::Hexa;
+    let mut sc = Scenario::new(Frame::physical(kind), FaultSet::new(kind, &[1, 2]).unwrap());
+    sc.fail_at = fail_at;
+    sc.failed_motor_time_constant = tau;
+    sc.esc_telemetry = telemetry;
+    sc.initial_offset = offset;
+    sc.stabilizer = Some(StabilizerConfig::default());
+    sc.position = Some(Default::default());
+    sc.initial_position = [0.0, 0.0, 10.0];
+    sc.duration = 40.0;
+    sc.step = 1e-3;
+    let mut max_tilt: f64 = 0.0;
+    let r = run(&sc, |smp| {
+        max_tilt = max_tilt.max(smp.plant.rotation()[(2, 2)].clamp(-1.0, 1.0).acos());
+    })
+    .unwrap();
+    let td = r.touchdown.expect("it lands");
+    assert!(r.on_ground);
+    (max_tilt, td.impact_speed, td.horizontal_speed)
+}
+
+/// The hexa adjacent pair {1, 2} cannot hold and lands (docs/physics.md).
+/// Its landing steers the horizontal velocity too: from a 0.02 rad push in
+/// any direction it touches down at ≤ 0.5 m/s vertically and ≤ 1 m/s
+/// horizontally (5.9 m/s before); failed in flight, its rotors spinning
+/// down, it does not flip when the controller reads their speeds (ESC
+/// telemetry) or predicts them with the plant's time constant, and it
+/// flips when it assumes they stop at once (the thesis's model).
+#[test]
+fn a_landing_that_cannot_hold_does_not_slide_and_a_pair_failing_in_flight_does_not_flip() {
+    for offset in [
+        [0.0, 0.02, 0.0],
+        [0.0, -0.02, 0.0],
+        [0.0, 0.0, 0.02],
+        [0.0, 0.0, -0.02],
+    ] {
+        let (tilt, v, h) = pair_landing(None, 0.0, false, offset);
+        assert!(
+            v <= 0.5 && h <= 1.0 && tilt < 0.1,
+            "push {offset:?}: {v} m/s, {h} m/s, tilt {tilt}"
+        );
+    }
+    let tau = PHYSICAL_FAILED_MOTOR_TIME_CONSTANT;
+    for telemetry in [true, false] {
+        let (tilt, v, h) = pair_landing(Some(1.0), tau, telemetry, [0.0; 3]);
+        assert!(
+            tilt < 0.5 && v <= 0.5 && h <= 1.0,
+            "telemetry {telemetry}: tilt {tilt}, {v} m/s, {h} m/s"
+        );
+    }
+    // the truth's rotors twice as slow as the telemetry-less controller believes: the
+    // telemetry reads them anyway
+    let (tilt, _, h) = pair_landing(Some(1.0), 2.0 * tau, true, [0.0; 3]);
+    assert!(tilt < 0.5 && h <= 1.0, "tilt {tilt}, {h} m/s");
+    // the controller that assumes the thesis's instant stop is flipped by the spin-down
+    let kind = FrameKind::Hexa;
+    let mut sc = Scenario::new(Frame::physical(kind), FaultSet::new(kind, &[1, 2]).unwrap());
+    sc.fail_at = Some(1.0);
+    sc.failed_motor_time_constant = tau;
+    sc.assumed_failed_motor_time_constant = Some(0.0);
+    sc.stabilizer = Some(StabilizerConfig::default());
+    sc.initial_position = [0.0, 0.0, 10.0];
+    sc.duration = 4.0;
+    sc.step = 1e-3;
+    let mut max_tilt: f64 = 0.0;
+    run(&sc, |smp| {
+        max_tilt = max_tilt.max(smp.plant.rotation()[(2, 2)].clamp(-1.0, 1.0).acos());
+    })
+    .unwrap();
+    assert!(max_tilt > 1.0, "max tilt {max_tilt}");
+}

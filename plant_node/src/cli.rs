@@ -236,6 +236,15 @@ pub struct SimulateArgs {
     /// default, stops it at once.
     #[arg(long, default_value_t = 0.0)]
     pub failed_motor_time_constant: f64,
+    /// The spin-down time constant the controller assumes (s): it predicts the
+    /// failed rotors' decay and has the others oppose it; without it the
+    /// plant's (--failed-motor-time-constant), 0: it assumes they stop at once.
+    #[arg(long)]
+    pub assumed_failed_motor_time_constant: Option<f64>,
+    /// The controller reads the failed rotors' speeds from ESC telemetry
+    /// instead of predicting their spin-down (no time constant assumed).
+    #[arg(long)]
+    pub esc_telemetry: bool,
     /// Simulated time (s).
     #[arg(long, default_value_t = 1.0)]
     pub duration: f64,
@@ -497,6 +506,8 @@ pub fn simulate(
     }
     sc.partial_at = sim.degraded_at;
     sc.failed_motor_time_constant = sim.failed_motor_time_constant;
+    sc.assumed_failed_motor_time_constant = sim.assumed_failed_motor_time_constant;
+    sc.esc_telemetry = sim.esc_telemetry;
     sc.flight_state = flight.flight_state();
     sc.duration = sim.duration;
     sc.step = sim.step;
@@ -658,6 +669,7 @@ pub fn simulate(
             "stuck": sc.partial.stuck().iter().map(|(m, r)| json!({"motor": m, "rpm": r})).collect::<Vec<_>>(),
             "at": sc.partial_at,
             "failed_motor_time_constant": sc.failed_motor_time_constant,
+            "assumed_failed_motor_time_constant": sc.assumed_failed_motor_time_constant,
         },
         "allocation_assumed": r.allocation.partial.label(),
         "fault_type": r.allocation.fault_type.label(),

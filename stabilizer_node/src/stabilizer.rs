@@ -2,6 +2,7 @@
 
 use log::Level;
 use multirotor_model::{
+    landing::{LandingGuidance, LandingGuidanceParams},
     linearize::{controllability_rank, controlled_states, linearize},
     partial,
     scenario::{cannot_hold, landing_law, landing_reference, stabilizer_for, Landing},
@@ -43,6 +44,9 @@ struct Current {
     /// The disturbance observer of the law (with `integral`, altitude hold
     /// and a law that holds; docs/disturbance.md).
     observer: Option<DisturbanceObserver>,
+    /// The landing's horizontal guidance (a law that cannot hold, landing;
+    /// docs/partial_faults.md).
+    guidance: Option<LandingGuidance>,
 }
 
 /// The altitude reference of the current flight state.
@@ -290,7 +294,9 @@ impl Stabilizer {
         }
         let recovery = self.recovery_for(kind, faults, &law);
         let observer = self.observer_for(kind, faults, &law, cannot);
+        let guidance = Self::guidance_for(&law, landing);
         self.current = Some(Current {
+            guidance,
             kind,
             faults,
             flight_state: fs,
@@ -330,7 +336,9 @@ impl Stabilizer {
             let recovery = self.recovery_for(kind, faults, &law);
             let cannot = law.as_ref().is_ok_and(cannot_hold);
             let observer = self.observer_for(kind, faults, &law, cannot);
+            let guidance = Self::guidance_for(&law, landing && cannot);
             if let Some(c) = self.current.as_mut() {
+                c.guidance = guidance;
                 c.cannot_hold = cannot;
                 c.observer = observer;
                 c.law = law;
@@ -395,6 +403,16 @@ impl Stabilizer {
         }
         let d = self.dynamics(kind, faults).ok()?;
         Some(DisturbanceObserver::new(r, d))
+    }
+
+    /// The landing's horizontal guidance for a law that lands.
+    fn guidance_for(law: &Result<FeedbackLaw, NoLaw>, landing: bool) -> Option<LandingGuidance> {
+        let l = law.as_ref().ok().filter(|_| landing)?;
+        Some(LandingGuidance::for_law(
+            l,
+            multirotor_model::frame::G,
+            LandingGuidanceParams::default(),
+        ))
     }
 
     fn tilt_of(&self, law: &Result<FeedbackLaw, NoLaw>) -> Option<TiltVerdict> {
@@ -656,8 +674,17 @@ impl Stabilizer {
                         o.sent(&s, &cmd.u);
                         cmd
                     }
-                    (None, None) => match &position {
-                        Some((reference, false)) => law.command_to(&s, reference),
+                    (None, None) => match (&position, &c.guidance) {
+                        (Some((reference, false)), _) => law.command_to(&s, reference),
+                        // landing: the horizontal velocity too
+                        (_, Some(g)) if r.landing => law.command_to(
+                            &s,
+                            &g.reference(
+                                &s,
+                                s[8].max(0.0) / Landing::default().speed,
+                                LawReference::altitude(r3_ref, r3dot_ref),
+                            ),
+                        ),
                         _ => law.command(&s, r3_ref, r3dot_ref),
                     },
                 };

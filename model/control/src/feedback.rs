@@ -149,6 +149,17 @@ impl FeedbackLaw {
         law
     }
 
+    /// The rows of G for ψ̈, θ̈, φ̈, r̈3: the accelerations a change of the
+    /// inputs produces at the operating point (failed motors' columns zero).
+    pub fn accel_rows(&self) -> &SMatrix<f64, 4, MAX_MOTORS> {
+        &self.accel_rows
+    }
+
+    /// The input limits the law keeps (rpm²).
+    pub fn limits(&self) -> (f64, f64) {
+        (self.u_min, self.u_max)
+    }
+
     /// Smallest and largest yaw acceleration (rad/s²) the limits allow with
     /// thrust, pitch and roll held at the operating point.
     pub fn yaw_authority(&self) -> (f64, f64) {

@@ -22,9 +22,11 @@
 //! uses position and feedback.
 
 pub mod feedback;
+pub mod landing;
 pub mod position;
 pub mod recovery;
 pub mod rejection;
+pub mod spin_down;
 
 pub use feedback::{FeedbackLaw, Reference, Saturation, TiltDirection};
 pub use position::{Mission, PositionLoop, PositionParams};

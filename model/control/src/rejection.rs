@@ -280,6 +280,20 @@ impl DisturbanceObserver {
         self.a_tilt = [f[4], f[5]];
     }
 
+    /// Accelerations the controller knows of beyond its model, added to what
+    /// the model gave for the last command ([`DisturbanceObserver::sent`]):
+    /// world `(ẍ, ÿ, z̈)` (m/s²) and `(θ̈, φ̈)` (rad/s²), e.g. the failed rotors
+    /// still turning down ([`crate::spin_down`]), so that they are not
+    /// estimated as a disturbance as well.
+    pub fn add_known(&mut self, accel_v: [f64; 3], accel_tilt: [f64; 2]) {
+        for (a, k) in self.a_v.iter_mut().zip(accel_v) {
+            *a += k;
+        }
+        for (a, k) in self.a_tilt.iter_mut().zip(accel_tilt) {
+            *a += k;
+        }
+    }
+
     /// The position loop's reference with the compensation: `d̂` taken off
     /// the thrust vector, and the rate of the tilt it asks for (a backward
     /// difference through a first-order filter of [`TILT_RATE_FILTER`]) given

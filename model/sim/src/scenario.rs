@@ -9,9 +9,11 @@ use crate::disturbance::{wrench_at, TimedWrench};
 use crate::integrate::{Ground, Plant, Touchdown};
 use crate::mismatch::Mismatch;
 use multirotor_control::feedback::{FeedbackLaw, Reference, Saturation};
+use multirotor_control::landing::{LandingGuidance, LandingGuidanceParams};
 use multirotor_control::position::{Mission, PositionLoop, PositionParams};
 use multirotor_control::recovery::{Recovery, RecoveryConfig, RecoveryLaw, Upset};
 use multirotor_control::rejection::{DisturbanceObserver, RejectionParams};
+use multirotor_control::spin_down::SpinDown;
 use multirotor_thesis::allocation::{Allocation, Allocator, FaultType, FlightState};
 use multirotor_thesis::dynamics::{Dynamics, State, StateVector};
 use multirotor_thesis::error::ModelError;
@@ -66,6 +68,16 @@ pub struct Landing {
     /// Pitch and roll poles while landing: slow and real, so that a tilt
     /// correction never overshoots into the side that cannot be taken back.
     pub tilt_poles: PolePair,
+    /// Steer the horizontal velocity too ([`multirotor_control::landing`]):
+    /// a velocity loop on a tilt axis in reach both ways, on a one-sided one
+    /// the tilt rate that brings the velocity to 0 at touchdown. False: the
+    /// altitude alone, as before.
+    #[serde(default = "horizontal_default")]
+    pub horizontal: bool,
+}
+
+fn horizontal_default() -> bool {
+    true
 }
 
 impl Default for Landing {
@@ -74,6 +86,7 @@ impl Default for Landing {
         Landing {
             speed: 0.3,
             tilt_poles: PolePair(-1.0, -0.5),
+            horizontal: true,
         }
     }
 }
@@ -207,6 +220,16 @@ pub struct Scenario {
     /// A failed motor spins down with this time constant
     /// ([`Plant::with_failed_motor_time_constant`]); 0: it stops at once.
     pub failed_motor_time_constant: f64,
+    /// The spin-down time constant the controller assumes
+    /// ([`multirotor_control::spin_down`]): it predicts the failed rotors'
+    /// decay from what it last commanded them and compensates it. None: the
+    /// plant's `failed_motor_time_constant` (the controller knows its
+    /// rotors); Some(0): it assumes they stop at once.
+    pub assumed_failed_motor_time_constant: Option<f64>,
+    /// The controller reads the failed rotors' speeds from ESC telemetry (a
+    /// measurement, as PX4's DShot telemetry) instead of predicting their
+    /// decay: the spin-down compensation then needs no time constant.
+    pub esc_telemetry: bool,
     /// The controller runs every `command_period` s and its command is held
     /// in between (whole steps); 0: every step.
     pub command_period: f64,
@@ -257,6 +280,8 @@ impl Scenario {
             partial: PartialFaults::none(),
             partial_at: None,
             failed_motor_time_constant: 0.0,
+            assumed_failed_motor_time_constant: None,
+            esc_telemetry: false,
             state_delay: 0.0,
             command_period: 0.0,
             stats_from: 0.0,
@@ -346,6 +371,8 @@ struct Controller {
     position: Option<Result<PositionLoop, String>>,
     /// The disturbance observer (with `rejection`, altitude hold and a law that holds).
     observer: Option<DisturbanceObserver>,
+    /// The landing's horizontal guidance (a law that cannot hold, landing).
+    guidance: Option<LandingGuidance>,
 }
 
 fn controller(
@@ -374,8 +401,16 @@ fn controller(
         None => (None, None),
     };
     let hold = law.as_ref().is_some_and(cannot_hold);
+    let mut guidance = None;
     if let (true, Some(landing), Some(cfg)) = (hold, &sc.landing, &sc.stabilizer) {
         if let Some(l) = landing_law(&dynamics, &allocation, cfg, landing) {
+            if landing.horizontal {
+                guidance = Some(LandingGuidance::for_law(
+                    &l,
+                    frame.params().g,
+                    LandingGuidanceParams::default(),
+                ));
+            }
             law = Some(l);
         }
     }
@@ -409,6 +444,7 @@ fn controller(
         _ => None,
     };
     Ok(Controller {
+        guidance,
         allocation,
         law,
         error,
@@ -559,6 +595,10 @@ pub fn run(sc: &Scenario, mut observe: impl FnMut(&Sample)) -> Result<Report, Mo
         std::collections::VecDeque::with_capacity(delay_steps + 1);
     let model = Dynamics::new(sc.frame.clone(), sc.fault_set)?;
     let mut steps_flown = steps;
+    // the failed rotors still turning down, as the controller predicts them
+    let mut spin_down: Option<SpinDown> = None;
+    // the motors' measured speeds (ESC telemetry) now and one command before
+    let mut telemetry = (*plant.motor_u(), *plant.motor_u(), 0.0);
     for n in 0..=steps {
         let t = n as f64 * sc.step;
         let fails_now = !faults_active && sc.fail_at.is_some_and(|tf| t >= tf);
@@ -573,6 +613,20 @@ pub fn run(sc: &Scenario, mut observe: impl FnMut(&Sample)) -> Result<Report, Mo
             };
             // validated against the whole fault set, so against any part of it
             let partial = known_partial(partial_active);
+            // the rotors that fail now turn down from what they were last commanded
+            let newly: Vec<usize> = faults
+                .failed_motors()
+                .iter()
+                .map(|&m| m as usize - 1)
+                .filter(|&j| !plant.fault_set().is_failed(j))
+                .collect();
+            let last_u = held.map_or(ctl.u_ff, |(c, _)| c.u);
+            // with telemetry any positive constant: only the measured speeds are used
+            let assumed = match (sc.esc_telemetry, sc.assumed_failed_motor_time_constant) {
+                (true, _) => 1.0,
+                (false, a) => a.unwrap_or(sc.failed_motor_time_constant),
+            };
+            spin_down = SpinDown::new(&sc.frame, assumed, t, &last_u, &newly)?.or(spin_down);
             plant.set_fault_set(faults)?;
             plant.set_partial_faults(partial.clone())?;
             ctl = controller(&sc.frame, faults, partial, sc, ctl.u_ff)?;
@@ -589,6 +643,22 @@ pub fn run(sc: &Scenario, mut observe: impl FnMut(&Sample)) -> Result<Report, Mo
             seen.pop_front();
         }
         let due = n % command_every == 0 || held.is_none();
+        if due && sc.esc_telemetry {
+            telemetry = (*plant.motor_u(), telemetry.0, t - telemetry.2);
+            telemetry.2 = t;
+        }
+        // the spin-down compensation of a reference at the state the controller sees
+        let spin = |r: Reference, t_m: f64, s_m: &StateVector| match spin_down.as_ref() {
+            None => r,
+            Some(sd) if sc.esc_telemetry => sd.compensate_measured(
+                s_m,
+                &telemetry.0,
+                &telemetry.1,
+                sc.step * command_every as f64,
+                r,
+            ),
+            Some(sd) => sd.compensate(t_m, s_m, r),
+        };
         if due {
             // what the controller sees
             let (mut t_m, mut s_m, upset_m, ground_m) = seen[0];
@@ -685,15 +755,35 @@ pub fn run(sc: &Scenario, mut observe: impl FnMut(&Sample)) -> Result<Report, Mo
                         (None, Some(o)) => {
                             let r = position_ref
                                 .unwrap_or_else(|| Reference::altitude(r3_ref, r3dot_ref));
-                            let c = law.command_to(&s_m, &o.compensate(law, &s_m, r));
+                            let r = spin(o.compensate(law, &s_m, r), t_m, &s_m);
+                            let c = law.command_to(&s_m, &r);
                             o.sent(&s_m, &c.u);
+                            if let Some(sd) = spin_down.as_ref().filter(|sd| sd.active(t_m)) {
+                                let (rot, tra) = if sc.esc_telemetry {
+                                    sd.accelerations_of(&telemetry.0, &s_m)
+                                } else {
+                                    sd.accelerations(t_m, &s_m)
+                                };
+                                o.add_known(tra, [rot[1], rot[2]]);
+                            }
                             c
                         }
                         // position hold gives the linear law its reference
-                        (None, None) => match &position_ref {
-                            Some(r) => law.command_to(&s_m, r),
-                            None => law.command(&s_m, r3_ref, r3dot_ref),
-                        },
+                        (None, None) => {
+                            let mut r = position_ref
+                                .unwrap_or_else(|| Reference::altitude(r3_ref, r3dot_ref));
+                            // not while failed rotors turning down still matter: the
+                            // motors opposing them are off their limits, the law two-sided
+                            let spinning = spin_down.as_ref().is_some_and(|sd| {
+                                sd.significant(t_m, sc.esc_telemetry.then_some(&telemetry.0))
+                            });
+                            if let (Some(gd), Some(_), Some(l), false) =
+                                (ctl.guidance.as_ref(), landing, &sc.landing, spinning)
+                            {
+                                r = gd.reference(&s_m, s_m[8].max(0.0) / l.speed, r);
+                            }
+                            law.command_to(&s_m, &spin(r, t_m, &s_m))
+                        }
                     }
                 }
                 None => multirotor_control::feedback::Command {
