@@ -129,3 +129,46 @@ fn bad_arguments_are_refused_with_the_reason() {
         "nothing written"
     );
 }
+
+/// `--effectiveness-grid` (docs/partial_faults.md): the quad's held sets
+/// with each remaining motor at η = 0.25, 0.5, 0.75, every flight as the
+/// tolerance bounds say (the intact quad keeps yaw above m g / (4 k_F u_max)
+/// = 0.228, so all three of its η keep type I); a grid too fine is refused
+/// with the count.
+#[test]
+fn an_effectiveness_grid_flies_as_the_tolerance_bounds_say() {
+    let dir = tempfile::tempdir().unwrap();
+    let out = ok(sweep(
+        dir.path(),
+        &[
+            "--frame",
+            "quad",
+            "--effectiveness-grid",
+            "0.25",
+            "-o",
+            "grid.csv",
+            "--json",
+        ],
+    ));
+    let v: Value = serde_json::from_str(out.trim()).unwrap();
+    let flights = v["flights"].as_u64().unwrap();
+    assert_eq!(flights, 3 * v["cells"].as_u64().unwrap());
+    assert!(flights >= 30, "{v}");
+    assert_eq!(v["as_the_bounds_say"], v["flights"], "{v}");
+    let csv = std::fs::read_to_string(dir.path().join("grid.csv")).unwrap();
+    let intact: Vec<&str> = csv
+        .lines()
+        .filter(|l| l.starts_with("quad,\"{}\""))
+        .collect();
+    assert_eq!(intact.len(), 12, "{csv}");
+    assert!(
+        intact.iter().all(|l| l.contains(",type_i,held,I,true")),
+        "{intact:?}"
+    );
+    let refused = sweep(
+        dir.path(),
+        &["--frame", "quad", "--effectiveness-grid", "0.0001"],
+    );
+    assert!(!refused.status.success());
+    assert!(String::from_utf8_lossy(&refused.stderr).contains("more than 20000"));
+}

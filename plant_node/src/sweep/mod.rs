@@ -7,6 +7,7 @@
 //! shards' CSVs (docs/sweep.md).
 
 mod files;
+mod grid;
 mod map;
 mod uncertain;
 
@@ -111,6 +112,11 @@ pub struct SweepArgs {
     /// Print the JSON summary on stdout instead of the table.
     #[arg(long)]
     pub json: bool,
+    /// Partial faults (docs/partial_faults.md): every held fault set with
+    /// each remaining motor degraded to STEP, 2 STEP, … below 1, each flight
+    /// against the tolerance bounds; at most 20,000 flights.
+    #[arg(long, value_name = "STEP")]
+    pub effectiveness_grid: Option<f64>,
     /// The robustness map: fly every fault set on `--draws` plants drawn from
     /// the ranges in this YAML file, with position hold (docs/uncertainty.md).
     #[arg(long, value_name = "FILE")]
@@ -458,6 +464,9 @@ pub fn run_sweep(a: &SweepArgs) -> Result<Value, ModelError> {
     if let Some(file) = &a.uncertainty {
         return uncertain::run(a, file);
     }
+    if let Some(step) = a.effectiveness_grid {
+        return grid::run(a, step);
+    }
     for (flag, given) in [
         ("draws", a.draws.is_some()),
         ("seed", a.seed.is_some()),
@@ -598,6 +607,13 @@ impl SweepCommand {
         match self.run() {
             Ok(v) if self.json() => {
                 println!("{v}");
+                ExitCode::SUCCESS
+            }
+            Ok(v) if v.get("effectiveness_values").is_some() => {
+                println!(
+                    "effectiveness grid: {} flights ({} held sets × motors, {} values of η), {} as the tolerance bounds say; {}",
+                    v["flights"], v["cells"], v["effectiveness_values"], v["as_the_bounds_say"], v["csv"]
+                );
                 ExitCode::SUCCESS
             }
             Ok(v) if v.get("robust_share").is_some() => {
