@@ -83,6 +83,7 @@ pub fn run(a: PlayArgs) -> Result<(), BagError> {
 
     let context = RosEnv::from_env()
         .map_err(multirotor_ros::RosError::from)?
+        .enclave("/bag_play")
         .context()?;
     let dp = context.domain_participant();
     let publisher = dp

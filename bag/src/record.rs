@@ -566,6 +566,7 @@ async fn record(a: RecordArgs) -> Result<(), BagError> {
     let w = BagWriter::create(&output, &options)?;
     let context = RosEnv::from_env()
         .map_err(multirotor_ros::RosError::from)?
+        .enclave("/bag_record")
         .context_polled(
             multirotor_ros::env::poll_interval_ms("--poll-interval", a.poll_interval)
                 .map_err(BagError::Usage)?,

@@ -56,7 +56,8 @@ async fn run_once(
     let env = RosEnv {
         domain_id: domain,
         ..RosEnv::from_env()?
-    };
+    }
+    .enclave("/loop_bench");
     // the observer's participant starts its threads on a thread of its own
     // at the observer's CPU priority, which they inherit (multirotor_ros::sched)
     // at most one poll per --observer-poll-interval: the plant and the

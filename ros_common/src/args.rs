@@ -12,6 +12,7 @@
 //! - `--enable-rosout-logs` / `--disable-rosout-logs`,
 //!   `--enable-stdout-logs` / `--disable-stdout-logs`,
 //!   `--enable-external-lib-logs` / `--disable-external-lib-logs`
+//! - `-e` / `--enclave /NAME` (the SROS2 enclave, [`crate::security`])
 //!
 //! Anything else inside `--ros-args` is an error; arguments outside it are
 //! returned untouched for the node's own parser (e.g. clap).
@@ -103,6 +104,8 @@ pub struct RosArgs {
     pub stdout_logs: bool,
     /// Show RustDDS/ros2-client messages below warnings (default false).
     pub external_lib_logs: bool,
+    /// `-e` / `--enclave /NAME`: the security enclave (crate::security).
+    pub enclave: Option<String>,
 }
 
 impl Default for RosArgs {
@@ -116,6 +119,7 @@ impl Default for RosArgs {
             rosout_logs: true,
             stdout_logs: true,
             external_lib_logs: false,
+            enclave: None,
         }
     }
 }
@@ -207,7 +211,8 @@ impl RosArgs {
                 "--disable-stdout-logs" => ros.stdout_logs = false,
                 "--enable-external-lib-logs" => ros.external_lib_logs = true,
                 "--disable-external-lib-logs" => ros.external_lib_logs = false,
-                "-e" | "--enclave" | "--log-config-file" | "--log-file-name" => {
+                "-e" | "--enclave" => ros.enclave = Some(value(&arg)?),
+                "--log-config-file" | "--log-file-name" => {
                     // Accepted for compatibility with launch tools; no effect.
                     value(&arg)?;
                 }

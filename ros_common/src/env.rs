@@ -3,9 +3,15 @@
 
 use std::{net::Ipv4Addr, time::Duration};
 
-use ros2_client::{dds::rustdds::DomainParticipantBuilder, Context};
+use ros2_client::{
+    dds::rustdds::{DomainParticipantBuilder, DomainParticipantSecurityConfigFiles},
+    Context,
+};
 
-use crate::error::RosError;
+use crate::{
+    error::RosError,
+    security::{Decision, SecurityEnv},
+};
 
 /// The longest poll interval a command-line option may ask for (ms).
 pub const MAX_POLL_INTERVAL_MS: f64 = 100.0;
@@ -64,6 +70,12 @@ pub struct RosEnv {
     pub domain_id: u16,
     /// `ROS_AUTOMATIC_DISCOVERY_RANGE` (or the older `ROS_LOCALHOST_ONLY=1`).
     pub discovery_range: DiscoveryRange,
+    /// The `ROS_SECURITY_*` variables (default: security off).
+    pub security: SecurityEnv,
+    /// The participant's security enclave before
+    /// `ROS_SECURITY_ENCLAVE_OVERRIDE` (its `--enclave`, or its name:
+    /// [`RosEnv::enclave`]); `None`: `/`.
+    pub enclave: Option<String>,
 }
 
 impl RosEnv {
@@ -110,7 +122,24 @@ impl RosEnv {
         Ok(RosEnv {
             domain_id,
             discovery_range,
+            security: SecurityEnv::from_vars(&var),
+            enclave: None,
         })
+    }
+
+    /// This environment for a participant whose enclave is `enclave`
+    /// (`/plant_node`; `ROS_SECURITY_ENCLAVE_OVERRIDE` still wins).
+    pub fn enclave(mut self, enclave: &str) -> RosEnv {
+        self.enclave = Some(enclave.to_string());
+        self
+    }
+
+    /// What the participant does about security ([`SecurityEnv::decide`]
+    /// against the file system).
+    pub fn security_decision(&self) -> Result<Decision, RosError> {
+        Ok(self
+            .security
+            .decide(self.enclave.as_deref().unwrap_or("/"), |p| p.is_file())?)
     }
 
     /// Whether DDS must stay on the loopback interface.
@@ -122,8 +151,11 @@ impl RosEnv {
     }
 
     /// A ros2-client [`Context`] (one DDS DomainParticipant) for this
-    /// environment: domain `domain_id`, and only the loopback interface when
-    /// [`RosEnv::localhost_only`].
+    /// environment: domain `domain_id`, only the loopback interface when
+    /// [`RosEnv::localhost_only`], and secured with the enclave when the
+    /// `ROS_SECURITY_*` variables say so ([`crate::security`]: under
+    /// `Enforce` an incomplete enclave is an error, under `Permissive` a
+    /// warning on stderr and an unsecured participant).
     pub fn context(&self) -> Result<Context, RosError> {
         self.context_polled(None)
     }
@@ -141,6 +173,20 @@ impl RosEnv {
         }
         if let Some(interval) = min_poll_interval {
             builder = builder.min_poll_interval(interval);
+        }
+        match self.security_decision()? {
+            Decision::Off => {}
+            Decision::Unsecured { warning } => eprintln!("[WARN] {warning}"),
+            Decision::Secure { enclave, dir } => {
+                log::debug!("security enclave {enclave}: {}", dir.display());
+                // SROS2's keys are not encrypted: no password
+                builder = builder.builtin_security(
+                    DomainParticipantSecurityConfigFiles::with_ros_default_names(
+                        dir,
+                        String::new(),
+                    ),
+                );
+            }
         }
         let participant = builder.build().map_err(|e| RosError::Participant {
             domain: self.domain_id,
@@ -184,6 +230,7 @@ mod tests {
     fn defaults() {
         let e = env(&[]).unwrap();
         assert_eq!(e.domain_id, 0);
+        assert_eq!(e.security, SecurityEnv::default());
         assert_eq!(e.discovery_range, DiscoveryRange::Subnet);
         assert!(!e.localhost_only());
         assert_eq!(env(&[("ROS_DOMAIN_ID", " ")]).unwrap().domain_id, 0);

@@ -2,7 +2,7 @@
 
 use std::time::Duration;
 
-use crate::{args::ArgsError, env::EnvError, params::ParamError};
+use crate::{args::ArgsError, env::EnvError, params::ParamError, security::SecurityError};
 
 /// Anything that can go wrong setting up or running a node.
 #[derive(Debug, thiserror::Error)]
@@ -16,6 +16,10 @@ pub enum RosError {
     /// A bad parameter value.
     #[error(transparent)]
     Param(#[from] ParamError),
+    /// `ROS_SECURITY_STRATEGY=Enforce` and no usable enclave (or a bad
+    /// enclave name).
+    #[error("refusing to start unsecured: {0}")]
+    Security(#[from] SecurityError),
     /// RustDDS could not create the DomainParticipant.
     #[error("cannot open DDS domain {domain}: {reason}")]
     Participant {

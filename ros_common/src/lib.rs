@@ -65,6 +65,7 @@ pub mod qos;
 pub mod resolve;
 pub mod runtime;
 pub mod sched;
+pub mod security;
 pub mod service;
 pub mod shutdown;
 pub mod topics;

@@ -31,7 +31,9 @@ use crate::{
 /// Creates a [`RosNode`]: name and namespace from `-r __node:=` /
 /// `-r __ns:=`, parameters from their defaults, `--params-file` and `-p`,
 /// DDS domain and interfaces from `ROS_DOMAIN_ID` and
-/// `ROS_AUTOMATIC_DISCOVERY_RANGE`.
+/// `ROS_AUTOMATIC_DISCOVERY_RANGE`, security from `ROS_SECURITY_*` with the
+/// enclave of `--enclave`, else `/` and the node's name
+/// ([`crate::security`]).
 pub struct NodeBuilder {
     default_name: String,
     args: RosArgs,
@@ -148,10 +150,20 @@ impl NodeBuilder {
 
         let context = match self.context {
             Some(c) => c,
-            None => match self.env {
-                Some(env) => env.context()?,
-                None => RosEnv::from_env()?.context()?,
-            },
+            None => {
+                let env = match self.env {
+                    Some(env) => env,
+                    None => RosEnv::from_env()?,
+                };
+                // the enclave: `--enclave`, else the environment's, else
+                // the node's name (ROS_SECURITY_ENCLAVE_OVERRIDE wins over all)
+                let env = match (&args.enclave, &env.enclave) {
+                    (Some(e), _) => env.clone().enclave(e),
+                    (None, Some(_)) => env,
+                    (None, None) => env.clone().enclave(&format!("/{name}")),
+                };
+                env.context()?
+            }
         };
         let node_name = NodeName::new(&namespace, &name).map_err(|e| RosError::Node {
             name: fqn.clone(),

@@ -36,6 +36,8 @@ fn env(domain_id: u16) -> RosEnv {
     RosEnv {
         domain_id,
         discovery_range: DiscoveryRange::Localhost,
+        security: Default::default(),
+        enclave: None,
     }
 }
 
