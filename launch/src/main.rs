@@ -28,6 +28,7 @@
 //! its hover allocation until then).
 
 mod flight;
+mod keystore;
 mod summary;
 
 use std::{
@@ -302,7 +303,81 @@ async fn run(args: Args) -> Result<bool, BoxError> {
     Ok(summary::held(&flight, &args))
 }
 
+/// `multirotor_launch security ...`: the SROS2 keystore tool (no DDS).
+#[derive(Parser, Debug)]
+#[command(
+    name = "multirotor_launch security",
+    about = "Make an SROS2 keystore, enclaves and permissions (docs/security.md); opens no DDS"
+)]
+struct SecurityCli {
+    #[command(subcommand)]
+    cmd: SecurityCmd,
+}
+
+// the subcommands are `ros2 security`'s names (create_keystore, ...)
+#[allow(clippy::enum_variant_names)]
+#[derive(clap::Subcommand, Debug)]
+enum SecurityCmd {
+    /// The identity and permissions CAs (kept if present), the signed
+    /// governance and every enclave of the shipped policy.
+    CreateKeystore {
+        /// The keystore (ROS_SECURITY_KEYSTORE).
+        dir: PathBuf,
+    },
+    /// One enclave (key, certificate, permissions from the shipped policy).
+    CreateEnclave {
+        /// The keystore.
+        dir: PathBuf,
+        /// The enclave, e.g. /operator.
+        name: String,
+    },
+    /// An enclave's permissions from a policy file in SROS2's format.
+    CreatePermission {
+        /// The keystore.
+        dir: PathBuf,
+        /// The enclave.
+        name: String,
+        /// The policy file.
+        policy: PathBuf,
+    },
+}
+
+fn security_main(args: impl Iterator<Item = std::ffi::OsString>) -> ExitCode {
+    let cli = SecurityCli::parse_from(args);
+    let done = match &cli.cmd {
+        SecurityCmd::CreateKeystore { dir } => keystore::create_keystore(dir).map(|made| {
+            println!(
+                "keystore {}: {} enclaves ({})",
+                dir.display(),
+                made.len(),
+                made.join(", ")
+            )
+        }),
+        SecurityCmd::CreateEnclave { dir, name } => keystore::create_enclave(dir, name)
+            .map(|()| println!("enclave {name} in {}", dir.display())),
+        SecurityCmd::CreatePermission { dir, name, policy } => {
+            keystore::create_permission(dir, name, policy)
+                .map(|()| println!("permissions of {name} in {}", dir.display()))
+        }
+    };
+    match done {
+        Ok(()) => ExitCode::SUCCESS,
+        Err(e) => {
+            eprintln!("multirotor_launch security: {e}");
+            ExitCode::FAILURE
+        }
+    }
+}
+
 fn main() -> ExitCode {
+    let mut argv = std::env::args_os();
+    if std::env::args_os().nth(1).is_some_and(|a| a == "security") {
+        let program = argv.next().unwrap_or_default();
+        argv.next();
+        let mut name = program;
+        name.push(" security");
+        return security_main(std::iter::once(name).chain(argv));
+    }
     let args = Args::parse();
     if let Err(code) = multirotor_procs::require_netns(
         "multirotor_launch",
