@@ -1,0 +1,130 @@
+"""SROS2 security (issue 27, docs/security.md): a keystore made by
+`multirotor_launch security create-keystore`, the default lockstep flight with
+ROS_SECURITY_* set, an unsecured rclpy intruder beside it, and what Enforce and
+Permissive do without an enclave."""
+
+from __future__ import annotations
+
+import json
+import subprocess
+
+import pytest
+
+# what differs between two flights that are otherwise the same: the wall time,
+# the log folder, and the count of states the launcher heard, which includes
+# the plant's lockstep republications while it waits for its first command
+# (one per `lockstep_timeout` of wall time: a slower start, such as the
+# secured handshakes, hears more)
+WALL_FIELDS = ("wall_seconds", "logs", "states")
+
+
+@pytest.fixture(scope="module")
+def keystore(tmp_path_factory, bins):
+    d = tmp_path_factory.mktemp("keystore")
+    out = subprocess.run([bins / "multirotor_launch", "security", "create-keystore", d],
+                         capture_output=True, text=True, timeout=60)
+    assert out.returncode == 0, out.stderr
+    assert "10 enclaves" in out.stdout, out.stdout
+    return d
+
+
+def secure_env(keystore, strategy="Enforce", **extra):
+    env = {"ROS_SECURITY_ENABLE": "true", "ROS_SECURITY_STRATEGY": strategy,
+           "ROS_SECURITY_KEYSTORE": str(keystore)}
+    env.update(extra)
+    return env
+
+
+def fly(launch, bins, tmp_path, name, env=None, ros=None):
+    """The default lockstep flight's JSON summary without its wall-clock
+    fields, and its exit code; spins `ros` meanwhile if given."""
+    p = launch([bins / "multirotor_launch", "--json", "--log-dir", tmp_path / name],
+               name=name, env=env)
+    if ros is None:
+        rc = p.wait(120)
+    else:
+        ros.wait_for(lambda: p.returncode is not None, timeout=120)
+        rc = p.returncode
+    out = p.stdout().strip().splitlines()
+    assert out, f"no summary:\n{p.tail()}"
+    s = json.loads(out[-1])
+    # every control step's state at least (3 s of 1 ms steps and the first)
+    assert s["states"] >= 3001 or rc != 0, s
+    return rc, {k: v for k, v in s.items() if k not in WALL_FIELDS}
+
+
+def test_keystore_layout(keystore):
+    """SROS2's layout: the CAs under public/ and private/, the signed
+    governance, and per enclave the six files rmw reads (S/MIME signed)."""
+    for f in ("public/identity_ca.cert.pem", "public/permissions_ca.cert.pem",
+              "private/identity_ca.key.pem", "private/permissions_ca.key.pem",
+              "enclaves/governance.p7s", "enclaves/governance.xml"):
+        assert (keystore / f).is_file(), f
+    for e in ("plant_node", "allocator_node", "stabilizer_node", "detector_node", "bag_record",
+              "bag_play", "multirotor_launch", "loop_bench", "multirotor_foxglove", "operator"):
+        for f in ("cert.pem", "key.pem", "identity_ca.cert.pem", "permissions_ca.cert.pem",
+                  "governance.p7s", "permissions.p7s"):
+            assert (keystore / "enclaves" / e / f).is_file(), (e, f)
+        p7s = (keystore / "enclaves" / e / "permissions.p7s").read_text()
+        assert "multipart/signed" in p7s and "application/x-pkcs7-signature" in p7s, e
+        assert f"<subject_name>CN=/{e}</subject_name>" in p7s, e
+    gov = (keystore / "enclaves" / "governance.xml").read_text()
+    assert "<allow_unauthenticated_participants>false<" in gov
+    assert "<enable_join_access_control>true<" in gov
+    # user data encrypted with its submessage (metadata); see docs/security.md
+    # for why not also the payload on its own
+    assert "<metadata_protection_kind>ENCRYPT<" in gov
+
+
+def test_enforce_without_an_enclave_refuses_and_permissive_warns(launch, bins, keystore):
+    """Enforce: the node refuses to start and names the missing file.
+    Permissive: it runs unsecured and says so."""
+    env = secure_env(keystore, ROS_SECURITY_ENCLAVE_OVERRIDE="/nobody")
+    p = launch([bins / "plant_node", "--ros-args", "-p", "mode:=lockstep"], name="enforce", env=env)
+    assert p.wait(30) != 0
+    err = p.stderr()
+    assert "refusing to start unsecured" in err, err
+    assert "enclaves/nobody/cert.pem is missing" in err, err
+    env = secure_env(keystore, "Permissive", ROS_SECURITY_ENCLAVE_OVERRIDE="/nobody")
+    p = launch([bins / "plant_node", "--ros-args", "-p", "mode:=lockstep"], name="permissive",
+               env=env)
+    p.wait_for_output("running UNSECURED", timeout=20, stream="stderr")
+    p.assert_alive()
+
+
+def test_secured_flight_same_summary_and_the_intruder_is_shut_out(launch, bins, tmp_path,
+                                                                  keystore, ros):
+    """The default lockstep flight secured prints the unsecured flight's summary
+    (wall-clock fields aside). An rclpy participant without security on the same
+    domain, subscribed to `state` and `allocation` and publishing `fault_set`
+    (motors 1, 2, 3) every 20 ms throughout, receives nothing and changes
+    nothing: the final state is the unsecured flight's to the last bit. The
+    control: unsecured, the same intruder reads the state and the allocator
+    takes its fault set."""
+    from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy
+    from multirotor_msgs.msg import Allocation, FaultSet, MultirotorState
+
+    rc0, plain = fly(launch, bins, tmp_path, "plain")
+    assert rc0 == 0 and plain["held"] is True, plain
+
+    states = ros.subscribe(MultirotorState, "state")
+    allocations = ros.subscribe(Allocation, "allocation")
+    latched = QoSProfile(depth=1, reliability=ReliabilityPolicy.RELIABLE,
+                         durability=DurabilityPolicy.TRANSIENT_LOCAL)
+    pub = ros.node.create_publisher(FaultSet, "fault_set", latched)
+    timer = ros.node.create_timer(0.02, lambda: pub.publish(FaultSet(failed_motors=[1, 2, 3])))
+    rc, s = fly(launch, bins, tmp_path, "secured", secure_env(keystore), ros)
+    assert rc == 0, s
+    assert s == plain
+    assert states == [], f"the intruder received {len(states)} states"
+    assert allocations == [], f"the intruder received {len(allocations)} allocations"
+
+    # the control: unsecured, the intruder reads the state and its fault_set
+    # reaches the allocator (which the launcher's flight then cannot survive:
+    # stopped as soon as that is seen)
+    p = launch([bins / "multirotor_launch", "--json", "--log-dir", tmp_path / "control"],
+               name="control")
+    ros.wait_for(lambda: states and any(list(a.failed_motors) == [1, 2, 3] for a in allocations),
+                 timeout=30)
+    ros.node.destroy_timer(timer)
+    p.stop()
