@@ -99,8 +99,8 @@ def test_secured_flight_same_summary_and_the_intruder_is_shut_out(launch, bins, 
     domain, subscribed to `state` and `allocation` and publishing `fault_set`
     (motors 1, 2, 3) every 20 ms throughout, receives nothing and changes
     nothing: the final state is the unsecured flight's to the last bit. The
-    control: unsecured, the same intruder reads the state and the allocator
-    takes its fault set."""
+    control: unsecured, the same intruder reads the allocation and the
+    allocator takes its fault set."""
     from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy
     from multirotor_msgs.msg import Allocation, FaultSet, MultirotorState
 
@@ -119,12 +119,12 @@ def test_secured_flight_same_summary_and_the_intruder_is_shut_out(launch, bins, 
     assert states == [], f"the intruder received {len(states)} states"
     assert allocations == [], f"the intruder received {len(allocations)} allocations"
 
-    # the control: unsecured, the intruder reads the state and its fault_set
-    # reaches the allocator (which the launcher's flight then cannot survive:
-    # stopped as soon as that is seen)
+    # the control: unsecured, the intruder reads the allocation, which is
+    # made for its fault set (the launcher's flight cannot survive that:
+    # stopped as soon as it is seen; whether the plant publishes a state
+    # before the infeasible allocation stops it is a race)
     p = launch([bins / "multirotor_launch", "--json", "--log-dir", tmp_path / "control"],
                name="control")
-    ros.wait_for(lambda: states and any(list(a.failed_motors) == [1, 2, 3] for a in allocations),
-                 timeout=30)
+    ros.wait_for(lambda: any(list(a.failed_motors) == [1, 2, 3] for a in allocations), timeout=30)
     ros.node.destroy_timer(timer)
     p.stop()

@@ -581,19 +581,37 @@ mod tests {
                 "/operator"
             ]
         );
-        let (_, plant) = &p[0];
-        for t in [
-            "rt/state",
-            "rt/fault_set",
-            "rt/clock",
-            "rt/rosout",
-            "ros_discovery_info",
-        ] {
-            assert!(plant.publish.iter().any(|x| x == t), "{t}");
-            assert!(plant.subscribe.iter().any(|x| x == t), "{t}");
+        let grant = |name: &str| &p.iter().find(|(n, _)| n == name).unwrap().1;
+        let pubs = |name: &str, t: &str| grant(name).publish.iter().any(|x| x == t);
+        let subs = |name: &str, t: &str| grant(name).subscribe.iter().any(|x| x == t);
+        // each node writes what it publishes and reads what it uses, nothing else
+        assert!(pubs("/plant_node", "rt/state") && !subs("/plant_node", "rt/state"));
+        assert!(subs("/plant_node", "rt/fault_set") && !pubs("/plant_node", "rt/fault_set"));
+        assert!(!pubs("/plant_node", "rt/motor_command") && !pubs("/plant_node", "rt/allocation"));
+        assert!(pubs("/stabilizer_node", "rt/motor_command"));
+        assert!(subs("/stabilizer_node", "rt/state") && subs("/stabilizer_node", "rt/state_gated"));
+        assert!(!pubs("/stabilizer_node", "rt/fault_set"));
+        assert!(pubs("/allocator_node", "rt/allocation"));
+        assert!(
+            subs("/allocator_node", "rt/fault_set")
+                && subs("/allocator_node", "rt/detected_fault_set")
+        );
+        assert!(
+            pubs("/multirotor_launch", "rt/fault_set") && !pubs("/multirotor_launch", "rt/state")
+        );
+        // the stabilizer serves land, the bridge calls it; own parameter services only
+        assert!(
+            subs("/stabilizer_node", "rq/landRequest") && pubs("/stabilizer_node", "rr/landReply")
+        );
+        assert!(pubs("/multirotor_foxglove", "rq/landRequest"));
+        assert!(subs("/plant_node", "rq/plant_node/*Request"));
+        assert!(!subs("/plant_node", "rq/stabilizer_node/*Request"));
+        // the recorder reads everything and writes nothing of the node set
+        assert!(subs("/bag_record", "rt/motor_command") && !pubs("/bag_record", "rt/fault_set"));
+        for g in p.iter().map(|(_, g)| g) {
+            assert!(g.publish.iter().any(|x| x == "ros_discovery_info"));
+            assert!(g.subscribe.iter().any(|x| x == "ros_discovery_info"));
         }
-        assert!(plant.subscribe.iter().any(|x| x == "rq/*Request"));
-        assert!(plant.publish.iter().any(|x| x == "rr/*Reply"));
         let (_, op) = &p[9];
         for t in [
             "rt/fault_set",
