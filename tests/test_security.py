@@ -6,6 +6,7 @@ Permissive do without an enclave."""
 from __future__ import annotations
 
 import json
+import re
 import subprocess
 
 import pytest
@@ -128,3 +129,36 @@ def test_secured_flight_same_summary_and_the_intruder_is_shut_out(launch, bins, 
     ros.wait_for(lambda: any(list(a.failed_motors) == [1, 2, 3] for a in allocations), timeout=30)
     ros.node.destroy_timer(timer)
     p.stop()
+
+
+def test_create_permission_and_the_recorder_skips_what_it_may_not_read(launch, bins, keystore,
+                                                                      tmp_path):
+    """`create-enclave` + `create-permission` with a policy file give an enclave
+    of our own a grant: the plant runs under it with `state` remapped to
+    `extra_state`. `bag record -a` (its own enclave, which may read the node
+    set's topics only) skips that topic with the refusal and records on."""
+    policy = tmp_path / "extra.policy.xml"
+    policy.write_text("""<policy version="0.2.0"><enclaves><enclave path="/extra">
+      <profiles><profile ns="/" node="plant_node">
+        <topics publish="ALLOW" subscribe="ALLOW"><topic>*</topic></topics>
+        <services reply="ALLOW"><service>*</service></services>
+      </profile></profiles></enclave></enclaves></policy>""")
+    for cmd in (["create-enclave", keystore, "/extra"],
+                ["create-permission", keystore, "/extra", policy]):
+        out = subprocess.run([bins / "multirotor_launch", "security", *cmd],
+                             capture_output=True, text=True, timeout=60)
+        assert out.returncode == 0, out.stderr
+    p7s = (keystore / "enclaves" / "extra" / "permissions.p7s").read_text()
+    assert "<topic>rt/*</topic>" in p7s
+    rec = launch([bins / "bag", "record", "-a", "--duration", "10", "-o", tmp_path / "extra.mcap"],
+                 name="record", env=secure_env(keystore))
+    plant = launch([bins / "plant_node", "--ros-args", "-p", "mode:=lockstep",
+                    "-r", "state:=extra_state"], name="plant",
+                   env=secure_env(keystore, ROS_SECURITY_ENCLAVE_OVERRIDE="/extra"))
+    rec.wait_for_output(r"skipping /extra_state: .*[Nn]ot allowed by security", timeout=30,
+                        stream="stderr")
+    plant.assert_alive()
+    rec.assert_alive()
+    # and it records the plant's latched topics meanwhile (its summary at the end)
+    assert rec.wait(30) == 0, rec.stderr()
+    assert re.search(r"/robot_description\s+1 ", rec.stderr()), rec.stderr()

@@ -733,7 +733,13 @@ async fn record(a: RecordArgs) -> Result<(), BagError> {
                             subscribed.insert(name);
                             continue;
                         }
-                        subscribe(&name, &ty, false, qos::default(), true, &mut subscribed, &mut states)?;
+                        // a topic found later that we may not read (under
+                        // SROS2, one outside bag_record's permissions) is
+                        // skipped, not the end of the recording
+                        if let Err(e) = subscribe(&name, &ty, false, qos::default(), true, &mut subscribed, &mut states) {
+                            eprintln!("bag record: skipping {name}: {e}");
+                            subscribed.insert(name);
+                        }
                     }
                 }
                 if let Some(p) = &progress {
