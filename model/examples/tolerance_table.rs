@@ -10,26 +10,10 @@
 //! the octo's for no failure and single failures, its other sets counted)
 //! and writes every entry to OUT.csv and the plot to OUT.svg when given.
 
-use multirotor_model::sweep::{verdict, Class, Disturbance, Flight, SweepConfig};
-use multirotor_model::tolerance::{entry, Entry};
-use multirotor_model::{FaultSet, Frame, FrameKind, PartialFaults, SpinPattern};
+use multirotor_model::sweep::SweepConfig;
+use multirotor_model::tolerance::{entry, held_sets, Entry};
+use multirotor_model::{FaultSet, Frame, FrameKind, SpinPattern};
 use std::fmt::Write as _;
-
-fn held_sets(frame: &Frame, cfg: &SweepConfig) -> Vec<FaultSet> {
-    FaultSet::all_in_thesis(frame.kind())
-        .into_iter()
-        .filter(|&f| {
-            let fl = Flight {
-                index: 0,
-                frame: frame.clone(),
-                fault_set: f,
-                disturbance: Disturbance::PitchUp,
-                partial: PartialFaults::none(),
-            };
-            matches!(verdict(&fl, cfg).1, Class::Hold | Class::Spin)
-        })
-        .collect()
-}
 
 fn fmt(b: Option<f64>) -> String {
     match b {
@@ -54,7 +38,7 @@ fn main() {
     let threads = std::thread::available_parallelism().map_or(1, |n| n.get());
     let mut all: Vec<Entry> = Vec::new();
     for frame in &frames {
-        let jobs: Vec<(FaultSet, usize)> = held_sets(frame, &cfg)
+        let jobs: Vec<(FaultSet, usize)> = held_sets(frame, None, &cfg)
             .into_iter()
             .flat_map(|f| f.remaining_motors().into_iter().map(move |j| (f, j)))
             .collect();

@@ -218,3 +218,22 @@ pub fn entry(
         flights,
     })
 }
+
+/// The fault sets of the thesis's range ([`FaultSet::all_in_thesis`]) or
+/// `sets` that the map holds (its verdict Hold or Spin): the tolerance
+/// table's and the effectiveness grid's rows.
+pub fn held_sets(frame: &Frame, sets: Option<Vec<FaultSet>>, cfg: &SweepConfig) -> Vec<FaultSet> {
+    sets.unwrap_or_else(|| FaultSet::all_in_thesis(frame.kind()))
+        .into_iter()
+        .filter(|&f| {
+            let fl = Flight {
+                index: 0,
+                frame: frame.clone(),
+                fault_set: f,
+                disturbance: Disturbance::PitchUp,
+                partial: PartialFaults::none(),
+            };
+            matches!(verdict(&fl, cfg).1, Class::Hold | Class::Spin)
+        })
+        .collect()
+}

@@ -265,23 +265,28 @@ impl Dynamics {
         &self.frame
     }
 
+    /// Scale motor j's columns of `S_rot` and `S_tra` (the thrust row and a
+    /// tilted rotor's lateral rows) by `k[j]`.
+    fn scale_columns(&mut self, k: &MotorVector) {
+        for j in 0..MAX_MOTORS {
+            for r in 0..3 {
+                self.s_rot[(r, j)] *= k[j];
+            }
+            self.thrust_row[j] *= k[j];
+            if let Some((x, y)) = &mut self.lateral_rows {
+                x[j] *= k[j];
+                y[j] *= k[j];
+            }
+        }
+    }
+
     /// A plant that differs from its frame (`multirotor_sim::mismatch`): motor j
     /// gives `motor_scale[j]` times its thrust and moment (columns of
     /// `S_rot`, `S_tra` scaled), and the centre of mass sits at `cog_offset`
     /// (m, body frame) from the geometric centre, so the body forces add the
     /// torque `−d × f_b`. Replaces any earlier ones.
     pub fn with_truth(mut self, motor_scale: MotorVector, cog_offset: [f64; 3]) -> Self {
-        for j in 0..MAX_MOTORS {
-            let k = motor_scale[j] / self.motor_scale[j];
-            for r in 0..3 {
-                self.s_rot[(r, j)] *= k;
-            }
-            self.thrust_row[j] *= k;
-            if let Some((x, y)) = &mut self.lateral_rows {
-                x[j] *= k;
-                y[j] *= k;
-            }
-        }
+        self.scale_columns(&motor_scale.component_div(&self.motor_scale));
         self.motor_scale = motor_scale;
         self.cog_offset = Vector3::from(cog_offset);
         self
@@ -295,17 +300,7 @@ impl Dynamics {
     /// and fault set by [`crate::partial::PartialFaults::new`].
     pub fn with_partial_faults(mut self, partial: &crate::partial::PartialFaults) -> Self {
         let eta = partial.effectiveness();
-        for j in 0..MAX_MOTORS {
-            let k = eta[j] / self.effectiveness[j];
-            for r in 0..3 {
-                self.s_rot[(r, j)] *= k;
-            }
-            self.thrust_row[j] *= k;
-            if let Some((x, y)) = &mut self.lateral_rows {
-                x[j] *= k;
-                y[j] *= k;
-            }
-        }
+        self.scale_columns(&eta.component_div(&self.effectiveness));
         self.effectiveness = eta;
         self.stuck_mask = 0;
         self.stuck_u = MotorVector::zeros();

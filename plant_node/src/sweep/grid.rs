@@ -8,9 +8,9 @@
 
 use std::fmt::Write as _;
 
-use multirotor_model::sweep::{self, verdict, Class, Disturbance, Flight, SweepConfig};
-use multirotor_model::tolerance::{smallest_effectiveness, Level};
-use multirotor_model::{FaultSet, FaultType, ModelError, PartialFaults};
+use multirotor_model::sweep::{self, Disturbance, Flight, SweepConfig};
+use multirotor_model::tolerance::{held_sets, smallest_effectiveness, Level};
+use multirotor_model::{FaultType, ModelError, PartialFaults};
 use serde_json::{json, Value};
 
 use super::{bad, fly_all, Flown, SweepArgs};
@@ -61,21 +61,9 @@ pub fn run(a: &SweepArgs, step: f64) -> Result<Value, ModelError> {
     // the held sets of each frame and their remaining motors
     let mut cells = Vec::new();
     for (frame, sets) in &frames {
-        let sets = sets
-            .clone()
-            .unwrap_or_else(|| FaultSet::all_in_thesis(frame.kind()));
-        for f in sets {
-            let fl = Flight {
-                index: 0,
-                frame: frame.clone(),
-                fault_set: f,
-                disturbance: Disturbance::PitchUp,
-                partial: PartialFaults::none(),
-            };
-            if matches!(verdict(&fl, &cfg).1, Class::Hold | Class::Spin) {
-                for j in f.remaining_motors() {
-                    cells.push((frame.clone(), f, j));
-                }
+        for f in held_sets(frame, sets.clone(), &cfg) {
+            for j in f.remaining_motors() {
+                cells.push((frame.clone(), f, j));
             }
         }
     }
