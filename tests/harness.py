@@ -350,7 +350,9 @@ class Ros:
                 others = self.node.get_publishers_info_by_topic(topic)
             seen = ", ".join(f"{i.node_name} ({i.qos_profile.durability.name.lower()})"
                              for i in others) or "none"
-            raise WaitTimeout(f"{e}; matched {count()}; the graph's other side: {seen}") from None
+            nodes = ", ".join(sorted(n for n, _ in self.node.get_node_names_and_namespaces()))
+            raise WaitTimeout(f"{e}; matched {count()}; the graph's other side: {seen}; "
+                              f"the graph's nodes: {nodes}") from None
         return count()
 
     def wait_for_node(self, name: str, namespace: str = "/", timeout: float = 10.0) -> bool:
