@@ -348,7 +348,22 @@ fn generate(specs: &BTreeMap<(String, String), MsgSpec>) -> Result<String, Strin
             spec.name
         );
     }
-    out.push_str("];\n");
+    out.push_str("];\n\n");
+
+    out.push_str("/// Call `visitor` with the Rust type named `type_name` (`pkg/msg/Name`);\n");
+    out.push_str("/// `None` for a name this crate does not have. See [`crate::visit_type`].\n");
+    out.push_str("fn visit_canonical<V: crate::TypeVisitor>(type_name: &str, visitor: V) -> Option<V::Output> {\n");
+    out.push_str("    match type_name {\n");
+    for spec in specs.values() {
+        let _ = writeln!(
+            out,
+            "        {:?} => Some(visitor.visit::<crate::{}::{}>()),",
+            spec.type_name(),
+            module_of(&spec.package),
+            spec.name
+        );
+    }
+    out.push_str("        _ => None,\n    }\n}\n");
     Ok(out)
 }
 

@@ -29,6 +29,8 @@
 
 mod flight;
 mod keystore;
+mod message_yaml;
+mod operator;
 mod summary;
 
 use std::{
@@ -369,6 +371,35 @@ fn security_main(args: impl Iterator<Item = std::ffi::OsString>) -> ExitCode {
     }
 }
 
+/// `multirotor_launch pub ...` / `echo ...` (src/operator.rs).
+fn operator_main(publish: bool, args: impl Iterator<Item = std::ffi::OsString>) -> ExitCode {
+    let what = if publish {
+        "multirotor_launch pub"
+    } else {
+        "multirotor_launch echo"
+    };
+    let run = || -> Result<bool, BoxError> {
+        if publish {
+            operator::publish(operator::PubArgs::parse_from(args)).map(|()| true)
+        } else {
+            operator::echo(operator::EchoArgs::parse_from(args))
+        }
+    };
+    if let Err(code) =
+        multirotor_procs::require_netns(what, "run it as scripts/netns multirotor_launch ...")
+    {
+        return code;
+    }
+    match run() {
+        Ok(true) => ExitCode::SUCCESS,
+        Ok(false) => ExitCode::from(2),
+        Err(e) => {
+            eprintln!("{what}: {e}");
+            ExitCode::FAILURE
+        }
+    }
+}
+
 fn main() -> ExitCode {
     let mut argv = std::env::args_os();
     if std::env::args_os().nth(1).is_some_and(|a| a == "security") {
@@ -377,6 +408,15 @@ fn main() -> ExitCode {
         let mut name = program;
         name.push(" security");
         return security_main(std::iter::once(name).chain(argv));
+    }
+    let sub = std::env::args_os().nth(1);
+    if let Some(which) = sub.filter(|a| a == "pub" || a == "echo") {
+        let program = argv.next().unwrap_or_default();
+        argv.next();
+        let mut name = program;
+        name.push(" ");
+        name.push(&which);
+        return operator_main(which == "pub", std::iter::once(name).chain(argv));
     }
     let args = Args::parse();
     if let Err(code) = multirotor_procs::require_netns(

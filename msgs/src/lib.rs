@@ -112,11 +112,42 @@ impl TypeInfo {
     }
 }
 
-/// Look a type up by name: `pkg/msg/Name` or `pkg/Name`.
-pub fn type_info(type_name: &str) -> Option<&'static TypeInfo> {
-    let canonical = match type_name.split('/').collect::<Vec<_>>().as_slice() {
+/// `pkg/msg/Name` for `pkg/msg/Name` or `pkg/Name`.
+fn canonical_type_name(type_name: &str) -> String {
+    match type_name.split('/').collect::<Vec<_>>().as_slice() {
         [pkg, name] => format!("{pkg}/msg/{name}"),
         _ => type_name.to_string(),
-    };
+    }
+}
+
+/// Look a type up by name: `pkg/msg/Name` or `pkg/Name`.
+pub fn type_info(type_name: &str) -> Option<&'static TypeInfo> {
+    let canonical = canonical_type_name(type_name);
     ALL_TYPES.iter().find(|t| t.type_name == canonical)
+}
+
+/// Code generic over the message type, called with a type chosen at run
+/// time by [`visit_type`] (e.g. a command line's `pkg/msg/Name`).
+pub trait TypeVisitor {
+    /// What [`TypeVisitor::visit`] returns.
+    type Output;
+    /// Run with the message type `M`.
+    fn visit<M: RosMessage>(self) -> Self::Output;
+}
+
+/// Call `visitor` with the type named `type_name` (`pkg/msg/Name` or
+/// `pkg/Name`); `None` when this crate has no such type.
+///
+/// ```
+/// use multirotor_msgs::{visit_type, RosMessage, TypeVisitor};
+/// struct Name;
+/// impl TypeVisitor for Name {
+///     type Output = &'static str;
+///     fn visit<M: RosMessage>(self) -> &'static str { M::NAME }
+/// }
+/// assert_eq!(visit_type("multirotor_msgs/FaultSet", Name), Some("FaultSet"));
+/// assert_eq!(visit_type("multirotor_msgs/msg/Nope", Name), None);
+/// ```
+pub fn visit_type<V: TypeVisitor>(type_name: &str, visitor: V) -> Option<V::Output> {
+    visit_canonical(&canonical_type_name(type_name), visitor)
 }

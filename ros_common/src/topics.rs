@@ -141,3 +141,60 @@ pub const ESC_TELEMETRY: TopicSpec<MotorSpeeds> = TopicSpec::volatile("esc_telem
 pub const DETECTED_FAULT_SET: TopicSpec<FaultSet> = TopicSpec::latched("detected_fault_set");
 /// The detector's residual, candidates and detected set (detector → anyone).
 pub const DETECTOR_STATUS: TopicSpec<DetectorStatus> = TopicSpec::volatile("detector/status");
+
+/// A topic of the node set as data: name, ROS type name, latched.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub struct TopicInfo {
+    /// The default (relative) name.
+    pub name: &'static str,
+    /// `pkg/msg/Name`.
+    pub type_name: &'static str,
+    /// Published transient-local (see [`TopicSpec::latched`]).
+    pub latched: bool,
+}
+
+impl<M: RosMessage> From<TopicSpec<M>> for TopicInfo {
+    fn from(s: TopicSpec<M>) -> TopicInfo {
+        TopicInfo {
+            name: s.name,
+            type_name: M::TYPE_NAME,
+            latched: s.latched,
+        }
+    }
+}
+
+/// Every topic of the node set above (for tools that take a topic name
+/// from the user: `multirotor_launch pub/echo`).
+pub fn node_set() -> [TopicInfo; 21] {
+    [
+        FAULT_SET.into(),
+        FLIGHT_STATE.into(),
+        ALLOCATION.into(),
+        MOTOR_COMMAND.into(),
+        STATE.into(),
+        STABILIZER_STATUS.into(),
+        DISTURBANCE.into(),
+        WIND.into(),
+        CLOCK.into(),
+        TF.into(),
+        TF_STATIC.into(),
+        ROBOT_DESCRIPTION.into(),
+        POSE.into(),
+        MARKERS.into(),
+        GOAL_POSE.into(),
+        IMU.into(),
+        STATE_TRUTH.into(),
+        ESC_TELEMETRY.into(),
+        DETECTED_FAULT_SET.into(),
+        DETECTOR_STATUS.into(),
+        TopicSpec::<MultirotorState>::volatile("state_gated").into(),
+    ]
+}
+
+/// The node-set topic called `name` (`state`, `/state`, `stabilizer/status`).
+pub fn lookup(name: &str) -> Option<TopicInfo> {
+    let relative = name.trim_start_matches('/');
+    node_set()
+        .into_iter()
+        .find(|t| t.name.trim_start_matches('/') == relative)
+}

@@ -1,0 +1,99 @@
+"""The operator tool (issue 27, docs/security.md "The operator tool"):
+`multirotor_launch pub` and `echo`, unsecured against rclpy, and secured: the
+`/operator` enclave fails a motor of a secured realtime node set and reads the
+allocation back, while a `fault_set` under the plant's enclave is refused by
+local access control."""
+
+from __future__ import annotations
+
+import json
+import subprocess
+
+import pytest
+
+from test_security import secure_env
+
+
+def run(bins, *args, env=None, timeout=60):
+    import os
+    full = dict(os.environ)
+    full.update(env or {})
+    return subprocess.run([bins / "multirotor_launch", *map(str, args)], capture_output=True,
+                          text=True, timeout=timeout, env=full)
+
+
+def test_pub_and_echo_talk_to_rclpy_and_bad_yaml_is_refused(ros, launch, bins):
+    from multirotor_msgs.msg import FaultSet
+    from geometry_msgs.msg import PoseStamped
+    from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy
+
+    # echo (a latched topic of the node set: its type and QoS known) hears rclpy
+    echo = launch([bins / "multirotor_launch", "echo", "--once", "--json", "--timeout", "30",
+                   "fault_set"], name="echo")
+    latched = QoSProfile(depth=1, reliability=ReliabilityPolicy.RELIABLE,
+                         durability=DurabilityPolicy.TRANSIENT_LOCAL)
+    pub = ros.publisher(FaultSet, "fault_set", qos=latched)
+    ros.wait_for_match(pub, 1, 30)
+    pub.publish(FaultSet(failed_motors=[2, 5], degraded_motors=[3], effectiveness=[0.6]))
+    ros.wait_for(lambda: echo.returncode is not None, 30, what="echo to exit")
+    assert echo.returncode == 0, echo.tail()
+    got = json.loads(echo.stdout().strip().splitlines()[-1])
+    assert got["failed_motors"] == [2, 5] and got["effectiveness"] == [0.6], got
+
+    # pub reaches an rclpy subscription, the fields left out at their defaults
+    poses = ros.subscribe(PoseStamped, "goal_pose")
+    p = launch([bins / "multirotor_launch", "pub", "-w", "1", "--once", "goal_pose",
+                "geometry_msgs/msg/PoseStamped",
+                "{header: {frame_id: map}, pose: {position: {x: 1.5, z: 4}}}"], name="pub")
+    ros.wait_for(lambda: poses, 30, what="the pose from multirotor_launch pub")
+    ros.wait_for(lambda: p.returncode is not None, 30, what="pub to exit")
+    assert p.returncode == 0, p.tail()
+    m = poses[-1]
+    assert (m.header.frame_id, m.pose.position.x, m.pose.position.y, m.pose.position.z,
+            m.pose.orientation.w) == ("map", 1.5, 0.0, 4.0, 1.0)
+
+    # refused before any DDS: the field's path named, exit 1
+    bad = run(bins, "pub", "--once", "fault_set", "multirotor_msgs/msg/FaultSet",
+              "{failed_motors: [300]}")
+    assert bad.returncode == 1 and "failed_motors[0]: 300 is out of range for uint8" in bad.stderr
+    bad = run(bins, "pub", "--once", "fault_set", "multirotor_msgs/msg/FlightState", "{}")
+    assert bad.returncode == 1 and "carries multirotor_msgs/msg/FaultSet" in bad.stderr, bad.stderr
+
+
+def test_secured_operator_fails_a_motor_and_the_plant_enclave_may_not(launch, bins, keystore):
+    env = secure_env(keystore)
+    f = ["-p", "frame:=hexa"]
+    nodes = [
+        launch([bins / "plant_node", "--ros-args", *f, "-p", "mode:=realtime",
+                "-p", "wait_for_command:=false"], name="plant_node", env=env),
+        launch([bins / "allocator_node", "--ros-args", *f], name="allocator_node", env=env),
+    ]
+    # the plant's enclave may not write fault_set: refused by its own access
+    # control when the writer is made (no message goes out)
+    refused = run(bins, "pub", "--enclave", "/plant_node", "--once", "fault_set",
+                  "multirotor_msgs/msg/FaultSet", "{failed_motors: [1]}", env=env)
+    assert refused.returncode == 1, refused
+    assert "Not allowed to create a DataWriter to topic rt/fault_set" in refused.stderr, \
+        refused.stderr
+    # the operator's may: the plant and the allocator (two subscriptions)
+    done = run(bins, "pub", "--once", "-w", "2", "fault_set", "multirotor_msgs/msg/FaultSet",
+               "{failed_motors: [1]}", env=env)
+    assert done.returncode == 0, done.stderr
+    # and reads the allocation for it (latched: the last one reaches a late echo)
+    echo = run(bins, "echo", "--json", "--timeout", "30", "--count", "3", "allocation",
+               env=env)
+    assert echo.returncode == 0, echo.stderr
+    allocations = [json.loads(line) for line in echo.stdout.splitlines()]
+    assert any(a["failed_motors"] == [1] and a["fault_type"] == 1 for a in allocations), \
+        allocations
+    for p in nodes:
+        p.assert_alive()
+
+
+@pytest.fixture(scope="module")
+def keystore(tmp_path_factory, bins):
+    d = tmp_path_factory.mktemp("keystore")
+    out = subprocess.run([bins / "multirotor_launch", "security", "create-keystore", d],
+                         capture_output=True, text=True, timeout=60)
+    assert out.returncode == 0, out.stderr
+    return d
