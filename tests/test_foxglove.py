@@ -316,3 +316,55 @@ def test_launcher_with_the_bridge_through_the_relay_until_interrupted(launch, bi
     assert re.search(r"held +(yes|NO)", out), out
     assert "stopped early" not in launcher.output()
     relay.stop()
+
+
+def test_secured_bridge_clients_only_watch_unless_the_parameter_says(launch, bins, tmp_path):
+    """Under SROS2 (docs/security.md) the bridge joins the secured domain
+    under /multirotor_foxglove and forwards the plant's states; its
+    WebSocket clients (no certificate) get no clientPublish and no /land,
+    unless `secured_client_publish:=true` (then goal_pose and land; never
+    fault_set, which the bridge's enclave may not write)."""
+    import subprocess
+
+    from test_security import secure_env
+
+    ks = tmp_path / "ks"
+    made = subprocess.run([bins / "multirotor_launch", "security", "create-keystore", ks],
+                          capture_output=True, text=True, timeout=60)
+    assert made.returncode == 0, made.stderr
+    env = secure_env(ks)
+    launch([bins / "plant_node", "--ros-args", "-p", "frame:=hexa", "-p", "mode:=realtime",
+            "-p", "wait_for_command:=false"], name="plant_node", env=env)
+    exe = bins / "multirotor_foxglove"
+    watch = launch([exe, "--ros-args", "-p", "port:=0"], name="bridge_watch", env=env)
+    steer = launch([exe, "--ros-args", "-p", "port:=0", "-p", "secured_client_publish:=true"],
+                   name="bridge_steer", env=env)
+
+    async def session(port, then):
+        async with connect(f"ws://127.0.0.1:{port}", subprotocols=OFFERS[0], max_size=None,
+                           open_timeout=10, close_timeout=1) as ws:
+            s = Session(ws)
+            await s.pump(lambda: s.info and "/state" in s.channels, 30, "serverInfo and /state")
+            sub = await s.subscribe("/state")
+            await s.pump(lambda: len(s.data.get(sub, [])) >= 5, 30, "5 secured states")
+            await then(s)
+
+    async def watch_only(s):
+        caps = set(s.info["capabilities"])
+        assert "clientPublish" not in caps and "services" not in caps, caps
+        assert "/land" not in s.services
+
+    async def may_steer(s):
+        await s.pump(lambda: "/land" in s.services, 10, "/land")
+        assert {"clientPublish", "services"} <= set(s.info["capabilities"]), s.info
+        await s.advertise(7, "/fault_set", "json", "multirotor_msgs/msg/FaultSet")
+        await s.publish(7, json.dumps({"failed_motors": [1]}).encode())
+        await s.pump(lambda: any("never published under security" in st.get("message", "")
+                                 for st in s.statuses), 10, "the fault_set refusal")
+
+    asyncio.run(session(bridge_port(watch, 30), watch_only))
+    asyncio.run(session(bridge_port(steer, 30), may_steer))
+    for b in (watch, steer):
+        b.assert_alive()
+        assert "panicked" not in b.output()
+    assert "may only watch" in watch.output() and "may publish goal_pose" in steer.output()

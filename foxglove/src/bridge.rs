@@ -145,6 +145,42 @@ struct Listener {
     topics: Arc<Mutex<HashMap<ChannelId, Arc<Forwarded>>>>,
     /// Client messages refused so far.
     refused: AtomicU64,
+    /// What clients may do here (under security: [`ClientRights::secured`]).
+    rights: ClientRights,
+}
+
+/// What WebSocket clients may make the bridge do on DDS.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+struct ClientRights {
+    /// Publish `goal_pose` and call `land`.
+    goal_and_land: bool,
+    /// Publish `fault_set` (never under security: the bridge's grant has no
+    /// `fault_set`, docs/security.md).
+    fault_set: bool,
+}
+
+impl ClientRights {
+    /// Unsecured every client may do everything; secured, nothing unless
+    /// `secured_client_publish`, and never `fault_set`.
+    fn of(secured: bool, secured_client_publish: bool) -> ClientRights {
+        ClientRights {
+            goal_and_land: !secured || secured_client_publish,
+            fault_set: !secured,
+        }
+    }
+
+    /// Why a client may not publish `m` here, if it may not.
+    fn refusal(&self, m: &Incoming) -> Option<&'static str> {
+        match m {
+            Incoming::Goal(_) if !self.goal_and_land => Some(
+                "goal_pose from clients is off under security (a WebSocket client has no certificate; parameter secured_client_publish)",
+            ),
+            Incoming::Faults(_) if !self.fault_set => Some(
+                "fault_set from clients is never published under security (the bridge's enclave may not)",
+            ),
+            _ => None,
+        }
+    }
 }
 
 /// Refusals logged one by one; after them, every [`LOG_EVERY`]-th (a client
@@ -184,9 +220,15 @@ impl ServerListener for Listener {
         let decoded = Target::of_channel(&ch.topic, &ch.encoding, &ch.schema_name)
             .and_then(|t| t.decode(&ch.encoding, payload));
         match decoded {
-            Ok(m) => {
-                let _ = self.tx.send(FromClient::Publish(m));
-            }
+            Ok(m) => match self.rights.refusal(&m) {
+                None => {
+                    let _ = self.tx.send(FromClient::Publish(m));
+                }
+                Some(why) => self.refuse(
+                    &client,
+                    format!("refusing a message on {}: {why}", ch.topic),
+                ),
+            },
             Err(why) => self.refuse(
                 &client,
                 format!("refusing a message on {}: {why}", ch.topic),
@@ -409,9 +451,35 @@ pub async fn run(ros: RosArgs) -> Result<(), BoxError> {
     let mut shutdown = Shutdown::new()?;
     let (mut node, params) = NodeBuilder::new(NODE).args(ros).build::<BridgeParams>()?;
     let p = params.get();
-    let goals: Publisher<_> = node.advertise(topics::GOAL_POSE)?;
-    let faults: Publisher<_> = node.advertise(topics::FAULT_SET)?;
-    let land_client = Arc::new(node.trigger_client(topics::LAND_SERVICE)?);
+    let rights = ClientRights::of(node.secured(), p.secured_client_publish);
+    // only the writers and the client the clients may use: under security
+    // the bridge's grant has no fault_set (docs/security.md)
+    let goals: Option<Publisher<_>> = if rights.goal_and_land {
+        Some(node.advertise(topics::GOAL_POSE)?)
+    } else {
+        None
+    };
+    let faults: Option<Publisher<_>> = if rights.fault_set {
+        Some(node.advertise(topics::FAULT_SET)?)
+    } else {
+        None
+    };
+    let land_client = if rights.goal_and_land {
+        Some(Arc::new(node.trigger_client(topics::LAND_SERVICE)?))
+    } else {
+        None
+    };
+    if node.secured() {
+        log::info!(
+            "secured: WebSocket clients {} (secured_client_publish:={}), never fault_set",
+            if rights.goal_and_land {
+                "may publish goal_pose and call land"
+            } else {
+                "may only watch: no goal_pose, no land"
+            },
+            p.secured_client_publish
+        );
+    }
 
     // fronts first: a port in use fails before anything else starts
     let mut fronts = vec![Bound::bind(&Front::Tcp(SocketAddr::new(p.address, p.port))).await?];
@@ -422,7 +490,13 @@ pub async fn run(ros: RosArgs) -> Result<(), BoxError> {
     let ctx = Context::new();
     let (tx, mut rx) = tokio::sync::mpsc::unbounded_channel();
     let by_channel = Arc::new(Mutex::new(HashMap::new()));
-    let mut capabilities = vec![Capability::ClientPublish, Capability::Services];
+    let mut capabilities = Vec::new();
+    if rights.goal_and_land || rights.fault_set {
+        capabilities.push(Capability::ClientPublish);
+    }
+    if rights.goal_and_land {
+        capabilities.push(Capability::Services);
+    }
     if p.sim_time {
         capabilities.push(Capability::Time);
     }
@@ -437,8 +511,9 @@ pub async fn run(ros: RosArgs) -> Result<(), BoxError> {
             tx: tx.clone(),
             topics: Arc::clone(&by_channel),
             refused: AtomicU64::new(0),
+            rights,
         }))
-        .services([land_service(tx)])
+        .services(land_client.is_some().then(|| land_service(tx)))
         .start()
         .await?;
     let backend = SocketAddr::from(([127, 0, 0, 1], server.port()));
@@ -492,17 +567,20 @@ pub async fn run(ros: RosArgs) -> Result<(), BoxError> {
                 break;
             }
             Some(m) = rx.recv() => match m {
-                FromClient::Publish(Incoming::Goal(g)) => {
+                FromClient::Publish(Incoming::Goal(g)) => if let Some(goals) = &goals {
                     log::info!("goal_pose from a client: ({:.3}, {:.3}, {:.3}) in {}", g.pose.position.x, g.pose.position.y, g.pose.position.z, g.header.frame_id);
                     goals.publish_or_report(g, &mut errors);
                 }
-                FromClient::Publish(Incoming::Faults(f)) => {
+                FromClient::Publish(Incoming::Faults(f)) => if let Some(faults) = &faults {
                     log::info!("fault_set from a client: {:?}", f.failed_motors);
                     faults.publish_or_report(f, &mut errors);
                 }
-                FromClient::Land(responder) => {
-                    tokio::spawn(land(Arc::clone(&land_client), responder));
-                }
+                FromClient::Land(responder) => match &land_client {
+                    Some(c) => {
+                        tokio::spawn(land(Arc::clone(c), responder));
+                    }
+                    None => responder.respond_err("land from clients is off under security (parameter secured_client_publish)".into()),
+                },
             },
             _ = look.tick() => topics.discover(node.context()),
         }
@@ -514,4 +592,28 @@ pub async fn run(ros: RosArgs) -> Result<(), BoxError> {
 /// Run the node until SIGINT/SIGTERM.
 pub fn main(ros: RosArgs) -> ExitCode {
     multirotor_ros::runtime::run_node(NODE, run(ros))
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn clients_rights_unsecured_secured_and_with_the_parameter() {
+        let goal = Incoming::Goal(Default::default());
+        let faults = Incoming::Faults(Default::default());
+        let open = ClientRights::of(false, false);
+        assert_eq!(open, ClientRights::of(false, true));
+        assert!(open.refusal(&goal).is_none() && open.refusal(&faults).is_none());
+        let shut = ClientRights::of(true, false);
+        assert!(shut
+            .refusal(&goal)
+            .is_some_and(|w| w.contains("secured_client_publish")));
+        assert!(shut.refusal(&faults).is_some());
+        let allowed = ClientRights::of(true, true);
+        assert!(allowed.refusal(&goal).is_none());
+        assert!(allowed
+            .refusal(&faults)
+            .is_some_and(|w| w.contains("never")));
+    }
 }

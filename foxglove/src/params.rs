@@ -22,6 +22,10 @@ pub struct BridgeParams {
     pub sim_time: bool,
     /// Messages queued per client before the oldest are dropped.
     pub backlog: usize,
+    /// Under SROS2 security, let WebSocket clients publish `goal_pose` and
+    /// call `land` all the same (off by default: a client has no
+    /// certificate, docs/security.md). Unsecured they always may.
+    pub secured_client_publish: bool,
 }
 
 impl Parameters for BridgeParams {
@@ -45,6 +49,9 @@ impl Parameters for BridgeParams {
             ParamSpec::integer("backlog", 4096)
                 .read_only()
                 .description("messages queued per client before the oldest are dropped"),
+            ParamSpec::bool("secured_client_publish", false).read_only().description(
+                "under SROS2 security, clients may still publish goal_pose and call land (a WebSocket client has no certificate)",
+            ),
         ]
     }
 
@@ -76,6 +83,7 @@ impl Parameters for BridgeParams {
             max_rate,
             sim_time: v.bool("sim_time")?,
             backlog,
+            secured_client_publish: v.bool("secured_client_publish")?,
         })
     }
 }
@@ -98,6 +106,7 @@ mod tests {
         assert_eq!(p.address.to_string(), "127.0.0.1");
         assert_eq!(p.unix_socket, None);
         assert!(p.sim_time);
+        assert!(!p.secured_client_publish);
     }
 
     #[test]

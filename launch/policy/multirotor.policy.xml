@@ -15,9 +15,9 @@
   /parameter_events, reads /clock (every ros2-client node's spinner makes
   the topic, for use_sim_time), serves its own parameter services (NODE/*) and the
   services it serves (land). The recorder reads and bag play writes every
-  topic of the node set; the Foxglove bridge reads them all and writes
-  fault_set and goal_pose and calls land (its buttons; switching its
-  client publishing off under security is not done). /operator reads every
+  topic of the node set; the Foxglove bridge reads them all, writes
+  goal_pose and calls land (for its clients, only with its parameter
+  secured_client_publish:=true; never fault_set under security). /operator reads every
   topic, writes fault_set, flight_state, goal_pose, disturbance and wind,
   and calls services (land, parameters).
 -->
@@ -232,7 +232,6 @@
       <profiles>
         <profile ns="/" node="multirotor_foxglove">
           <topics publish="ALLOW">
-            <topic>fault_set</topic>
             <topic>goal_pose</topic>
             <topic>/rosout</topic>
             <topic>/parameter_events</topic>

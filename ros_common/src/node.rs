@@ -148,6 +148,7 @@ impl NodeBuilder {
             .parameter_validator(Box::new(move |n, v| s1.validate(n, v)))
             .parameter_set_action(Box::new(move |n, v| s2.apply(n, v)));
 
+        let mut secured = false;
         let context = match self.context {
             Some(c) => c,
             None => {
@@ -162,6 +163,10 @@ impl NodeBuilder {
                     (None, Some(_)) => env,
                     (None, None) => env.clone().enclave(&format!("/{name}")),
                 };
+                secured = matches!(
+                    env.security_decision(),
+                    Ok(crate::security::Decision::Secure { .. })
+                );
                 env.context()?
             }
         };
@@ -204,6 +209,7 @@ impl NodeBuilder {
             namespace,
             original_name: original,
             args,
+            secured,
             spinner: Some(spinner),
         };
         Ok((node, Params::new(rx, shared_values)))
@@ -225,6 +231,7 @@ pub struct RosNode {
     namespace: String,
     original_name: String,
     args: RosArgs,
+    secured: bool,
     spinner: Option<std::thread::JoinHandle<()>>,
 }
 
@@ -242,6 +249,12 @@ impl RosNode {
     /// `/namespace/name`.
     pub fn fully_qualified_name(&self) -> String {
         self.node.fully_qualified_name()
+    }
+
+    /// Whether the node's participant joined a secured domain (SROS2, its
+    /// enclave loaded; docs/security.md). False for a shared context.
+    pub fn secured(&self) -> bool {
+        self.secured
     }
 
     /// The DDS domain id.
