@@ -97,3 +97,55 @@ def keystore(tmp_path_factory, bins):
                          capture_output=True, text=True, timeout=60)
     assert out.returncode == 0, out.stderr
     return d
+
+
+ROGUE_POLICY = """<policy version="0.2.0"><enclaves><enclave path="/plant_node"><profiles>
+<profile ns="/" node="plant_node">
+  <topics publish="ALLOW"><topic>fault_set</topic><topic>/rosout</topic>
+    <topic>/parameter_events</topic></topics>
+  <topics subscribe="ALLOW"><topic>/clock</topic></topics>
+  <services reply="ALLOW"><service>plant_node/*</service></services>
+</profile></profiles></enclave></enclaves></policy>
+"""
+
+
+def test_a_participant_that_grants_itself_fault_set_is_refused_by_the_others(
+        launch, bins, keystore, tmp_path):
+    """The plant's identity (a valid certificate of our identity CA) with
+    permissions that grant `fault_set` signed by a CA of its own, which its
+    enclave names as the permissions CA: its local check passes and it makes
+    the writer, but our nodes check its permissions against *their*
+    permissions CA and do not match it; the fault set never arrives."""
+    import shutil
+
+    rogue_ca = tmp_path / "rogue_ca"
+    assert run(bins, "security", "create-keystore", rogue_ca).returncode == 0
+    policy = tmp_path / "rogue.policy.xml"
+    policy.write_text(ROGUE_POLICY)
+    made = run(bins, "security", "create-permission", rogue_ca, "/plant_node", policy)
+    assert made.returncode == 0, made.stderr
+    rogue = tmp_path / "rogue_keystore"
+    shutil.copytree(keystore, rogue)
+    enclave, signed = rogue / "enclaves" / "plant_node", rogue_ca / "enclaves" / "plant_node"
+    for f in ("permissions_ca.cert.pem", "permissions.p7s", "governance.p7s"):
+        shutil.copy(signed / f, enclave / f)
+
+    env = secure_env(keystore)
+    plant = launch([bins / "plant_node", "--ros-args", "-p", "frame:=hexa", "-p", "mode:=realtime",
+                    "-p", "wait_for_command:=false"], name="plant_node", env=env)
+    allocator = launch([bins / "allocator_node", "--ros-args", "-p", "frame:=hexa"],
+                       name="allocator_node", env=env)
+    # the control: the real operator is matched by both (so they are up)
+    ok = run(bins, "pub", "--once", "-w", "2", "flight_state", "multirotor_msgs/msg/FlightState",
+             "{}", env=env)
+    assert ok.returncode == 0, ok.stderr
+    # the rogue: its writer exists (its own check passed), nobody matches it
+    bad = run(bins, "pub", "--enclave", "/plant_node", "--once", "-w", "1", "--wait-timeout", "8",
+              "fault_set", "multirotor_msgs/msg/FaultSet", "{failed_motors: [1]}",
+              env=secure_env(rogue))
+    assert bad.returncode == 1, bad
+    assert "0 subscription(s) matched after 8 s, 1 wanted" in bad.stderr, bad.stderr
+    plant.assert_alive()
+    allocator.assert_alive()
+    assert "fault set {1}" not in plant.output()
+    assert "failed motors {1}" not in allocator.output()
