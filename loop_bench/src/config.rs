@@ -84,6 +84,13 @@ pub struct BenchArgs {
     /// The same for the observer's participant (0: woken for every datagram).
     #[arg(long, default_value_t = 1.0, value_name = "MS")]
     pub observer_poll_interval: f64,
+    /// Also run every configuration secured (SROS2, `Enforce`, each
+    /// participant under its own enclave of a keystore made in the log
+    /// folder, docs/security.md), each secured run right after its
+    /// unsecured one; the table adds secured steps/s and their ratio to the
+    /// unsecured ones of the same session.
+    #[arg(long)]
+    pub secure: bool,
 }
 
 /// How the three nodes are run.
@@ -107,5 +114,18 @@ impl Config {
             Config::Separate => "separate",
             Config::OneProcess => "one_process",
         }
+    }
+}
+
+#[cfg(test)]
+impl BenchArgs {
+    /// The defaults, as the command line gives them.
+    pub fn parse_for_test() -> BenchArgs {
+        #[derive(clap::Parser)]
+        struct Cli {
+            #[command(flatten)]
+            bench: BenchArgs,
+        }
+        <Cli as clap::Parser>::parse_from(["loop_bench"]).bench
     }
 }

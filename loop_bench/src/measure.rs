@@ -241,6 +241,7 @@ pub async fn measure(
             recorder: None,
             cpu,
             load_before: None,
+            secured: false,
         },
         (w.at_ns, end_ns),
     ))

@@ -46,6 +46,8 @@ pub struct RunResult {
     pub cpu: Vec<ProcCpu>,
     /// The 1-minute load average just before the run started its processes.
     pub load_before: Option<f64>,
+    /// Run under SROS2 security (`--secure`).
+    pub secured: bool,
 }
 
 impl RunResult {
@@ -67,6 +69,7 @@ impl RunResult {
         };
         json!({
             "config": self.config.key(),
+            "secured": self.secured,
             "domain_id": self.domain,
             "load_before": self.load_before,
             "steps": self.steps,
@@ -176,7 +179,9 @@ fn fmt(x: f64, unit: &str) -> String {
 
 /// The table: best run of each configuration, [min–max] over the runs, and
 /// the ratio one process / three processes of the best runs.
-pub fn table(a: &BenchArgs, results: &[RunResult]) -> String {
+pub fn table(a: &BenchArgs, all: &[RunResult]) -> String {
+    let unsecured: Vec<RunResult> = all.iter().filter(|r| !r.secured).cloned().collect();
+    let results = &unsecured[..];
     let by = |c: Config| Summary {
         runs: results.iter().filter(|r| r.config == c).collect(),
     };
@@ -252,12 +257,28 @@ pub fn table(a: &BenchArgs, results: &[RunResult]) -> String {
             }
         }
     }
+    // secured against unsecured, best run of each
+    for (c, s) in secured_ratios(all) {
+        out += &format!(
+            "secured {}: {} steps/s [{}] against unsecured {} steps/s: ratio {}\n",
+            c.label(),
+            fmt_opt(s.secured_best, "steps/s"),
+            s.secured_spread.map_or("–".into(), |(lo, hi)| format!(
+                "{}–{}",
+                fmt(lo, ""),
+                fmt(hi, "")
+            )),
+            fmt_opt(s.unsecured_best, "steps/s"),
+            s.ratio().map_or("–".into(), |r| format!("{r:.2}")),
+        );
+    }
     // every run against the targets, in the order run
-    for r in results {
+    for r in all {
         let p99 = r.latency.map(|p| p.p99);
         let meets = r.steps_per_s >= TARGET_STEPS_PER_S && p99.is_some_and(|p| p <= TARGET_P99_US);
         out += &format!(
-            "{} run, load {} before: {:.0} steps/s (≥ {TARGET_STEPS_PER_S:.0}), state→command p99 {} µs (≤ {TARGET_P99_US:.0}): {}\n",
+            "{}{} run, load {} before: {:.0} steps/s (≥ {TARGET_STEPS_PER_S:.0}), state→command p99 {} µs (≤ {TARGET_P99_US:.0}): {}\n",
+            if r.secured { "secured " } else { "" },
             r.config.label(),
             r.load_before.map_or("–".to_string(), |l| format!("{l:.2}")),
             r.steps_per_s,
@@ -268,7 +289,62 @@ pub fn table(a: &BenchArgs, results: &[RunResult]) -> String {
     out
 }
 
-pub fn to_json(a: &BenchArgs, results: &[RunResult]) -> Value {
+/// Best secured and unsecured steps/s of one configuration.
+pub struct SecuredRatio {
+    pub secured_best: Option<f64>,
+    pub secured_spread: Option<(f64, f64)>,
+    pub unsecured_best: Option<f64>,
+}
+
+impl SecuredRatio {
+    /// Secured over unsecured, best runs.
+    pub fn ratio(&self) -> Option<f64> {
+        match (self.secured_best, self.unsecured_best) {
+            (Some(s), Some(u)) if u > 0.0 => Some(s / u),
+            _ => None,
+        }
+    }
+}
+
+/// For each configuration with a secured run: its best secured and
+/// unsecured steps/s.
+pub fn secured_ratios(results: &[RunResult]) -> Vec<(Config, SecuredRatio)> {
+    let pick = |c: Config, secured: bool| -> Vec<f64> {
+        results
+            .iter()
+            .filter(|r| r.config == c && r.secured == secured)
+            .map(|r| r.steps_per_s)
+            .collect()
+    };
+    let max = |v: &[f64]| v.iter().copied().reduce(f64::max);
+    let min = |v: &[f64]| v.iter().copied().reduce(f64::min);
+    [Config::Separate, Config::OneProcess]
+        .into_iter()
+        .filter_map(|c| {
+            let s = pick(c, true);
+            if s.is_empty() {
+                return None;
+            }
+            let u = pick(c, false);
+            Some((
+                c,
+                SecuredRatio {
+                    secured_best: max(&s),
+                    secured_spread: min(&s).zip(max(&s)),
+                    unsecured_best: max(&u),
+                },
+            ))
+        })
+        .collect()
+}
+
+fn fmt_opt(v: Option<f64>, unit: &str) -> String {
+    v.map_or("–".into(), |v| fmt(v, unit))
+}
+
+pub fn to_json(a: &BenchArgs, all: &[RunResult]) -> Value {
+    let unsecured: Vec<RunResult> = all.iter().filter(|r| !r.secured).cloned().collect();
+    let results = &unsecured[..];
     let best = |c: Config| {
         results
             .iter()
@@ -300,11 +376,63 @@ pub fn to_json(a: &BenchArgs, results: &[RunResult]) -> Value {
         "recorder_writer_priority": a.recorder_writer_priority.name(),
         "observer_priority": a.observer_priority.name(),
         "targets": {"steps_per_s": TARGET_STEPS_PER_S, "state_to_command_p99_us": TARGET_P99_US},
-        "runs": results.iter().map(RunResult::to_json).collect::<Vec<_>>(),
+        "runs": all.iter().map(RunResult::to_json).collect::<Vec<_>>(),
+        "secured": secured_ratios(all).into_iter().map(|(c, s)| (c.key().to_string(), json!({
+            "steps_per_s": s.secured_best,
+            "unsecured_steps_per_s": s.unsecured_best,
+            "ratio": s.ratio(),
+        }))).collect::<serde_json::Map<_, _>>(),
         "best": {
             "separate": best(Config::Separate).map(RunResult::to_json),
             "one_process": best(Config::OneProcess).map(RunResult::to_json),
         },
         "ratio_one_process_over_separate": ratio,
     })
+}
+
+#[cfg(test)]
+mod secured_tests {
+    use super::*;
+
+    fn run(config: Config, secured: bool, steps_per_s: f64) -> RunResult {
+        RunResult {
+            config,
+            domain: 0,
+            steps: 1000,
+            wall: 1.0,
+            steps_per_s,
+            latency: None,
+            step: None,
+            unpaired: 0,
+            recorder: None,
+            cpu: Vec::new(),
+            load_before: None,
+            secured,
+        }
+    }
+
+    #[test]
+    fn secured_runs_are_compared_with_the_best_unsecured_and_kept_out_of_the_main_table() {
+        let runs = [
+            run(Config::Separate, false, 1000.0),
+            run(Config::Separate, true, 450.0),
+            run(Config::Separate, false, 1200.0),
+            run(Config::Separate, true, 600.0),
+            run(Config::OneProcess, false, 2000.0),
+        ];
+        let r = secured_ratios(&runs);
+        assert_eq!(r.len(), 1, "no secured one-process run");
+        let (c, s) = &r[0];
+        assert_eq!(*c, Config::Separate);
+        assert_eq!(
+            (s.secured_best, s.unsecured_best),
+            (Some(600.0), Some(1200.0))
+        );
+        assert_eq!(s.secured_spread, Some((450.0, 600.0)));
+        assert_eq!(s.ratio(), Some(0.5));
+        let j = to_json(&crate::config::BenchArgs::parse_for_test(), &runs);
+        assert_eq!(j["best"]["separate"]["steps_per_s"], 1200.0);
+        assert_eq!(j["secured"]["separate"]["ratio"], 0.5);
+        assert_eq!(j["runs"].as_array().map(Vec::len), Some(5));
+    }
 }

@@ -43,19 +43,43 @@ async fn wait_for_idle(a: &BenchArgs) {
 }
 
 /// One run: start the recorder and the nodes, measure, stop them.
+/// The SROS2 variables of a secured run (`Enforce`, the keystore).
+fn security_vars(keystore: &Path) -> [(&'static str, String); 3] {
+    [
+        ("ROS_SECURITY_ENABLE", "true".to_string()),
+        ("ROS_SECURITY_STRATEGY", "Enforce".to_string()),
+        (
+            "ROS_SECURITY_KEYSTORE",
+            keystore.to_string_lossy().to_string(),
+        ),
+    ]
+}
+
+/// One run: start the recorder and the nodes, measure, stop them; secured
+/// when `keystore` is given.
 async fn run_once(
     a: &BenchArgs,
     placement: Placement,
-    config: Config,
+    (config, keystore): (Config, Option<&Path>),
     domain: u16,
     bin_dir: &Path,
     log_dir: &Path,
 ) -> Result<RunResult, BoxError> {
     let load_before = multirotor_ros::sched::load_average();
     let log_dir = multirotor_procs::log_dir(Some(log_dir), "loop_bench")?;
+    let secure: Vec<(&str, String)> = keystore
+        .map(|k| security_vars(k).to_vec())
+        .unwrap_or_default();
+    let vars = secure.clone();
+    let process_env = RosEnv::from_vars(move |k| {
+        vars.iter()
+            .find(|(name, _)| *name == k)
+            .map(|(_, v)| v.clone())
+            .or_else(|| std::env::var(k).ok())
+    })?;
     let env = RosEnv {
         domain_id: domain,
-        ..RosEnv::from_env()?
+        ..process_env
     }
     .enclave("/loop_bench");
     // the observer's participant starts its threads on a thread of its own
@@ -89,7 +113,8 @@ async fn run_once(
     let stats_path = log_dir.join("record_stats.json");
     let _ = std::fs::remove_file(&bag_path);
     let _ = std::fs::remove_file(&stats_path);
-    let env = [("ROS_DOMAIN_ID", domain.to_string())];
+    let mut env = vec![("ROS_DOMAIN_ID", domain.to_string())];
+    env.extend(secure);
     let mut recorder = Vec::new();
     let mut nodes = Vec::new();
     let started = (|| -> Result<(), BoxError> {
@@ -170,6 +195,7 @@ async fn run_once(
     node.shutdown().await;
     let (mut result, window_ns) = measured?;
     result.load_before = load_before;
+    result.secured = keystore.is_some();
     if !recorder.is_empty() {
         let counts = recorder_stats(&stats_path);
         let bytes = std::fs::read(&bag_path)
@@ -220,6 +246,9 @@ pub async fn bench(a: BenchArgs, placement: Placement) -> Result<(), BoxError> {
     if !a.no_record {
         needed.push("bag");
     }
+    if a.secure {
+        needed.push("multirotor_launch");
+    }
     let bin_dir = multirotor_procs::bin_dir(
         &needed,
         "cargo build --release -p plant_node -p allocator_node -p stabilizer_node \
@@ -230,23 +259,55 @@ pub async fn bench(a: BenchArgs, placement: Placement) -> Result<(), BoxError> {
         Some(c) => vec![c],
         None => vec![Config::Separate, Config::OneProcess],
     };
-    let total = configs.len() * a.repeat;
+    // each secured run right after its unsecured one
+    let schedule: Vec<(Config, bool)> = (0..a.repeat)
+        .flat_map(|_| configs.iter().copied())
+        .flat_map(|c| {
+            let secured: &[bool] = if a.secure { &[false, true] } else { &[false] };
+            secured.iter().map(move |&s| (c, s))
+        })
+        .collect();
+    let total = schedule.len();
+    let keystore = if a.secure {
+        let dir = log_root.join("keystore");
+        let made = std::process::Command::new(bin_dir.join("multirotor_launch"))
+            .args(["security", "create-keystore"])
+            .arg(&dir)
+            .output()?;
+        if !made.status.success() {
+            return Err(format!(
+                "cannot make the keystore {}: {}",
+                dir.display(),
+                String::from_utf8_lossy(&made.stderr)
+            )
+            .into());
+        }
+        Some(dir)
+    } else {
+        None
+    };
     if usize::from(a.domain_base) + total > 232 {
         return Err("--domain-base + runs must stay within ROS_DOMAIN_ID 232".into());
     }
     let mut results = Vec::new();
-    for i in 0..total {
-        let config = configs[i % configs.len()];
+    for (i, &(config, secured)) in schedule.iter().enumerate() {
         let domain = a.domain_base + i as u16;
-        let dir = log_root.join(format!("run{}_{}", i + 1, config.key()));
-        eprintln!(
-            "loop_bench: run {}/{total}: {} (ROS_DOMAIN_ID {domain}, logs in {})",
+        let dir = log_root.join(format!(
+            "run{}_{}{}",
             i + 1,
+            config.key(),
+            if secured { "_secured" } else { "" }
+        ));
+        eprintln!(
+            "loop_bench: run {}/{total}: {}{} (ROS_DOMAIN_ID {domain}, logs in {})",
+            i + 1,
+            if secured { "secured " } else { "" },
             config.label(),
             dir.display()
         );
         wait_for_idle(&a).await;
-        let r = run_once(&a, placement, config, domain, &bin_dir, &dir).await?;
+        let ks = keystore.as_deref().filter(|_| secured);
+        let r = run_once(&a, placement, (config, ks), domain, &bin_dir, &dir).await?;
         eprintln!(
             "loop_bench:   {} steps in {:.2} s: {:.0} steps/s, state→command p50 {} µs, p99 {} µs",
             r.steps,
@@ -284,7 +345,7 @@ pub async fn bench(a: BenchArgs, placement: Placement) -> Result<(), BoxError> {
         let best = |c: Config| {
             results
                 .iter()
-                .filter(|r| r.config == c)
+                .filter(|r| r.config == c && !r.secured)
                 .map(|r| r.steps_per_s)
                 .fold(None, |m: Option<f64>, x| Some(m.map_or(x, |m| m.max(x))))
         };
