@@ -122,12 +122,163 @@ fn serial() -> Result<Asn1Integer> {
     Ok(bn.to_asn1_integer()?)
 }
 
+/// A certificate's validity period when it is not the default, from now for
+/// [`VALID_DAYS`]: for tests of expired and not yet valid certificates
+/// (`--not-before` / `--not-after`, docs/security.md). Seconds since the
+/// Unix epoch, UTC.
+#[derive(Debug, Clone, Copy, Default, PartialEq, Eq)]
+pub struct Validity {
+    /// notBefore (default: now).
+    pub not_before: Option<i64>,
+    /// notAfter (default: now + [`VALID_DAYS`]).
+    pub not_after: Option<i64>,
+}
+
+impl Validity {
+    /// From the command line's RFC 3339 times; notBefore must not be after
+    /// notAfter.
+    pub fn parse(not_before: Option<&str>, not_after: Option<&str>) -> Result<Validity> {
+        let parse = |flag: &str, s: Option<&str>| {
+            s.map(|s| {
+                parse_rfc3339(s).ok_or_else(|| {
+                    KeystoreError::Policy(format!(
+                        "{flag} {s:?}: not an RFC 3339 time (YYYY-MM-DDThh:mm:ssZ or an offset such as +02:00)"
+                    ))
+                })
+            })
+            .transpose()
+        };
+        let v = Validity {
+            not_before: parse("--not-before", not_before)?,
+            not_after: parse("--not-after", not_after)?,
+        };
+        let now = unix_now();
+        let (from, until) = (
+            v.not_before.unwrap_or(now),
+            v.not_after.unwrap_or(now + i64::from(VALID_DAYS) * 86_400),
+        );
+        if from > until {
+            return Err(KeystoreError::Policy(format!(
+                "the certificate would end before it begins (notBefore {}, notAfter {})",
+                rfc3339(from),
+                rfc3339(until)
+            )));
+        }
+        Ok(v)
+    }
+}
+
+fn unix_now() -> i64 {
+    std::time::SystemTime::now()
+        .duration_since(std::time::UNIX_EPOCH)
+        .map(|d| d.as_secs() as i64)
+        .unwrap_or(0)
+}
+
+/// Days since 1970-01-01 of a civil date (Howard Hinnant's days_from_civil).
+fn days_from_civil(year: i64, month: i64, day: i64) -> i64 {
+    let y = if month <= 2 { year - 1 } else { year };
+    let era = y.div_euclid(400);
+    let yoe = y - era * 400;
+    let mp = (month + 9) % 12;
+    let doy = (153 * mp + 2) / 5 + day - 1;
+    let doe = yoe * 365 + yoe / 4 - yoe / 100 + doy;
+    era * 146_097 + doe - 719_468
+}
+
+/// `YYYY-MM-DDThh:mm:ss` followed by `Z` or `±hh:mm` (RFC 3339 without
+/// fractions of a second) as seconds since the epoch; `None` if it is not
+/// one or names no real date.
+pub fn parse_rfc3339(s: &str) -> Option<i64> {
+    let b = s.as_bytes();
+    if b.len() < 20 || !s.is_ascii() {
+        return None;
+    }
+    let num = |r: std::ops::Range<usize>| -> Option<i64> {
+        let t = &s[r];
+        t.bytes()
+            .all(|c| c.is_ascii_digit())
+            .then(|| t.parse().ok())
+            .flatten()
+    };
+    let sep = |i: usize, c: &[u8]| c.contains(&b[i]);
+    if !(sep(4, b"-") && sep(7, b"-") && sep(10, b"Tt") && sep(13, b":") && sep(16, b":")) {
+        return None;
+    }
+    let (year, month, day) = (num(0..4)?, num(5..7)?, num(8..10)?);
+    let (hour, minute, second) = (num(11..13)?, num(14..16)?, num(17..19)?);
+    let offset = match &s[19..] {
+        "Z" | "z" => 0,
+        o if o.len() == 6 && (o.starts_with('+') || o.starts_with('-')) && sep(22, b":") => {
+            let (h, m) = (num(20..22)?, num(23..25)?);
+            if h > 23 || m > 59 {
+                return None;
+            }
+            let v = h * 3600 + m * 60;
+            if o.starts_with('-') {
+                -v
+            } else {
+                v
+            }
+        }
+        _ => return None,
+    };
+    let leap = (year % 4 == 0 && year % 100 != 0) || year % 400 == 0;
+    let month_days = [
+        31,
+        if leap { 29 } else { 28 },
+        31,
+        30,
+        31,
+        30,
+        31,
+        31,
+        30,
+        31,
+        30,
+        31,
+    ];
+    let max_day = *month_days.get(usize::try_from(month - 1).ok()?)?;
+    if day < 1 || day > max_day || hour > 23 || minute > 59 || second > 60 {
+        return None;
+    }
+    Some(days_from_civil(year, month, day) * 86_400 + hour * 3600 + minute * 60 + second - offset)
+}
+
+/// Seconds since the epoch as `YYYY-MM-DDThh:mm:ssZ`.
+fn rfc3339(secs: i64) -> String {
+    let (d, s) = (secs.div_euclid(86_400), secs.rem_euclid(86_400));
+    // Howard Hinnant's civil_from_days
+    let z = d + 719_468;
+    let era = z.div_euclid(146_097);
+    let doe = z - era * 146_097;
+    let yoe = (doe - doe / 1460 + doe / 36_524 - doe / 146_096) / 365;
+    let doy = doe - (365 * yoe + yoe / 4 - yoe / 100);
+    let mp = (5 * doy + 2) / 153;
+    let day = doy - (153 * mp + 2) / 5 + 1;
+    let month = if mp < 10 { mp + 3 } else { mp - 9 };
+    let year = yoe + era * 400 + i64::from(month <= 2);
+    format!(
+        "{year:04}-{month:02}-{day:02}T{:02}:{:02}:{:02}Z",
+        s / 3600,
+        s % 3600 / 60,
+        s % 60
+    )
+}
+
+fn asn1_time(unix: i64) -> Result<Asn1Time> {
+    // time_t is 64 bits on every target we build for
+    Ok(Asn1Time::from_unix(unix as _)?)
+}
+
 /// A certificate for `key` named `cn`, signed by `issuer` (its certificate
-/// and key), or self-signed as a CA when `issuer` is `None`.
+/// and key), or self-signed as a CA when `issuer` is `None`, valid for
+/// `validity`.
 fn certificate(
     cn: &str,
     key: &PKey<Private>,
     issuer: Option<(&X509, &PKey<Private>)>,
+    validity: &Validity,
 ) -> Result<X509> {
     let subject = common_name(cn)?;
     let mut b = X509::builder()?;
@@ -136,10 +287,14 @@ fn certificate(
     b.set_serial_number(&serial)?;
     b.set_subject_name(&subject)?;
     b.set_pubkey(key)?;
-    let (from, until) = (
-        Asn1Time::days_from_now(0)?,
-        Asn1Time::days_from_now(VALID_DAYS)?,
-    );
+    let from = match validity.not_before {
+        Some(t) => asn1_time(t)?,
+        None => Asn1Time::days_from_now(0)?,
+    };
+    let until = match validity.not_after {
+        Some(t) => asn1_time(t)?,
+        None => Asn1Time::days_from_now(VALID_DAYS)?,
+    };
     b.set_not_before(&from)?;
     b.set_not_after(&until)?;
     let signer = match issuer {
@@ -415,48 +570,28 @@ pub fn permissions_xml(enclave: &str, grant: &Grant) -> String {
     )
 }
 
-/// Now and now + [`VALID_DAYS`] as `YYYY-MM-DDThh:mm:ss` (UTC), from
-/// OpenSSL's time (no date crate for two timestamps).
+/// Now and now + [`VALID_DAYS`] as `YYYY-MM-DDThh:mm:ss` (UTC), from the
+/// system clock (no date crate for two timestamps).
 fn chrono_like_now() -> (String, String) {
-    fn fmt(days: u32) -> String {
-        // Asn1Time prints as "Mon DD HH:MM:SS YYYY GMT"; compute from the
-        // system clock instead: seconds since the epoch → civil date.
-        let secs = std::time::SystemTime::now()
-            .duration_since(std::time::UNIX_EPOCH)
-            .map(|d| d.as_secs())
-            .unwrap_or(0)
-            + u64::from(days) * 86_400;
-        let (d, s) = ((secs / 86_400) as i64, secs % 86_400);
-        // Howard Hinnant's days_from_civil inverse (civil_from_days)
-        let z = d + 719_468;
-        let era = z.div_euclid(146_097);
-        let doe = z - era * 146_097;
-        let yoe = (doe - doe / 1460 + doe / 36_524 - doe / 146_096) / 365;
-        let doy = doe - (365 * yoe + yoe / 4 - yoe / 100);
-        let mp = (5 * doy + 2) / 153;
-        let day = doy - (153 * mp + 2) / 5 + 1;
-        let month = if mp < 10 { mp + 3 } else { mp - 9 };
-        let year = yoe + era * 400 + i64::from(month <= 2);
-        format!(
-            "{year:04}-{month:02}-{day:02}T{:02}:{:02}:{:02}",
-            s / 3600,
-            s % 3600 / 60,
-            s % 60
-        )
-    }
+    let fmt = |days: u32| {
+        let mut t = rfc3339(unix_now() + i64::from(days) * 86_400);
+        t.pop(); // the permissions' dateTime: no zone
+        t
+    };
     (fmt(0), fmt(VALID_DAYS))
 }
 
-/// `create-keystore DIR`: the two CAs (kept if they exist), the signed
-/// governance, and every enclave of the shipped policy.
-pub fn create_keystore(dir: &Path) -> Result<Vec<String>> {
+/// `create-keystore DIR`: the two CAs (kept if they exist; new ones valid
+/// for `ca_validity`), the signed governance, and every enclave of the
+/// shipped policy.
+pub fn create_keystore(dir: &Path, ca_validity: &Validity) -> Result<Vec<String>> {
     for role in ["identity_ca", "permissions_ca"] {
         let cert_path = dir.join("public").join(format!("{role}.cert.pem"));
         if cert_path.exists() {
             continue;
         }
         let key = new_key()?;
-        let cert = certificate(&format!("multirotor {role}"), &key, None)?;
+        let cert = certificate(&format!("multirotor {role}"), &key, None, ca_validity)?;
         write_private(
             &dir.join("private").join(format!("{role}.key.pem")),
             &key.private_key_to_pem_pkcs8()?,
@@ -473,7 +608,7 @@ pub fn create_keystore(dir: &Path) -> Result<Vec<String>> {
     )?;
     let mut made = Vec::new();
     for (enclave, grant) in parse_policy(SHIPPED_POLICY)? {
-        create_enclave_with(dir, &enclave, &grant)?;
+        create_enclave_with(dir, &enclave, &grant, &Validity::default())?;
         made.push(enclave);
     }
     Ok(made)
@@ -498,21 +633,27 @@ pub fn shipped_grant(enclave: &str) -> Result<Grant> {
 }
 
 /// `create-enclave DIR /NAME`: its key and certificate (CN=/NAME, signed by
-/// the identity CA), the CAs' certificates, the governance, and its
-/// permissions from the shipped policy ([`shipped_grant`]).
-pub fn create_enclave(dir: &Path, enclave: &str) -> Result<()> {
+/// the identity CA, valid for `validity`), the CAs' certificates, the
+/// governance, and its permissions from the shipped policy
+/// ([`shipped_grant`]; their own `<validity>` is always the default).
+pub fn create_enclave(dir: &Path, enclave: &str, validity: &Validity) -> Result<()> {
     check_enclave_name(enclave).map_err(|e| KeystoreError::Policy(e.to_string()))?;
-    create_enclave_with(dir, enclave, &shipped_grant(enclave)?)
+    create_enclave_with(dir, enclave, &shipped_grant(enclave)?, validity)
 }
 
-fn create_enclave_with(dir: &Path, enclave: &str, grant: &Grant) -> Result<()> {
+fn create_enclave_with(
+    dir: &Path,
+    enclave: &str,
+    grant: &Grant,
+    validity: &Validity,
+) -> Result<()> {
     let ica = load_ca(dir, "identity_ca")?;
     let pca = load_ca(dir, "permissions_ca")?;
     let edir = enclave_dir(dir, enclave);
     let gov_path = dir.join("enclaves").join("governance.p7s");
     let gov = read(&gov_path)?;
     let key = new_key()?;
-    let cert = certificate(enclave, &key, Some((&ica.cert, &ica.key)))?;
+    let cert = certificate(enclave, &key, Some((&ica.cert, &ica.key)), validity)?;
     write_private(&edir.join("key.pem"), &key.private_key_to_pem_pkcs8()?)?;
     write(&edir.join("cert.pem"), &cert.to_pem()?)?;
     write(&edir.join("identity_ca.cert.pem"), &ica.cert_pem)?;
@@ -678,9 +819,73 @@ mod tests {
     }
 
     #[test]
+    fn rfc3339_times() {
+        assert_eq!(parse_rfc3339("1970-01-01T00:00:00Z"), Some(0));
+        assert_eq!(parse_rfc3339("2023-07-23T08:28:36Z"), Some(1_690_100_916));
+        assert_eq!(
+            parse_rfc3339("2023-07-23T10:28:36+02:00"),
+            Some(1_690_100_916)
+        );
+        assert_eq!(
+            parse_rfc3339("2023-07-23T07:28:36-01:00"),
+            Some(1_690_100_916)
+        );
+        assert_eq!(parse_rfc3339("2024-02-29T00:00:00Z"), Some(1_709_164_800));
+        for bad in [
+            "2023-02-29T00:00:00Z",
+            "2023-13-01T00:00:00Z",
+            "2023-07-23 08:28:36",
+            "2023-07-23T08:28:36",
+            "2023-07-23T24:00:00Z",
+            "2023-07-23T08:28:36+2:00",
+            "+023-07-23T08:28:36Z",
+            "yesterday",
+        ] {
+            assert_eq!(parse_rfc3339(bad), None, "{bad}");
+        }
+        for t in [0, 1_690_100_916, 1_709_164_800, 4_102_444_800] {
+            assert_eq!(parse_rfc3339(&rfc3339(t)), Some(t));
+        }
+    }
+
+    #[test]
+    fn certificates_with_given_dates() {
+        let v =
+            Validity::parse(Some("2020-01-01T00:00:00Z"), Some("2021-06-30T12:00:00Z")).unwrap();
+        let key = new_key().unwrap();
+        let cert = certificate("dated", &key, None, &v).unwrap();
+        let text = |t: &openssl::asn1::Asn1TimeRef| t.to_string();
+        assert_eq!(text(cert.not_before()), "Jan  1 00:00:00 2020 GMT");
+        assert_eq!(text(cert.not_after()), "Jun 30 12:00:00 2021 GMT");
+        // past 2049, GeneralizedTime (RFC 5280); OpenSSL reads it back
+        let v = Validity::parse(None, Some("2060-01-01T00:00:00Z")).unwrap();
+        let cert = certificate("far", &key, None, &v).unwrap();
+        assert_eq!(text(cert.not_after()), "Jan  1 00:00:00 2060 GMT");
+        // the default: from now, ten years
+        let cert = certificate("default", &key, None, &Validity::default()).unwrap();
+        let now = Asn1Time::days_from_now(0).unwrap();
+        let secs = |d: openssl::asn1::TimeDiff| i64::from(d.days) * 86_400 + i64::from(d.secs);
+        let from = secs(now.diff(cert.not_before()).unwrap());
+        assert!(from.abs() < 60, "{from}");
+        let until = secs(now.diff(cert.not_after()).unwrap());
+        assert!(
+            (until - i64::from(VALID_DAYS) * 86_400).abs() < 60,
+            "{until}"
+        );
+        // an end before the beginning, or a bad time, is refused
+        assert!(
+            Validity::parse(Some("2021-01-01T00:00:00Z"), Some("2020-01-01T00:00:00Z")).is_err()
+        );
+        let e = Validity::parse(None, Some("tomorrow"))
+            .unwrap_err()
+            .to_string();
+        assert!(e.contains("--not-after") && e.contains("RFC 3339"), "{e}");
+    }
+
+    #[test]
     fn signed_documents_verify_with_openssl() {
         let key = new_key().unwrap();
-        let cert = certificate("test ca", &key, None).unwrap();
+        let cert = certificate("test ca", &key, None, &Validity::default()).unwrap();
         let doc = governance_xml();
         let smime = smime_sign(doc.as_bytes(), &cert, &key).unwrap();
         let text = String::from_utf8(smime.clone()).unwrap();
@@ -705,7 +910,7 @@ mod tests {
         assert!(out == doc.replace('\n', "\r\n"), "{out}");
         // another CA's certificate does not verify it
         let other_key = new_key().unwrap();
-        let other = certificate("other ca", &other_key, None).unwrap();
+        let other = certificate("other ca", &other_key, None, &Validity::default()).unwrap();
         let mut store = openssl::x509::store::X509StoreBuilder::new().unwrap();
         store.add_cert(other).unwrap();
         let store = store.build();

@@ -323,6 +323,8 @@ enum SecurityCmd {
     CreateKeystore {
         /// The keystore (ROS_SECURITY_KEYSTORE).
         dir: PathBuf,
+        #[command(flatten)]
+        dates: TestDates,
     },
     /// One enclave (key, certificate, permissions from the shipped policy).
     CreateEnclave {
@@ -330,6 +332,8 @@ enum SecurityCmd {
         dir: PathBuf,
         /// The enclave, e.g. /operator.
         name: String,
+        #[command(flatten)]
+        dates: TestDates,
     },
     /// An enclave's permissions from a policy file in SROS2's format.
     CreatePermission {
@@ -342,18 +346,42 @@ enum SecurityCmd {
     },
 }
 
+/// For tests only (docs/security.md): certificates outside the default ten
+/// years from now, e.g. expired or not yet valid ones. Hidden from `--help`.
+#[derive(clap::Args, Debug)]
+struct TestDates {
+    /// The new certificates' notBefore, RFC 3339 (e.g. 2020-01-01T00:00:00Z);
+    /// create-keystore: the new CAs' only.
+    #[arg(long, hide = true, value_name = "RFC3339")]
+    not_before: Option<String>,
+    /// Their notAfter, RFC 3339.
+    #[arg(long, hide = true, value_name = "RFC3339")]
+    not_after: Option<String>,
+}
+
+impl TestDates {
+    fn validity(&self) -> Result<keystore::Validity, keystore::KeystoreError> {
+        keystore::Validity::parse(self.not_before.as_deref(), self.not_after.as_deref())
+    }
+}
+
 fn security_main(args: impl Iterator<Item = std::ffi::OsString>) -> ExitCode {
     let cli = SecurityCli::parse_from(args);
     let done = match &cli.cmd {
-        SecurityCmd::CreateKeystore { dir } => keystore::create_keystore(dir).map(|made| {
-            println!(
-                "keystore {}: {} enclaves ({})",
-                dir.display(),
-                made.len(),
-                made.join(", ")
-            )
-        }),
-        SecurityCmd::CreateEnclave { dir, name } => keystore::create_enclave(dir, name)
+        SecurityCmd::CreateKeystore { dir, dates } => dates
+            .validity()
+            .and_then(|v| keystore::create_keystore(dir, &v))
+            .map(|made| {
+                println!(
+                    "keystore {}: {} enclaves ({})",
+                    dir.display(),
+                    made.len(),
+                    made.join(", ")
+                )
+            }),
+        SecurityCmd::CreateEnclave { dir, name, dates } => dates
+            .validity()
+            .and_then(|v| keystore::create_enclave(dir, name, &v))
             .map(|()| println!("enclave {name} in {}", dir.display())),
         SecurityCmd::CreatePermission { dir, name, policy } => {
             keystore::create_permission(dir, name, policy)
