@@ -162,3 +162,166 @@ def test_create_permission_and_the_recorder_skips_what_it_may_not_read(launch, b
     # and it records the plant's latched topics meanwhile (its summary at the end)
     assert rec.wait(30) == 0, rec.stderr()
     assert re.search(r"/robot_description\s+1 ", rec.stderr()), rec.stderr()
+
+
+# --- certificates out of their dates, foreign certificates, tampered
+# permissions (issue 27, item 5; the rustdds patch's "Certificates that
+# expire" in third_party/README.md)
+
+PANIC = "panicked"
+
+
+def security_tool(bins, *args):
+    out = subprocess.run([bins / "multirotor_launch", "security", *map(str, args)],
+                         capture_output=True, text=True, timeout=60)
+    assert out.returncode == 0, out.stderr
+    return out
+
+
+def utc(dt):
+    return dt.strftime("%Y-%m-%dT%H:%M:%SZ")
+
+
+def refused_at_start(launch, bins, name, env, *expected):
+    """A plant under Enforce that must stop at participant creation with an
+    error (not a panic) whose text holds each of `expected`."""
+    p = launch([bins / "plant_node", "--ros-args", "-p", "mode:=lockstep"], name=name, env=env)
+    rc = p.wait(30)
+    err = p.stderr()
+    assert rc not in (0, None), f"{name}: exit {rc}\n{err}"
+    assert PANIC not in err, err
+    assert "Not allowed by security" in err, err
+    for e in expected:
+        assert e in err, f"{name}: {e!r} not in\n{err}"
+    return err
+
+
+def copy_enclave(src_keystore, dst_keystore, enclave):
+    import shutil
+    shutil.copytree(src_keystore / "enclaves" / enclave, dst_keystore / "enclaves" / enclave)
+    return dst_keystore / "enclaves" / enclave
+
+
+def test_certificates_out_of_their_dates_are_refused_at_start(launch, bins, keystore, tmp_path):
+    """Our own identity certificate, expired or not yet valid, and an expired
+    identity or permissions CA: the participant is not created, the node
+    exits under Enforce with the file, the subject and both dates (the
+    certificates' signatures are all good: only the dates are wrong)."""
+    import datetime
+    security_tool(bins, "create-enclave", keystore, "/expired",
+                  "--not-before", "2020-01-01T00:00:00Z", "--not-after", "2021-01-01T00:00:00Z")
+    soon = datetime.datetime.now(datetime.timezone.utc) + datetime.timedelta(days=30)
+    security_tool(bins, "create-enclave", keystore, "/early", "--not-before", utc(soon))
+    refused_at_start(launch, bins, "expired",
+                     secure_env(keystore, ROS_SECURITY_ENCLAVE_OVERRIDE="/expired"),
+                     "My own identity certificate", "enclaves/expired/cert.pem is refused",
+                     "certificate 'CN=/expired' has expired: valid from 2020-01-01T00:00:00Z "
+                     "to 2021-01-01T00:00:00Z, now ")
+    refused_at_start(launch, bins, "early",
+                     secure_env(keystore, ROS_SECURITY_ENCLAVE_OVERRIDE="/early"),
+                     "enclaves/early/cert.pem is refused",
+                     f"certificate 'CN=/early' is not valid yet: valid from {utc(soon)}")
+
+    # CAs that expired: a keystore made with them (its enclaves' own
+    # certificates are within their dates)
+    old = tmp_path / "old_cas"
+    security_tool(bins, "create-keystore", old,
+                  "--not-before", "2019-01-01T00:00:00Z", "--not-after", "2020-01-01T00:00:00Z")
+    refused_at_start(launch, bins, "old_identity_ca", secure_env(old),
+                     "My identity CA certificate", "enclaves/plant_node/identity_ca.cert.pem is "
+                     "refused: certificate 'CN=multirotor identity_ca' has expired: valid from "
+                     "2019-01-01T00:00:00Z to 2020-01-01T00:00:00Z")
+    # the identity of the good keystore, the permissions of the old one
+    mixed = tmp_path / "mixed"
+    edir = copy_enclave(keystore, mixed, "plant_node")
+    for f in ("permissions_ca.cert.pem", "governance.p7s", "permissions.p7s"):
+        (edir / f).write_bytes((old / "enclaves" / "plant_node" / f).read_bytes())
+    refused_at_start(launch, bins, "old_permissions_ca", secure_env(mixed),
+                     "Validating local permissions failed",
+                     "enclaves/plant_node/permissions_ca.cert.pem is refused: certificate "
+                     "'CN=multirotor permissions_ca' has expired")
+
+
+def test_a_tampered_permissions_document_or_a_foreign_certificate_is_refused_at_start(
+        launch, bins, keystore, tmp_path):
+    """A permissions.p7s whose signed text was changed (one grant widened),
+    and an identity certificate and key of another keystore beside this
+    keystore's CA: refused at participant creation, the node exits."""
+    tampered = tmp_path / "tampered"
+    edir = copy_enclave(keystore, tampered, "plant_node")
+    p7s = (edir / "permissions.p7s").read_text()
+    assert p7s.count("<topic>rt/state</topic>") == 1
+    (edir / "permissions.p7s").write_text(p7s.replace("<topic>rt/state</topic>",
+                                                      "<topic>rt/*</topic>"))
+    err = refused_at_start(launch, bins, "tampered", secure_env(tampered),
+                           "Validating local permissions failed")
+    assert re.search(r"[Ss]ignature|[Dd]igest", err), err
+
+    other = tmp_path / "other"
+    security_tool(bins, "create-keystore", other)
+    foreign = tmp_path / "foreign"
+    edir = copy_enclave(keystore, foreign, "plant_node")
+    for f in ("cert.pem", "key.pem"):
+        (edir / f).write_bytes((other / "enclaves" / "plant_node" / f).read_bytes())
+    refused_at_start(launch, bins, "foreign", secure_env(foreign),
+                     "My own identity certificate does not verify against identity CA: file:",
+                     "enclaves/plant_node/cert.pem ('CN=/plant_node') is not signed by file:",
+                     "enclaves/plant_node/identity_ca.cert.pem ('CN=multirotor identity_ca')")
+
+
+def test_remote_participants_with_a_foreign_or_expired_certificate_are_not_matched(
+        launch, bins, keystore, tmp_path):
+    """Beside a good plant (this keystore) run a plant of another keystore
+    (its own CAs: a certificate our identity CA did not sign) and a plant
+    whose certificate expired after it started (created 5 s before it
+    expires). A recorder of this keystore started after the expiry records
+    the good plant's topics only; the good plant's log names both refusals
+    (the handshake fails); every process keeps running."""
+    import datetime
+    import time
+    policy = tmp_path / "any.policy.xml"
+    policy.write_text("""<policy version="0.2.0"><enclaves>""" + "".join(
+        f"""<enclave path="/{e}"><profiles><profile ns="/" node="plant_node">
+          <topics publish="ALLOW" subscribe="ALLOW"><topic>*</topic></topics>
+          <services reply="ALLOW"><service>*</service></services>
+        </profile></profiles></enclave>""" for e in ("expiring", "extra")) +
+        "</enclaves></policy>")
+    other = tmp_path / "other"
+    security_tool(bins, "create-keystore", other)
+    security_tool(bins, "create-enclave", other, "/extra")
+    security_tool(bins, "create-permission", other, "/extra", policy)
+    security_tool(bins, "create-enclave", keystore, "/probe")  # may read every topic
+    ends = datetime.datetime.now(datetime.timezone.utc) + datetime.timedelta(seconds=5)
+    security_tool(bins, "create-enclave", keystore, "/expiring", "--not-after", utc(ends))
+    security_tool(bins, "create-permission", keystore, "/expiring", policy)
+    # RustDDS's warnings and errors in each plant's log (the refusals, and
+    # what went on if a test fails)
+    plant = [bins / "plant_node", "--ros-args", "-p", "mode:=lockstep", "--log-level", "warn",
+             "--enable-external-lib-logs"]
+    expiring = launch(plant + ["-r", "__ns:=/expiring"], name="expiring",
+                      env=secure_env(keystore, ROS_SECURITY_ENCLAVE_OVERRIDE="/expiring"))
+    # wait for it to expire (a second more: the dates have whole seconds)
+    time.sleep(max(0.0, (ends - datetime.datetime.now(datetime.timezone.utc)).total_seconds())
+               + 1.0)
+    expiring.assert_alive()
+
+    good = launch(plant, name="good",
+                  env=secure_env(keystore))
+    wrong = launch(plant + ["-r", "__ns:=/wrong"], name="wrong",
+                   env=secure_env(other, ROS_SECURITY_ENCLAVE_OVERRIDE="/extra"))
+    rec = launch([bins / "bag", "record", "-a", "--duration", "10", "-o", tmp_path / "r.mcap"],
+                 name="record", env=secure_env(keystore, ROS_SECURITY_ENCLAVE_OVERRIDE="/probe"))
+    assert rec.wait(40) == 0, rec.stderr()
+    rerr = rec.stderr()
+    # the good plant was matched and recorded, the other two never seen
+    assert re.search(r"/robot_description\s+1 ", rerr), rerr
+    assert "/wrong/" not in rerr and "/expiring/" not in rerr, rerr
+    for p in (good, wrong, expiring):
+        p.assert_alive()
+    gerr = good.stderr()
+    assert "Remote identity certificate refused: certificate 'CN=/expiring' has expired: " \
+           f"valid from " in gerr and f"to {utc(ends)}, now " in gerr, gerr
+    assert "Remote identity certificate 'CN=/extra' refused: not signed by my identity CA " \
+           "'CN=multirotor identity_ca'" in gerr, gerr
+    for p in (good, wrong, expiring):
+        assert PANIC not in p.stderr(), p.stderr()
