@@ -53,6 +53,12 @@ pub const SHIPPED_POLICY: &str = include_str!("../policy/multirotor.policy.xml")
 /// How long certificates and grants are valid (days): SROS2's ten years.
 pub const VALID_DAYS: u32 = 3650;
 
+/// How long before its creation a certificate or a grant is valid (s): a
+/// day, as SROS2 makes them, so that no peer takes a fresh one for a future
+/// one (Fast DDS reads a grant's dates as local time, docs/security.md;
+/// clocks of two hosts differ).
+pub const BACKDATE_SECS: i64 = 86_400;
+
 /// The domains the governance and the grants cover: every ROS domain id.
 const MAX_DOMAIN: u16 = multirotor_ros::env::MAX_DOMAIN_ID;
 
@@ -128,7 +134,7 @@ fn serial() -> Result<Asn1Integer> {
 /// Unix epoch, UTC.
 #[derive(Debug, Clone, Copy, Default, PartialEq, Eq)]
 pub struct Validity {
-    /// notBefore (default: now).
+    /// notBefore (default: now − [`BACKDATE_SECS`]).
     pub not_before: Option<i64>,
     /// notAfter (default: now + [`VALID_DAYS`]).
     pub not_after: Option<i64>,
@@ -154,7 +160,7 @@ impl Validity {
         };
         let now = unix_now();
         let (from, until) = (
-            v.not_before.unwrap_or(now),
+            v.not_before.unwrap_or(now - BACKDATE_SECS),
             v.not_after.unwrap_or(now + i64::from(VALID_DAYS) * 86_400),
         );
         if from > until {
@@ -289,7 +295,7 @@ fn certificate(
     b.set_pubkey(key)?;
     let from = match validity.not_before {
         Some(t) => asn1_time(t)?,
-        None => Asn1Time::days_from_now(0)?,
+        None => asn1_time(unix_now() - BACKDATE_SECS)?,
     };
     let until = match validity.not_after {
         Some(t) => asn1_time(t)?,
@@ -521,7 +527,8 @@ fn xml_escape(s: &str) -> String {
 }
 
 /// The DDS permissions document of `enclave` (subject `CN=<enclave>`),
-/// valid from now for [`VALID_DAYS`], default DENY.
+/// valid from a day ago ([`BACKDATE_SECS`]) to [`VALID_DAYS`] from now,
+/// default DENY.
 pub fn permissions_xml(enclave: &str, grant: &Grant) -> String {
     let now = chrono_like_now();
     let topics = |v: &[String]| {
@@ -570,15 +577,16 @@ pub fn permissions_xml(enclave: &str, grant: &Grant) -> String {
     )
 }
 
-/// Now and now + [`VALID_DAYS`] as `YYYY-MM-DDThh:mm:ss` (UTC), from the
-/// system clock (no date crate for two timestamps).
+/// Now − [`BACKDATE_SECS`] and now + [`VALID_DAYS`] as
+/// `YYYY-MM-DDThh:mm:ss` (UTC), from the system clock (no date crate for
+/// two timestamps).
 fn chrono_like_now() -> (String, String) {
-    let fmt = |days: u32| {
-        let mut t = rfc3339(unix_now() + i64::from(days) * 86_400);
+    let fmt = |offset: i64| {
+        let mut t = rfc3339(unix_now() + offset);
         t.pop(); // the permissions' dateTime: no zone
         t
     };
-    (fmt(0), fmt(VALID_DAYS))
+    (fmt(-BACKDATE_SECS), fmt(i64::from(VALID_DAYS) * 86_400))
 }
 
 /// `create-keystore DIR`: the two CAs (kept if they exist; new ones valid
@@ -816,6 +824,9 @@ mod tests {
         let (ya, yb): (i32, i32) = (a[..4].parse().unwrap(), b[..4].parse().unwrap());
         assert!((9..=11).contains(&(yb - ya)), "{a} {b}");
         assert!(ya >= 2024, "{a}");
+        // a day before now, as the certificates
+        let from = parse_rfc3339(&format!("{a}Z")).unwrap();
+        assert!((unix_now() - BACKDATE_SECS - from).abs() < 60, "{a}");
     }
 
     #[test]
@@ -861,12 +872,12 @@ mod tests {
         let v = Validity::parse(None, Some("2060-01-01T00:00:00Z")).unwrap();
         let cert = certificate("far", &key, None, &v).unwrap();
         assert_eq!(text(cert.not_after()), "Jan  1 00:00:00 2060 GMT");
-        // the default: from now, ten years
+        // the default: from a day ago (as SROS2) to ten years from now
         let cert = certificate("default", &key, None, &Validity::default()).unwrap();
         let now = Asn1Time::days_from_now(0).unwrap();
         let secs = |d: openssl::asn1::TimeDiff| i64::from(d.days) * 86_400 + i64::from(d.secs);
         let from = secs(now.diff(cert.not_before()).unwrap());
-        assert!(from.abs() < 60, "{from}");
+        assert!((from + BACKDATE_SECS).abs() < 60, "{from}");
         let until = secs(now.diff(cert.not_after()).unwrap());
         assert!(
             (until - i64::from(VALID_DAYS) * 86_400).abs() < 60,
