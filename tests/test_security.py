@@ -274,9 +274,10 @@ def test_remote_participants_with_a_foreign_or_expired_certificate_are_not_match
     """Beside a good plant (this keystore) run a plant of another keystore
     (its own CAs: a certificate our identity CA did not sign) and a plant
     whose certificate expired after it started (created 5 s before it
-    expires). A recorder of this keystore started after the expiry records
-    the good plant's topics only; the good plant's log names both refusals
-    (the handshake fails); every process keeps running."""
+    expires). After the expiry the good plant refuses both in the handshake,
+    its log naming each certificate and why; a recorder of this keystore
+    started then records the good plant's topics and none of the other two
+    (namespaced, so any match would show); every process keeps running."""
     import datetime
     import time
     policy = tmp_path / "any.policy.xml"
@@ -309,19 +310,25 @@ def test_remote_participants_with_a_foreign_or_expired_certificate_are_not_match
                   env=secure_env(keystore))
     wrong = launch(plant + ["-r", "__ns:=/wrong"], name="wrong",
                    env=secure_env(other, ROS_SECURITY_ENCLAVE_OVERRIDE="/extra"))
-    rec = launch([bins / "bag", "record", "-a", "--duration", "10", "-o", tmp_path / "r.mcap"],
+    # the good plant refuses both in the handshake (as the initiator or the
+    # replier, whichever it is)
+    good.wait_for_output("Remote identity certificate refused: certificate 'CN=/expiring' has "
+                         f"expired: valid from .* to {utc(ends)}, now ", timeout=20,
+                         stream="stderr")
+    good.wait_for_output("Remote identity certificate 'CN=/extra' refused: not signed by my "
+                         "identity CA 'CN=multirotor identity_ca'", timeout=20, stream="stderr")
+    # the recorder starts once the good plant is up: two participants that
+    # start in the same instant may miss each other's first announcements
+    # and meet only at the next, 10 s later (third_party/README.md,
+    # "Discovery that completes")
+    rec = launch([bins / "bag", "record", "-a", "--duration", "16", "-o", tmp_path / "r.mcap"],
                  name="record", env=secure_env(keystore, ROS_SECURITY_ENCLAVE_OVERRIDE="/probe"))
-    assert rec.wait(40) == 0, rec.stderr()
+    assert rec.wait(50) == 0, rec.stderr()
     rerr = rec.stderr()
     # the good plant was matched and recorded, the other two never seen
     assert re.search(r"/robot_description\s+1 ", rerr), rerr
     assert "/wrong/" not in rerr and "/expiring/" not in rerr, rerr
     for p in (good, wrong, expiring):
         p.assert_alive()
-    gerr = good.stderr()
-    assert "Remote identity certificate refused: certificate 'CN=/expiring' has expired: " \
-           f"valid from " in gerr and f"to {utc(ends)}, now " in gerr, gerr
-    assert "Remote identity certificate 'CN=/extra' refused: not signed by my identity CA " \
-           "'CN=multirotor identity_ca'" in gerr, gerr
     for p in (good, wrong, expiring):
         assert PANIC not in p.stderr(), p.stderr()
