@@ -75,12 +75,14 @@ def test_secured_operator_fails_a_motor_and_the_plant_enclave_may_not(launch, bi
     assert refused.returncode == 1, refused
     assert "Not allowed to create a DataWriter to topic rt/fault_set" in refused.stderr, \
         refused.stderr
-    # the operator's may: the plant and the allocator (two subscriptions)
-    done = run(bins, "pub", "--once", "-w", "2", "fault_set", "multirotor_msgs/msg/FaultSet",
+    # the operator's may: the plant and the allocator (each reads a latched
+    # topic with two readers, a volatile and a transient-local one: four)
+    done = run(bins, "pub", "--once", "-w", "4", "fault_set", "multirotor_msgs/msg/FaultSet",
                "{failed_motors: [1]}", env=env)
     assert done.returncode == 0, done.stderr
-    # and reads the allocation for it (latched: the last one reaches a late echo)
-    echo = run(bins, "echo", "--json", "--timeout", "30", "--count", "3", "allocation",
+    # and reads the allocation for it (latched: the last one reaches a late
+    # echo; secured, older ones may come first: docs/security.md, "Known")
+    echo = run(bins, "echo", "--json", "--timeout", "30", "--count", "8", "allocation",
                env=env)
     assert echo.returncode == 0, echo.stderr
     allocations = [json.loads(line) for line in echo.stdout.splitlines()]
@@ -135,16 +137,19 @@ def test_a_participant_that_grants_itself_fault_set_is_refused_by_the_others(
                     "-p", "wait_for_command:=false"], name="plant_node", env=env)
     allocator = launch([bins / "allocator_node", "--ros-args", "-p", "frame:=hexa"],
                        name="allocator_node", env=env)
-    # the control: the real operator is matched by both (so they are up)
-    ok = run(bins, "pub", "--once", "-w", "2", "flight_state", "multirotor_msgs/msg/FlightState",
-             "{}", env=env)
-    assert ok.returncode == 0, ok.stderr
+    # the control: the real operator is matched by both (so they are up): the
+    # allocator reads flight_state (latched: two readers), the plant
+    # disturbance (a zero wrench changes nothing)
+    for topic, kind, readers in (("flight_state", "multirotor_msgs/msg/FlightState", "2"),
+                                 ("disturbance", "geometry_msgs/msg/Wrench", "1")):
+        ok = run(bins, "pub", "--once", "-w", readers, topic, kind, "{}", env=env)
+        assert ok.returncode == 0, ok.stderr
     # the rogue: its writer exists (its own check passed), nobody matches it
-    bad = run(bins, "pub", "--enclave", "/plant_node", "--once", "-w", "1", "--wait-timeout", "8",
+    bad = run(bins, "pub", "--enclave", "/plant_node", "--once", "-w", "1", "--wait-timeout", "5",
               "fault_set", "multirotor_msgs/msg/FaultSet", "{failed_motors: [1]}",
               env=secure_env(rogue))
     assert bad.returncode == 1, bad
-    assert "0 subscription(s) matched after 8 s, 1 wanted" in bad.stderr, bad.stderr
+    assert "0 subscription(s) matched after 5 s, 1 wanted" in bad.stderr, bad.stderr
     plant.assert_alive()
     allocator.assert_alive()
     assert "fault set {1}" not in plant.output()
