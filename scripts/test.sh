@@ -33,11 +33,17 @@ if ! python3 scripts/featdiff.py; then
     echo "the test build turns on features the plain build lacks (above): pin them in ros_common/Cargo.toml" >&2
     exit 1
 fi
-cargo test --workspace --locked --no-run
+# The examples (table and figure generators, docs/) are not built here: clippy
+# --all-targets above has checked them, and no test runs one: building and
+# linking their 13 binaries would be CI time for nothing. Doc tests are
+# compiled when they run, below.
+TEST_TARGETS=(--lib --bins --tests)
+cargo test --workspace --locked --no-run "${TEST_TARGETS[@]}"
 cargo build --workspace --locked --bins
 
 step "cargo test (inside the private network namespace)"
-scripts/netns cargo test --workspace --offline
+scripts/netns cargo test --workspace --offline "${TEST_TARGETS[@]}"
+scripts/netns cargo test --workspace --offline --doc
 
 step "Python set-up (started at the beginning)"
 if ! wait "$SETUP_PID"; then

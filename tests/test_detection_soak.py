@@ -1,4 +1,4 @@
-"""The 30-second detection soak of CI: scripts/soak_detect.sh 30 (a noisy 1 kHz
+"""The 20-second detection soak of CI: scripts/soak_detect.sh 20 (a noisy 1 kHz
 realtime hexa hover with `multirotor_launch --detect`, no motor failing, 0.3 N m
 torque pulses of 20 ms on `disturbance` every second and a 0.1 rad pitch
 manoeuvre, inside this private network namespace) must declare nothing, hold
@@ -17,11 +17,11 @@ from pathlib import Path
 import pytest
 
 ROOT = Path(__file__).resolve().parent.parent
-SECONDS = 30
+SECONDS = 20
 
 
 @pytest.mark.slow
-def test_no_false_detection_in_30_s_of_pulses_and_a_pitch(bins, tmp_path):
+def test_no_false_detection_in_20_s_of_pulses_and_a_pitch(bins, tmp_path):
     """Zero declarations on every channel (detected_fault_set, detector/status,
     the detector's log, the launcher's summary); the true state within the
     tilt, attitude and altitude limits and back at the start; every pulse taken

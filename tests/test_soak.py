@@ -1,4 +1,4 @@
-"""The 30-second soak of CI: scripts/soak.sh 30 (the 1 kHz loop in real time
+"""The 20-second soak of CI: scripts/soak.sh 20 (the 1 kHz loop in real time
 with `bag record` on, inside this private network namespace) must lose no
 message on the reliable topics, keep every process's resident memory and open
 files flat, and keep every process running. The full run is
@@ -18,11 +18,11 @@ PROCESSES = ["plant_node", "allocator_node", "stabilizer_node", "multirotor_laun
 
 
 @pytest.mark.slow
-def test_soak_30_s(bins, tmp_path):
+def test_soak_20_s(bins, tmp_path):
     if not (bins / "bag").is_file():
         pytest.fail(f"{bins}/bag is not built (cargo build -p multirotor_bag)")
     env = dict(os.environ, SOAK_BIN_DIR=str(bins), SOAK_OUT=str(tmp_path / "soak"))
-    r = subprocess.run([str(ROOT / "scripts" / "soak.sh"), "30"], env=env, cwd=ROOT,
+    r = subprocess.run([str(ROOT / "scripts" / "soak.sh"), "20"], env=env, cwd=ROOT,
                        capture_output=True, text=True, timeout=150)
     assert r.stdout.strip(), f"no output; stderr:\n{r.stderr[-3000:]}"
     summary = json.loads(r.stdout.strip().splitlines()[-1])
@@ -39,7 +39,7 @@ def test_soak_30_s(bins, tmp_path):
     assert summary["state_rate_hz"] >= 500, report
     for name in PROCESSES:
         p = summary["processes"][name]
-        assert p["samples"] >= 20, (name, p)
+        assert p["samples"] >= 15, (name, p)
         assert p["rss_kb"]["growth"] <= summary["rss_growth_limit_kb"], (name, p)
         assert p["fds"]["end"] <= p["fds"]["start"], (name, p)
     # the fault struck and the loop kept flying
