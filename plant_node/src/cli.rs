@@ -631,10 +631,11 @@ pub fn simulate(
         });
     let mut n = 0u64;
     let mut min_altitude = f64::INFINITY;
-    let mut max_tilt: f64 = 0.0;
+    // the largest tilt is acos of the smallest B₃₃ (acos decreases): one acos at the end
+    let mut min_vertical_cos: f64 = 1.0;
     let r = run(&sc, |smp| {
         min_altitude = min_altitude.min(smp.plant.state_vector()[8]);
-        max_tilt = max_tilt.max(smp.plant.rotation()[(2, 2)].clamp(-1.0, 1.0).acos());
+        min_vertical_cos = min_vertical_cos.min(smp.plant.vertical_cos().clamp(-1.0, 1.0));
         n += 1;
         if let Some(b) = &bar {
             if n.is_multiple_of(10_000) {
@@ -645,6 +646,7 @@ pub fn simulate(
     if let Some(b) = bar {
         b.finish_and_clear();
     }
+    let max_tilt = min_vertical_cos.acos();
     let s = r.final_state;
     Ok(json!({
         "final": {

@@ -345,7 +345,17 @@ impl FeedbackLaw {
 
     /// `δu = −K δX` (Theorem 8) for a linearized state error.
     pub fn delta_u(&self, dx: &SMatrix<f64, NX, 1>) -> MotorVector {
-        -(self.gain.k * dx)
+        // the rows of the remaining motors (the others are zero), each summed
+        // in the column order of the product K δX
+        let mut du = MotorVector::zeros();
+        for &j in &self.gain.remaining {
+            let mut sum = 0.0;
+            for c in 0..NX {
+                sum += self.gain.k[(j, c)] * dx[c];
+            }
+            du[j] = -sum;
+        }
+        du
     }
 
     /// The command for a plant state, with the altitude reference `r3_ref`, `ṙ3_ref`.

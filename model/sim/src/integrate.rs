@@ -19,7 +19,9 @@
 //! interpolated between them; one step over all 12 states needs no interpolation.)
 
 use crate::chart::{self, AttitudeChart, BodyVector};
-use multirotor_thesis::dynamics::{check_theta, Dynamics, State, StateVector, Wrench};
+use multirotor_thesis::dynamics::{
+    check_theta, AngleTrig, Dynamics, MotorOutput, State, StateVector, Wrench,
+};
 use multirotor_thesis::error::ModelError;
 use multirotor_thesis::fault::FaultSet;
 use multirotor_thesis::frame::{MotorVector, MAX_MOTORS};
@@ -36,6 +38,26 @@ where
     let k2 = f(0.5, &(s + k1 * (0.5 * h)));
     let k3 = f(0.5, &(s + k2 * (0.5 * h)));
     let k4 = f(1.0, &(s + k3 * h));
+    s + (k1 + k2 * 2.0 + k3 * 2.0 + k4) * (h / 6.0)
+}
+
+/// [`rk4_step`] of the Euler chart's right-hand side with the motors'
+/// output held at its start, middle and end (`motors`).
+#[inline]
+pub fn rk4_step_euler(
+    d: &Dynamics,
+    s: &StateVector,
+    h: f64,
+    motors: [&MotorOutput; 3],
+    w: &Wrench,
+) -> StateVector {
+    let k1 = d.rhs_trig(s, &AngleTrig::of(s), motors[0], w);
+    let s2 = s + k1 * (0.5 * h);
+    let k2 = d.rhs_trig(&s2, &AngleTrig::of(&s2), motors[1], w);
+    let s3 = s + k2 * (0.5 * h);
+    let k3 = d.rhs_trig(&s3, &AngleTrig::of(&s3), motors[1], w);
+    let s4 = s + k3 * h;
+    let k4 = d.rhs_trig(&s4, &AngleTrig::of(&s4), motors[2], w);
     s + (k1 + k2 * 2.0 + k3 * 2.0 + k4) * (h / 6.0)
 }
 
@@ -114,6 +136,18 @@ pub struct Plant {
     failed_motor_time_constant: f64,
     /// Failed motors still turning down (bit j = motor j+1): their columns are in the dynamics.
     spinning_down: u16,
+    /// The last (θ, cos θ) taken ([`Plant::cos_theta`]): a step's end is the next one's start.
+    cos_memo: (f64, f64),
+    /// The motors at the end of the last lagged Euler step and their output
+    /// (the next step's start); cleared when the dynamics are rebuilt.
+    end_output: Option<(MotorVector, MotorOutput)>,
+}
+
+/// Every component the same bits.
+fn bitwise_eq(a: &MotorVector, b: &MotorVector) -> bool {
+    a.iter()
+        .zip(b.iter())
+        .all(|(x, y)| x.to_bits() == y.to_bits())
 }
 
 /// The time (s) an unpowered rotor of the thesis's vehicles takes from its
@@ -151,6 +185,8 @@ impl Plant {
             partial: PartialFaults::none(),
             failed_motor_time_constant: 0.0,
             spinning_down: 0,
+            cos_memo: (0.0, 1.0),
+            end_output: None,
             dynamics,
         };
         plant.place(state.to_vector());
@@ -241,14 +277,42 @@ impl Plant {
         }
     }
 
+    /// `B₃₃`, the cosine of the tilt of body E3 from the vertical: the same
+    /// value as `rotation()[(2, 2)]`, for two cosines (one of them usually
+    /// remembered from the step).
+    pub fn vertical_cos(&self) -> f64 {
+        match self.chart {
+            AttitudeChart::Euler => {
+                let theta = self.state[1];
+                let ct = if self.cos_memo.0.to_bits() == theta.to_bits() {
+                    self.cos_memo.1
+                } else {
+                    theta.cos()
+                };
+                ct * self.state[2].cos()
+            }
+            AttitudeChart::Quaternion => {
+                let (x, y) = (self.body[1], self.body[2]);
+                1.0 - 2.0 * (x * x + y * y)
+            }
+        }
+    }
+
     /// What the upset-recovery law sees of the plant ([`multirotor_control::recovery::Upset`]):
     /// the exact rotation and body rates in either chart, ψ of the Euler
     /// view, the altitude and its rate.
     pub fn upset(&self) -> multirotor_control::recovery::Upset {
         let s = self.state_vector();
+        let (rotation, body_rates) = match self.chart {
+            AttitudeChart::Euler => multirotor_thesis::kinematics::rotation_and_body_rates(
+                &[s[0], s[1], s[2]],
+                &[s[3], s[4], s[5]],
+            ),
+            AttitudeChart::Quaternion => (self.rotation(), self.body_rates()),
+        };
         multirotor_control::recovery::Upset {
-            rotation: self.rotation(),
-            body_rates: nalgebra::Vector3::from(self.body_rates()),
+            rotation,
+            body_rates: nalgebra::Vector3::from(body_rates),
             psi: s[0],
             r3: s[8],
             r3dot: s[11],
@@ -491,6 +555,7 @@ impl Plant {
             .with_partial_faults(&self.partial);
         d.set_wind(wind)?;
         self.dynamics = d;
+        self.end_output = None;
         Ok(())
     }
 
@@ -586,40 +651,43 @@ impl Plant {
                 fraction,
             )
         };
+        let cos_prev = self.cos_theta(prev[1]);
         if self.switching && self.chart == AttitudeChart::Euler && {
-            let cos_theta = prev[1].cos();
-            cos_theta < chart::COS_ENTER || !turn_ok(cos_theta, self.body_rates(), 1.0)
+            // |Ω| = |E(η) ẋ| ≤ |ψ̇| + |θ̇| + |φ̇| (the columns of E are unit
+            // vectors, (2.15)): the exact rates only when that bound is too large
+            let bound = prev[3].abs() + prev[4].abs() + prev[5].abs();
+            cos_prev < chart::COS_ENTER
+                || (!chart::euler_turn_within(cos_prev, bound, h, 1.0)
+                    && !turn_ok(cos_prev, self.body_rates(), 1.0))
         } {
             self.body = chart::euler_to_body(&prev);
             self.chart = AttitudeChart::Quaternion;
         }
         let d = &self.dynamics;
         let w = self.wrench;
+        let mut end_output = None;
         let mut next = match self.chart {
             AttitudeChart::Euler => {
                 // the motors' output once for each input the stages hold
                 let next = if tau > 0.0 {
-                    let start = d.motor_output(&u0);
+                    // the motors at this step's start are the last step's end
+                    let start = match &self.end_output {
+                        Some((u, m)) if bitwise_eq(u, &u0) => *m,
+                        _ => d.motor_output(&u0),
+                    };
                     let half = d.motor_output(&motor_at(0.5));
                     let end = d.motor_output(&u_end);
-                    rk4_step(&prev, h, |c, s| {
-                        let m = if c == 0.0 {
-                            &start
-                        } else if c < 1.0 {
-                            &half
-                        } else {
-                            &end
-                        };
-                        d.rhs_of(s, m, &w)
-                    })
+                    end_output = Some((u_end, end));
+                    rk4_step_euler(d, &prev, h, [&start, &half, &end], &w)
                 } else {
                     let m = d.motor_output(&target);
-                    rk4_step(&prev, h, |_, s| d.rhs_of(s, &m, &w))
+                    rk4_step_euler(d, &prev, h, [&m, &m, &m], &w)
                 };
                 // θ may not cross ±π/2 within a step (3.19): past it the
                 // Euler angles no longer describe the attitude
+                let cos_next = self.cos_theta(next[1]);
                 let crossed = next[1].abs() >= std::f64::consts::FRAC_PI_2
-                    || next[1].cos() < multirotor_thesis::dynamics::MIN_COS_THETA;
+                    || cos_next < multirotor_thesis::dynamics::MIN_COS_THETA;
                 if crossed && self.switching {
                     // take the step again in the quaternion chart
                     self.body = chart::euler_to_body(&prev);
@@ -635,13 +703,17 @@ impl Plant {
                     if next[1].abs() >= std::f64::consts::FRAC_PI_2 {
                         return Err(ModelError::SingularAttitude { theta: next[1] });
                     }
-                    check_theta(next[1])?;
+                    // check_theta(next[1]) with the cosine just taken
+                    if cos_next.abs() < multirotor_thesis::dynamics::MIN_COS_THETA {
+                        return Err(ModelError::SingularAttitude { theta: next[1] });
+                    }
                     next
                 }
             }
             AttitudeChart::Quaternion => self.quaternion_step(h, &motor_at, &prev)?,
         };
         self.motor_u = u_end;
+        self.end_output = end_output;
         if let Some(g) = self.ground {
             self.contact(g, &prev, &mut next, h);
             if self.chart == AttitudeChart::Quaternion {
@@ -657,9 +729,9 @@ impl Plant {
         }
         self.state = next;
         if self.chart == AttitudeChart::Quaternion
-            && next[1].cos() > chart::COS_EXIT
+            && self.cos_theta(next[1]) > chart::COS_EXIT
             && turn_ok(
-                next[1].cos(),
+                self.cos_theta(next[1]),
                 [self.body[4], self.body[5], self.body[6]],
                 0.5,
             )
@@ -669,6 +741,16 @@ impl Plant {
         }
         self.time += h;
         Ok(())
+    }
+
+    /// `cos θ`, remembered for the last θ asked (a step's end state is the
+    /// next step's start: one cosine a step instead of three).
+    #[inline]
+    fn cos_theta(&mut self, theta: f64) -> f64 {
+        if self.cos_memo.0.to_bits() != theta.to_bits() {
+            self.cos_memo = (theta, theta.cos());
+        }
+        self.cos_memo.1
     }
 
     /// One RK4 step of the quaternion chart from `self.body`; returns the

@@ -638,9 +638,12 @@ pub fn run(sc: &Scenario, mut observe: impl FnMut(&Sample)) -> Result<Report, Mo
         }
         let s = *plant.state_vector();
         let upset = sc.recovery.is_some().then(|| plant.upset());
-        seen.push_back((t, s, upset, plant.on_ground()));
-        while seen.len() > delay_steps + 1 {
-            seen.pop_front();
+        let now = (t, s, upset, plant.on_ground());
+        if delay_steps > 0 {
+            seen.push_back(now);
+            while seen.len() > delay_steps + 1 {
+                seen.pop_front();
+            }
         }
         let due = n % command_every == 0 || held.is_none();
         if due && sc.esc_telemetry {
@@ -661,7 +664,7 @@ pub fn run(sc: &Scenario, mut observe: impl FnMut(&Sample)) -> Result<Report, Mo
         };
         if due {
             // what the controller sees
-            let (mut t_m, mut s_m, upset_m, ground_m) = seen[0];
+            let (mut t_m, mut s_m, upset_m, ground_m) = if delay_steps > 0 { seen[0] } else { now };
             // the observer follows what is measured; the law flies the prediction
             let (t_seen, s_seen) = (t_m, s_m);
             r3_ref = r3_0 + 0.5 * fs.c * t * t;

@@ -139,9 +139,44 @@ pub fn body_rates(x: &[f64; 3], xdot: &[f64; 3]) -> [f64; 3] {
     [w[0], w[1], w[2]]
 }
 
+/// [`b_matrix`] and [`body_rates`] together, from one sine and cosine of
+/// each angle (the same values as the two apart).
+pub fn rotation_and_body_rates(x: &[f64; 3], xdot: &[f64; 3]) -> (Matrix3<f64>, [f64; 3]) {
+    let (sp, cp) = x[0].sin_cos();
+    let (st, ct) = x[1].sin_cos();
+    let (sf, cf) = x[2].sin_cos();
+    let b = Matrix3::new(
+        cp * ct,
+        cp * st * sf - sp * cf,
+        cp * st * cf + sp * sf,
+        sp * ct,
+        sp * st * sf + cp * cf,
+        sp * st * cf - cp * sf,
+        -st,
+        ct * sf,
+        ct * cf,
+    );
+    let omega_xdot = Matrix3::new(0.0, -sp, ct * cp, 0.0, cp, ct * sp, 1.0, 0.0, -st);
+    let w = b.transpose() * (omega_xdot * Vector3::from(*xdot));
+    (b, [w[0], w[1], w[2]])
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn rotation_and_body_rates_are_the_two_apart() {
+        for (x, xd) in [
+            ([0.3, -0.4, 0.7], [1.0, -2.0, 0.5]),
+            ([-2.0, 1.2, -0.1], [0.0, 3.0, -1.0]),
+            ([3.0, 0.52, 0.35], [-4.0, 0.1, 7.0]),
+        ] {
+            let (b, w) = rotation_and_body_rates(&x, &xd);
+            assert_eq!(b, b_matrix(&Vector3::from(x)));
+            assert_eq!(w, body_rates(&x, &xd));
+        }
+    }
 
     fn xs() -> Vec<Vector3<f64>> {
         vec![

@@ -72,6 +72,10 @@ impl OperatingPoint {
 
 /// Wrap an angle difference into (−π, π].
 pub fn wrap_angle(a: f64) -> f64 {
+    if a > -std::f64::consts::PI && a <= std::f64::consts::PI {
+        // already wrapped: what the remainder below gives, without fmod
+        return a;
+    }
     let two_pi = std::f64::consts::TAU;
     let mut w = a % two_pi;
     if w > std::f64::consts::PI {
