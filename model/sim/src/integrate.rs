@@ -141,6 +141,8 @@ pub struct Plant {
     /// The motors at the end of the last lagged Euler step and their output
     /// (the next step's start); cleared when the dynamics are rebuilt.
     end_output: Option<(MotorVector, MotorOutput)>,
+    /// `(h, τ, e^(−h/2τ), e^(−h/τ))` of the last lagged step.
+    lag_memo: (f64, f64, f64, f64),
 }
 
 /// Every component the same bits.
@@ -187,6 +189,7 @@ impl Plant {
             spinning_down: 0,
             cos_memo: (0.0, 1.0),
             end_output: None,
+            lag_memo: (0.0, 0.0, 1.0, 1.0),
             dynamics,
         };
         plant.place(state.to_vector());
@@ -619,9 +622,24 @@ impl Plant {
         } else {
             0.0
         };
+        // the lag's decay over half and the whole step, remembered for (h, τ)
+        if tau > 0.0
+            && (self.lag_memo.0.to_bits(), self.lag_memo.1.to_bits())
+                != (h.to_bits(), tau.to_bits())
+        {
+            self.lag_memo = (h, tau, (-0.5 * h / tau).exp(), (-h / tau).exp());
+        }
+        let (_, _, decay_half, decay_full) = self.lag_memo;
         let motor_at = |c: f64| {
             let mut u = if tau > 0.0 {
-                target + (u0 - target) * (-c * h / tau).exp()
+                let decay = if c == 0.5 {
+                    decay_half
+                } else if c == 1.0 {
+                    decay_full
+                } else {
+                    (-c * h / tau).exp()
+                };
+                target + (u0 - target) * decay
             } else {
                 target
             };

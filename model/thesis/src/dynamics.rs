@@ -507,7 +507,7 @@ impl Dynamics {
     }
 
     /// [`Dynamics::rhs_of`] with the sines and cosines of the state's angles
-    /// given ([`AngleTrig`]): an RK4 step turns its stages' from its start's.
+    /// given ([`AngleTrig`]), for a caller that has them already.
     #[inline]
     pub fn rhs_trig(
         &self,
