@@ -28,6 +28,8 @@ from __future__ import annotations
 import os
 import re
 
+import subprocess
+
 import pytest
 
 import harness
@@ -128,3 +130,16 @@ def bins():
             "`cargo build --release -p plant_node -p allocator_node -p stabilizer_node "
             "-p multirotor_launch` first")
     return d
+
+
+@pytest.fixture(scope="module")
+def keystore(tmp_path_factory, bins):
+    """A keystore of `multirotor_launch security create-keystore` (the CAs
+    and every enclave of the node set), one per test module (some tamper with it)."""
+    d = tmp_path_factory.mktemp("keystore")
+    out = subprocess.run([bins / "multirotor_launch", "security", "create-keystore", d],
+                         capture_output=True, text=True, timeout=60)
+    assert out.returncode == 0, out.stderr
+    assert "10 enclaves" in out.stdout, out.stdout
+    return d
+

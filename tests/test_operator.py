@@ -92,15 +92,6 @@ def test_secured_operator_fails_a_motor_and_the_plant_enclave_may_not(launch, bi
         p.assert_alive()
 
 
-@pytest.fixture(scope="module")
-def keystore(tmp_path_factory, bins):
-    d = tmp_path_factory.mktemp("keystore")
-    out = subprocess.run([bins / "multirotor_launch", "security", "create-keystore", d],
-                         capture_output=True, text=True, timeout=60)
-    assert out.returncode == 0, out.stderr
-    return d
-
-
 ROGUE_POLICY = """<policy version="0.2.0"><enclaves><enclave path="/plant_node"><profiles>
 <profile ns="/" node="plant_node">
   <topics publish="ALLOW"><topic>fault_set</topic><topic>/rosout</topic>

@@ -19,16 +19,6 @@ import pytest
 WALL_FIELDS = ("wall_seconds", "logs", "states")
 
 
-@pytest.fixture(scope="module")
-def keystore(tmp_path_factory, bins):
-    d = tmp_path_factory.mktemp("keystore")
-    out = subprocess.run([bins / "multirotor_launch", "security", "create-keystore", d],
-                         capture_output=True, text=True, timeout=60)
-    assert out.returncode == 0, out.stderr
-    assert "10 enclaves" in out.stdout, out.stdout
-    return d
-
-
 def secure_env(keystore, strategy="Enforce", **extra):
     env = {"ROS_SECURITY_ENABLE": "true", "ROS_SECURITY_STRATEGY": strategy,
            "ROS_SECURITY_KEYSTORE": str(keystore)}
