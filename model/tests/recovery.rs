@@ -346,3 +346,46 @@ fn absurd_rates_give_a_finite_command() {
         );
     }
 }
+
+/// The cheap entry check ([`RecoveryLaw::surely_inside_entry`]) never says
+/// "inside" where the exact errors are at or beyond an entry bound, and it
+/// does say it for most small upsets (else it would save nothing): a grid of
+/// attitudes and rates around the hexa's operating point (motor 1 failed,
+/// tilted and spinning), up to and past the bounds.
+#[test]
+fn the_cheap_entry_check_agrees_with_the_exact_errors() {
+    let (d, law) = hexa_1();
+    let rl = RecoveryLaw::new(&d, &law, RecoveryConfig::default());
+    let b = RecoveryConfig::default().bounds;
+    let (mut cheap, mut inside) = (0, 0);
+    let angles = [
+        -0.9, -0.6, -0.35, -0.1, -0.01, 0.0, 0.02, 0.2, 0.45, 0.59, 0.61, 1.0,
+    ];
+    let rate_set = [-4.5, -3.9, -1.0, 0.0, 0.3, 2.5, 3.99, 4.01];
+    for &psi in &[0.0, 1.3, -2.8] {
+        for &th in &angles {
+            for &ph in &angles {
+                for &p in &rate_set {
+                    for &q in &rate_set {
+                        let x = upset([psi, th, ph], [p, q, law.op.xdot[0]]);
+                        let (tilt, rate) = rl.errors(&x);
+                        let exact = tilt <= b.tilt_enter && rate <= b.rate_enter;
+                        inside += exact as usize;
+                        if rl.surely_inside_entry(&x) {
+                            cheap += 1;
+                            assert!(
+                                exact,
+                                "x {:?}: tilt {tilt}, rate {rate}",
+                                [psi, th, ph, p, q]
+                            );
+                        }
+                    }
+                }
+            }
+        }
+    }
+    assert!(
+        cheap * 2 > inside,
+        "the cheap check said inside {cheap} times of {inside}"
+    );
+}

@@ -197,7 +197,16 @@ pub struct RecoveryLaw {
     u_op: MotorVector,
     /// Yaw rate damped (type I with yaw fed back), else given up.
     yaw_damped: bool,
+    /// [`RecoveryLaw::surely_inside_entry`]'s bounds: the smallest `B₃₃`
+    /// (None: none is small enough) and the largest squared rate across the
+    /// thrust axis that are surely inside the entry bounds.
+    entry_b33: Option<f64>,
+    entry_rate_sq: f64,
 }
+
+/// The margin (rad) [`RecoveryLaw::surely_inside_entry`] keeps from the
+/// entry tilt: more than the rounding of `acos` near 0 (√ε ≈ 1.5·10⁻⁸).
+const ENTRY_TILT_MARGIN: f64 = 1e-6;
 
 impl RecoveryLaw {
     /// For the dynamics (fault set, limits) and the linear law it backs up.
@@ -217,7 +226,6 @@ impl RecoveryLaw {
         let axis_op = b_matrix(&Vector3::new(0.0, op.x[1], op.x[2])) * Vector3::z();
         let rates_op = body_rate_matrix(op.x[1], op.x[2]) * Vector3::from(op.xdot);
         RecoveryLaw {
-            cfg,
             remaining: dynamics.fault_set().remaining_motors(),
             rows,
             inertia,
@@ -228,7 +236,28 @@ impl RecoveryLaw {
             rates_op,
             u_op: op.u,
             yaw_damped: law.yaw_controlled(),
+            entry_b33: {
+                let room =
+                    cfg.bounds.tilt_enter - axis_op[2].clamp(-1.0, 1.0).acos() - ENTRY_TILT_MARGIN;
+                (room > 0.0).then(|| room.cos())
+            },
+            entry_rate_sq: (cfg.bounds.rate_enter * (1.0 - 1e-9)).powi(2),
+            cfg,
         }
+    }
+
+    /// Whether an upset is surely inside both entry bounds, without
+    /// [`RecoveryLaw::errors`]' heading, `acos` and `hypot`: the angle
+    /// between body E3 and the wanted axis is at most body E3's tilt from
+    /// the vertical, `acos B₃₃`, plus the wanted axis's (the operating
+    /// point's whatever the heading) — the triangle inequality on the sphere
+    /// — and the rate across the thrust axis is compared squared. Kept a
+    /// margin from the bounds, so that where this says yes `errors` says
+    /// inside too.
+    pub fn surely_inside_entry(&self, x: &Upset) -> bool {
+        let dw = x.body_rates - self.rates_op;
+        let inside_rate = dw[0] * dw[0] + dw[1] * dw[1] < self.entry_rate_sq;
+        inside_rate && self.entry_b33.is_some_and(|c| x.rotation[(2, 2)] > c)
     }
 
     /// The wanted thrust direction in world axes: the operating point's,
@@ -486,6 +515,10 @@ impl Recovery {
     /// back inside both exit bounds (then the linear law `law` holds the
     /// heading it finds). Returns the change, if any.
     pub fn update(&mut self, t: f64, x: &Upset, law: &mut FeedbackLaw) -> Option<Transition> {
+        if !self.recovering && self.law.surely_inside_entry(x) {
+            // what the exact errors below would find, for less
+            return None;
+        }
         let b = &self.law.cfg.bounds;
         let (tilt, rate) = self.law.errors(x);
         if !self.recovering {
