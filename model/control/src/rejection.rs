@@ -175,6 +175,8 @@ pub struct DisturbanceObserver {
     /// The last world-frame thrust tilt asked for, when, and its filtered rate.
     world_tilt: Option<(f64, [f64; 2])>,
     world_tilt_rate: [f64; 2],
+    /// `(θ, φ, cos θ cos φ)` of the last operating point [`DisturbanceObserver::compensate`] took.
+    c_op_memo: std::cell::Cell<(f64, f64, f64)>,
 }
 
 /// Time constant (s) of the filter on the tilt reference's rate.
@@ -197,6 +199,7 @@ impl DisturbanceObserver {
             a_tilt: [0.0; 2],
             d_v: [0.0; 3],
             d_tilt: [0.0; 2],
+            c_op_memo: std::cell::Cell::new((0.0, 0.0, 1.0)),
             world_tilt: None,
             world_tilt_rate: [0.0; 2],
         }
@@ -340,7 +343,15 @@ impl DisturbanceObserver {
     /// at the operating point's tilt; a vehicle the position loop tilts by δ
     /// needs `1/cos δ` of the thrust, PX4's thrust-vector projection).
     pub fn compensate(&self, law: &FeedbackLaw, s: &StateVector, mut r: Reference) -> Reference {
-        let c_op = law.op.x[1].cos() * law.op.x[2].cos();
+        let (theta, phi) = (law.op.x[1], law.op.x[2]);
+        let (t0, f0, memo) = self.c_op_memo.get();
+        let c_op = if (t0.to_bits(), f0.to_bits()) == (theta.to_bits(), phi.to_bits()) {
+            memo
+        } else {
+            let c = theta.cos() * phi.cos();
+            self.c_op_memo.set((theta, phi, c));
+            c
+        };
         let c = (s[1].cos() * s[2].cos()).max(0.5);
         let g = self.g;
         r.accel = [
