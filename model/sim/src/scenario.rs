@@ -664,7 +664,9 @@ pub fn run(sc: &Scenario, mut observe: impl FnMut(&Sample)) -> Result<Report, Mo
         };
         if due {
             // what the controller sees
-            let (mut t_m, mut s_m, upset_m, ground_m) = if delay_steps > 0 { seen[0] } else { now };
+            let seen_now = if delay_steps > 0 { &seen[0] } else { &now };
+            let (mut t_m, mut s_m, ground_m) = (seen_now.0, seen_now.1, seen_now.3);
+            let upset_m = &seen_now.2;
             // the observer follows what is measured; the law flies the prediction
             let (t_seen, s_seen) = (t_m, s_m);
             r3_ref = r3_0 + 0.5 * fs.c * t * t;
