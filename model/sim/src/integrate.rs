@@ -19,9 +19,7 @@
 //! interpolated between them; one step over all 12 states needs no interpolation.)
 
 use crate::chart::{self, AttitudeChart, BodyVector};
-use multirotor_thesis::dynamics::{
-    check_theta, AngleTrig, Dynamics, MotorOutput, State, StateVector, Wrench,
-};
+use multirotor_thesis::dynamics::{check_theta, Dynamics, MotorOutput, State, StateVector, Wrench};
 use multirotor_thesis::error::ModelError;
 use multirotor_thesis::fault::FaultSet;
 use multirotor_thesis::frame::{MotorVector, MAX_MOTORS};
@@ -38,26 +36,6 @@ where
     let k2 = f(0.5, &(s + k1 * (0.5 * h)));
     let k3 = f(0.5, &(s + k2 * (0.5 * h)));
     let k4 = f(1.0, &(s + k3 * h));
-    s + (k1 + k2 * 2.0 + k3 * 2.0 + k4) * (h / 6.0)
-}
-
-/// [`rk4_step`] of the Euler chart's right-hand side with the motors'
-/// output held at its start, middle and end (`motors`).
-#[inline]
-pub fn rk4_step_euler(
-    d: &Dynamics,
-    s: &StateVector,
-    h: f64,
-    motors: [&MotorOutput; 3],
-    w: &Wrench,
-) -> StateVector {
-    let k1 = d.rhs_trig(s, &AngleTrig::of(s), motors[0], w);
-    let s2 = s + k1 * (0.5 * h);
-    let k2 = d.rhs_trig(&s2, &AngleTrig::of(&s2), motors[1], w);
-    let s3 = s + k2 * (0.5 * h);
-    let k3 = d.rhs_trig(&s3, &AngleTrig::of(&s3), motors[1], w);
-    let s4 = s + k3 * h;
-    let k4 = d.rhs_trig(&s4, &AngleTrig::of(&s4), motors[2], w);
     s + (k1 + k2 * 2.0 + k3 * 2.0 + k4) * (h / 6.0)
 }
 
@@ -696,10 +674,19 @@ impl Plant {
                     let half = d.motor_output(&motor_at(0.5));
                     let end = d.motor_output(&u_end);
                     end_output = Some((u_end, end));
-                    rk4_step_euler(d, &prev, h, [&start, &half, &end], &w)
+                    rk4_step(&prev, h, |c, s| {
+                        let m = if c == 0.0 {
+                            &start
+                        } else if c < 1.0 {
+                            &half
+                        } else {
+                            &end
+                        };
+                        d.rhs_of(s, m, &w)
+                    })
                 } else {
                     let m = d.motor_output(&target);
-                    rk4_step_euler(d, &prev, h, [&m, &m, &m], &w)
+                    rk4_step(&prev, h, |_, s| d.rhs_of(s, &m, &w))
                 };
                 // θ may not cross ±π/2 within a step (3.19): past it the
                 // Euler angles no longer describe the attitude

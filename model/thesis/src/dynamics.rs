@@ -157,37 +157,6 @@ pub fn y_vector_euler(
     w.try_inverse().map(|wi| -wi * (b * gyro + wd * xdot))
 }
 
-/// The sines and cosines of the Euler angles `(ψ, θ, φ)` of a state, which
-/// the right-hand side (B (2.6), E (2.15)) takes.
-#[derive(Debug, Clone, Copy, PartialEq)]
-pub struct AngleTrig {
-    pub sp: f64,
-    pub cp: f64,
-    pub st: f64,
-    pub ct: f64,
-    pub sf: f64,
-    pub cf: f64,
-}
-
-impl AngleTrig {
-    /// Of the angles of `s` (libm's sincos, which shares the argument
-    /// reduction of sin and cos).
-    #[inline]
-    pub fn of(s: &StateVector) -> Self {
-        let (sp, cp) = libm::sincos(s[0]);
-        let (st, ct) = libm::sincos(s[1]);
-        let (sf, cf) = libm::sincos(s[2]);
-        AngleTrig {
-            sp,
-            cp,
-            st,
-            ct,
-            sf,
-            cf,
-        }
-    }
-}
-
 /// What the motor inputs give the body whatever the state
 /// ([`Dynamics::motor_output`]): `S_rot u` (N m), the E3 row of `S_tra u`
 /// and its E1, E2 rows for tilted rotors (N), and the rotor speeds ω_i (rad/s)
@@ -248,13 +217,9 @@ pub struct Dynamics {
     effectiveness: MotorVector,
     stuck_u: MotorVector,
     stuck_mask: u16,
-    /// Each slot's limits for [`Dynamics::motor_inputs`] (`[u_min, u_max]`)
-    /// and whether it is a motor that works (not failed, not absent).
-    u_lo: MotorVector,
-    u_hi: MotorVector,
+    /// Whether each slot is a motor that works (not failed, not absent), for
+    /// [`Dynamics::motor_inputs`].
     working: [bool; MAX_MOTORS],
-    /// The vehicle's motors (the slots used of `MAX_MOTORS`).
-    n_motors: usize,
     /// `cog_offset` is not zero.
     cog_off: bool,
 }
@@ -281,17 +246,12 @@ impl Dynamics {
                 .map(|m| Vector3::from(m.position))
                 .collect(),
         });
-        let u_lo = MotorVector::repeat(frame.params().u_min);
-        let u_hi = MotorVector::repeat(frame.params().u_max);
         let mut working = [false; MAX_MOTORS];
         for (j, w) in working.iter_mut().enumerate().take(frame.motors()) {
             *w = !fault_set.is_failed(j);
         }
         Ok(Dynamics {
-            n_motors: frame.motors().min(MAX_MOTORS),
             cog_off: false,
-            u_lo,
-            u_hi,
             working,
             drag,
             wind: Vector3::zeros(),
@@ -442,10 +402,11 @@ impl Dynamics {
     pub fn motor_inputs(&self, u_cmd: &MotorVector) -> MotorVector {
         // NaN commands map to u_min rather than propagating (f64::max takes
         // the number); failed and absent slots have [0, 0]
+        let p = self.frame.params();
         let mut u = MotorVector::zeros();
-        for j in 0..self.n_motors {
+        for j in 0..self.motors() {
             if self.working[j] {
-                u[j] = u_cmd[j].max(self.u_lo[j]).min(self.u_hi[j]);
+                u[j] = u_cmd[j].max(p.u_min).min(p.u_max);
             }
         }
         if self.stuck_mask != 0 {
@@ -467,7 +428,7 @@ impl Dynamics {
         // S_rot u over the vehicle's motors (the slots beyond are zero), in
         // the column order of the product
         let mut torque = Vector3::zeros();
-        for j in 0..self.n_motors {
+        for j in 0..self.motors() {
             for r in 0..3 {
                 torque[r] += self.s_rot[(r, j)] * u[j];
             }
@@ -503,27 +464,10 @@ impl Dynamics {
     /// the same: the form an integrator uses when the inputs are held.
     #[inline]
     pub fn rhs_of(&self, s: &StateVector, motors: &MotorOutput, wrench: &Wrench) -> StateVector {
-        self.rhs_trig(s, &AngleTrig::of(s), motors, wrench)
-    }
-
-    /// [`Dynamics::rhs_of`] with the sines and cosines of the state's angles
-    /// given ([`AngleTrig`]), for a caller that has them already.
-    #[inline]
-    pub fn rhs_trig(
-        &self,
-        s: &StateVector,
-        trig: &AngleTrig,
-        motors: &MotorOutput,
-        wrench: &Wrench,
-    ) -> StateVector {
-        let AngleTrig {
-            sp,
-            cp,
-            st,
-            ct,
-            sf,
-            cf,
-        } = *trig;
+        // libm's sincos shares the argument reduction of sin and cos
+        let (sp, cp) = libm::sincos(s[0]);
+        let (st, ct) = libm::sincos(s[1]);
+        let (sf, cf) = libm::sincos(s[2]);
         let (pd, td, fd) = (s[3], s[4], s[5]);
         // Ω = E(η) ẋ, (2.15), (3.9)
         let p = -st * pd + fd;

@@ -8,9 +8,11 @@ use nalgebra::{Matrix3, Rotation3, UnitQuaternion, Vector3};
 
 /// `B(ψ, θ, φ) = R_ψ R_θ R_φ`, (2.6): body coordinates → inertial coordinates.
 pub fn b_matrix(x: &Vector3<f64>) -> Matrix3<f64> {
-    let (sp, cp) = x[0].sin_cos();
-    let (st, ct) = x[1].sin_cos();
-    let (sf, cf) = x[2].sin_cos();
+    b_of(x[0].sin_cos(), x[1].sin_cos(), x[2].sin_cos())
+}
+
+/// [`b_matrix`] from the sines and cosines `(sin, cos)` of ψ, θ, φ.
+fn b_of((sp, cp): (f64, f64), (st, ct): (f64, f64), (sf, cf): (f64, f64)) -> Matrix3<f64> {
     Matrix3::new(
         cp * ct,
         cp * st * sf - sp * cf,
@@ -144,18 +146,7 @@ pub fn body_rates(x: &[f64; 3], xdot: &[f64; 3]) -> [f64; 3] {
 pub fn rotation_and_body_rates(x: &[f64; 3], xdot: &[f64; 3]) -> (Matrix3<f64>, [f64; 3]) {
     let (sp, cp) = x[0].sin_cos();
     let (st, ct) = x[1].sin_cos();
-    let (sf, cf) = x[2].sin_cos();
-    let b = Matrix3::new(
-        cp * ct,
-        cp * st * sf - sp * cf,
-        cp * st * cf + sp * sf,
-        sp * ct,
-        sp * st * sf + cp * cf,
-        sp * st * cf - cp * sf,
-        -st,
-        ct * sf,
-        ct * cf,
-    );
+    let b = b_of((sp, cp), (st, ct), x[2].sin_cos());
     let omega_xdot = Matrix3::new(0.0, -sp, ct * cp, 0.0, cp, ct * sp, 1.0, 0.0, -st);
     let w = b.transpose() * (omega_xdot * Vector3::from(*xdot));
     (b, [w[0], w[1], w[2]])
