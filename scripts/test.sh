@@ -26,7 +26,9 @@ step "cargo build of every target, linted (clippy -D warnings), and of the node 
 # One build: the dev-dependencies turn on no feature the binaries lack
 # (ros_common/Cargo.toml, "Feature pins"; scripts/featdiff.py checks), so the
 # dependencies the tests' build compiles are the ones the plain build and
-# colcon's below find ready.
+# colcon's below find ready. featdiff reads `cargo tree --offline`, so the
+# dependencies are fetched first (a fresh machine's registry is empty).
+cargo fetch --locked
 if ! python3 scripts/featdiff.py; then
     echo "the test build turns on features the plain build lacks (above): pin them in ros_common/Cargo.toml" >&2
     exit 1
