@@ -93,6 +93,46 @@ def wait_for(predicate: Callable[[], Any], timeout: float = 10.0, *,
 # --- launched processes ------------------------------------------------------------
 
 
+def thread_stacks(pid: int, timeout: float = 30.0) -> str:
+    """Every thread's stack of a running process (gdb's `thread apply all bt`),
+    for a process that hangs: what it waits on, in the test's report. An
+    explanation instead when gdb is missing or cannot attach."""
+    import shutil
+    gdb = shutil.which("gdb")
+    if gdb is None:
+        return "(no gdb on this machine: no stacks)"
+    try:
+        out = subprocess.run([gdb, "-p", str(pid), "-batch", "-nx", "-ex", "thread apply all bt"],
+                             stdin=subprocess.DEVNULL, capture_output=True, text=True,
+                             timeout=timeout)
+    except (OSError, subprocess.TimeoutExpired) as e:
+        return f"(gdb did not give the stacks: {e})"
+    keep = [line for line in out.stdout.splitlines()
+            if line.startswith(("Thread ", "#")) or not line.strip()]
+    return "\n".join(keep) or f"(gdb printed no stacks)\n{out.stderr[-2000:]}"
+
+
+def run_or_stacks(cmd: Sequence[str | os.PathLike], *, timeout: float,
+                  env: Mapping[str, str] | None = None) -> subprocess.CompletedProcess:
+    """subprocess.run(cmd, capture_output=True, text=True) for a command that
+    should end by itself; when it does not within `timeout`, its threads'
+    stacks go into the TimeoutExpired's message before it is killed."""
+    argv = [os.fspath(c) for c in cmd]
+    with subprocess.Popen(argv, stdin=subprocess.DEVNULL, stdout=subprocess.PIPE,
+                          stderr=subprocess.PIPE, text=True, env=None if env is None else dict(env),
+                          start_new_session=True) as p:
+        try:
+            out, err = p.communicate(timeout=timeout)
+        except subprocess.TimeoutExpired:
+            stacks = thread_stacks(p.pid)
+            os.killpg(p.pid, signal.SIGKILL)
+            out, err = p.communicate()
+            raise AssertionError(
+                f"{shlex.join(argv)} still running after {timeout} s; killed.\n"
+                f"stderr:\n{err[-3000:]}\nits threads:\n{stacks}") from None
+        return subprocess.CompletedProcess(argv, p.returncode, out, err)
+
+
 class Process:
     """A process started by `launch`, its output going to files."""
 
@@ -114,6 +154,7 @@ class Process:
             raise
         self.pid = self.popen.pid
         self.stopped_by_harness = False
+        self.stacks: str | None = None
 
     # state
     @property
@@ -194,6 +235,10 @@ class Process:
                     self.popen.wait(wait)
                     break
                 except subprocess.TimeoutExpired:
+                    if sig == signal.SIGINT:
+                        # a node that does not stop on Ctrl-C hangs somewhere:
+                        # where, for the report (describe())
+                        self.stacks = thread_stacks(self.popen.pid)
                     continue
         # Leave no stragglers of the group behind (a wrapper's children).
         self._signal(signal.SIGKILL)
@@ -212,7 +257,9 @@ class Process:
             state = f"killed by {signal.Signals(-rc).name}"
         return (f"{self.name}: {shlex.join(self.cmd)}\n  pid {self.pid}, {state}"
                 f"{' (stopped by the harness)' if self.stopped_by_harness else ''}\n"
-                f"  logs: {self.stdout_path}\n        {self.stderr_path}")
+                f"  logs: {self.stdout_path}\n        {self.stderr_path}"
+                + (f"\n  still running after SIGINT; its threads then:\n{self.stacks}"
+                   if self.stacks else ""))
 
 
 class Launcher:

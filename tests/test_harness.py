@@ -1,6 +1,7 @@
 """The harness itself: domain ids, rclpy loopback, launched processes."""
 
 import os
+import shutil
 import signal
 import sys
 
@@ -65,9 +66,22 @@ def test_launch_environment_logs_and_stop(launch, wait_for, domain_id):
     m = p.wait_for_output(r"domain (\d+) yes", timeout=10)
     assert int(m.group(1)) == domain_id
     assert p.stdout_path.exists() and p.alive()
-    # It ignores SIGINT, so stop() has to escalate to SIGTERM.
+    # It ignores SIGINT, so stop() has to escalate to SIGTERM, and the report
+    # says where its threads were when SIGINT was not enough.
     assert p.stop(sigint_timeout=0.5) == -signal.SIGTERM
     assert wait_for(lambda: not p.alive(), 1)
+    assert "still running after SIGINT; its threads then:" in p.describe(), p.describe()
+    if shutil.which("gdb"):
+        assert "#0 " in p.stacks and "sleep" in p.stacks, p.stacks
+
+
+def test_a_command_that_hangs_fails_with_its_stacks():
+    done = harness.run_or_stacks([sys.executable, "-c", "print('ok')"], timeout=10)
+    assert (done.returncode, done.stdout) == (0, "ok\n")
+    with pytest.raises(AssertionError, match="still running after 0.5 s; killed") as e:
+        harness.run_or_stacks([sys.executable, "-c", "import time; time.sleep(60)"], timeout=0.5)
+    if shutil.which("gdb"):
+        assert "#0 " in str(e.value) and "sleep" in str(e.value), str(e.value)
 
 
 def test_wait_for_times_out_with_a_message():

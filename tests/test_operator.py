@@ -7,19 +7,21 @@ local access control."""
 from __future__ import annotations
 
 import json
-import subprocess
 
 import pytest
 
+import harness
 from test_security import secure_env
 
 
 def run(bins, *args, env=None, timeout=60):
+    """multirotor_launch ARGS to its end; one that hangs fails the test with
+    its threads' stacks (harness.run_or_stacks)."""
     import os
     full = dict(os.environ)
     full.update(env or {})
-    return subprocess.run([bins / "multirotor_launch", *map(str, args)], capture_output=True,
-                          text=True, timeout=timeout, env=full)
+    return harness.run_or_stacks([bins / "multirotor_launch", *map(str, args)],
+                                 timeout=timeout, env=full)
 
 
 def test_pub_and_echo_talk_to_rclpy_and_bad_yaml_is_refused(ros, launch, bins):
