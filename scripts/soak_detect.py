@@ -35,6 +35,7 @@ and their limits are in the docstring of `judge`.
 
 from __future__ import annotations
 
+import bisect
 import csv
 import json
 import math
@@ -417,6 +418,7 @@ def judge(out: Path, duration: float) -> int:
         applied.append({"t": t, "axis": axis, "torque": w[axis],
                         "seconds": None if end is None else end - t})
     rates = [(stamp(m), (m.body_rates.x, m.body_rates.y, m.body_rates.z)) for m in truth]
+    stamps = [t for t, _ in rates]
     effects = []
     for p in applied:
         if p["seconds"] is None:
@@ -425,9 +427,23 @@ def judge(out: Path, duration: float) -> int:
         after = last_at(rates, p["t"] + p["seconds"])
         if before is None or after is None:
             continue
+        (t_before, before), (t_after, after) = before, after
         d = after[p["axis"]] - before[p["axis"]]
         open_loop = p["torque"] * p["seconds"] / HEXA_INERTIA[p["axis"]]
         p["rate_change"] = d
+        # how far the true states the change is read from lie from the
+        # pulse's edges, and how many lie within it: a weak effect read
+        # across missing samples says so (the 1 kHz plant publishes one a step)
+        p["sample_before_s"] = round(p["t"] - t_before, 6)
+        p["sample_after_s"] = round(p["t"] + p["seconds"] - t_after, 6)
+        # the same-length change just before the pulse, as a share of the
+        # pulse's open-loop change: the controller's own manoeuvre (the
+        # fly-back, its answer to the sensor noise) that the reading includes
+        earlier = last_at(rates, p["t"] - p["seconds"])
+        p["trend_before_share"] = (None if earlier is None or not open_loop else
+                                   round((before[p["axis"]] - earlier[1][p["axis"]]) / open_loop, 3))
+        p["samples_within"] = (bisect.bisect_right(stamps, p["t"] + p["seconds"] + 1e-9)
+                               - bisect.bisect_right(stamps, p["t"] + 1e-9))
         p["share_of_open_loop"] = d / open_loop if open_loop else None
         effects.append(p)
     weak = [p for p in effects if (p["share_of_open_loop"] or 0.0) < PULSE_EFFECT_SHARE]
@@ -465,7 +481,9 @@ def judge(out: Path, duration: float) -> int:
                    "simulated_seconds_min": min(durations, default=None),
                    "simulated_seconds_max": max(durations, default=None),
                    "share_of_open_loop_min": min(shares, default=None),
-                   "share_of_open_loop_mean": sum(shares) / len(shares) if shares else None},
+                   "share_of_open_loop_mean": sum(shares) / len(shares) if shares else None,
+                   "weakest": min(effects, key=lambda p: p["share_of_open_loop"] or 0.0,
+                                  default=None)},
         "manoeuvre": {"theta": PITCH, "flight_states_recorded": pitched},
         "detector": {"threshold": threshold, "max_residual_norm": max_norm,
                      "max_over_threshold": (max_norm / threshold) if max_norm and threshold else None,
@@ -533,7 +551,7 @@ def commanded_theta(truth_log: list, flight_log: list) -> list[tuple[float, floa
 
 
 def last_at(rates: list, t: float):
-    """The rates of the last true state stamped at or before t (a binary search)."""
+    """(stamp, rates) of the last true state stamped at or before t (a binary search)."""
     lo, hi = 0, len(rates)
     while lo < hi:
         mid = (lo + hi) // 2
@@ -541,7 +559,7 @@ def last_at(rates: list, t: float):
             lo = mid + 1
         else:
             hi = mid
-    return rates[lo - 1][1] if lo else None
+    return rates[lo - 1] if lo else None
 
 
 def main(argv: list[str]) -> int:
