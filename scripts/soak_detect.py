@@ -423,11 +423,11 @@ def judge(out: Path, duration: float) -> int:
     for p in applied:
         if p["seconds"] is None:
             continue
-        before = last_at(rates, p["t"])
-        after = last_at(rates, p["t"] + p["seconds"])
-        if before is None or after is None:
+        i_before = last_at(stamps, p["t"])
+        i_after = last_at(stamps, p["t"] + p["seconds"])
+        if i_before is None or i_after is None:
             continue
-        (t_before, before), (t_after, after) = before, after
+        (t_before, before), (t_after, after) = rates[i_before], rates[i_after]
         d = after[p["axis"]] - before[p["axis"]]
         open_loop = p["torque"] * p["seconds"] / HEXA_INERTIA[p["axis"]]
         p["rate_change"] = d
@@ -439,11 +439,11 @@ def judge(out: Path, duration: float) -> int:
         # the same-length change just before the pulse, as a share of the
         # pulse's open-loop change: the controller's own manoeuvre (the
         # fly-back, its answer to the sensor noise) that the reading includes
-        earlier = last_at(rates, p["t"] - p["seconds"])
-        p["trend_before_share"] = (None if earlier is None or not open_loop else
-                                   round((before[p["axis"]] - earlier[1][p["axis"]]) / open_loop, 3))
-        p["samples_within"] = (bisect.bisect_right(stamps, p["t"] + p["seconds"] + 1e-9)
-                               - bisect.bisect_right(stamps, p["t"] + 1e-9))
+        i_earlier = last_at(stamps, p["t"] - p["seconds"])
+        p["trend_before_share"] = (
+            None if i_earlier is None or not open_loop else
+            round((before[p["axis"]] - rates[i_earlier][1][p["axis"]]) / open_loop, 3))
+        p["samples_within"] = i_after - i_before
         p["share_of_open_loop"] = d / open_loop if open_loop else None
         effects.append(p)
     weak = [p for p in effects if (p["share_of_open_loop"] or 0.0) < PULSE_EFFECT_SHARE]
@@ -550,16 +550,10 @@ def commanded_theta(truth_log: list, flight_log: list) -> list[tuple[float, floa
     return out
 
 
-def last_at(rates: list, t: float):
-    """(stamp, rates) of the last true state stamped at or before t (a binary search)."""
-    lo, hi = 0, len(rates)
-    while lo < hi:
-        mid = (lo + hi) // 2
-        if rates[mid][0] <= t + 1e-9:
-            lo = mid + 1
-        else:
-            hi = mid
-    return rates[lo - 1] if lo else None
+def last_at(stamps: list[float], t: float) -> int | None:
+    """The index of the last true state stamped at or before t (sorted stamps)."""
+    i = bisect.bisect_right(stamps, t + 1e-9)
+    return i - 1 if i else None
 
 
 def main(argv: list[str]) -> int:

@@ -11,6 +11,7 @@ import itertools
 import os
 import re
 import shlex
+import shutil
 import signal
 import subprocess
 import time
@@ -97,7 +98,6 @@ def thread_stacks(pid: int, timeout: float = 30.0) -> str:
     """Every thread's stack of a running process (gdb's `thread apply all bt`),
     for a process that hangs: what it waits on, in the test's report. An
     explanation instead when gdb is missing or cannot attach."""
-    import shutil
     gdb = shutil.which("gdb")
     if gdb is None:
         return "(no gdb on this machine: no stacks)"
