@@ -75,9 +75,18 @@ SETTLE_SECONDS = 15.0
 RETURN_LIMIT = 0.5
 # largest |z - z_start| of the true state (m)
 ALTITUDE_LIMIT = float(os.environ.get("SOAK_ALTITUDE_LIMIT", "0.2"))
-# a pulse counts as applied when the true body rate about its axis changed
-# over it in its direction by at least this share of tau * dt / I
+# a pulse is felt when the true body rate about its axis changed over it in
+# its direction by at least this share of tau * dt / I. The change read also
+# holds the controller's own over those 20 ms (its answer to the sensor
+# noise, the fly-back), up to +-0.4 of tau * dt / I in a debug build under
+# load (CI: once -0.27 for a pulse taken in full, 20 samples within it, after
+# a change of +0.26 just before it), so a single pulse's reading may miss:
+# the pulses must be felt on the whole, PULSE_FELT_FRACTION of them each and
+# their mean share at least PULSE_MEAN_SHARE (a plant that did not take the
+# torque gives a mean near 0)
 PULSE_EFFECT_SHARE = 0.25
+PULSE_FELT_FRACTION = 0.75
+PULSE_MEAN_SHARE = 0.5
 # the hexa's principal moments of inertia (kg m^2, Table 5.2; the physical
 # frame keeps them): the open-loop rate change of a pulse is tau * dt / I
 HEXA_INERTIA = (0.02973, 0.02931, 0.048315)
@@ -273,8 +282,10 @@ def judge(out: Path, duration: float) -> int:
     - every process (the four nodes, the launcher, the recorder, the driver)
       was alive at the end;
     - every planned pulse was applied: the plant logged the torque and its end
-      PULSE_SECONDS (± 1.5 ms) of simulated time later, and the true body rate about the pulse's axis changed over
-      it in its direction by at least a quarter of the open-loop tau * dt / I;
+      PULSE_SECONDS (± 1.5 ms) of simulated time later; and the pulses were
+      felt: the true body rate about a pulse's axis changed over it in its
+      direction by at least a quarter of the open-loop tau * dt / I for three
+      quarters of them, and by half of it on average;
     - the flight states were published and recorded, and the recorder lost no
       message of the detector's topics.
     """
@@ -446,7 +457,9 @@ def judge(out: Path, duration: float) -> int:
         p["samples_within"] = i_after - i_before
         p["share_of_open_loop"] = d / open_loop if open_loop else None
         effects.append(p)
-    weak = [p for p in effects if (p["share_of_open_loop"] or 0.0) < PULSE_EFFECT_SHARE]
+    shares = [p["share_of_open_loop"] or 0.0 for p in effects]
+    weak = [p for p, share in zip(effects, shares) if share < PULSE_EFFECT_SHARE]
+    mean_share = sum(shares) / len(shares) if shares else None
     if len(published) != len(planned):
         problems.append(f"{len(published)} pulses published, {len(planned)} planned")
     if len(applied) != len(planned):
@@ -460,10 +473,13 @@ def judge(out: Path, duration: float) -> int:
            and abs(p["seconds"] - PULSE_SECONDS) > 1.5e-3]
     if off:
         problems.append(f"{len(off)} pulses not {PULSE_SECONDS} s long, e.g. {off[:2]}")
-    if weak:
-        problems.append(f"{len(weak)} pulses with too small an effect, e.g. {weak[:2]}")
+    if effects and len(weak) > (1.0 - PULSE_FELT_FRACTION) * len(effects):
+        problems.append(f"{len(weak)} of {len(effects)} pulses with too small an effect "
+                        f"(at most {1.0 - PULSE_FELT_FRACTION:.0%} may be), e.g. {weak[:2]}")
+    if mean_share is not None and mean_share < PULSE_MEAN_SHARE:
+        problems.append(f"the pulses' mean effect {mean_share:.2f} of open loop "
+                        f"(at least {PULSE_MEAN_SHARE})")
     durations = [p["seconds"] for p in applied if p["seconds"] is not None]
-    shares = [p["share_of_open_loop"] for p in effects]
 
     if rec is not None:
         for t in ("/detector/status", "/detected_fault_set", "/state_truth", "/disturbance"):
@@ -480,8 +496,9 @@ def judge(out: Path, duration: float) -> int:
                    "torque_nm": PULSE_TORQUE,
                    "simulated_seconds_min": min(durations, default=None),
                    "simulated_seconds_max": max(durations, default=None),
+                   "measured": len(effects), "felt": len(effects) - len(weak),
                    "share_of_open_loop_min": min(shares, default=None),
-                   "share_of_open_loop_mean": sum(shares) / len(shares) if shares else None,
+                   "share_of_open_loop_mean": mean_share,
                    "weakest": min(effects, key=lambda p: p["share_of_open_loop"] or 0.0,
                                   default=None)},
         "manoeuvre": {"theta": PITCH, "flight_states_recorded": pitched},
@@ -499,7 +516,9 @@ def judge(out: Path, duration: float) -> int:
         "limits": {"tilt": TILT_LIMIT, "attitude_settled": ATTITUDE_LIMIT,
                    "settle_seconds": SETTLE_SECONDS, "altitude": ALTITUDE_LIMIT,
                    "return": RETURN_LIMIT,
-                   "pulse_effect_share": PULSE_EFFECT_SHARE},
+                   "pulse_effect_share": PULSE_EFFECT_SHARE,
+                   "pulse_felt_fraction": PULSE_FELT_FRACTION,
+                   "pulse_mean_share": PULSE_MEAN_SHARE},
         "launch": None if launch is None else {
             k: launch.get(k) for k in ("held", "states", "wall_seconds", "max_tilt_before_fault",
                                        "max_altitude_error", "error")},
@@ -517,7 +536,8 @@ def judge(out: Path, duration: float) -> int:
           f" of {PULSE_TORQUE} N m, {f(min(durations, default=None))}–"
           f"{f(max(durations, default=None))} s simulated each")
     print(f"  {'pulse effect / open loop':34} min {f(min(shares, default=None), 2)}, "
-          f"mean {f(summary['pulses']['share_of_open_loop_mean'], 2)} (limit ≥ {PULSE_EFFECT_SHARE})")
+          f"mean {f(summary['pulses']['share_of_open_loop_mean'], 2)} (limits: ≥ {PULSE_EFFECT_SHARE} "
+          f"for {PULSE_FELT_FRACTION:.0%} of them, mean ≥ {PULSE_MEAN_SHARE})")
     print(f"  {'largest residual / threshold':34} {f(max_norm, 2)} / {f(threshold, 1)}"
           f" ({above} of {len(norms)} statuses above, {samples_seen} samples seen)")
     print(f"  {'largest tilt (true)':34} {f(max_tilt)} rad (limit {TILT_LIMIT}); settled "

@@ -25,9 +25,10 @@
 #   |z - z0| < 0.2 m; back within 0.5 m of the start at the end
 #   (SOAK_TILT_LIMIT, SOAK_ATTITUDE_LIMIT, SOAK_ALTITUDE_LIMIT);
 # - every process alive to the end;
-# - every pulse applied: the plant logged it and its end (exactly 20 ms later),
-#   and the true body rate about its axis moved by at least a quarter of the
-#   open-loop tau * dt / I in its direction.
+# - every pulse applied: the plant logged it and its end (exactly 20 ms later);
+#   and felt: the true body rate about its axis moved by at least a quarter of
+#   the open-loop tau * dt / I in its direction for three quarters of the
+#   pulses, and by half of it on average.
 #
 # It reports the detector's margin: the largest residual norm on
 # detector/status against the threshold (the driver sets the detector's

@@ -25,8 +25,10 @@ def test_no_false_detection_in_20_s_of_pulses_and_a_pitch(bins, tmp_path):
     """Zero declarations on every channel (detected_fault_set, detector/status,
     the detector's log, the launcher's summary); the true state within the
     tilt, attitude and altitude limits and back at the start; every pulse taken
-    by the plant for 20 ms of simulated time and visible in the true body
-    rates; the detector's largest residual reported against its threshold."""
+    by the plant for 20 ms of simulated time, and the pulses visible in the
+    true body rates (three quarters of them each, half the open-loop change on
+    average: one pulse's 20 ms also hold the controller's own change); the
+    detector's largest residual reported against its threshold."""
     for b in ("bag", "detector_node"):
         if not (bins / b).is_file():
             pytest.fail(f"{bins}/{b} is not built (cargo build --workspace --bins)")
@@ -43,16 +45,19 @@ def test_no_false_detection_in_20_s_of_pulses_and_a_pitch(bins, tmp_path):
     assert r.returncode == 0, report
     # nothing declared
     assert summary["declarations"] == 0, report
-    # every pulse published, taken by the plant for 20 ms, and felt
+    # every pulse published and taken by the plant for 20 ms; the pulses felt
     p = summary["pulses"]
     assert p["planned"] >= SECONDS - 5, report
     assert p["published"] == p["applied"] == p["planned"], report
     assert abs(p["simulated_seconds_min"] - 0.02) < 1.5e-3, report
     assert abs(p["simulated_seconds_max"] - 0.02) < 1.5e-3, report
-    assert p["share_of_open_loop_min"] >= summary["limits"]["pulse_effect_share"], report
+    lim = summary["limits"]
+    assert p["measured"] == p["applied"], report
+    assert p["felt"] >= lim["pulse_felt_fraction"] * p["measured"], report
+    assert p["share_of_open_loop_mean"] >= lim["pulse_mean_share"], report
     # the manoeuvre was commanded and flown back from
     assert summary["manoeuvre"]["flight_states_recorded"] == [0.1, 0.0], report
-    f, lim = summary["flight"], summary["limits"]
+    f = summary["flight"]
     assert f["max_tilt"] < lim["tilt"], report
     assert f["max_altitude_error"] < lim["altitude"], report
     assert f["end_distance_m"] < lim["return"], report
