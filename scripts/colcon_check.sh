@@ -9,7 +9,11 @@
 #   - a plain `colcon build` builds them, the Rust ones with ONE cargo build
 #     of the workspace in cargo's own target directory
 #     (cmake/multirotor_cargo.cmake): after scripts/test.sh's
-#     `cargo build --workspace --bins` it compiles and relinks nothing;
+#     `cargo build --workspace --bins` it compiles and relinks nothing (the
+#     build's environment is a clean one but for the toolchain's variables,
+#     among them a RUSTC_WORKSPACE_WRAPPER and CLIPPY_ARGS if set: test.sh
+#     builds with clippy-driver as that wrapper, and cargo counts the wrapper
+#     as part of a build, as a user's colcon inherits the user's);
 #   - through ament_index_python (PyPI has no `ros2` CLI): every package in
 #     the index at install/<pkg>, each executable at lib/<pkg>/<exe> (where
 #     `ros2 run` looks), install/setup.sh gives a shell where rclpy imports
@@ -88,7 +92,7 @@ unset _d
 EOF
 # a clean environment: nothing of a sourced install/setup.sh leaks in
 clean_env=(env -i "HOME=$HOME" "PATH=$PATH" "USER=${USER:-root}" "TERM=${TERM:-dumb}")
-for v in CARGO_HOME RUSTUP_HOME RUSTUP_TOOLCHAIN TMPDIR CI MULTIROTOR_NETNS; do
+for v in CARGO_HOME RUSTUP_HOME RUSTUP_TOOLCHAIN RUSTC_WORKSPACE_WRAPPER CLIPPY_ARGS TMPDIR CI MULTIROTOR_NETNS; do
     if [ -n "${!v:-}" ]; then clean_env+=("$v=${!v}"); fi
 done
 in_ws() { "${clean_env[@]}" "$COLCON_PLAIN" bash -c ". '$WS/underlay.sh' && cd '$WS' && $1"; }

@@ -41,9 +41,13 @@ fi
 # the same targets as `cargo clippy --workspace --all-targets -- -D warnings`
 # (lib, bins, tests, examples, benches), each dependency built once. cargo
 # keeps our crates built this way apart from the plain build's (their own
-# metadata hash), so the plain `cargo build --bins` after it compiles our
-# libraries and binaries once more (about a minute), which colcon's plain
-# build below then finds ready. Doc tests are compiled when they run, below.
+# metadata hash): a plain `cargo build --bins` after it would compile our
+# libraries and binaries once more (70 s of a CI run). So the bins below are
+# built with the same wrapper (the four packages without integration tests
+# link their binaries, seconds), and colcon's build runs with it in its
+# environment too, as a user's colcon inherits the user's: it finds
+# everything ready. clippy-driver is rustc with lints added; the code it
+# generates is rustc's. Doc tests are compiled when they run, below.
 CLIPPY_DRIVER="$(rustc --print sysroot)/bin/clippy-driver"
 [ -x "$CLIPPY_DRIVER" ] || CLIPPY_DRIVER="$(command -v clippy-driver)"
 lint=(env "RUSTC_WORKSPACE_WRAPPER=$CLIPPY_DRIVER" "CLIPPY_ARGS=-D__CLIPPY_HACKERY__warnings__CLIPPY_HACKERY__")
@@ -54,8 +58,8 @@ step "cargo test (inside the private network namespace)"
 "${lint[@]}" scripts/netns cargo test --workspace --offline "${TEST_TARGETS[@]}"
 "${lint[@]}" scripts/netns cargo test --workspace --offline --doc
 
-step "cargo build --workspace --bins (the plain build colcon's below finds ready)"
-cargo build --workspace --locked --bins
+step "cargo build --workspace --bins (linted as above; what colcon's build below finds ready)"
+"${lint[@]}" cargo build --workspace --locked --bins
 
 step "Python set-up (started at the beginning)"
 if ! wait "$SETUP_PID"; then
@@ -68,7 +72,7 @@ cat "$SETUP_LOG"
 
 # --- colcon (issue 14): needs the cargo build and the venv above ---
 step "colcon workspace: the README's plain colcon build (one cargo build, fresh after the one above), ament index, rclpy, DDS smoke test"
-scripts/colcon_check.sh
+"${lint[@]}" scripts/colcon_check.sh
 # --- end colcon ---
 
 step "rclpy integration tests (pytest, inside the private network namespace)"
