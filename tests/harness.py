@@ -299,7 +299,24 @@ class Launcher:
     def report(self, lines: int = 60) -> Iterable[tuple[str, str]]:
         for proc in self.processes:
             yield (f"process {proc.name}",
-                   proc.describe() + "\n" + proc.tail(lines))
+                   proc.describe() + "\n" + proc.tail(lines) + child_logs(proc.cmd, lines))
+
+
+def child_logs(cmd: Sequence[str], lines: int = 60) -> str:
+    """The ends of the logs a launcher's nodes wrote (`--log-dir DIR`, one
+    `NAME.log` a node): a node that hangs shows as one that logged nothing,
+    which the launcher's own output does not tell. Empty for other commands."""
+    if "--log-dir" not in cmd:
+        return ""
+    i = list(cmd).index("--log-dir")
+    if i + 1 >= len(cmd):
+        return ""
+    parts = []
+    for log in sorted(Path(cmd[i + 1]).glob("*.log")):
+        text = log.read_text(errors="replace").splitlines()
+        body = "\n".join(text[-lines:]) if text else "(nothing logged)"
+        parts.append(f"--- {log.name} (last {lines} lines) ---\n{body}")
+    return "".join("\n" + p for p in parts)
 
 
 # --- rclpy -------------------------------------------------------------------------

@@ -84,6 +84,16 @@ def test_a_command_that_hangs_fails_with_its_stacks():
         assert "#0 " in str(e.value) and "sleep" in str(e.value), str(e.value)
 
 
+def test_a_launchers_report_shows_its_nodes_logs_and_which_logged_nothing(tmp_path):
+    (tmp_path / "plant_node.log").write_text("".join(f"line {i}\n" for i in range(100)))
+    (tmp_path / "allocator_node.log").write_text("")
+    report = harness.child_logs(["multirotor_launch", "--log-dir", str(tmp_path)], lines=3)
+    assert "--- allocator_node.log (last 3 lines) ---\n(nothing logged)" in report, report
+    assert "--- plant_node.log (last 3 lines) ---\nline 97\nline 98\nline 99" in report, report
+    assert "line 96" not in report
+    assert harness.child_logs(["plant_node", "--ros-args"]) == ""
+
+
 def test_wait_for_times_out_with_a_message():
     with pytest.raises(harness.WaitTimeout, match="the impossible"):
         harness.wait_for(lambda: False, 0.1, what="the impossible")
