@@ -177,7 +177,7 @@ impl Flight {
                 (i, status) = multirotor_procs::first_exit(children) => {
                     f.child_exited(&children[i], status)
                 }
-                _ = check.tick() => f.check_progress(),
+                _ = check.tick() => f.check_progress(children),
                 Some(a) = io.allocations.recv() => f.on_allocation(a, faults),
                 Some(s) = io.statuses.recv() => f.on_status(s, faults),
                 Some(d) = io.detections.recv() => f.on_detection(d),
@@ -229,11 +229,24 @@ impl Flight {
         ))
     }
 
-    fn check_progress(&mut self) -> Next {
+    /// Stop when nothing has moved for too long, saying what is missing and
+    /// which node, if any, has logged nothing since it started (a node that
+    /// hangs before its first line; its pid for `gdb -p`).
+    fn check_progress(&mut self, children: &[Child]) -> Next {
         let since = self.last_state_at.map(|t| t.elapsed()).unwrap_or_default();
         if since > Duration::from_secs(if self.ready { 10 } else { 30 }) {
+            let silent: Vec<String> = children
+                .iter()
+                .filter(|c| c.name() != "bag" && c.silent())
+                .map(Child::label)
+                .collect();
+            let silent = if silent.is_empty() {
+                String::new()
+            } else {
+                format!("; {} logged nothing since started", silent.join(", "))
+            };
             return self.stop(format!(
-                "no progress for {:.0} s ({}); logs in {}",
+                "no progress for {:.0} s ({}{silent}); logs in {}",
                 since.as_secs_f64(),
                 if self.ready {
                     "no state"

@@ -299,7 +299,7 @@ async fn run(args: Args) -> Result<bool, BoxError> {
         &args, &faults, &partial, &flight, wall_s, &stopped, &log_dir,
     );
     if let Some(e) = flight.error {
-        eprintln!("multirotor_launch: {e}");
+        // main prints it (once)
         return Err(e.into());
     }
     Ok(summary::held(&flight, &args))

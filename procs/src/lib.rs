@@ -148,6 +148,20 @@ impl Child {
         all[all.len().saturating_sub(lines)..].join("\n")
     }
 
+    /// Whether it has written nothing to its log yet: a node that hangs
+    /// before its first line looks like this.
+    pub fn silent(&self) -> bool {
+        std::fs::metadata(&self.log).map_or(true, |m| m.len() == 0)
+    }
+
+    /// `name (pid N)`, or the name alone once it has exited.
+    pub fn label(&self) -> String {
+        match self.id() {
+            Some(pid) => format!("{} (pid {pid})", self.name),
+            None => self.name.clone(),
+        }
+    }
+
     /// Send SIGINT (what Ctrl-C sends: the nodes stop cleanly).
     pub fn interrupt(&self) {
         if let Some(pid) = self.id().and_then(|p| i32::try_from(p).ok()) {
@@ -253,6 +267,26 @@ mod tests {
         let lines = stop(&mut children, Duration::from_secs(5)).await;
         assert!(lines[0].starts_with("slow: signal: 2"), "{lines:?}");
         assert_eq!(lines[1], "quick: exit status: 3");
+        let _ = std::fs::remove_dir_all(d);
+    }
+
+    #[tokio::test]
+    async fn a_child_that_has_logged_nothing_is_silent() {
+        let d = dir("silent");
+        let mut children = vec![
+            sh("talker", "echo hello; exec sleep 30", &d),
+            sh("mute", "exec sleep 30", &d),
+        ];
+        let t = std::time::Instant::now();
+        while children[0].silent() && t.elapsed() < Duration::from_secs(10) {
+            tokio::time::sleep(Duration::from_millis(10)).await;
+        }
+        assert!(!children[0].silent(), "talker's line never reached its log");
+        assert!(children[1].silent());
+        let pid = children[1].id().unwrap();
+        assert_eq!(children[1].label(), format!("mute (pid {pid})"));
+        stop(&mut children, Duration::from_secs(5)).await;
+        assert_eq!(children[1].label(), "mute");
         let _ = std::fs::remove_dir_all(d);
     }
 
