@@ -1,6 +1,24 @@
 //! The node's state between the subscriptions and its two topics, without
 //! DDS: the last command and estimate, the model's [`Detector`] fed one IMU
 //! sample at a time, and the messages it answers with.
+//!
+//! **Which command a sample is judged against.** The plant publishes `imu`
+//! and `state` together, with one stamp; with `sensor_noise` the state
+//! carries the *commanded* speeds the plant held over the period the sample
+//! ends (plant_node/src/sensing.rs). Each IMU sample is paired with the
+//! state of its stamp, whichever of the two arrives first, and judged
+//! against that state's commanded speeds and estimate. The last
+//! `motor_command` received, which was used before, is the plant's command
+//! only while the loop keeps time: when the machine stalls, the plant
+//! catches up several periods on the command it holds while the answers to
+//! those states are still on their way, and the detector's own queues may
+//! deliver samples ahead of the commands or after them. A stall of about
+//! 100 ms in a CI run made that a residual a degraded motor fitted
+//! (docs/detection.md, "Realtime soak"). A sample whose state does not come
+//! (a newer state came, or [`PENDING`] samples wait) falls back to the last
+//! `motor_command` and the last estimate, as before.
+
+use std::collections::VecDeque;
 
 use multirotor_model::detect::{Detection, Detector, Event};
 use multirotor_model::sensors::{ImuSample, ImuSpec};
@@ -12,15 +30,29 @@ use multirotor_ros::convert::{faults_msg, state_from_msg};
 
 use crate::params::DetectorParams;
 
+/// IMU samples kept waiting for the state of their stamp, and recent
+/// states kept for samples still to come: 64 control periods (64 ms at
+/// 1 kHz), longer than the stalls seen.
+pub const PENDING: usize = 64;
+
+/// A state as the detector keeps it: its stamp, the estimate, and the
+/// commanded inputs u = rpm² it carries (none when they do not fit the frame).
+type StampedState = (Time, StateVector, Option<MotorVector>);
+
 /// What the node knows.
 #[derive(Debug, Clone)]
 pub struct DetectorState {
     params: DetectorParams,
     detector: Detector,
-    /// The command in effect (u = rpm²), none before the first.
+    /// The last `motor_command` (u = rpm²), none before the first: starts
+    /// the detector and is the fallback for a sample without its state.
     command: Option<MotorVector>,
     /// The last good estimate.
     estimate: Option<StateVector>,
+    /// The last [`PENDING`] good states, oldest first.
+    states: VecDeque<StampedState>,
+    /// IMU samples waiting for the state of their stamp, oldest first.
+    pending: VecDeque<Imu>,
     last: Option<Detection>,
     last_event: Option<(Event, Time)>,
     stamp: Time,
@@ -57,6 +89,8 @@ impl DetectorState {
             detector,
             command: None,
             estimate: None,
+            states: VecDeque::with_capacity(PENDING + 1),
+            pending: VecDeque::with_capacity(PENDING + 1),
             last: None,
             last_event: None,
             stamp: Time::default(),
@@ -106,17 +140,75 @@ impl DetectorState {
         }
     }
 
-    /// A state estimate.
-    pub fn on_state(&mut self, m: &msg::MultirotorState) {
+    /// A state estimate, with the commanded speeds it carries; the samples
+    /// waiting for it are judged. The new detected set when it changed.
+    pub fn on_state(&mut self, m: &msg::MultirotorState) -> Option<msg::FaultSet> {
         match state_from_msg(m) {
-            Ok((_, s)) => self.estimate = Some(s),
-            Err(e) => self.refuse("state", e.to_string()),
+            Ok((_, s)) => {
+                self.estimate = Some(s);
+                let commanded = msg::MotorSpeeds {
+                    header: m.header.clone(),
+                    rpm: m.rpm.clone(),
+                };
+                let u = inputs(&commanded, self.params.frame.motors()).ok();
+                self.states.push_back((m.header.stamp.clone(), s, u));
+                if self.states.len() > PENDING {
+                    self.states.pop_front();
+                }
+                self.drain()
+            }
+            Err(e) => {
+                self.refuse("state", e.to_string());
+                None
+            }
         }
     }
 
-    /// An IMU sample: one detector step. The new detected set when it changed.
+    /// An IMU sample: judged once the state of its stamp is here (at once
+    /// when it is already). The new detected set when it changed.
     pub fn on_imu(&mut self, m: &Imu) -> Option<msg::FaultSet> {
-        let (Some(u), Some(s)) = (self.command, self.estimate) else {
+        self.pending.push_back(m.clone());
+        self.drain()
+    }
+
+    /// Judge the waiting samples in order: each with the state of its stamp;
+    /// without it, once a newer state has come or [`PENDING`] samples wait,
+    /// with the last command and estimate. The last change of the detected
+    /// set, if any.
+    fn drain(&mut self) -> Option<msg::FaultSet> {
+        let mut changed = None;
+        while let Some(m) = self.pending.front() {
+            let t = &m.header.stamp;
+            let paired = self.states.iter().rev().find(|(ts, _, _)| ts == t);
+            let (s, u) = match paired {
+                Some((_, s, u)) => (Some(*s), u.or(self.command)),
+                None => {
+                    let newer = self.states.back().is_some_and(|(ts, _, _)| later(ts, t));
+                    if !newer && self.pending.len() <= PENDING {
+                        break;
+                    }
+                    (self.estimate, self.command)
+                }
+            };
+            let Some(m) = self.pending.pop_front() else {
+                break;
+            };
+            if let Some(f) = self.judge(&m, s, u) {
+                changed = Some(f);
+            }
+        }
+        changed
+    }
+
+    /// One detector step on sample `m` with estimate `s` and inputs `u`; none
+    /// before the first command (the detector starts from it).
+    fn judge(
+        &mut self,
+        m: &Imu,
+        s: Option<StateVector>,
+        u: Option<MotorVector>,
+    ) -> Option<msg::FaultSet> {
+        let (Some(u), Some(s), Some(_)) = (u, s, self.command) else {
             return None;
         };
         let v = |x: &multirotor_msgs::geometry_msgs::Vector3| [x.x, x.y, x.z];
@@ -220,6 +312,11 @@ impl DetectorState {
     }
 }
 
+/// Whether stamp `a` is later than `b`.
+fn later(a: &Time, b: &Time) -> bool {
+    (a.sec, a.nanosec) > (b.sec, b.nanosec)
+}
+
 /// The type names the node speaks, for its log line.
 pub fn input_types() -> [&'static str; 3] {
     [
@@ -244,6 +341,128 @@ mod tests {
             sample_period: 1e-3,
             status_period: 0.05,
         }
+    }
+
+    /// The exact `state` (commanded `rpm`) and `imu` messages of `n` periods
+    /// of hover on the healthy hexa allocation, held throughout; and that u.
+    fn hover_messages(n: usize) -> (Vec<(msg::MultirotorState, Imu)>, MotorVector) {
+        let frame = Frame::physical(FrameKind::Hexa);
+        let kind = frame.kind();
+        let a = Allocator::new(frame.clone(), FaultSet::none(kind))
+            .and_then(|a| a.solve(&FlightState::hover()))
+            .unwrap();
+        let u = a.u.unwrap();
+        let mut plant = Plant::new(
+            Dynamics::new(frame.clone(), FaultSet::none(kind)).unwrap(),
+            State::at_rest([0.0; 3], [0.0, 0.0, 3.0]),
+            u,
+        )
+        .unwrap();
+        let rpm: Vec<f64> = (0..6).map(|j| u[j].sqrt()).collect();
+        let msgs = (0..n)
+            .map(|_| {
+                plant.step(1e-3, &u).unwrap();
+                let s = *plant.state_vector();
+                let sdot = plant.dynamics().rhs(&s, plant.motor_u(), plant.wrench());
+                let imu = ideal_imu(&s, &sdot, frame.params().g);
+                let m = Imu {
+                    header: Header::new(Time::from_secs_f64(plant.time()), "base_link"),
+                    angular_velocity: Vector3::new(imu.gyro[0], imu.gyro[1], imu.gyro[2]),
+                    linear_acceleration: Vector3::new(imu.accel[0], imu.accel[1], imu.accel[2]),
+                    ..Default::default()
+                };
+                (state_msg(plant.time(), &plant.state(), &rpm), m)
+            })
+            .collect();
+        (msgs, u)
+    }
+
+    fn speeds(u: &MotorVector) -> msg::MotorSpeeds {
+        msg::MotorSpeeds {
+            header: Header::default(),
+            rpm: (0..6).map(|j| u[j].sqrt()).collect(),
+        }
+    }
+
+    /// A stall as in a CI run: the plant holds the hover command while
+    /// `motor_command` already says motor 3 was sent 1/0.6 of it (answers
+    /// read before the samples, or never applied), and 40 samples come
+    /// before their states. Paired with their states' commanded speeds the
+    /// samples show nothing, in either order. The control: the same 40
+    /// samples without their states (judged against the last
+    /// `motor_command`, as before the pairing) give a declaration.
+    #[test]
+    fn samples_are_judged_against_the_commanded_speeds_of_their_state() {
+        let (msgs, u) = hover_messages(300);
+        let mut sent = u;
+        sent[2] = u[2] / 0.6;
+        let fly = |with_states: bool| {
+            let mut st = DetectorState::new(params()).unwrap();
+            st.on_command(&speeds(&u));
+            // every change of the detected set, and the first event
+            let mut changes = Vec::new();
+            let mut first = None;
+            for (k, (state, imu)) in msgs.iter().enumerate() {
+                if k == 100 {
+                    st.on_command(&speeds(&sent));
+                }
+                let stalled = (100..140).contains(&k);
+                if stalled {
+                    changes.extend(st.on_imu(imu));
+                    if with_states {
+                        changes.extend(st.on_state(state));
+                    }
+                } else {
+                    changes.extend(st.on_state(state));
+                    changes.extend(st.on_imu(imu));
+                }
+                first = first.or(st.last_event.as_ref().map(|(e, _)| *e));
+            }
+            (changes, first, st)
+        };
+        let (changes, first, st) = fly(true);
+        assert!(
+            changes.is_empty() && first.is_none(),
+            "{changes:?} {first:?}"
+        );
+        assert!(st.detected_set().is_empty());
+        assert!(
+            st.pending.is_empty(),
+            "{} samples left waiting",
+            st.pending.len()
+        );
+        let (changes, first, _) = fly(false);
+        assert!(!changes.is_empty(), "the control declared nothing");
+        assert!(
+            matches!(
+                first,
+                Some(Event::Failed(3) | Event::Degraded { motor: 3, .. })
+            ),
+            "{first:?}"
+        );
+    }
+
+    /// Samples whose state never comes are judged once a newer state has
+    /// come, and at most [`PENDING`] wait.
+    #[test]
+    fn samples_without_their_state_wait_at_most_until_a_newer_one() {
+        let (msgs, u) = hover_messages(200);
+        let mut st = DetectorState::new(params()).unwrap();
+        st.on_command(&speeds(&u));
+        st.on_state(&msgs[0].0);
+        for (_, imu) in &msgs[1..=PENDING] {
+            st.on_imu(imu);
+        }
+        assert_eq!(st.pending.len(), PENDING);
+        st.on_imu(&msgs[PENDING + 1].1);
+        assert_eq!(
+            st.pending.len(),
+            PENDING,
+            "the oldest judged without its state"
+        );
+        st.on_state(&msgs[PENDING + 1].0);
+        assert!(st.pending.is_empty(), "{} left", st.pending.len());
+        assert!(st.last.is_some());
     }
 
     /// Hover on the healthy allocation with motor 1 stopped at 0.2 s: the

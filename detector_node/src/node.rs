@@ -49,7 +49,10 @@ pub async fn run(ros: RosArgs) -> Result<(), BoxError> {
                 st.on_command(&m);
             }
             Some(m) = states.recv() => {
-                st.on_state(&m);
+                if let Some(f) = st.on_state(&m) {
+                    detected.publish_or_report(f, &mut errors);
+                    status.publish_or_report(st.status(), &mut errors);
+                }
             }
             Some(m) = imu.recv() => {
                 if let Some(f) = st.on_imu(&m) {

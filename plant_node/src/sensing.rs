@@ -4,7 +4,8 @@
 //! the *commanded* motor speeds, `imu` the BMI088-like gyro and accelerometer,
 //! and `state_truth` the exact state with the true speeds. Seeded. With a
 //! `state_delay` the estimate on `state` is the one of that long ago (stamped
-//! now); `imu` and `state_truth` are never delayed.
+//! now), its commanded speeds those of now; `imu` and `state_truth` are
+//! never delayed.
 
 use multirotor_model::sensors::{plant_imu, EstimatorNoise, ImuSpec, Sensors};
 use multirotor_model::{ModelError, State};
@@ -61,7 +62,11 @@ impl Sensing {
         state.on_ground = plant.on_ground();
         state.impact_speed = plant.last_touchdown().map_or(0.0, |td| td.impact_speed);
         self.delayed.push(state.clone());
-        let state = self.delayed.output(state);
+        let mut state = self.delayed.output(state);
+        // the commanded speeds are not an estimate: those held now, which
+        // the detector pairs with this period's imu sample
+        // (detector_node/src/detector.rs)
+        state.rpm = commanded;
         let (va, vg, vf) = self.variances;
         let v = |x: [f64; 3]| Vector3::new(x[0], x[1], x[2]);
         let imu = Imu {
