@@ -52,7 +52,7 @@ pub struct DetectorState {
     /// The last [`PENDING`] good states, oldest first.
     states: VecDeque<StampedState>,
     /// IMU samples waiting for the state of their stamp, oldest first.
-    pending: VecDeque<Imu>,
+    pending: VecDeque<(Time, ImuSample)>,
     last: Option<Detection>,
     last_event: Option<(Event, Time)>,
     stamp: Time,
@@ -60,13 +60,14 @@ pub struct DetectorState {
     message: String,
 }
 
-/// `rpm` of a `MotorSpeeds` as motor inputs u = rpm², validated for the frame.
-fn inputs(m: &msg::MotorSpeeds, motors: usize) -> Result<MotorVector, String> {
-    if m.rpm.len() != motors {
-        return Err(format!("{} speeds for {motors} motors", m.rpm.len()));
+/// Motor speeds `rpm` (of a `MotorSpeeds` or a state) as motor inputs
+/// u = rpm², validated for the frame.
+fn inputs(rpm: &[f64], motors: usize) -> Result<MotorVector, String> {
+    if rpm.len() != motors {
+        return Err(format!("{} speeds for {motors} motors", rpm.len()));
     }
     let mut u = MotorVector::zeros();
-    for (j, r) in m.rpm.iter().enumerate() {
+    for (j, r) in rpm.iter().enumerate() {
         if !r.is_finite() {
             return Err(format!("motor {} speed is not finite", j + 1));
         }
@@ -121,7 +122,7 @@ impl DetectorState {
     /// A command: the one in effect from now on. Refused (and said so) when
     /// it does not fit the frame; the last good one stays.
     pub fn on_command(&mut self, m: &msg::MotorSpeeds) {
-        match inputs(m, self.params.frame.motors()) {
+        match inputs(&m.rpm, self.params.frame.motors()) {
             Ok(u) => {
                 // the first command: the motors were at it already (hover)
                 if self.command.is_none() {
@@ -146,11 +147,7 @@ impl DetectorState {
         match state_from_msg(m) {
             Ok((_, s)) => {
                 self.estimate = Some(s);
-                let commanded = msg::MotorSpeeds {
-                    header: m.header.clone(),
-                    rpm: m.rpm.clone(),
-                };
-                let u = inputs(&commanded, self.params.frame.motors()).ok();
+                let u = inputs(&m.rpm, self.params.frame.motors()).ok();
                 self.states.push_back((m.header.stamp.clone(), s, u));
                 if self.states.len() > PENDING {
                     self.states.pop_front();
@@ -167,7 +164,12 @@ impl DetectorState {
     /// An IMU sample: judged once the state of its stamp is here (at once
     /// when it is already). The new detected set when it changed.
     pub fn on_imu(&mut self, m: &Imu) -> Option<msg::FaultSet> {
-        self.pending.push_back(m.clone());
+        let v = |x: &multirotor_msgs::geometry_msgs::Vector3| [x.x, x.y, x.z];
+        let sample = ImuSample {
+            gyro: v(&m.angular_velocity),
+            accel: v(&m.linear_acceleration),
+        };
+        self.pending.push_back((m.header.stamp.clone(), sample));
         self.drain()
     }
 
@@ -177,8 +179,7 @@ impl DetectorState {
     /// set, if any.
     fn drain(&mut self) -> Option<msg::FaultSet> {
         let mut changed = None;
-        while let Some(m) = self.pending.front() {
-            let t = &m.header.stamp;
+        while let Some((t, _)) = self.pending.front() {
             let paired = self.states.iter().rev().find(|(ts, _, _)| ts == t);
             let (s, u) = match paired {
                 Some((_, s, u)) => (Some(*s), u.or(self.command)),
@@ -190,37 +191,33 @@ impl DetectorState {
                     (self.estimate, self.command)
                 }
             };
-            let Some(m) = self.pending.pop_front() else {
+            let Some((t, sample)) = self.pending.pop_front() else {
                 break;
             };
-            if let Some(f) = self.judge(&m, s, u) {
+            if let Some(f) = self.judge(t, &sample, s, u) {
                 changed = Some(f);
             }
         }
         changed
     }
 
-    /// One detector step on sample `m` with estimate `s` and inputs `u`; none
-    /// before the first command (the detector starts from it).
+    /// One detector step on the sample stamped `t` with estimate `s` and
+    /// inputs `u`; none before the first command (the detector starts from it).
     fn judge(
         &mut self,
-        m: &Imu,
+        t: Time,
+        sample: &ImuSample,
         s: Option<StateVector>,
         u: Option<MotorVector>,
     ) -> Option<msg::FaultSet> {
         let (Some(u), Some(s), Some(_)) = (u, s, self.command) else {
             return None;
         };
-        let v = |x: &multirotor_msgs::geometry_msgs::Vector3| [x.x, x.y, x.z];
-        let sample = ImuSample {
-            gyro: v(&m.angular_velocity),
-            accel: v(&m.linear_acceleration),
-        };
-        match self.detector.update(&sample, &s, &u) {
+        match self.detector.update(sample, &s, &u) {
             Ok(d) => {
-                self.stamp = m.header.stamp.clone();
+                self.stamp = t.clone();
                 let changed = d.event.map(|e| {
-                    self.last_event = Some((e, m.header.stamp.clone()));
+                    self.last_event = Some((e, t));
                     self.message = match e {
                         Event::Failed(j) => format!("motor {j} failed"),
                         Event::Restored(j) => {
@@ -343,38 +340,44 @@ mod tests {
         }
     }
 
-    /// The exact `state` (commanded `rpm`) and `imu` messages of `n` periods
-    /// of hover on the healthy hexa allocation, held throughout; and that u.
-    fn hover_messages(n: usize) -> (Vec<(msg::MultirotorState, Imu)>, MotorVector) {
+    /// The healthy hexa hovering at 3 m on its allocation u.
+    fn hover_plant() -> (Plant, MotorVector) {
         let frame = Frame::physical(FrameKind::Hexa);
         let kind = frame.kind();
         let a = Allocator::new(frame.clone(), FaultSet::none(kind))
             .and_then(|a| a.solve(&FlightState::hover()))
             .unwrap();
         let u = a.u.unwrap();
-        let mut plant = Plant::new(
-            Dynamics::new(frame.clone(), FaultSet::none(kind)).unwrap(),
+        let plant = Plant::new(
+            Dynamics::new(frame, FaultSet::none(kind)).unwrap(),
             State::at_rest([0.0; 3], [0.0, 0.0, 3.0]),
             u,
         )
         .unwrap();
-        let rpm: Vec<f64> = (0..6).map(|j| u[j].sqrt()).collect();
-        let msgs = (0..n)
-            .map(|_| {
-                plant.step(1e-3, &u).unwrap();
-                let s = *plant.state_vector();
-                let sdot = plant.dynamics().rhs(&s, plant.motor_u(), plant.wrench());
-                let imu = ideal_imu(&s, &sdot, frame.params().g);
-                let m = Imu {
-                    header: Header::new(Time::from_secs_f64(plant.time()), "base_link"),
-                    angular_velocity: Vector3::new(imu.gyro[0], imu.gyro[1], imu.gyro[2]),
-                    linear_acceleration: Vector3::new(imu.accel[0], imu.accel[1], imu.accel[2]),
-                    ..Default::default()
-                };
-                (state_msg(plant.time(), &plant.state(), &rpm), m)
-            })
-            .collect();
-        (msgs, u)
+        (plant, u)
+    }
+
+    /// One period of `plant` on `u`: its exact `state` carrying the
+    /// commanded speeds of `u`, and its exact `imu`, both stamped now.
+    fn step_messages(plant: &mut Plant, u: &MotorVector) -> (msg::MultirotorState, Imu) {
+        plant.step(1e-3, u).unwrap();
+        let s = *plant.state_vector();
+        let sdot = plant.dynamics().rhs(&s, plant.motor_u(), plant.wrench());
+        let imu = ideal_imu(&s, &sdot, plant.dynamics().frame().params().g);
+        let m = Imu {
+            header: Header::new(Time::from_secs_f64(plant.time()), "base_link"),
+            angular_velocity: Vector3::new(imu.gyro[0], imu.gyro[1], imu.gyro[2]),
+            linear_acceleration: Vector3::new(imu.accel[0], imu.accel[1], imu.accel[2]),
+            ..Default::default()
+        };
+        (state_msg(plant.time(), &plant.state(), &speeds(u).rpm), m)
+    }
+
+    /// The exact `state` and `imu` messages of `n` periods of hover on the
+    /// healthy hexa allocation, held throughout; and that u.
+    fn hover_messages(n: usize) -> (Vec<(msg::MultirotorState, Imu)>, MotorVector) {
+        let (mut plant, u) = hover_plant();
+        ((0..n).map(|_| step_messages(&mut plant, &u)).collect(), u)
     }
 
     fn speeds(u: &MotorVector) -> msg::MotorSpeeds {
@@ -470,25 +473,10 @@ mod tests {
     /// is refused and the detection goes on.
     #[test]
     fn finds_motor_1_from_messages_and_refuses_bad_ones() {
-        let frame = Frame::physical(FrameKind::Hexa);
-        let kind = frame.kind();
-        let a = Allocator::new(frame.clone(), FaultSet::none(kind))
-            .and_then(|a| a.solve(&FlightState::hover()))
-            .unwrap();
-        let u = a.u.unwrap();
-        let mut plant = Plant::new(
-            Dynamics::new(frame.clone(), FaultSet::none(kind)).unwrap(),
-            State::at_rest([0.0; 3], [0.0, 0.0, 3.0]),
-            u,
-        )
-        .unwrap();
+        let (mut plant, u) = hover_plant();
+        let kind = plant.dynamics().frame().kind();
         let mut st = DetectorState::new(params()).unwrap();
-        let rpm: Vec<f64> = (0..6).map(|j| u[j].sqrt()).collect();
-        let cmd = msg::MotorSpeeds {
-            header: Header::default(),
-            rpm: rpm.clone(),
-        };
-        st.on_command(&cmd);
+        st.on_command(&speeds(&u));
         st.on_command(&msg::MotorSpeeds {
             header: Header::default(),
             rpm: vec![1.0; 4],
@@ -501,18 +489,9 @@ mod tests {
                     .set_fault_set(FaultSet::new(kind, &[1]).unwrap())
                     .unwrap();
             }
-            plant.step(1e-3, &u).unwrap();
-            let s = *plant.state_vector();
-            let sdot = plant.dynamics().rhs(&s, plant.motor_u(), plant.wrench());
-            let imu = ideal_imu(&s, &sdot, frame.params().g);
-            st.on_state(&state_msg(plant.time(), &plant.state(), &rpm));
-            let m = Imu {
-                header: Header::new(Time::from_secs_f64(plant.time()), "base_link"),
-                angular_velocity: Vector3::new(imu.gyro[0], imu.gyro[1], imu.gyro[2]),
-                linear_acceleration: Vector3::new(imu.accel[0], imu.accel[1], imu.accel[2]),
-                ..Default::default()
-            };
-            if let Some(f) = st.on_imu(&m) {
+            let (state, imu) = step_messages(&mut plant, &u);
+            st.on_state(&state);
+            if let Some(f) = st.on_imu(&imu) {
                 found = Some((n, f));
                 break;
             }
