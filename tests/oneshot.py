@@ -14,9 +14,11 @@ later, while it lives (`--keep-alive` 0.1 s), which is what the real
 `ros2 topic pub` relies on (docs/transport.md). `--wait-fault-set 2` waits for both.
 Used by tests/test_oneshot.py (20 in CI) and scripts/bench_oneshot.sh (50,
 with the latency distribution; `--recorder` runs `bag record` beside;
+`--keep-alive S` changes the publishers' keep-alive from the CLI's 0.1 s;
 `--discovery N` times N fresh participants until they matched every
 endpoint; `ONESHOT_SHOW_MATCHES=1` prints each publisher's matched count at
-the publish and as it grows). Opens DDS: inside scripts/netns only.
+the publish and as it grows, and when it had imported rclpy and created its
+publisher). Opens DDS: inside scripts/netns only.
 
 The publishers alternate between the two topics a user commands the nodes
 with, and every message changes what the nodes fly, so that its arrival is
@@ -155,18 +157,19 @@ class Observer:
 SUBSCRIBERS = {"fault_set": 1, "flight_state": 1}
 
 
-def publisher_command(topic: str, value, wait: int | None = None) -> list[str]:
+def publisher_command(topic: str, value, wait: int | None = None,
+                      keep_alive: float = KEEP_ALIVE) -> list[str]:
     if topic == "fault_set":
         type_, yaml = "multirotor_msgs/msg/FaultSet", f"{{failed_motors: {list(value)}}}"
     else:
         type_, yaml = "multirotor_msgs/msg/FlightState", f"{{theta: {value}}}"
     wait = SUBSCRIBERS[topic] if wait is None else wait
-    return [sys.executable, TOPIC_PUB, "--once", "-w", str(wait), "--keep-alive", str(KEEP_ALIVE),
+    return [sys.executable, TOPIC_PUB, "--once", "-w", str(wait), "--keep-alive", str(keep_alive),
             "--print-publish-time", topic, type_, yaml]
 
 
 def run(n: int, observer: Observer, spin, env=None, log=None,
-        wait: dict[str, int] | None = None) -> list[Outcome]:
+        wait: dict[str, int] | None = None, keep_alive: float = KEEP_ALIVE) -> list[Outcome]:
     """`n` one-shot publishers one after the other, alternating fault_set and
     flight_state; `spin(seconds)` runs the observer's callbacks; `wait`
     overrides the `-w` per topic."""
@@ -180,7 +183,7 @@ def run(n: int, observer: Observer, spin, env=None, log=None,
             topic = "flight_state"
             value = 0.0 if observer.theta[-1][1] != 0.0 else THETA
         started = time.time()
-        proc = subprocess.Popen(publisher_command(topic, value, wait[topic]), stdout=subprocess.PIPE,
+        proc = subprocess.Popen(publisher_command(topic, value, wait[topic], keep_alive), stdout=subprocess.PIPE,
                                 stderr=subprocess.PIPE, text=True, env=env)
         while proc.poll() is None:
             spin(0.02)
@@ -284,6 +287,8 @@ def discovery(n: int, expect: dict[str, int], timeout: float, env=None, log=None
 def main(argv=None) -> int:
     p = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     p.add_argument("-n", type=int, default=50, help="one-shot publishers (default 50)")
+    p.add_argument("--keep-alive", type=float, default=KEEP_ALIVE,
+                   help=f"the publishers' --keep-alive (s, default {KEEP_ALIVE}, the CLI's)")
     p.add_argument("--bins", required=True, help="folder of plant_node, allocator_node, ...")
     p.add_argument("--domain", type=int, default=int(os.environ.get("ROS_DOMAIN_ID", "42")))
     p.add_argument("--log-dir", default=None, help="node logs (default: a temporary folder)")
@@ -368,7 +373,7 @@ def main(argv=None) -> int:
                                   "results": results}, indent=1))
             return 0 if within == len(results) else 1
         outcomes = run(args.n, obs, spin, log=lambda s: print(s, file=sys.stderr, flush=True),
-                       wait={"fault_set": args.wait_fault_set})
+                       wait={"fault_set": args.wait_fault_set}, keep_alive=args.keep_alive)
     finally:
         for proc in nodes:
             proc.send_signal(2)
@@ -385,7 +390,7 @@ def main(argv=None) -> int:
         print(json.dumps(s, indent=1))
     lat = s["latency_ms"]
     fmt = (lambda v: "-" if v is None else f"{v:.1f}")
-    print(f"one-shot publishers (keep-alive {KEEP_ALIVE} s, -w {args.wait_fault_set} for fault_set, "
+    print(f"one-shot publishers (keep-alive {args.keep_alive} s, -w {args.wait_fault_set} for fault_set, "
           f"1 for flight_state): applied {s['applied']} of "
           f"{s['total']} (fault_set {s['by_topic']['fault_set']['applied']}/"
           f"{s['by_topic']['fault_set']['total']}, flight_state "

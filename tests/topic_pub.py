@@ -276,10 +276,12 @@ def main(argv=None) -> int:
     wait_n = args.wait_matching_subscriptions
     if wait_n is None:
         wait_n = 1 if times else 0
+    t_import = time.time()
     rclpy.init()
     try:
         node = rclpy.create_node("topic_pub")
         pub = node.create_publisher(cls, args.topic, _qos(args))
+        t_created = time.time()
         deadline = time.monotonic() + args.wait_timeout
         while pub.get_subscription_count() < wait_n:
             if time.monotonic() > deadline:
@@ -296,6 +298,9 @@ def main(argv=None) -> int:
             if args.print_publish_time:
                 print(f"published_at={t_publish:.6f} matched={pub.get_subscription_count()}",
                       flush=True)
+                # where a slow start spent its time: rclpy imported, the
+                # publisher created (rclpy.init and the node included)
+                print(f"imported_at={t_import:.6f} created_at={t_created:.6f}", flush=True)
             sent += 1
             if args.print:
                 print(f"publishing #{sent}: {msg}", flush=True)
