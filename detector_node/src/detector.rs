@@ -184,7 +184,10 @@ impl DetectorState {
             let (s, u) = match paired {
                 Some((_, s, u)) => (Some(*s), u.or(self.command)),
                 None => {
-                    let newer = self.states.back().is_some_and(|(ts, _, _)| later(ts, t));
+                    let newer = self
+                        .states
+                        .back()
+                        .is_some_and(|(ts, _, _)| ts.to_nanos() > t.to_nanos());
                     if !newer && self.pending.len() <= PENDING {
                         break;
                     }
@@ -307,11 +310,6 @@ impl DetectorState {
         }
         st
     }
-}
-
-/// Whether stamp `a` is later than `b`.
-fn later(a: &Time, b: &Time) -> bool {
-    (a.sec, a.nanosec) > (b.sec, b.nanosec)
 }
 
 /// The type names the node speaks, for its log line.
