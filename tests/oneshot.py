@@ -85,6 +85,9 @@ class Observer:
     `allocation`'s failed motors and flight state."""
 
     PLANT_FAULT_SET = re.compile(r"^t = [-0-9.e]+ s: fault set \{([0-9, ]*)\}")
+    # what a node says when a publisher left before its message arrived
+    # (ros_common/src/lost.rs)
+    LOST = re.compile(r"^lost (\d+) message\(s\) on /(\w+)")
 
     def __init__(self, node):
         from multirotor_msgs.msg import Allocation
@@ -95,6 +98,8 @@ class Observer:
         self.plant_failed: list[tuple[float, tuple[int, ...]]] = [(0.0, ())]
         self.alloc_failed: list[tuple[float, tuple[int, ...]]] = []
         self.theta: list[tuple[float, float]] = []
+        # (node, topic) -> messages it said it lost
+        self.said_lost: dict[tuple[str, str], int] = {}
         latched = QoSProfile(depth=1, reliability=ReliabilityPolicy.RELIABLE,
                              durability=DurabilityPolicy.TRANSIENT_LOCAL)
         node.create_subscription(Allocation, "allocation", self._on_allocation, latched)
@@ -107,6 +112,10 @@ class Observer:
             seen.append((time.time(), value))
 
     def _on_log(self, m) -> None:
+        lost = self.LOST.match(m.msg)
+        if lost:
+            key = (m.name, lost.group(2))
+            self.said_lost[key] = self.said_lost.get(key, 0) + int(lost.group(1))
         if m.name != "plant_node":
             return
         found = self.PLANT_FAULT_SET.match(m.msg)
@@ -158,33 +167,45 @@ SUBSCRIBERS = {"fault_set": 1, "flight_state": 1}
 
 
 def publisher_command(topic: str, value, wait: int | None = None,
-                      keep_alive: float = KEEP_ALIVE) -> list[str]:
+                      keep_alive: float = KEEP_ALIVE, freeze: str | None = None) -> list[str]:
     if topic == "fault_set":
         type_, yaml = "multirotor_msgs/msg/FaultSet", f"{{failed_motors: {list(value)}}}"
     else:
         type_, yaml = "multirotor_msgs/msg/FlightState", f"{{theta: {value}}}"
     wait = SUBSCRIBERS[topic] if wait is None else wait
     return [sys.executable, TOPIC_PUB, "--once", "-w", str(wait), "--keep-alive", str(keep_alive),
-            "--print-publish-time", topic, type_, yaml]
+            "--print-publish-time", *(["--freeze-after-publish", freeze] if freeze else []),
+            topic, type_, yaml]
 
 
 def run(n: int, observer: Observer, spin, env=None, log=None,
-        wait: dict[str, int] | None = None, keep_alive: float = KEEP_ALIVE) -> list[Outcome]:
+        wait: dict[str, int] | None = None, keep_alive: float = KEEP_ALIVE,
+        freeze: str | None = None, fault_sets_only: bool = False,
+        until=None) -> list[Outcome]:
     """`n` one-shot publishers one after the other, alternating fault_set and
     flight_state; `spin(seconds)` runs the observer's callbacks; `wait`
-    overrides the `-w` per topic."""
+    overrides the `-w` per topic; `freeze` ("AFTER,FOR") stalls each
+    publisher after its publish (topic_pub.py --freeze-after-publish).
+    `fault_sets_only`: every publisher a fault set, motor 1, 2, ... 6 in turn,
+    so that each differs from the last and a node that misses one is seen
+    missing it. `until(outcomes)`: stop early when it returns true."""
     wait = {**SUBSCRIBERS, **(wait or {})}
     outcomes = []
     for i in range(n):
-        if i % 2 == 0:
+        if until is not None and until(outcomes):
+            break
+        if fault_sets_only:
+            topic = "fault_set"
+            value = (i % 6 + 1,)
+        elif i % 2 == 0:
             topic = "fault_set"
             value = () if observer.any_failed() else (1,)
         else:
             topic = "flight_state"
             value = 0.0 if observer.theta[-1][1] != 0.0 else THETA
         started = time.time()
-        proc = subprocess.Popen(publisher_command(topic, value, wait[topic], keep_alive), stdout=subprocess.PIPE,
-                                stderr=subprocess.PIPE, text=True, env=env)
+        proc = subprocess.Popen(publisher_command(topic, value, wait[topic], keep_alive, freeze),
+                                stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, env=env)
         while proc.poll() is None:
             spin(0.02)
         out, err = proc.communicate()
@@ -287,6 +308,9 @@ def discovery(n: int, expect: dict[str, int], timeout: float, env=None, log=None
 def main(argv=None) -> int:
     p = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     p.add_argument("-n", type=int, default=50, help="one-shot publishers (default 50)")
+    p.add_argument("--freeze-publisher", metavar="AFTER,FOR", default=None,
+                   help="stop each publisher process AFTER s after its publish for FOR s "
+                        "(topic_pub.py --freeze-after-publish): the stall that loses samples")
     p.add_argument("--keep-alive", type=float, default=KEEP_ALIVE,
                    help=f"the publishers' --keep-alive (s, default {KEEP_ALIVE}, the CLI's)")
     p.add_argument("--bins", required=True, help="folder of plant_node, allocator_node, ...")
@@ -373,7 +397,8 @@ def main(argv=None) -> int:
                                   "results": results}, indent=1))
             return 0 if within == len(results) else 1
         outcomes = run(args.n, obs, spin, log=lambda s: print(s, file=sys.stderr, flush=True),
-                       wait={"fault_set": args.wait_fault_set}, keep_alive=args.keep_alive)
+                       wait={"fault_set": args.wait_fault_set}, keep_alive=args.keep_alive,
+                       freeze=args.freeze_publisher)
     finally:
         for proc in nodes:
             proc.send_signal(2)
@@ -386,6 +411,7 @@ def main(argv=None) -> int:
         ctx.try_shutdown()
     s = summary(outcomes)
     s["outcomes"] = [asdict(o) for o in outcomes]
+    s["said_lost"] = {f"{node} {topic}": n for (node, topic), n in obs.said_lost.items()}
     if args.json:
         print(json.dumps(s, indent=1))
     lat = s["latency_ms"]
@@ -400,6 +426,12 @@ def main(argv=None) -> int:
     print(f"latency publish -> applied (ms): min {fmt(lat['min'])} p50 {fmt(lat['p50'])} "
           f"p90 {fmt(lat['p90'])} p99 {fmt(lat['p99'])} max {fmt(lat['max'])}; "
           f"lost: {s['lost'] or 'none'}", file=sys.stderr if args.json else sys.stdout)
+    missed = {f"{node}_node {t}": sum(o.topic == t and node in o.missed_by for o in outcomes)
+              for node in ("plant", "allocator") for t in ("fault_set", "flight_state")}
+    pairs = ", ".join(f"{k} {v}/{s['said_lost'].get(k, 0)}" for k, v in missed.items()
+                      if v or s["said_lost"].get(k))
+    print(f"missed by the nodes / the nodes said they lost: {pairs or 'none'}",
+          file=sys.stderr if args.json else sys.stdout)
     return 0 if s["applied_within"] == s["total"] else 1
 
 

@@ -16,6 +16,10 @@ RustDDS patch (third_party/README.md) the nodes missed most of them: a DATA
 that arrived before discovery had matched the new writer was dropped, and
 the writer was gone before its next heartbeat could repair it.
 
+A second test stalls its publishers on purpose, as the real stall does, and
+checks that a node says on `/rosout` which fault sets it missed
+(ros_common/src/lost.rs, the vendored RustDDS's `SampleLost`).
+
 The nodes run in realtime (the fault set flows through the live loop); the
 transient-local late-joiner behaviour is covered by test_node_deaths.py
 (a restarted allocator gets the latched fault set and flight state).
@@ -47,3 +51,47 @@ def test_twenty_one_shot_publishers_are_all_applied(ros, launch, bins, domain_id
     # both topics were exercised, with changes the nodes had to make
     assert s["by_topic"]["fault_set"]["applied"] == N // 2
     assert s["by_topic"]["flight_state"]["applied"] == N // 2
+
+
+# The stall that loses a sample, provoked: each publisher process is stopped
+# (SIGSTOP, every DDS thread with it) 30 ms after its publish for 0.4 s, and
+# exits when it resumes, its 0.1 s keep-alive over. -w 0: the publish does
+# not wait for a match, so a node's readers often match the writer after the
+# publish and have its HEARTBEAT, but not yet its DATA, when it stops (about
+# one fault set in five here; at 10 ms the writer has often announced
+# nothing yet, and nobody can know a sample was lost).
+FREEZE = "0.03,0.4"
+MAX_PUBLISHERS = 60
+LOSSES_WANTED = 2
+
+
+def test_a_node_says_when_a_publisher_left_before_its_message_arrived(ros, launch, bins, domain_id):
+    """docs/transport.md, "A node says what it missed": every fault set a node
+    was seen to miss (each publisher fails another single motor, so a miss
+    shows) is one the node said on `/rosout` it lost, and it says nothing of
+    the ones it got."""
+    f = ["-p", "frame:=hexa"]
+    launch([bins / "plant_node", "--ros-args", *f, "-p", "mode:=realtime"], name="plant_node")
+    launch([bins / "allocator_node", "--ros-args", *f], name="allocator_node")
+    launch([bins / "stabilizer_node"], name="stabilizer_node")
+    obs = oneshot.Observer(ros.node)
+    ros.wait_for(obs.ready, 30, what="the first allocation")
+
+    def misses(outcomes):
+        return sum(len(o.missed_by) for o in outcomes)
+
+    outcomes = oneshot.run(MAX_PUBLISHERS, obs, ros.spin, keep_alive=0.1, freeze=FREEZE,
+                           wait={"fault_set": 0}, fault_sets_only=True,
+                           until=lambda out: misses(out) >= LOSSES_WANTED)
+    ros.spin(0.5)  # the last report, 100 ms after the writer left at most
+    missed = {}
+    for o in outcomes:
+        for node in o.missed_by:
+            missed[(f"{node}_node", "fault_set")] = missed.get((f"{node}_node", "fault_set"), 0) + 1
+    report = "\n".join(
+        f"{o.index}: {o.value}: "
+        + (f"{o.applied_after_s * 1e3:.1f} ms" if o.applied else f"not applied by {o.missed_by}")
+        for o in outcomes)
+    assert misses(outcomes) >= LOSSES_WANTED, (
+        f"the stall lost fewer than {LOSSES_WANTED} fault sets in {len(outcomes)}:\n{report}")
+    assert obs.said_lost == missed, f"said {obs.said_lost}, missed {missed}:\n{report}"

@@ -260,7 +260,22 @@ def main(argv=None) -> int:
     p.add_argument("--print-publish-time", action="store_true",
                    help="print `published_at=UNIX_SECONDS` (taken just before) after each publish "
                         "(for latency measurements: tests/oneshot.py)")
+    p.add_argument("--freeze-after-publish", metavar="AFTER,FOR", default=None,
+                   help="testing: AFTER seconds after the last publish, stop the whole process "
+                        "(SIGSTOP, every DDS thread with it) for FOR seconds, as a publisher that "
+                        "stalls does (docs/transport.md); it then finishes its keep-alive and exits")
     args = p.parse_args(argv)
+    freeze = None
+    if args.freeze_after_publish:
+        try:
+            after, length = (float(v) for v in args.freeze_after_publish.split(","))
+            if after < 0 or length < 0:
+                raise ValueError
+            freeze = (after, length)
+        except ValueError:
+            print(f"topic_pub: --freeze-after-publish takes AFTER,FOR in seconds, not "
+                  f"{args.freeze_after_publish!r}", file=sys.stderr)
+            return 2
 
     try:
         cls = get_message_class(args.type)
@@ -305,6 +320,11 @@ def main(argv=None) -> int:
             if args.print:
                 print(f"publishing #{sent}: {msg}", flush=True)
             if times is not None and sent >= times:
+                if freeze:
+                    import os
+                    import subprocess
+                    subprocess.Popen(["sh", "-c", f"sleep {freeze[0]}; kill -STOP {os.getpid()}; "
+                                      f"sleep {freeze[1]}; kill -CONT {os.getpid()}"])
                 break
             end = time.monotonic() + period
             while time.monotonic() < end:

@@ -58,6 +58,7 @@ pub mod dropped;
 pub mod env;
 mod error;
 pub mod logging;
+pub mod lost;
 mod node;
 pub mod node_params;
 pub mod params;

@@ -575,6 +575,10 @@ pub struct Subscription<M: RosMessage> {
     dropped: Vec<u64>,
     /// Last sequence number seen per publisher, when deduplicating.
     last_seq: Option<HashMap<Gid, i64>>,
+    /// Messages a publisher announced and left without delivering
+    /// ([`crate::lost`]), and when the readers' statuses were last looked at.
+    lost: u64,
+    status_checked: Instant,
     topic: String,
 }
 
@@ -589,8 +593,53 @@ impl<M: RosMessage> Subscription<M> {
             readers,
             next: 0,
             last_seq: dedup.then(HashMap::new),
+            lost: 0,
+            status_checked: Instant::now(),
             topic,
         }
+    }
+
+    /// Drain the readers' DDS statuses; count and report the messages lost
+    /// ([`crate::lost`]).
+    fn check_status(&mut self) {
+        self.status_checked = Instant::now();
+        for reader in &self.readers {
+            while let Some(status) = reader.try_recv_status() {
+                let ros2_client::dds::rustdds::DataReaderStatus::SampleLost {
+                    count,
+                    writer,
+                    last_lost,
+                } = status
+                else {
+                    continue;
+                };
+                let gid = Gid::from(writer);
+                let last_lost = i64::from(last_lost);
+                let delivered = self.last_seq.as_ref().and_then(|s| s.get(&gid).copied());
+                if !crate::lost::missed(delivered, last_lost) {
+                    log::debug!(
+                        "{}: publisher {gid:?} left with message #{last_lost} undelivered to one reader; a newer one (#{delivered:?}) came",
+                        self.topic
+                    );
+                    continue;
+                }
+                let n = u64::try_from(count.count_change()).unwrap_or(0);
+                self.lost += n;
+                log::warn!(
+                    "lost {n} message(s) on {}: publisher {gid:?} announced them (the newest #{last_lost}) and left before they arrived ({} lost so far); publish again and keep the publisher alive longer (ros2 topic pub --keep-alive 1)",
+                    self.topic,
+                    self.lost
+                );
+            }
+        }
+    }
+
+    /// Messages lost so far: announced by a latched publisher that left
+    /// before they reached this subscription ([`crate::lost`]; counted on
+    /// transient-local readers only, so 0 for a volatile topic).
+    pub fn lost(&mut self) -> u64 {
+        self.check_status();
+        self.lost
     }
 
     fn accept(&mut self, info: &MessageInfo) -> bool {
@@ -645,7 +694,14 @@ impl<M: RosMessage> Subscription<M> {
                         self.dropped()
                     );
                 }
-                Poll::Pending => return Poll::Pending,
+                Poll::Pending => {
+                    // the statuses when every reader is empty: a sample one
+                    // reader lost but the other has is taken first
+                    if self.status_checked.elapsed() >= crate::lost::STATUS_PERIOD {
+                        self.check_status();
+                    }
+                    return Poll::Pending;
+                }
             }
         }
         // more to skip: let other tasks run first
