@@ -33,13 +33,20 @@ N = 20
 KEEP_ALIVE = 1.0  # s
 
 
-def test_twenty_one_shot_publishers_are_all_applied(ros, launch, bins, domain_id):
+def start_nodes(ros, launch, bins) -> oneshot.Observer:
+    """Plant (realtime), allocator and stabilizer for the hexa, and an
+    observer that has seen the first allocation."""
     f = ["-p", "frame:=hexa"]
     launch([bins / "plant_node", "--ros-args", *f, "-p", "mode:=realtime"], name="plant_node")
     launch([bins / "allocator_node", "--ros-args", *f], name="allocator_node")
     launch([bins / "stabilizer_node"], name="stabilizer_node")
     obs = oneshot.Observer(ros.node)
     ros.wait_for(obs.ready, 30, what="the first allocation")
+    return obs
+
+
+def test_twenty_one_shot_publishers_are_all_applied(ros, launch, bins, domain_id):
+    obs = start_nodes(ros, launch, bins)
     outcomes = oneshot.run(N, obs, ros.spin, keep_alive=KEEP_ALIVE)
     s = oneshot.summary(outcomes)
     report = "\n".join(
@@ -70,12 +77,7 @@ def test_a_node_says_when_a_publisher_left_before_its_message_arrived(ros, launc
     was seen to miss (each publisher fails another single motor, so a miss
     shows) is one the node said on `/rosout` it lost, and it says nothing of
     the ones it got."""
-    f = ["-p", "frame:=hexa"]
-    launch([bins / "plant_node", "--ros-args", *f, "-p", "mode:=realtime"], name="plant_node")
-    launch([bins / "allocator_node", "--ros-args", *f], name="allocator_node")
-    launch([bins / "stabilizer_node"], name="stabilizer_node")
-    obs = oneshot.Observer(ros.node)
-    ros.wait_for(obs.ready, 30, what="the first allocation")
+    obs = start_nodes(ros, launch, bins)
 
     def misses(outcomes):
         return sum(len(o.missed_by) for o in outcomes)
