@@ -8,6 +8,7 @@
 # within 100 ms. Everything runs inside scripts/netns.
 #
 #   scripts/bench_oneshot.sh [-n 50] [--wait-fault-set 1] [--keep-alive 0.1] [--recorder] [--json] [--log-dir DIR]
+#   scripts/bench_oneshot.sh -n 40 --freeze-publisher 0.03,0.4   # stall each publisher: what the nodes miss and say
 #   scripts/bench_oneshot.sh --discovery 100 [--recorder]   # fresh participants, each timed until matched
 #
 # MULTIROTOR_BIN_DIR=target/debug uses those binaries instead of building

@@ -15,6 +15,9 @@ later, while it lives (`--keep-alive` 0.1 s), which is what the real
 Used by tests/test_oneshot.py (20 in CI) and scripts/bench_oneshot.sh (50,
 with the latency distribution; `--recorder` runs `bag record` beside;
 `--keep-alive S` changes the publishers' keep-alive from the CLI's 0.1 s;
+`--freeze-publisher AFTER,FOR` stops each publisher process AFTER s after
+its publish for FOR s, and the summary compares what each node was seen to
+miss with what it said on `/rosout` it lost;
 `--discovery N` times N fresh participants until they matched every
 endpoint; `ONESHOT_SHOW_MATCHES=1` prints each publisher's matched count at
 the publish and as it grows, and when it had imported rclpy and created its
