@@ -45,11 +45,17 @@ def test_launched_topic_pub_reaches_the_test(ros, launch, domain_id):
 
     faults = ros.subscribe(FaultSet, "fault_set")
     wrenches = ros.subscribe(Wrench, "disturbance")
-    p1 = launch([sys.executable, TOPIC_PUB, "--once", "fault_set",
+    # Keep alive 1 s, not the CLI's 0.1 s. `-w 1` waits until the publisher
+    # has matched our subscription; our subscription may match the publisher
+    # only after the publish, and then needs the publisher to answer its
+    # request, which an rclpy publisher sometimes does only after about 0.4 s
+    # (docs/transport.md, "What `-w 1` still rests on"). With 0.1 s a
+    # fresh-clone CI run once missed one of these messages (ci31, 2026-12-25).
+    p1 = launch([sys.executable, TOPIC_PUB, "--once", "--keep-alive", "1.0", "fault_set",
                  "multirotor_msgs/msg/FaultSet", "{failed_motors: [2, 5]}"], name="pub_fault")
-    p2 = launch([sys.executable, TOPIC_PUB, "--times", "3", "--rate", "20", "disturbance",
-                 "geometry_msgs/msg/Wrench", "{force: {x: 1.5}, torque: {z: -0.25}}"],
-                name="pub_wrench")
+    p2 = launch([sys.executable, TOPIC_PUB, "--times", "3", "--rate", "20", "--keep-alive", "1.0",
+                 "disturbance", "geometry_msgs/msg/Wrench",
+                 "{force: {x: 1.5}, torque: {z: -0.25}}"], name="pub_wrench")
     ros.wait_for(lambda: faults and len(wrenches) >= 3, 15, what="FaultSet and 3 Wrench")
     assert list(faults[0].failed_motors) == [2, 5]
     assert (wrenches[0].force.x, wrenches[0].torque.z) == (1.5, -0.25)
