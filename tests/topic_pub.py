@@ -30,6 +30,8 @@ from __future__ import annotations
 
 import argparse
 import importlib
+import os
+import subprocess
 import sys
 import time
 from typing import Any, Callable, Mapping
@@ -321,8 +323,6 @@ def main(argv=None) -> int:
                 print(f"publishing #{sent}: {msg}", flush=True)
             if times is not None and sent >= times:
                 if freeze:
-                    import os
-                    import subprocess
                     subprocess.Popen(["sh", "-c", f"sleep {freeze[0]}; kill -STOP {os.getpid()}; "
                                       f"sleep {freeze[1]}; kill -CONT {os.getpid()}"])
                 break
